@@ -1,0 +1,31 @@
+# Copyright 2026 The safe_linkage Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Test isolation: DDS traffic stays on this machine, on a domain of this session's own.
+
+Set before anything imports rclpy, so every node and every child process a test starts
+inherits it.
+"""
+
+import os
+
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+# Domain ids 1..100 are safe for any number of participants; derive one from the process
+# id so parallel sessions on one machine do not see each other.
+os.environ.setdefault('SAFE_LINKAGE_TEST_DOMAIN', str(1 + os.getpid() % 100))
+os.environ['ROS_DOMAIN_ID'] = os.environ['SAFE_LINKAGE_TEST_DOMAIN']
+os.environ['ROS_PYTHON_CHECK_FIELDS'] = '1'
+# Plots render off screen.
+os.environ.setdefault('MPLBACKEND', 'Agg')
