@@ -1,0 +1,62 @@
+# Copyright 2026 The safe_linkage Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+safe_linkage: a spring-preloaded flexible safety linkage for collaborative robot arms.
+
+The public API for scripts and notebooks::
+
+    from safe_linkage import load_scenario, simulate
+    result = simulate(load_scenario('reference_arm', overrides={'linkage.locked': True}))
+    print(result.summary.peak_force_n, result.summary.hic36)
+
+Everything here is ROS-free; the ROS 2 nodes live in ``safe_linkage.nodes``.
+"""
+
+from safe_linkage.core import (
+    cfc_filter,
+    DataError,
+    hic,
+    HicResult,
+    ImpactResult,
+    ImpactSummary,
+    load_scenario,
+    ParameterError,
+    SafeLinkageError,
+    Scenario,
+    ScenarioError,
+    simulate,
+    simulate_batch,
+    SolverOptions,
+)
+
+__version__ = '0.1.0'
+
+__all__ = [
+    'DataError',
+    'HicResult',
+    'ImpactResult',
+    'ImpactSummary',
+    'ParameterError',
+    'SafeLinkageError',
+    'Scenario',
+    'ScenarioError',
+    'SolverOptions',
+    '__version__',
+    'cfc_filter',
+    'hic',
+    'load_scenario',
+    'simulate',
+    'simulate_batch',
+]

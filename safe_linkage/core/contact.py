@@ -1,0 +1,185 @@
+# Copyright 2026 The safe_linkage Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Tip-head contact: an Avalle foam cover in series with the skull spring.
+
+The foam and the skull carry the same force, so a penetration ``delta`` splits into foam
+compression ``d`` and skull deflection ``F / K_h`` with ``F = area * sigma(d / thickness)``.
+Parametrised by the foam strain both are explicit, so the law is tabulated once, exactly, on a
+strain grid that crowds towards full densification, and evaluated by cubic Hermite
+interpolation with the exact slopes. The compression curve also serves for unloading
+(elastic contact).
+"""
+
+from bisect import bisect_right
+from dataclasses import dataclass, field
+from functools import lru_cache
+import math
+from typing import List, Optional, Tuple
+
+import numpy as np
+
+from safe_linkage.core.scenario import Cover
+
+__all__ = ['foam_stress', 'foam_stress_derivative', 'ContactLaw']
+
+
+def foam_stress(strain: float, cover: Cover) -> float:
+    """
+    Return the Avalle compressive stress [Pa] of the cover foam at ``strain`` in [0, 1).
+
+    ``sigma = A (1 - exp(-(E/A) e (1-e)^m)) + B (e / (1-e))^n``.
+    """
+    a, b, e_mod = cover.plateau_stress, cover.densification_stress, cover.modulus
+    rest = 1.0 - strain
+    return (a * (1.0 - math.exp(-(e_mod / a) * strain * rest ** cover.exponent_m))
+            + b * (strain / rest) ** cover.exponent_n)
+
+
+def foam_stress_derivative(strain: float, cover: Cover) -> float:
+    """Return ``d sigma / d strain`` [Pa] of the Avalle law."""
+    a, b, e_mod = cover.plateau_stress, cover.densification_stress, cover.modulus
+    m, n = cover.exponent_m, cover.exponent_n
+    rest = 1.0 - strain
+    g = strain * rest ** m
+    dg = rest ** m - m * strain * rest ** (m - 1.0)
+    first = e_mod * math.exp(-(e_mod / a) * g) * dg
+    if strain == 0.0:
+        second = b / rest ** 2 if n == 1.0 else (0.0 if n > 1.0 else math.inf)
+    else:
+        second = b * n * (strain / rest) ** (n - 1.0) / rest ** 2
+    return first + second
+
+
+def _stress_array(strain: np.ndarray, cover: Cover) -> np.ndarray:
+    a, b, e_mod = cover.plateau_stress, cover.densification_stress, cover.modulus
+    rest = 1.0 - strain
+    return (a * (1.0 - np.exp(-(e_mod / a) * strain * rest ** cover.exponent_m))
+            + b * (strain / rest) ** cover.exponent_n)
+
+
+def _stress_derivative_array(strain: np.ndarray, cover: Cover) -> np.ndarray:
+    a, b, e_mod = cover.plateau_stress, cover.densification_stress, cover.modulus
+    m, n = cover.exponent_m, cover.exponent_n
+    rest = 1.0 - strain
+    g = strain * rest ** m
+    dg = rest ** m - m * strain * rest ** (m - 1.0)
+    with np.errstate(divide='ignore'):
+        return (e_mod * np.exp(-(e_mod / a) * g) * dg
+                + b * n * (strain / rest) ** (n - 1.0) / rest ** 2)
+
+
+@lru_cache(maxsize=64)
+def _table(k_h: float, cover: Cover, knots: int, max_strain: float):
+    """Knots and per-interval cubic coefficients of the series foam-skull law."""
+    s_max = -math.log(1.0 - max_strain)
+    strain = 1.0 - np.exp(-s_max * np.arange(knots) / (knots - 1))
+    force = cover.area * _stress_array(strain, cover)
+    k_foam = cover.area * _stress_derivative_array(strain, cover) / cover.thickness
+    delta = cover.thickness * strain + force / k_h
+    slope = k_foam * k_h / (k_foam + k_h)
+    h = np.diff(delta)
+    secant = np.diff(force) / h
+    c2 = (3.0 * secant - 2.0 * slope[:-1] - slope[1:]) / h
+    c3 = (slope[:-1] + slope[1:] - 2.0 * secant) / (h * h)
+    coeffs = list(zip(force[:-1].tolist(), slope[:-1].tolist(), c2.tolist(), c3.tolist()))
+    coeffs.append((float(force[-1]), float(slope[-1]), 0.0, 0.0))
+    return delta.tolist(), coeffs
+
+
+@dataclass(frozen=True)
+class ContactLaw:
+    """
+    Contact force as a function of penetration, foam cover in series with the skull.
+
+    Parameters
+    ----------
+    skull_stiffness
+        ``K_h`` [N/m].
+    cover
+        The foam cover; ``None`` or a zero thickness means bare contact (skull spring only).
+    knots
+        Number of strain knots of the table.
+    max_strain
+        Largest tabulated foam strain; beyond it the law continues linearly with its
+        end slope.
+
+    """
+
+    skull_stiffness: float
+    cover: Optional[Cover] = None
+    knots: int = 3000
+    max_strain: float = 1.0 - 1e-4
+    _deltas: List[float] = field(init=False, repr=False, compare=False)
+    _coeffs: List[tuple] = field(init=False, repr=False, compare=False)
+    _arrays: tuple = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if self.has_cover:
+            deltas, coeffs = self._tabulate()
+        else:
+            deltas, coeffs = [0.0], [(0.0, self.skull_stiffness, 0.0, 0.0)]
+        object.__setattr__(self, '_deltas', deltas)
+        object.__setattr__(self, '_coeffs', coeffs)
+        object.__setattr__(self, '_arrays', None)
+
+    @property
+    def has_cover(self) -> bool:
+        """Whether a foam cover acts."""
+        return self.cover is not None and self.cover.thickness > 0.0
+
+    def _tabulate(self):
+        return _table(self.skull_stiffness, self.cover, self.knots, self.max_strain)
+
+    def table(self) -> Tuple[List[float], List[tuple]]:
+        """
+        Return the knots [m] and per-interval cubic coefficients of the law.
+
+        On ``knots[i] <= delta < knots[i + 1]`` (the last interval extends to infinity),
+        ``F = c0 + u (c1 + u (c2 + u c3))`` with ``u = delta - knots[i]`` and
+        ``(c0, c1, c2, c3) = coeffs[i]``, in [N], [N/m], [N/m²], [N/m³].
+        """
+        return self._deltas, self._coeffs
+
+    def force(self, penetration: float) -> float:
+        """Return the contact force [N] at a penetration [m]; zero when not touching."""
+        if penetration <= 0.0:
+            return 0.0
+        i = bisect_right(self._deltas, penetration) - 1
+        c0, c1, c2, c3 = self._coeffs[i]
+        u = penetration - self._deltas[i]
+        return c0 + u * (c1 + u * (c2 + u * c3))
+
+    def force_array(self, penetration: np.ndarray) -> np.ndarray:
+        """Return the contact force [N] for an array of penetrations [m]."""
+        d = np.asarray(penetration, dtype=float)
+        if self._arrays is None:
+            object.__setattr__(self, '_arrays', (np.asarray(self._deltas),
+                                                 np.asarray(self._coeffs)))
+        deltas, coeffs = self._arrays
+        i = np.clip(np.searchsorted(deltas, d, side='right') - 1, 0, len(deltas) - 1)
+        u = d - deltas[i]
+        c = coeffs[i]
+        out = c[..., 0] + u * (c[..., 1] + u * (c[..., 2] + u * c[..., 3]))
+        return np.where(d > 0.0, out, 0.0)
+
+    def stiffness(self, penetration: float) -> float:
+        """Return the contact stiffness ``dF/d delta`` [N/m] at a penetration [m]."""
+        if penetration <= 0.0:
+            return 0.0
+        i = bisect_right(self._deltas, penetration) - 1
+        _, c1, c2, c3 = self._coeffs[i]
+        u = penetration - self._deltas[i]
+        return c1 + u * (2.0 * c2 + 3.0 * u * c3)

@@ -1,0 +1,364 @@
+# Copyright 2026 The safe_linkage Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The planar 3-degree-of-freedom impact model ``M(q) q'' + D q' + K q = Q_e + Q_c + Q_v``.
+
+Coordinates ``q = (theta, beta, x_h)``: arm angle at the base joint, linkage rotation, head
+displacement. The arm lies along +x at first contact and turns positively, so the tip
+moves along +y, which is the head axis. In the vertical plane gravity points along +x (the
+arm hangs down at impact, like a pendulum at the bottom of its swing).
+
+The state vector is ``y = (theta, beta, x_h, theta', beta', x_h')``.
+"""
+
+from dataclasses import dataclass
+import math
+from typing import Callable, Dict, Mapping, Optional, Sequence, Tuple
+
+import numpy as np
+
+from safe_linkage.core.contact import ContactLaw
+from safe_linkage.core.scenario import Scenario
+
+__all__ = ['ArmDynamics', 'BatchDynamics', 'BatchContact', 'build_rhs', 'SCALAR_OPS', 'ARRAY_OPS',
+           'EXTRA_NAMES', 'STATE_NAMES']
+
+STATE_NAMES = ('theta', 'beta', 'x_h', 'theta_dot', 'beta_dot', 'x_h_dot')
+"""Names of the state components [rad, rad, m, rad/s, rad/s, m/s]."""
+
+EXTRA_NAMES = ('contact_force', 'linkage_torque', 'threshold', 'penetration')
+"""Quantities the derivative function returns after the six derivatives [N, N·m, N·m, m]."""
+
+RhsFunction = Callable[[float, Sequence[float]], Tuple[float, ...]]
+
+
+@dataclass(frozen=True)
+class ArmDynamics:
+    """
+    Equations of motion of one scenario.
+
+    Parameters
+    ----------
+    scenario
+        The validated scenario.
+
+    """
+
+    scenario: Scenario
+
+    def __post_init__(self) -> None:
+        s = self.scenario
+        object.__setattr__(self, 'contact', ContactLaw(s.head.skull_stiffness, s.cover))
+
+    # -- mass properties ------------------------------------------------------------------
+
+    @property
+    def distal_mass(self) -> float:
+        """Mass beyond the linkage: distal link plus payload [kg]."""
+        return self.scenario.arm.m2 + self.scenario.arm.payload
+
+    @property
+    def distal_first_moment(self) -> float:
+        """First moment of the distal side about the linkage axis [kg·m]."""
+        arm = self.scenario.arm
+        return arm.m2 * arm.l2 / 2.0 + arm.payload * arm.l2
+
+    @property
+    def distal_inertia(self) -> float:
+        """``m22``: distal link plus payload inertia about the linkage [kg·m²]."""
+        arm = self.scenario.arm
+        return arm.m2 * arm.l2 ** 2 / 3.0 + arm.payload * arm.l2 ** 2
+
+    @property
+    def proximal_inertia(self) -> float:
+        """Proximal link and its lumped mass about the base joint [kg·m²]."""
+        arm = self.scenario.arm
+        return arm.m1 * arm.l1 ** 2 / 3.0 + arm.proximal_mass * arm.proximal_mass_position ** 2
+
+    def mass_matrix(self, beta: float) -> Tuple[Tuple[float, float], Tuple[float, float]]:
+        """Return the arm block ``[[m11, m12], [m12, m22]]`` of ``M(q)`` [kg·m²]."""
+        arm = self.scenario.arm
+        a = self.distal_first_moment
+        m22 = self.distal_inertia
+        c = math.cos(beta)
+        m11 = (self.proximal_inertia + self.distal_mass * arm.l1 ** 2 + m22
+               + 2.0 * arm.l1 * a * c)
+        m12 = m22 + arm.l1 * a * c
+        return ((m11, m12), (m12, m22))
+
+    def tip_position(self, theta: float, beta: float) -> Tuple[float, float]:
+        """Return the distal tip position (x, y) [m]; y is along the head axis."""
+        arm = self.scenario.arm
+        return (arm.l1 * math.cos(theta) + arm.l2 * math.cos(theta + beta),
+                arm.l1 * math.sin(theta) + arm.l2 * math.sin(theta + beta))
+
+    def initial_state(self) -> Tuple[float, ...]:
+        """Return the state at first contact: arm straight, tip at impact speed, head at rest."""
+        arm = self.scenario.arm
+        return (0.0, 0.0, 0.0, self.scenario.impact.speed / (arm.l1 + arm.l2), 0.0, 0.0)
+
+    # -- equations of motion ---------------------------------------------------------------
+
+    def rhs_parameters(self, preload: Optional[float] = None, locked: Optional[bool] = None,
+                       base_torque: float = 0.0) -> Dict[str, float]:
+        """
+        Return the constants of the equations of motion for given inputs.
+
+        Parameters
+        ----------
+        preload
+            Spring compression ``x_so`` [m]; the scenario's by default.
+        locked
+            Whether the linkage is locked; the scenario's by default.
+        base_torque
+            Actuator torque at the base joint [N·m] (zero in the impact studies).
+
+        Returns
+        -------
+        dict
+            Named constants, the input of :func:`build_rhs`.
+
+        """
+        s = self.scenario
+        link, arm, head = s.linkage, s.arm, s.head
+        x_so = link.preload if preload is None else preload
+        l1 = arm.l1
+        a = self.distal_first_moment
+        m22 = self.distal_inertia
+        c2 = a / self.distal_mass
+        g = s.impact.gravity if arm.plane == 'vertical' else 0.0
+        return {
+            'l1': l1,
+            'l2': arm.l2,
+            'm22': m22,
+            'j0': self.proximal_inertia + self.distal_mass * l1 ** 2 + m22,
+            'l1a': l1 * a,
+            'k_struct': link.structural_stiffness,
+            'd_link': link.damping,
+            'ksr2': link.spring_stiffness * link.radius ** 2,
+            'r': link.radius,
+            'f_si': link.spring_stiffness * x_so,
+            # Centrifugal pull of the distal side: its mass times omega² times the distance
+            # of its centre of mass from the base joint, sqrt(rc_a + rc_b cos(beta)).
+            'm_dist': self.distal_mass if link.centrifugal else 0.0,
+            'rc_a': l1 * l1 + c2 * c2,
+            'rc_b': 2.0 * l1 * c2,
+            'g1': g * (arm.m1 * l1 / 2.0 + arm.proximal_mass * arm.proximal_mass_position
+                       + self.distal_mass * l1),
+            'ga': g * a,
+            'm_h': head.mass,
+            'k_n': head.neck_stiffness,
+            'd_n': head.neck_damping,
+            'tau_base': float(base_torque),
+            'locked': bool(link.locked if locked is None else locked),
+        }
+
+    def derivative_function(self, preload: Optional[float] = None,
+                            locked: Optional[bool] = None,
+                            base_torque: float = 0.0) -> RhsFunction:
+        """
+        Return ``f(t, y)`` giving the six state derivatives followed by :data:`EXTRA_NAMES`.
+
+        Parameters
+        ----------
+        preload
+            Spring compression ``x_so`` [m]; the scenario's by default.
+        locked
+            Whether the linkage is locked; the scenario's by default.
+        base_torque
+            Actuator torque at the base joint [N·m] (zero in the impact studies).
+
+        Returns
+        -------
+        callable
+            The derivative function on plain floats.
+
+        """
+        return build_rhs(SCALAR_OPS, self.rhs_parameters(preload, locked, base_torque),
+                         self.contact.force)
+
+
+class _ScalarOps:
+    """Elementary functions on floats."""
+
+    cos = staticmethod(math.cos)
+    sin = staticmethod(math.sin)
+    sqrt = staticmethod(math.sqrt)
+    copysign = staticmethod(math.copysign)
+    maximum = staticmethod(max)
+    absolute = staticmethod(abs)
+
+    @staticmethod
+    def where(condition: bool, if_true: float, if_false: float) -> float:
+        return if_true if condition else if_false
+
+
+class _ArrayOps:
+    """The same functions on numpy arrays, elementwise."""
+
+    cos = staticmethod(np.cos)
+    sin = staticmethod(np.sin)
+    sqrt = staticmethod(np.sqrt)
+    copysign = staticmethod(np.copysign)
+    maximum = staticmethod(np.maximum)
+    absolute = staticmethod(np.abs)
+    where = staticmethod(np.where)
+
+
+SCALAR_OPS = _ScalarOps()
+"""Operations for one scenario on plain floats."""
+
+ARRAY_OPS = _ArrayOps()
+"""Operations for many scenarios at once on arrays."""
+
+
+def build_rhs(ops, p: Mapping[str, object], contact_force: Callable) -> RhsFunction:
+    """
+    Return the derivative function ``f(t, y)`` of the impact model.
+
+    This is the one statement of the equations of motion. With :data:`SCALAR_OPS` and float
+    constants it runs one scenario; with :data:`ARRAY_OPS` and arrays of constants, each
+    state component an array, it runs a batch of scenarios in lockstep.
+
+    Parameters
+    ----------
+    ops
+        :data:`SCALAR_OPS` or :data:`ARRAY_OPS`.
+    p
+        Constants from :meth:`ArmDynamics.rhs_parameters` (floats, or arrays of them).
+    contact_force
+        Contact force [N] of a penetration [m] (zero when not touching).
+
+    Returns
+    -------
+    callable
+        ``f(t, y) -> (theta', beta', x_h', theta'', beta'', x_h'', force, torque,
+        threshold, penetration)``.
+
+    """
+    cos, sin, sqrt, copysign = ops.cos, ops.sin, ops.sqrt, ops.copysign
+    maximum, absolute, where = ops.maximum, ops.absolute, ops.where
+    l1, l2, m22, j0, l1a = p['l1'], p['l2'], p['m22'], p['j0'], p['l1a']
+    k_struct, d_link, ksr2, r, f_si = p['k_struct'], p['d_link'], p['ksr2'], p['r'], p['f_si']
+    m_dist, rc_a, rc_b, g1, ga = p['m_dist'], p['rc_a'], p['rc_b'], p['g1'], p['ga']
+    m_h, k_n, d_n, tau_base, locked = p['m_h'], p['k_n'], p['d_n'], p['tau_base'], p['locked']
+    inf = math.inf
+
+    def rhs(t, y):
+        theta, beta, x, w, bd, v = y
+        cb = cos(beta)
+        sb = sin(beta)
+        ct = cos(theta)
+        st = sin(theta)
+        c12 = ct * cb - st * sb
+        s12 = st * cb + ct * sb
+        # Torque law: the structural spring up to beta_0 = T_i / k (or always, when
+        # locked), then equation (5) shifted by beta_0; the threshold drops with the
+        # centrifugal force of the distal side.
+        f_eff = maximum(f_si - m_dist * w * w * sqrt(rc_a + rc_b * cb), 0.0)
+        beta_0 = r * f_eff / k_struct
+        mag = absolute(beta)
+        b = maximum(mag - beta_0, 0.0)
+        beyond = copysign(f_eff * r * cos(0.5 * b) + ksr2 * sin(b), beta)
+        tau = where(locked | (mag <= beta_0), k_struct * beta, beyond) + d_link * bd
+        # Contact along the head axis (+y).
+        pen = l1 * st + l2 * s12 - x
+        force = contact_force(pen)
+        j2 = l2 * c12
+        j1 = l1 * ct + j2
+        h = l1a * sb
+        q1 = h * (2.0 * w * bd + bd * bd) - force * j1 + tau_base - g1 * st - ga * s12
+        q2 = -h * w * w - force * j2 - tau - ga * s12
+        m12 = m22 + l1a * cb
+        m11 = j0 + 2.0 * l1a * cb
+        det = m11 * m22 - m12 * m12
+        wd = (m22 * q1 - m12 * q2) / det
+        bdd = (m11 * q2 - m12 * q1) / det
+        vd = (force - k_n * x - d_n * v) / m_h
+        return (w, bd, v, wd, bdd, vd, force, tau, where(locked, inf, r * f_eff), pen)
+
+    return rhs
+
+
+class BatchDynamics:
+    """
+    The equations of motion of many scenarios, evaluated together on arrays.
+
+    Parameters
+    ----------
+    scenarios
+        The scenarios; element ``i`` of every array belongs to ``scenarios[i]``.
+
+    """
+
+    def __init__(self, scenarios: Sequence[Scenario]) -> None:
+        self.members = [ArmDynamics(s) for s in scenarios]
+        rows = [m.rhs_parameters() for m in self.members]
+        self.parameters = {key: np.array([row[key] for row in rows]) for key in rows[0]}
+        self.contact = BatchContact([m.contact for m in self.members])
+
+    def initial_state(self) -> Tuple[np.ndarray, ...]:
+        """Return the initial state of every member, one array per component."""
+        return tuple(np.array(col) for col in zip(*(m.initial_state() for m in self.members)))
+
+    def derivative_function(self, members: np.ndarray) -> RhsFunction:
+        """Return ``f(t, y)`` on arrays for the members with the given indices."""
+        p = {key: value[members] for key, value in self.parameters.items()}
+        contact = self.contact
+
+        def force(pen: np.ndarray) -> np.ndarray:
+            return contact.force(pen, members)
+
+        return build_rhs(ARRAY_OPS, p, force)
+
+
+class BatchContact:
+    """
+    Several contact laws evaluated elementwise: member ``i`` uses ``laws[i]``.
+
+    The knot tables are laid end to end, each shifted by its own offset, so one sorted
+    search finds every member's interval at once.
+    """
+
+    def __init__(self, laws: Sequence[ContactLaw]) -> None:
+        shifted, local, coeffs, firsts, offsets = [], [], [], [], []
+        span = 1.0 + max(law.table()[0][-1] for law in laws)
+        slots = {}
+        total = 0
+        for law in laws:
+            knots, table = law.table()
+            key = id(knots)  # equal laws share one cached table
+            if key not in slots:
+                slots[key] = (total, len(shifted) * span)
+                local.append(np.asarray(knots))
+                shifted.append(local[-1] + len(shifted) * span)
+                coeffs.append(np.asarray(table))
+                total += len(knots)
+            first, offset = slots[key]
+            firsts.append(first)
+            offsets.append(offset)
+        self.knots = np.concatenate(shifted)
+        self.local_knots = np.concatenate(local)
+        self.coeffs = np.concatenate(coeffs).T.copy()
+        self.first = np.array(firsts, dtype=np.intp)
+        self.offset = np.array(offsets)
+
+    def force(self, pen: np.ndarray, members: np.ndarray) -> np.ndarray:
+        """Return the contact force [N] of each member at its penetration [m]."""
+        k = np.searchsorted(self.knots, pen + self.offset[members], side='right') - 1
+        k = np.maximum(k, self.first[members])
+        u = np.maximum(pen - self.local_knots[k], 0.0)
+        c0, c1, c2, c3 = self.coeffs[0][k], self.coeffs[1][k], self.coeffs[2][k], self.coeffs[3][k]
+        return np.where(pen > 0.0, c0 + u * (c1 + u * (c2 + u * c3)), 0.0)

@@ -1,0 +1,363 @@
+# Copyright 2026 The safe_linkage Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Impact runs: one with ``simulate``, many with ``simulate_batch``.
+
+``simulate(scenario)`` integrates one impact and summarises it; ``simulate_batch`` runs many
+at once on arrays, in chunks spread over worker processes.
+"""
+
+from concurrent.futures import ProcessPoolExecutor
+import csv
+from dataclasses import asdict, dataclass, field, fields
+import math
+import multiprocessing
+import os
+import sys
+from typing import Dict, Iterable, List, Optional, Tuple
+
+import numpy as np
+
+from safe_linkage.core.dynamics import ArmDynamics, BatchDynamics
+from safe_linkage.core.errors import check_range
+from safe_linkage.core.events import contact_phases, ContactPhase
+from safe_linkage.core.injury import hic
+from safe_linkage.core.integrate import integrate_batch, Integrator, SolverOptions, SolverStats
+from safe_linkage.core.linkage import LinkageLaw
+from safe_linkage.core.scenario import Scenario
+
+__all__ = ['TimeSeries', 'ImpactSummary', 'ImpactResult', 'simulate', 'simulate_batch',
+           'DEFAULT_CONTACT_MAX_STEP', 'DEFAULT_CONTACT_SUBSTEPS']
+
+DEFAULT_CONTACT_MAX_STEP = 2e-4
+"""Step limit while the tip is within reach of the head [s]."""
+
+DEFAULT_CONTACT_SUBSTEPS = 3
+"""Interpolated samples added inside each step near contact: resolve peaks and HIC."""
+
+
+@dataclass(frozen=True)
+class TimeSeries:
+    """
+    The time series of one impact, one sample per accepted integration step.
+
+    Attributes
+    ----------
+    t
+        Time since first contact [s].
+    theta, beta, x_h
+        Arm angle [rad], linkage rotation [rad], head displacement [m].
+    theta_dot, beta_dot, x_h_dot
+        Their rates [rad/s, rad/s, m/s].
+    contact_force
+        Tip-head contact force [N].
+    head_accel
+        Head acceleration along its axis [m/s²].
+    linkage_torque
+        Torque across the linkage, elastic plus damping [N·m].
+    threshold
+        Current torque threshold after the centrifugal correction [N·m] (inf when locked).
+    penetration
+        Tip position along the head axis less the head displacement [m].
+
+    """
+
+    t: np.ndarray
+    theta: np.ndarray
+    beta: np.ndarray
+    x_h: np.ndarray
+    theta_dot: np.ndarray
+    beta_dot: np.ndarray
+    x_h_dot: np.ndarray
+    contact_force: np.ndarray
+    head_accel: np.ndarray
+    linkage_torque: np.ndarray
+    threshold: np.ndarray
+    penetration: np.ndarray
+
+    UNITS = {'t': 's', 'theta': 'rad', 'beta': 'rad', 'x_h': 'm', 'theta_dot': 'rad/s',
+             'beta_dot': 'rad/s', 'x_h_dot': 'm/s', 'contact_force': 'N',
+             'head_accel': 'm/s^2', 'linkage_torque': 'N*m', 'threshold': 'N*m',
+             'penetration': 'm'}
+
+    def columns(self) -> Dict[str, np.ndarray]:
+        """Return the series as an ordered mapping of name to array."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    def to_csv(self, path: str) -> None:
+        """Write the series to a CSV file, one column per quantity, units in the header."""
+        cols = self.columns()
+        with open(path, 'w', newline='', encoding='utf-8') as stream:
+            writer = csv.writer(stream)
+            writer.writerow([f'{name} [{self.UNITS[name]}]' for name in cols])
+            for row in zip(*(c.tolist() for c in cols.values())):
+                writer.writerow([repr(v) for v in row])
+
+
+@dataclass(frozen=True)
+class ImpactSummary:
+    """
+    Summary figures of one impact (the fields of ``safe-linkage simulate --json``).
+
+    Attributes
+    ----------
+    peak_force_n
+        Largest contact force [N].
+    peak_accel_mps2
+        Largest head acceleration magnitude [m/s²].
+    hic36, hic36_t1_s, hic36_t2_s
+        HIC with a 36 ms window, and its window [s].
+    hic15, hic15_t1_s, hic15_t2_s
+        HIC with a 15 ms window, and its window [s].
+    max_linkage_angle_rad
+        Largest linkage rotation magnitude [rad].
+    contact_phases
+        Number of separate contact phases.
+    first_impact_peak_force_n, first_impact_peak_accel_mps2
+        Peaks within the first contact phase [N, m/s²].
+    threshold_nm
+        Static torque threshold of the linkage [N·m] (None when locked).
+    preload_m
+        Spring compression ``x_so`` [m].
+    locked
+        Whether the linkage was locked.
+
+    """
+
+    peak_force_n: float
+    peak_accel_mps2: float
+    hic36: float
+    hic36_t1_s: float
+    hic36_t2_s: float
+    hic15: float
+    hic15_t1_s: float
+    hic15_t2_s: float
+    max_linkage_angle_rad: float
+    contact_phases: int
+    first_impact_peak_force_n: float
+    first_impact_peak_accel_mps2: float
+    threshold_nm: Optional[float]
+    preload_m: float
+    locked: bool
+
+    def to_dict(self) -> Dict[str, object]:
+        """Return the summary as a plain dictionary (JSON-ready)."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class ImpactResult:
+    """
+    Everything one impact run produced.
+
+    Attributes
+    ----------
+    scenario
+        The scenario simulated.
+    summary
+        Summary figures.
+    phases
+        The contact phases.
+    series
+        The time series (``None`` when a batch run was asked not to keep it).
+    options
+        Solver options used.
+    contact_max_step
+        Step limit near contact used [s].
+    stats
+        Solver statistics.
+
+    """
+
+    scenario: Scenario
+    summary: ImpactSummary
+    phases: Tuple[ContactPhase, ...]
+    series: Optional[TimeSeries] = field(repr=False)
+    options: SolverOptions
+    contact_max_step: float
+    stats: SolverStats
+
+
+def simulate(scenario: Scenario, *, options: SolverOptions = SolverOptions(),
+             contact_max_step: float = DEFAULT_CONTACT_MAX_STEP,
+             contact_substeps: int = DEFAULT_CONTACT_SUBSTEPS,
+             contact_margin: float = 1e-3) -> ImpactResult:
+    """
+    Simulate one impact from first contact for ``scenario.impact.duration`` seconds.
+
+    Parameters
+    ----------
+    scenario
+        The validated scenario.
+    options
+        Error control of the integrator.
+    contact_max_step
+        Step limit while the tip is in contact or within ``contact_margin`` of it [s].
+    contact_substeps
+        Samples added inside each step near contact, from the integrator's interpolant.
+    contact_margin
+        Gap below which the contact step limit and substeps apply [m].
+
+    Returns
+    -------
+    ImpactResult
+        Time series, summary, phases, options and solver statistics.
+
+    """
+    check_range('contact_max_step', 's', contact_max_step, 0.0, 1.0, low_open=True)
+    check_range('contact_margin', 'm', contact_margin, 0.0, 1.0)
+    contact_substeps = int(check_range('contact_substeps', '', contact_substeps, 0, 100))
+    dyn = ArmDynamics(scenario)
+    stepper = Integrator(dyn.derivative_function(), 0.0, dyn.initial_state(), options)
+    end = scenario.impact.duration
+    rows = [stepper.y + stepper.k1]
+    times = [stepper.t]
+    rhs = stepper.rhs
+    fractions = _fractions(contact_substeps)
+    extra = 0
+    while stepper.t < end:
+        near = _near(stepper.k1, contact_margin)
+        stepper.step(end, contact_max_step if near else None)
+        if fractions and (near or _near(stepper.k1, contact_margin)):
+            # Dense output inside steps near contact: peaks and HIC see the pulse finely
+            # without the cost of shorter steps.
+            t0 = stepper.previous[0]
+            h = stepper.t - t0
+            for frac in fractions:
+                ts = t0 + frac * h
+                ys = stepper.interpolate(ts)
+                times.append(ts)
+                rows.append(ys + rhs(ts, ys))
+                extra += 1
+        times.append(stepper.t)
+        rows.append(stepper.y + stepper.k1)
+    work = stepper.stats()
+    stats = SolverStats(work.steps, work.rejected, work.evaluations + extra)
+    return _result(scenario, np.array(times), np.array(rows), options, contact_max_step, stats,
+                   keep_series=True)
+
+
+def _fractions(substeps: int) -> Tuple[float, ...]:
+    return tuple(i / (substeps + 1) for i in range(1, substeps + 1))
+
+
+def _near(k, margin: float):
+    """Whether the tip is in contact or within ``margin`` of it (k[9] is the penetration)."""
+    return k[9] > -margin
+
+
+def _result(scenario: Scenario, t: np.ndarray, v: np.ndarray, options: SolverOptions,
+            contact_max_step: float, stats: SolverStats, keep_series: bool) -> ImpactResult:
+    # Columns of v: the six states, the six derivatives, then the extras of the dynamics.
+    series = TimeSeries(
+        t=t, theta=v[:, 0], beta=v[:, 1], x_h=v[:, 2], theta_dot=v[:, 3], beta_dot=v[:, 4],
+        x_h_dot=v[:, 5], head_accel=v[:, 11], contact_force=v[:, 12],
+        linkage_torque=v[:, 13], threshold=v[:, 14], penetration=v[:, 15])
+    phases = tuple(contact_phases(series.t, series.contact_force, series.head_accel))
+    return ImpactResult(scenario, summarise(scenario, series, phases), phases,
+                        series if keep_series else None, options, contact_max_step, stats)
+
+
+def summarise(scenario: Scenario, series: TimeSeries,
+              phases: Iterable[ContactPhase]) -> ImpactSummary:
+    """Return the summary figures of a simulated time series."""
+    phases = list(phases)
+    h36 = hic(series.t, series.head_accel, 0.036)
+    # HIC15 <= HIC36 always; when the HIC36 window fits in 15 ms they are the same window.
+    h15 = h36 if h36.t2 - h36.t1 <= 0.015 else hic(series.t, series.head_accel, 0.015)
+    first = phases[0] if phases else None
+    locked = scenario.linkage.locked
+    return ImpactSummary(
+        peak_force_n=float(np.max(series.contact_force)),
+        peak_accel_mps2=float(np.max(np.abs(series.head_accel))),
+        hic36=h36.value, hic36_t1_s=h36.t1, hic36_t2_s=h36.t2,
+        hic15=h15.value, hic15_t1_s=h15.t1, hic15_t2_s=h15.t2,
+        max_linkage_angle_rad=float(np.max(np.abs(series.beta))),
+        contact_phases=len(phases),
+        first_impact_peak_force_n=first.peak_force_n if first else 0.0,
+        first_impact_peak_accel_mps2=first.peak_accel_mps2 if first else 0.0,
+        threshold_nm=None if locked else LinkageLaw(scenario.linkage).threshold,
+        preload_m=scenario.linkage.preload,
+        locked=locked)
+
+
+def _simulate_chunk(job) -> List[ImpactResult]:
+    scenarios, options, contact_max_step, contact_substeps, margin, keep_series = job
+    batch = BatchDynamics(scenarios)
+    run = integrate_batch(
+        batch.derivative_function, batch.initial_state(),
+        np.array([s.impact.duration for s in scenarios]), options,
+        step_limit=lambda k: np.where(_near(k, margin), contact_max_step, np.inf),
+        dense=lambda k0, k1: _near(k0, margin) | _near(k1, margin),
+        fractions=_fractions(contact_substeps))
+    results = []
+    for i, scenario in enumerate(scenarios):
+        t, v = run.rows_of(i)
+        stats = SolverStats(int(run.steps[i]), int(run.rejected[i]), int(run.evaluations[i]))
+        results.append(_result(scenario, t, v, options, contact_max_step, stats, keep_series))
+    return results
+
+
+def simulate_batch(scenarios: Iterable[Scenario], *, workers: Optional[int] = None,
+                   options: SolverOptions = SolverOptions(),
+                   contact_max_step: float = DEFAULT_CONTACT_MAX_STEP,
+                   contact_substeps: int = DEFAULT_CONTACT_SUBSTEPS,
+                   contact_margin: float = 1e-3,
+                   keep_series: bool = False) -> List[ImpactResult]:
+    """
+    Simulate many scenarios at once.
+
+    The scenarios are integrated together on arrays, each with its own adaptive steps
+    (the same method, tolerances and contact sampling as :func:`simulate`), in chunks
+    spread over worker processes.
+
+    Parameters
+    ----------
+    scenarios
+        The scenarios; results come back in the same order.
+    workers
+        Number of processes; all cores by default, 1 runs in this process.
+    options
+        Error control of the integrator, for every run.
+    contact_max_step, contact_substeps, contact_margin
+        Contact sampling, as for :func:`simulate`.
+    keep_series
+        Whether to return the time series too (memory grows with the batch).
+
+    Returns
+    -------
+    list of ImpactResult
+        One result per scenario, in order.
+
+    """
+    scenarios = list(scenarios)
+    check_range('contact_max_step', 's', contact_max_step, 0.0, 1.0, low_open=True)
+    check_range('contact_margin', 'm', contact_margin, 0.0, 1.0)
+    contact_substeps = int(check_range('contact_substeps', '', contact_substeps, 0, 100))
+    if not scenarios:
+        return []
+    if workers is None:
+        workers = os.cpu_count() or 1
+    workers = int(check_range('workers', '', workers, 1, 1024))
+    # Chunks small enough to balance the workers, large enough to keep arrays long.
+    size = max(1, min(250, math.ceil(len(scenarios) / workers)))
+    jobs = [(scenarios[i:i + size], options, contact_max_step, contact_substeps,
+             contact_margin, keep_series) for i in range(0, len(scenarios), size)]
+    if workers == 1 or len(jobs) == 1:
+        return [r for job in jobs for r in _simulate_chunk(job)]
+    # Fork is cheap and the core holds no threads; elsewhere use the platform default.
+    context = multiprocessing.get_context('fork' if sys.platform.startswith('linux') else None)
+    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=context) as pool:
+        return [r for chunk in pool.map(_simulate_chunk, jobs) for r in chunk]

@@ -1,0 +1,380 @@
+# Copyright 2026 The safe_linkage Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Injury measures: the Head Injury Criterion, SAE J211 CFC filtering and peak figures.
+
+HIC is the maximum over ``t1 < t2 <= t1 + W`` of ``(t2 - t1) * mean(a)^2.5`` with ``a`` the
+resultant acceleration in units of standard gravity, linearly interpolated between samples.
+The maximum is taken over continuous ``t1`` and ``t2``, not only sample instants:
+
+1. A lower bound ``H0`` comes from the windows of full length ``W``.
+2. Where ``t1`` is not the record's start, optimality needs ``a(t1) >= 0.6 * mean(a)`` (else
+   moving ``t1`` later would raise HIC), and ``mean(a) >= (H/W)^0.4``; the same holds for
+   ``t2``. So only segments reaching ``0.6 (H0/W)^0.4`` can hold either end.
+3. The sample pairs among those segments give starting points; coordinate ascent then
+   maximises exactly in ``t1`` and ``t2`` in turn (each a one-dimensional problem solved in
+   closed form on the piecewise-linear signal) until it stops improving.
+"""
+
+from dataclasses import dataclass
+import math
+from typing import Optional, Tuple
+
+import numpy as np
+
+from safe_linkage.core.errors import check_range, DataError, ParameterError
+from safe_linkage.core.scenario import GRAVITY
+
+__all__ = ['HicResult', 'hic', 'cfc_filter', 'resultant', 'GRAVITY']
+
+_MAX_PAIR_POINTS = 160
+
+
+@dataclass(frozen=True)
+class HicResult:
+    """
+    A Head Injury Criterion value and its window.
+
+    Attributes
+    ----------
+    value
+        HIC [-] (acceleration in g, time in s).
+    t1, t2
+        Start and end of the maximising window [s].
+    window
+        The window limit ``W`` used [s].
+
+    """
+
+    value: float
+    t1: float
+    t2: float
+    window: float
+
+
+def resultant(accel: np.ndarray) -> np.ndarray:
+    """Return the magnitude of an acceleration: ``|a|`` for 1-D, the row norm for 2-D."""
+    a = np.asarray(accel, dtype=float)
+    if a.ndim == 1:
+        return np.abs(a)
+    if a.ndim == 2:
+        return np.sqrt(np.sum(a * a, axis=1))
+    raise DataError(f'acceleration must be 1-D or 2-D (samples x axes), got shape {a.shape}')
+
+
+def _check_series(time: np.ndarray, accel: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    t = np.asarray(time, dtype=float)
+    a = np.asarray(accel, dtype=float)
+    if t.ndim != 1:
+        raise DataError(f'time must be 1-D, got shape {t.shape}')
+    if a.shape[0] != t.shape[0]:
+        raise DataError(f'time has {t.shape[0]} samples but acceleration has {a.shape[0]}')
+    if t.shape[0] < 2:
+        raise DataError(f'at least 2 samples are needed, got {t.shape[0]}')
+    if not np.all(np.isfinite(t)):
+        raise DataError('time contains a non-finite value')
+    if not np.all(np.isfinite(a)):
+        bad = int(np.argmax(~np.isfinite(a).reshape(a.shape[0], -1).all(axis=1)))
+        raise DataError(f'acceleration is not finite at sample {bad} (t = {t[bad]!r} s)')
+    steps = np.diff(t)
+    if np.any(steps <= 0.0):
+        bad = int(np.argmax(steps <= 0.0))
+        raise DataError(f'time must increase strictly; sample {bad + 1} (t = {t[bad + 1]!r} s) '
+                        f'does not come after t = {t[bad]!r} s')
+    return t, a
+
+
+def hic(time: np.ndarray, accel: np.ndarray, window: float = 0.036,
+        unit: str = 'mps2') -> HicResult:
+    """
+    Return the Head Injury Criterion of a sampled acceleration.
+
+    Parameters
+    ----------
+    time
+        Sample times [s], strictly increasing, any spacing.
+    accel
+        Acceleration, 1-D (its magnitude is used) or 2-D ``(samples, axes)`` (the resultant
+        is used), in ``unit``.
+    window
+        Window limit ``W`` [s]: 0.036 for HIC36, 0.015 for HIC15.
+    unit
+        ``'mps2'`` for [m/s²] or ``'g'`` for units of standard gravity.
+
+    Returns
+    -------
+    HicResult
+        HIC with its window ``t1``, ``t2`` [s].
+
+    """
+    check_range('HIC window', 's', window, 0.0, math.inf, low_open=True)
+    if unit not in ('mps2', 'g'):
+        raise ParameterError('acceleration unit', '', unit, "'mps2' or 'g'")
+    t, a = _check_series(time, accel)
+    a = resultant(a)
+    if unit == 'mps2':
+        a = a / GRAVITY
+    return _hic(t, a, float(window))
+
+
+def _hic(t: np.ndarray, a: np.ndarray, w: float) -> HicResult:
+    n = t.shape[0]
+    dt = np.diff(t)
+    slope = np.diff(a) / dt
+    cum = np.concatenate(([0.0], np.cumsum(0.5 * (a[:-1] + a[1:]) * dt)))
+    t0, t_end = t[0], t[-1]
+
+    def cum_at(tq: np.ndarray) -> np.ndarray:
+        k = np.minimum(np.maximum(np.searchsorted(t, tq, side='right') - 1, 0), n - 2)
+        u = tq - t[k]
+        return cum[k] + a[k] * u + 0.5 * slope[k] * u * u
+
+    def value(t1, t2, i1, i2):
+        # Callers pass spans > 0 only.
+        span = t2 - t1
+        return span * (np.maximum(i2 - i1, 0.0) / span) ** 2.5
+
+    # 1. The best full-length window, exactly: between breakpoints (sample times and sample
+    #    times less W) both ends stay on one segment each, so I(t1 + W) - I(t1) is quadratic.
+    if t_end - t0 > w:
+        brk = np.sort(np.concatenate((t, t - w)))
+        brk = brk[(brk >= t0) & (brk <= t_end - w)]
+        if brk.shape[0] < 2:
+            brk = np.array([t0, t_end - w])
+        mid = 0.5 * (brk[:-1] + brk[1:])
+        p = np.minimum(np.maximum(np.searchsorted(t, mid, side='right') - 1, 0), n - 2)
+        q = np.minimum(np.maximum(np.searchsorted(t, mid + w, side='right') - 1, 0), n - 2)
+        # a(t1 + W) - a(t1) = 0 on the interval, linear in t1.
+        with np.errstate(divide='ignore', invalid='ignore'):
+            num = a[q] - slope[q] * (t[q] - w) - a[p] + slope[p] * t[p]
+            root = -num / (slope[q] - slope[p])
+        inside = np.isfinite(root) & (root > brk[:-1]) & (root < brk[1:])
+        # Each start lies on segment p (its end on segment q) of its interval.
+        starts = np.concatenate((brk[:-1], brk[-1:], root[inside]))
+        ps = np.concatenate((p, p[-1:], p[inside]))
+        qs = np.concatenate((q, q[-1:], q[inside]))
+        u1 = starts - t[ps]
+        u2 = starts + w - t[qs]
+        # At a fixed span HIC grows with the integral, so maximise that and raise once.
+        area = (cum[qs] + a[qs] * u2 + 0.5 * slope[qs] * u2 * u2
+                - cum[ps] - a[ps] * u1 - 0.5 * slope[ps] * u1 * u1)
+        k_best = int(np.argmax(area))
+        t_best = float(starts[k_best])
+        best = (float(value(t_best, t_best + w, 0.0, area[k_best])), t_best, t_best + w)
+    else:
+        best = (float(value(t0, t_end, cum[0], cum[-1])), float(t0), float(t_end))
+    lags = np.where(dt <= w, value(t[:-1], t[1:], cum[:-1], cum[1:]), 0.0)
+    k = int(np.argmax(lags))
+    if lags[k] > best[0]:
+        best = (float(lags[k]), float(t[k]), float(t[k + 1]))
+    if best[0] <= 0.0:
+        return HicResult(0.0, float(t0), float(t0), w)
+    full_window = best
+
+    # 2. Segments that can hold an end of the optimal window.
+    threshold = 0.6 * (best[0] / w) ** 0.4
+    seg_ok = np.maximum(a[:-1], a[1:]) >= threshold
+    seg_ok[0] = True
+    seg_ok[-1] = True
+    segs = np.flatnonzero(seg_ok)
+
+    # 3a. Starting points: the best full-length window, the best single segment, a window
+    #     ending at the peak sample, and the best pair of candidate samples (HIC² =
+    #     area⁵ / span³ ranks pairs without fractional powers).
+    k_peak = int(np.argmax(a))
+    starts_found = [full_window, best, (0.0, float(t[k_peak]), float(t[k_peak]))]
+    points = np.zeros(n, dtype=bool)
+    points[:-1] |= seg_ok
+    points[1:] |= seg_ok
+    cand = np.flatnonzero(points)
+    if cand.shape[0] > _MAX_PAIR_POINTS:
+        # Only a starting point is sought here: a regular subset keeps this stage cheap.
+        cand = cand[np.linspace(0, cand.shape[0] - 1, _MAX_PAIR_POINTS).astype(int)]
+    tc, cc = t[cand], cum[cand]
+    block = 256
+    pair = (-1.0, 0, 0)
+    for lo in range(0, cand.shape[0] - 1, block):
+        hi = min(lo + block, cand.shape[0])
+        col_hi = int(np.searchsorted(tc, tc[hi - 1] + w, side='right'))
+        span = tc[lo + 1:col_hi][None, :] - tc[lo:hi][:, None]
+        area = np.maximum(cc[lo + 1:col_hi][None, :] - cc[lo:hi][:, None], 0.0)
+        ok = (span > 0.0) & (span <= w)
+        span = np.where(ok, span, 1.0)
+        area2 = area * area
+        rank = np.where(ok, area2 * area2 * area / (span * span * span), -1.0)
+        k = int(np.argmax(rank))
+        if rank.flat[k] > pair[0]:
+            r, c = divmod(k, rank.shape[1])
+            pair = (float(rank.flat[k]), lo + r, lo + 1 + c)
+    if pair[0] > 0.0:
+        t1, t2 = float(tc[pair[1]]), float(tc[pair[2]])
+        starts_found.append((float(value(t1, t2, cc[pair[1]], cc[pair[2]])), t1, t2))
+
+    # 3b. Coordinate ascent, each step exact over one end.
+    seg_t, seg_a, seg_s, seg_c = t[segs], a[segs], slope[segs], cum[segs]
+    seg_end = t[segs + 1]
+
+    def best_t1(t2: float) -> Tuple[float, float]:
+        low = max(t0, t2 - w)
+        i2 = float(cum_at(np.array([t2]))[0])
+        mask = (seg_end > low) & (seg_t < t2)
+        tp, al, s, ip, te = seg_t[mask], seg_a[mask], seg_s[mask], seg_c[mask], seg_end[mask]
+        d0 = t2 - tp
+        roots = _quadratic_roots(-0.7 * s, s * d0 - 0.4 * al, al * d0 - 0.6 * (i2 - ip))
+        c = np.concatenate(([low], tp, te, tp + roots[0], tp + roots[1]))
+        c = np.minimum(np.maximum(c, low), t2)
+        c = c[c < t2]
+        if c.shape[0] == 0:
+            return 0.0, low
+        h = value(c, np.full_like(c, t2), cum_at(c), i2)
+        k = int(np.argmax(h))
+        return float(h[k]), float(c[k])
+
+    def best_t2(t1: float) -> Tuple[float, float]:
+        high = min(t_end, t1 + w)
+        i1 = float(cum_at(np.array([t1]))[0])
+        mask = (seg_end > t1) & (seg_t < high)
+        tq, al, s, iq, te = seg_t[mask], seg_a[mask], seg_s[mask], seg_c[mask], seg_end[mask]
+        e0 = tq - t1
+        roots = _quadratic_roots(0.7 * s, 0.4 * al + s * e0, al * e0 - 0.6 * (iq - i1))
+        c = np.concatenate(([high], tq, te, tq + roots[0], tq + roots[1]))
+        c = np.minimum(np.maximum(c, t1), high)
+        c = c[c > t1]
+        if c.shape[0] == 0:
+            return 0.0, high
+        h = value(np.full_like(c, t1), c, i1, cum_at(c))
+        k = int(np.argmax(h))
+        return float(h[k]), float(c[k])
+
+    def polish(t1: float, t2: float):
+        """Newton on the interior optimality conditions a(t1) = a(t2) = 0.6 mean(a)."""
+        p = min(max(int(np.searchsorted(t, t1, side='right')) - 1, 0), n - 2)
+        q = min(max(int(np.searchsorted(t, t2, side='right')) - 1, 0), n - 2)
+        if p == q:
+            return None
+        ap, sp, tp, ip = a[p], slope[p], t[p], cum[p]
+        aq, sq, tq, iq = a[q], slope[q], t[q], cum[q]
+        for _ in range(8):
+            u, v = t1 - tp, t2 - tq
+            a1, a2 = ap + sp * u, aq + sq * v
+            area = (iq + aq * v + 0.5 * sq * v * v) - (ip + ap * u + 0.5 * sp * u * u)
+            span = t2 - t1
+            g1 = a1 * span - 0.6 * area
+            g2 = a2 * span - 0.6 * area
+            j11, j12 = sp * span - 0.4 * a1, a1 - 0.6 * a2
+            j21, j22 = 0.6 * a1 - a2, sq * span + 0.4 * a2
+            det = j11 * j22 - j12 * j21
+            if det == 0.0:
+                return None
+            d1 = (g1 * j22 - g2 * j12) / det
+            d2 = (j11 * g2 - j21 * g1) / det
+            t1, t2 = t1 - d1, t2 - d2
+            if not (t[p] <= t1 <= t[p + 1] and t[q] <= t2 <= t[q + 1] and 0.0 < t2 - t1 <= w):
+                return None
+            if abs(d1) + abs(d2) <= 1e-15 * max(1.0, abs(t2)):
+                break
+        u, v = t1 - tp, t2 - tq
+        area = (iq + aq * v + 0.5 * sq * v * v) - (ip + ap * u + 0.5 * sp * u * u)
+        return float(value(t1, t2, 0.0, area)), float(t1), float(t2)
+
+    result = full_window
+    visited = set()
+    for h0, t1, t2 in sorted(starts_found, reverse=True):
+        current = (h0, t1, t2)
+        for _ in range(200):
+            # The ascent is deterministic in t2: a t2 seen before retraces an earlier path.
+            key = round(current[2], 13)
+            if key in visited:
+                break
+            visited.add(key)
+            h_a, t1 = best_t1(current[2])
+            h_b, t2 = best_t2(t1)
+            polished = polish(t1, t2)
+            if polished is not None and polished[0] > h_b:
+                h_b, t1, t2 = polished
+            if h_b <= current[0] * (1.0 + 1e-11):
+                break
+            current = (h_b, t1, t2)
+        if current[0] > result[0]:
+            result = current
+    return HicResult(result[0], result[1], result[2], w)
+
+
+def _quadratic_roots(qa: np.ndarray, qb: np.ndarray, qc: np.ndarray):
+    """Return the real roots of ``qa u² + qb u + qc = 0`` elementwise (NaN where none)."""
+    with np.errstate(divide='ignore', invalid='ignore'):
+        disc = qb * qb - 4.0 * qa * qc
+        sq = np.sqrt(np.where(disc >= 0.0, disc, np.nan))
+        linear = np.abs(qa) < 1e-300
+        # Stable form: q = -(b + sign(b) sqrt(disc)) / 2, roots q/a and c/q.
+        q = -0.5 * (qb + np.copysign(sq, qb))
+        r1 = np.where(linear, -qc / qb, q / qa)
+        r2 = np.where(linear, np.nan, qc / q)
+    return [r1, r2]
+
+
+def cfc_filter(time: np.ndarray, signal: np.ndarray, cfc: float,
+               padding: float = 0.010) -> np.ndarray:
+    """
+    Filter a uniformly sampled signal with the SAE J211 channel frequency class ``cfc``.
+
+    A 2-pole Butterworth low-pass with corner ``2.0775 * cfc`` [Hz] is run forward and
+    backward (zero phase), after padding each end with its odd reflection.
+
+    Parameters
+    ----------
+    time
+        Sample times [s]; must be uniformly spaced.
+    signal
+        1-D signal or 2-D ``(samples, axes)``; each axis is filtered.
+    cfc
+        Channel frequency class, e.g. 1000 for head acceleration [Hz].
+    padding
+        Length of the reflected padding at each end [s]; at least 0.010.
+
+    Returns
+    -------
+    numpy.ndarray
+        The filtered signal, same shape.
+
+    """
+    from scipy.signal import butter, filtfilt
+
+    check_range('CFC padding', 's', padding, 0.010, math.inf)
+    t, x = _check_series(time, signal)
+    steps = np.diff(t)
+    mean_step = (t[-1] - t[0]) / (t.shape[0] - 1)
+    jitter = float(np.max(np.abs(steps - mean_step)) / mean_step)
+    if jitter > 1e-3:
+        raise DataError(f'CFC filtering needs uniform sampling; the sample spacing varies by '
+                        f'{100 * jitter:.3g} % of its mean {mean_step:.6g} s')
+    fs = 1.0 / mean_step
+    corner = 2.0775 * check_range('CFC class', 'Hz', cfc, 0.0, math.inf, low_open=True)
+    if corner >= 0.5 * fs:
+        raise ParameterError('CFC class', 'Hz', cfc, f'(0, {0.5 * fs / 2.0775:.6g})',
+                             f'the corner 2.0775*CFC must lie below half the sample rate '
+                             f'{fs:.6g} Hz')
+    b, a = butter(2, corner, fs=fs)
+    pad = int(math.ceil(padding * fs))
+    pad_width = [(pad, pad)] + [(0, 0)] * (x.ndim - 1)
+    padded = np.pad(x, pad_width, mode='reflect', reflect_type='odd')
+    filtered = filtfilt(b, a, padded, axis=0, padlen=0)
+    return filtered[pad:pad + x.shape[0]]
+
+
+def peak(values: np.ndarray) -> Optional[float]:
+    """Return the largest absolute value of a series, or ``None`` when it is empty."""
+    v = np.asarray(values, dtype=float)
+    return float(np.max(np.abs(v))) if v.size else None

@@ -1,0 +1,459 @@
+# Copyright 2026 The safe_linkage Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The one integrator: an adaptive Dormand-Prince 5(4) Runge-Kutta method on plain floats.
+
+It is used two ways: :func:`integrate` runs a whole impact, and :class:`Integrator` advances
+step by step so that a live simulation can change its inputs (preload, lock, base torque)
+between steps by handing it a new derivative function.
+
+A derivative function returns the ``n`` state derivatives followed by any number of extra
+outputs (contact force, linkage torque, ...); the extras at each accepted point come for free
+from the first-same-as-last stage and are recorded with the state.
+"""
+
+from dataclasses import dataclass
+from functools import lru_cache
+import math
+from typing import Callable, List, Sequence, Tuple
+
+import numpy as np
+
+from safe_linkage.core.errors import check_range
+
+__all__ = ['SolverOptions', 'SolverStats', 'IntegrationResult', 'Integrator', 'integrate',
+           'BatchIntegration', 'integrate_batch']
+
+RhsFunction = Callable[[float, Sequence[float]], Tuple[float, ...]]
+
+# Dormand-Prince 5(4) tableau.
+_C2, _C3, _C4, _C5 = 1 / 5, 3 / 10, 4 / 5, 8 / 9
+_A21 = 1 / 5
+_A31, _A32 = 3 / 40, 9 / 40
+_A41, _A42, _A43 = 44 / 45, -56 / 15, 32 / 9
+_A51, _A52, _A53, _A54 = 19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729
+_A61, _A62, _A63, _A64, _A65 = 9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656
+_B1, _B3, _B4, _B5, _B6 = 35 / 384, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84
+_E1, _E3, _E4, _E5, _E6, _E7 = (71 / 57600, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525,
+                                -1 / 40)
+
+
+@lru_cache(maxsize=None)
+def _attempt_function(n: int):
+    """
+    Return ``attempt(f, t, y, k1, h, t_new, rtol, atol) -> (y_new, k7, sum_sq_err)``.
+
+    One Dormand-Prince trial step written out for a state of ``n`` components: unrolled
+    arithmetic on locals runs several times faster in CPython than loops over components.
+    Each component may be a float or a numpy array (a batch of systems in lockstep).
+    """
+    r = range(n)
+
+    def comb(stage, coeffs):
+        terms = ' + '.join(f'{c} * k{j}[{{i}}]' for j, c in coeffs)
+        return [f'    {stage}_{i} = y[{i}] + h * ({terms.format(i=i)})' for i in r]
+
+    def vec(stage):
+        return '(' + ', '.join(f'{stage}_{i}' for i in r) + (',)' if n == 1 else ')')
+
+    lines = ['def attempt(f, t, y, k1, h, t_new, rtol, atol):']
+    lines += comb('s2', [(1, '_A21')])
+    lines.append(f'    k2 = f(t + _C2 * h, {vec("s2")})')
+    lines += comb('s3', [(1, '_A31'), (2, '_A32')])
+    lines.append(f'    k3 = f(t + _C3 * h, {vec("s3")})')
+    lines += comb('s4', [(1, '_A41'), (2, '_A42'), (3, '_A43')])
+    lines.append(f'    k4 = f(t + _C4 * h, {vec("s4")})')
+    lines += comb('s5', [(1, '_A51'), (2, '_A52'), (3, '_A53'), (4, '_A54')])
+    lines.append(f'    k5 = f(t + _C5 * h, {vec("s5")})')
+    lines += comb('s6', [(1, '_A61'), (2, '_A62'), (3, '_A63'), (4, '_A64'), (5, '_A65')])
+    lines.append(f'    k6 = f(t + h, {vec("s6")})')
+    lines += comb('yn', [(1, '_B1'), (3, '_B3'), (4, '_B4'), (5, '_B5'), (6, '_B6')])
+    lines.append(f'    k7 = f(t_new, {vec("yn")})')
+    lines.append('    acc = 0.0')
+    for i in r:
+        lines.append(f'    e = h * (_E1 * k1[{i}] + _E3 * k3[{i}] + _E4 * k4[{i}] + _E5 * k5[{i}]'
+                     f' + _E6 * k6[{i}] + _E7 * k7[{i}])')
+        # max(|y|, |y_new|) as arithmetic, so the same code runs on floats and arrays.
+        lines.append(f'    a = abs(y[{i}])')
+        lines.append(f'    b = abs(yn_{i})')
+        lines.append('    e = e / (atol + rtol * 0.5 * (a + b + abs(a - b)))')
+        lines.append('    acc += e * e')
+    lines.append(f'    return {vec("yn")}, k7, acc')
+    namespace = {name: value for name, value in globals().items() if name.startswith('_')}
+    exec('\n'.join(lines), namespace)  # noqa: S102 - generated from constants above only
+    return namespace['attempt']
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """
+    Error control of the integrator.
+
+    Parameters
+    ----------
+    rtol
+        Relative tolerance per step [-].
+    atol
+        Absolute tolerance per step, in the units of each state component.
+    max_step
+        Largest step [s].
+    first_step
+        Trial size of the first step [s].
+
+    """
+
+    rtol: float = 1e-7
+    atol: float = 1e-10
+    max_step: float = 2e-4
+    first_step: float = 1e-6
+
+    def __post_init__(self) -> None:
+        check_range('rtol', '', self.rtol, 0.0, 1.0, low_open=True)
+        check_range('atol', '', self.atol, 0.0, 1.0, low_open=True)
+        check_range('max_step', 's', self.max_step, 0.0, 10.0, low_open=True)
+        check_range('first_step', 's', self.first_step, 0.0, 10.0, low_open=True)
+
+
+@dataclass(frozen=True)
+class SolverStats:
+    """Work done by one integration."""
+
+    steps: int
+    rejected: int
+    evaluations: int
+
+
+@dataclass(frozen=True)
+class IntegrationResult:
+    """Accepted points of an integration: time [s], states, extras, statistics."""
+
+    t: np.ndarray
+    y: np.ndarray
+    extras: np.ndarray
+    stats: SolverStats
+
+
+class Integrator:
+    """
+    Adaptive Dormand-Prince 5(4) stepper on a state of ``n`` floats.
+
+    Parameters
+    ----------
+    rhs
+        Derivative function ``f(t, y)`` returning ``n`` derivatives then extras.
+    t0
+        Initial time [s].
+    y0
+        Initial state.
+    options
+        Error control.
+
+    """
+
+    def __init__(self, rhs: RhsFunction, t0: float, y0: Sequence[float],
+                 options: SolverOptions = SolverOptions()) -> None:
+        self.options = options
+        self.n = len(y0)
+        self.t = float(t0)
+        self.y: Tuple[float, ...] = tuple(float(v) for v in y0)
+        self.h = min(options.first_step, options.max_step)
+        self.steps = 0
+        self.rejected = 0
+        self.evaluations = 0
+        self.previous: Tuple[float, Tuple[float, ...], Tuple[float, ...]] = None
+        self._attempt = _attempt_function(self.n)
+        self.set_rhs(rhs)
+
+    def set_rhs(self, rhs: RhsFunction) -> None:
+        """Switch to a new derivative function (new inputs) from the current time on."""
+        self.rhs = rhs
+        self.k1 = rhs(self.t, self.y)
+        self.evaluations += 1
+
+    @property
+    def extras(self) -> Tuple[float, ...]:
+        """Return the extra outputs of the derivative function at the current point."""
+        return self.k1[self.n:]
+
+    @property
+    def derivative(self) -> Tuple[float, ...]:
+        """Return the state derivative at the current point."""
+        return self.k1[:self.n]
+
+    def step(self, t_limit: float = math.inf, max_step: float = None) -> None:
+        """
+        Take one accepted step, never past ``t_limit`` [s].
+
+        Parameters
+        ----------
+        t_limit
+            The step ends at this time [s] at the latest.
+        max_step
+            A tighter step limit than the options' for this step [s], e.g. during contact.
+
+        """
+        f = self.rhs
+        rtol, atol = self.options.rtol, self.options.atol
+        if max_step is None or max_step > self.options.max_step:
+            max_step = self.options.max_step
+        t, y, k1 = self.t, self.y, self.k1
+        h = min(self.h, max_step)
+        last = False
+        if t + h >= t_limit:
+            h = t_limit - t
+            last = True
+        attempt = self._attempt
+        while True:
+            t_new = t_limit if last else t + h
+            y_new, k7, acc = attempt(f, t, y, k1, h, t_new, rtol, atol)
+            self.evaluations += 6
+            err_norm = math.sqrt(acc / self.n)
+            if err_norm <= 1.0:
+                factor = 5.0 if err_norm == 0.0 else min(5.0, 0.9 * err_norm ** -0.2)
+                if not last:
+                    self.h = h * factor
+                self.previous = (t, y, k1)
+                self.t, self.y, self.k1 = t_new, y_new, k7
+                self.steps += 1
+                return
+            self.rejected += 1
+            h *= max(0.2, 0.9 * err_norm ** -0.2)
+            last = False
+            if h < 1e-14 * max(1.0, abs(t)):
+                raise FloatingPointError(f'step size underflow at t = {t!r} s')
+
+    def interpolate(self, t: float) -> Tuple[float, ...]:
+        """
+        Return the state at a time inside the last step, by cubic Hermite interpolation.
+
+        The interpolant matches the state and its derivative at both ends of the step, so
+        it is accurate to fourth order in the step size like the method itself.
+        """
+        t0, y0, f0 = self.previous
+        h = self.t - t0
+        s = (t - t0) / h
+        if not 0.0 <= s <= 1.0:
+            raise ValueError(f't = {t!r} s lies outside the last step [{t0!r}, {self.t!r}] s')
+        return _hermite(y0, f0, self.y, self.k1, h, s)
+
+    def advance_to(self, t_target: float, points: List[tuple] = None) -> None:
+        """
+        Integrate up to exactly ``t_target`` [s].
+
+        Parameters
+        ----------
+        t_target
+            End time [s], not before the current time.
+        points
+            If given, ``(t, y, extras)`` of every accepted point is appended to it.
+
+        """
+        while self.t < t_target:
+            self.step(t_target)
+            if points is not None:
+                points.append((self.t, self.y, self.k1[self.n:]))
+
+    def stats(self) -> SolverStats:
+        """Return the work done so far."""
+        return SolverStats(self.steps, self.rejected, self.evaluations)
+
+
+def integrate(rhs: RhsFunction, t0: float, y0: Sequence[float], t_end: float,
+              options: SolverOptions = SolverOptions()) -> IntegrationResult:
+    """
+    Integrate from ``t0`` to ``t_end`` and return every accepted point.
+
+    Parameters
+    ----------
+    rhs
+        Derivative function ``f(t, y)`` returning the derivatives then extras.
+    t0, t_end
+        Start and end time [s].
+    y0
+        Initial state.
+    options
+        Error control.
+
+    Returns
+    -------
+    IntegrationResult
+        Times, states and extras of the initial and every accepted point.
+
+    """
+    stepper = Integrator(rhs, t0, y0, options)
+    points = [(stepper.t, stepper.y, stepper.extras)]
+    stepper.advance_to(t_end, points)
+    t = np.fromiter((p[0] for p in points), dtype=float, count=len(points))
+    y = np.array([p[1] for p in points], dtype=float)
+    extras = np.array([p[2] for p in points], dtype=float).reshape(len(points), -1)
+    return IntegrationResult(t, y, extras, stepper.stats())
+
+
+@dataclass(frozen=True)
+class BatchIntegration:
+    """
+    Accepted points of a lockstep batch integration, all members mixed.
+
+    Attributes
+    ----------
+    member
+        Index of the member each row belongs to.
+    t
+        Time of each row [s].
+    values
+        One row per point: the state then the derivative function's output at that point.
+    steps, rejected, evaluations
+        Work per member.
+
+    """
+
+    member: np.ndarray
+    t: np.ndarray
+    values: np.ndarray
+    steps: np.ndarray
+    rejected: np.ndarray
+    evaluations: np.ndarray
+
+    def rows_of(self, index: int) -> Tuple[np.ndarray, np.ndarray]:
+        """Return ``(t, values)`` of one member in time order."""
+        order = self._order
+        lo, hi = self._bounds[index], self._bounds[index + 1]
+        return self.t[order[lo:hi]], self.values[order[lo:hi]]
+
+    def __post_init__(self) -> None:
+        order = np.lexsort((self.t, self.member))
+        object.__setattr__(self, '_order', order)
+        counts = np.bincount(self.member, minlength=self.steps.shape[0])
+        object.__setattr__(self, '_bounds', np.concatenate(([0], np.cumsum(counts))))
+
+
+def integrate_batch(make_rhs: Callable[[np.ndarray], RhsFunction], y0: Sequence[np.ndarray],
+                    t_end: np.ndarray, options: SolverOptions = SolverOptions(),
+                    step_limit: Callable = None, dense: Callable = None,
+                    fractions: Sequence[float] = ()) -> BatchIntegration:
+    """
+    Integrate many independent systems in lockstep, each with its own adaptive step.
+
+    Every member takes the Dormand-Prince step it would take alone (same tableau, error
+    norm and step-size rule as :class:`Integrator`); the arrays only share the loop.
+
+    Parameters
+    ----------
+    make_rhs
+        ``make_rhs(members)`` returns the derivative function on arrays for the members
+        with those indices (called again as members finish).
+    y0
+        Initial state, one array per component, all members starting at t = 0.
+    t_end
+        End time of each member [s].
+    options
+        Error control, the same for every member.
+    step_limit
+        ``step_limit(k)`` gives a per-member step limit [s] from the derivative output at
+        the current point (e.g. shorter near contact); ``None`` for the options' limit.
+    dense
+        ``dense(k_start, k_end)`` gives a mask of accepted steps to sample inside, at
+        ``fractions`` of the step, with the cubic Hermite interpolant.
+    fractions
+        Where inside a step to sample, in (0, 1).
+
+    Returns
+    -------
+    BatchIntegration
+        Every accepted (and interpolated) point of every member.
+
+    """
+    n = len(y0)
+    attempt = _attempt_function(n)
+    rtol, atol = options.rtol, options.atol
+    count = int(np.asarray(y0[0]).shape[0])
+    members = np.arange(count)
+    t = np.zeros(count)
+    end = np.asarray(t_end, dtype=float).copy()
+    y = tuple(np.asarray(c, dtype=float).copy() for c in y0)
+    h = np.full(count, min(options.first_step, options.max_step))
+    steps = np.zeros(count, dtype=np.int64)
+    rejected = np.zeros(count, dtype=np.int64)
+    evaluations = np.ones(count, dtype=np.int64)
+    f = make_rhs(members)
+    k1 = f(t, y)
+    out_member, out_t, out_values = [members], [t.copy()], [np.array(y + k1).T]
+    while members.shape[0]:
+        limit = options.max_step if step_limit is None else np.minimum(step_limit(k1),
+                                                                       options.max_step)
+        hh = np.minimum(h, limit)
+        last = t + hh >= end
+        hh = np.where(last, end - t, hh)
+        t_new = np.where(last, end, t + hh)
+        y_new, k7, acc = attempt(f, t, y, k1, hh, t_new, rtol, atol)
+        evaluations[members] += 6
+        err = np.sqrt(acc / n)
+        ok = err <= 1.0
+        with np.errstate(divide='ignore'):
+            grow = np.where(err == 0.0, 5.0, np.minimum(5.0, 0.9 * err ** -0.2))
+            shrink = np.maximum(0.2, 0.9 * err ** -0.2)
+        h = np.where(ok, np.where(last, h, hh * grow), hh * shrink)
+        if np.any(h[~ok] < 1e-14 * np.maximum(1.0, t[~ok])):
+            bad = int(members[~ok][np.argmin(h[~ok])])
+            raise FloatingPointError(f'step size underflow in batch member {bad}')
+        steps[members[ok]] += 1
+        rejected[members[~ok]] += 1
+        if dense is not None and fractions:
+            inside = ok & dense(k1, k7)
+            if inside.any():
+                sel = np.flatnonzero(inside)
+                ys0 = tuple(c[sel] for c in y)
+                f0 = tuple(c[sel] for c in k1[:n])
+                ys1 = tuple(c[sel] for c in y_new)
+                f1 = tuple(c[sel] for c in k7[:n])
+                hs = hh[sel]
+                f_sel = make_rhs(members[sel])
+                for frac in fractions:
+                    ts = t[sel] + frac * hs
+                    ys = _hermite(ys0, f0, ys1, f1, hs, frac)
+                    ks = f_sel(ts, ys)
+                    evaluations[members[sel]] += 1
+                    out_member.append(members[sel])
+                    out_t.append(ts)
+                    out_values.append(np.array(ys + tuple(ks)).T)
+        sel = np.flatnonzero(ok)
+        out_member.append(members[sel])
+        out_t.append(t_new[sel])
+        out_values.append(np.array(tuple(c[sel] for c in y_new) + tuple(c[sel] for c in k7)).T)
+        t = np.where(ok, t_new, t)
+        y = tuple(np.where(ok, a, b) for a, b in zip(y_new, y))
+        k1 = tuple(np.where(ok, a, b) for a, b in zip(k7, k1))
+        done = ok & last
+        if done.any():
+            keep = ~done
+            members, t, end, h = members[keep], t[keep], end[keep], h[keep]
+            y = tuple(c[keep] for c in y)
+            k1 = tuple(c[keep] for c in k1)
+            if members.shape[0]:
+                f = make_rhs(members)
+    return BatchIntegration(np.concatenate(out_member), np.concatenate(out_t),
+                            np.concatenate(out_values), steps, rejected, evaluations)
+
+
+def _hermite(y0, f0, y1, f1, h, s):
+    """Cubic Hermite interpolant at fraction ``s`` of a step of length ``h``."""
+    s2 = s * s
+    s3 = s2 * s
+    h00 = 2.0 * s3 - 3.0 * s2 + 1.0
+    h10 = (s3 - 2.0 * s2 + s) * h
+    h01 = -2.0 * s3 + 3.0 * s2
+    h11 = (s3 - s2) * h
+    return tuple(h00 * a + h10 * da + h01 * b + h11 * db
+                 for a, da, b, db in zip(y0, f0, y1, f1))

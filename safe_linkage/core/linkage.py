@@ -1,0 +1,254 @@
+# Copyright 2026 The safe_linkage Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The flexible linkage: equations (1)-(6), torque law and tensor-motor transmissions.
+
+Also the centrifugal correction and the continuous torque law used by the dynamics.
+
+Angles are in [rad], torques in [N·m], forces in [N], lengths in [m].
+"""
+
+from dataclasses import dataclass
+import math
+
+from safe_linkage.core.errors import check_range, ParameterError
+from safe_linkage.core.scenario import Linkage, Motor
+
+__all__ = [
+    'preload_force',
+    'threshold_torque',
+    'extra_compression',
+    'cable_tension',
+    'holding_torque',
+    'post_threshold_stiffness',
+    'effective_preload_force',
+    'restoring_torque',
+    'linkage_potential_energy',
+    'LinkageLaw',
+    'TensorMotor',
+]
+
+
+def preload_force(spring_stiffness: float, preload: float) -> float:
+    """Return the spring preload force ``F_si = K_s x_so`` [N], equation (1)."""
+    return spring_stiffness * preload
+
+
+def threshold_torque(radius: float, preload_force_n: float) -> float:
+    """Return the torque threshold ``T_i = r F_si`` [N·m], equation (2); never negative."""
+    return radius * max(preload_force_n, 0.0)
+
+
+def extra_compression(radius: float, beta: float) -> float:
+    """Return the extra spring compression ``2 r sin(beta/2)`` [m] at rotation beta, eq. (3)."""
+    return 2.0 * radius * math.sin(0.5 * beta)
+
+
+def cable_tension(preload_force_n: float, spring_stiffness: float, radius: float,
+                  beta: float) -> float:
+    """Return the cable tension ``F_si + 2 K_s r sin(beta/2)`` [N], equation (4)."""
+    return preload_force_n + 2.0 * spring_stiffness * radius * math.sin(0.5 * beta)
+
+
+def holding_torque(preload_force_n: float, spring_stiffness: float, radius: float,
+                   beta: float) -> float:
+    """Return ``T(beta) = F_si r cos(beta/2) + K_s r² sin(beta)`` [N·m], equation (5)."""
+    return (preload_force_n * radius * math.cos(0.5 * beta)
+            + spring_stiffness * radius * radius * math.sin(beta))
+
+
+def post_threshold_stiffness(preload_force_n: float, spring_stiffness: float, radius: float,
+                             beta: float) -> float:
+    """Return ``K_l = -0.5 F_si r sin(beta/2) + K_s r² cos(beta)`` [N·m/rad], equation (6)."""
+    return (-0.5 * preload_force_n * radius * math.sin(0.5 * beta)
+            + spring_stiffness * radius * radius * math.cos(beta))
+
+
+def effective_preload_force(preload_force_n: float, centrifugal_force_n: float) -> float:
+    """Return the preload force less the centrifugal pull of the distal side [N], floored at 0."""
+    return max(preload_force_n - centrifugal_force_n, 0.0)
+
+
+def restoring_torque(beta: float, effective_force_n: float, spring_stiffness: float,
+                     radius: float, structural_stiffness: float, locked: bool) -> float:
+    """
+    Return the linkage's elastic restoring torque at rotation ``beta`` [N·m].
+
+    Below the threshold (``|beta| <= beta_0 = T_i / k``) the linkage is the stiff structural
+    spring ``k beta``; beyond it, ``sign(beta) T(|beta| - beta_0)`` with ``T`` from (5). The
+    law is continuous at ``beta_0``. A locked linkage is the structural spring alone.
+
+    Parameters
+    ----------
+    beta
+        Linkage rotation [rad].
+    effective_force_n
+        Preload force after the centrifugal correction [N].
+    spring_stiffness
+        ``K_s`` [N/m].
+    radius
+        ``r`` [m].
+    structural_stiffness
+        ``k`` [N·m/rad].
+    locked
+        Whether the linkage is bolted rigid.
+
+    Returns
+    -------
+    float
+        The torque [N·m], same sign as ``beta``.
+
+    """
+    if locked:
+        return structural_stiffness * beta
+    beta_0 = radius * effective_force_n / structural_stiffness
+    magnitude = abs(beta)
+    if magnitude <= beta_0:
+        return structural_stiffness * beta
+    b = magnitude - beta_0
+    torque = (effective_force_n * radius * math.cos(0.5 * b)
+              + spring_stiffness * radius * radius * math.sin(b))
+    return torque if beta > 0.0 else -torque
+
+
+def linkage_potential_energy(beta: float, effective_force_n: float, spring_stiffness: float,
+                             radius: float, structural_stiffness: float, locked: bool) -> float:
+    """
+    Return the elastic energy stored in the linkage at rotation ``beta`` [J].
+
+    It is the integral of :func:`restoring_torque` from 0 to ``beta`` at constant preload.
+    """
+    k = structural_stiffness
+    if locked:
+        return 0.5 * k * beta * beta
+    beta_0 = radius * effective_force_n / k
+    magnitude = abs(beta)
+    if magnitude <= beta_0:
+        return 0.5 * k * beta * beta
+    b = magnitude - beta_0
+    return (0.5 * k * beta_0 * beta_0 + 2.0 * effective_force_n * radius * math.sin(0.5 * b)
+            + spring_stiffness * radius * radius * (1.0 - math.cos(b)))
+
+
+@dataclass(frozen=True)
+class LinkageLaw:
+    """
+    The torque law of one linkage configuration, with derived figures.
+
+    Parameters
+    ----------
+    params
+        The linkage section of a scenario.
+
+    """
+
+    params: Linkage
+
+    @property
+    def preload_force(self) -> float:
+        """Return the preload force ``F_si`` [N]."""
+        return preload_force(self.params.spring_stiffness, self.params.preload)
+
+    @property
+    def threshold(self) -> float:
+        """Return the static torque threshold ``T_i`` [N·m] (no centrifugal correction)."""
+        return threshold_torque(self.params.radius, self.preload_force)
+
+    @property
+    def initial_stiffness(self) -> float:
+        """Return the stiffness right after the threshold, ``K_s r²`` [N·m/rad]."""
+        return self.params.spring_stiffness * self.params.radius ** 2
+
+    def torque(self, beta: float, centrifugal_force_n: float = 0.0) -> float:
+        """Return the restoring torque [N·m] at ``beta`` [rad] under a centrifugal force [N]."""
+        p = self.params
+        force = effective_preload_force(self.preload_force, centrifugal_force_n)
+        return restoring_torque(beta, force, p.spring_stiffness, p.radius,
+                                p.structural_stiffness, p.locked)
+
+    def preload_for_threshold(self, threshold_nm: float) -> float:
+        """
+        Return the spring compression ``x_so`` [m] that gives a threshold [N·m].
+
+        Raises ``ParameterError`` when the threshold needs more than the spring's usable
+        compression.
+        """
+        p = self.params
+        max_threshold = p.radius * p.spring_stiffness * p.max_preload
+        check_range('threshold torque', 'N·m', threshold_nm, 0.0, max_threshold)
+        return threshold_nm / (p.radius * p.spring_stiffness)
+
+
+@dataclass(frozen=True)
+class TensorMotor:
+    """
+    The motor that sets the preload, through a screw or a worm-gear cable drum.
+
+    Motor position is an angle [rad] from the zero-preload position; travel is the range
+    that maps to ``[0, max_preload]``; speed is limited to ``max_speed`` [rad/s].
+
+    Parameters
+    ----------
+    motor
+        The motor section of a scenario.
+    max_preload
+        The spring's usable compression [m].
+
+    """
+
+    motor: Motor
+    max_preload: float
+
+    @property
+    def metres_per_radian(self) -> float:
+        """Return the transmission ratio: preload change per motor angle [m/rad]."""
+        m = self.motor
+        if m.transmission == 'screw':
+            return m.screw_lead / (2.0 * math.pi)
+        return m.drum_radius / m.worm_ratio
+
+    @property
+    def travel(self) -> float:
+        """Return the motor angle at the end of travel, for ``x_so = max_preload`` [rad]."""
+        return self.max_preload / self.metres_per_radian
+
+    def preload_at(self, position: float) -> float:
+        """Return ``x_so`` [m] at a motor position [rad] within the travel."""
+        check_range('motor position', 'rad', position, 0.0, self.travel)
+        return position * self.metres_per_radian
+
+    def position_for(self, preload: float) -> float:
+        """Return the motor position [rad] that gives ``x_so = preload`` [m]."""
+        check_range('linkage.preload', 'm', preload, 0.0, self.max_preload)
+        return preload / self.metres_per_radian
+
+    def step_towards(self, position: float, target: float, dt: float) -> float:
+        """
+        Return the motor position after moving towards ``target`` for ``dt`` [s].
+
+        The move is limited by the speed limit; the target must be within the travel.
+        """
+        check_range('motor target position', 'rad', target, 0.0, self.travel)
+        if dt < 0.0:
+            raise ParameterError('time step', 's', dt, '[0, inf)')
+        reach = self.motor.max_speed * dt
+        delta = target - position
+        if abs(delta) <= reach:
+            return target
+        return position + math.copysign(reach, delta)
+
+    def time_to_reach(self, position: float, target: float) -> float:
+        """Return the time [s] the speed-limited motor needs from ``position`` to ``target``."""
+        return abs(target - position) / self.motor.max_speed
