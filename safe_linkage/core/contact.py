@@ -85,7 +85,11 @@ def _stress_derivative_array(strain: np.ndarray, cover: Cover) -> np.ndarray:
 def _table(k_h: float, cover: Cover, knots: int, max_strain: float):
     """Knots and per-interval cubic coefficients of the series foam-skull law."""
     s_max = -math.log(1.0 - max_strain)
-    strain = 1.0 - np.exp(-s_max * np.arange(knots) / (knots - 1))
+    # Knots crowd towards densification (uniform in -log(1 - strain)) and, geometrically,
+    # towards zero strain, where the (strain)^n term is least smooth.
+    strain = np.unique(np.concatenate((
+        [0.0], np.geomspace(1e-10, 1e-2, knots // 10),
+        1.0 - np.exp(-s_max * np.arange(1, knots) / (knots - 1)))))
     force = cover.area * _stress_array(strain, cover)
     k_foam = cover.area * _stress_derivative_array(strain, cover) / cover.thickness
     delta = cover.thickness * strain + force / k_h

@@ -172,7 +172,8 @@ def _hic(t: np.ndarray, a: np.ndarray, w: float) -> HicResult:
                 - cum[ps] - a[ps] * u1 - 0.5 * slope[ps] * u1 * u1)
         k_best = int(np.argmax(area))
         t_best = float(starts[k_best])
-        best = (float(value(t_best, t_best + w, 0.0, area[k_best])), t_best, t_best + w)
+        t_stop = min(t_best + w, float(t_end))  # no rounding past the record
+        best = (float(value(t_best, t_best + w, 0.0, area[k_best])), t_best, t_stop)
     else:
         best = (float(value(t0, t_end, cum[0], cum[-1])), float(t0), float(t_end))
     lags = np.where(dt <= w, value(t[:-1], t[1:], cum[:-1], cum[1:]), 0.0)

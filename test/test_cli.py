@@ -1,0 +1,185 @@
+# Copyright 2026 The safe_linkage Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The safe-linkage command line, run as a user would: a real process, real files."""
+
+import csv
+import json
+import math
+import os
+from pathlib import Path
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from safe_linkage import load_scenario, simulate
+
+EXE = str(Path(sys.executable).parent / 'safe-linkage')
+
+
+def run(*args, cwd=None):
+    return subprocess.run([EXE, *args], capture_output=True, text=True, timeout=120, cwd=cwd)
+
+
+def test_the_executable_is_on_the_environment_path():
+    assert os.access(EXE, os.X_OK)
+    done = subprocess.run([sys.executable, '-m', 'safe_linkage', '--help'], capture_output=True,
+                          text=True, timeout=60)
+    assert done.returncode == 0 and 'simulate' in done.stdout
+
+
+def test_simulate_json_has_the_documented_fields_and_matches_the_api():
+    done = run('simulate', '--scenario', 'reference_arm', '--locked', '--duration', '0.05',
+               '--json')
+    assert done.returncode == 0, done.stderr
+    out = json.loads(done.stdout)
+    for key in ('peak_force_n', 'peak_accel_mps2', 'hic36', 'hic36_t1_s', 'hic36_t2_s',
+                'hic15', 'max_linkage_angle_rad'):
+        assert isinstance(out[key], float)
+    api = simulate(load_scenario('reference_arm', {'linkage.locked': True,
+                                                   'impact.duration': 0.05})).summary
+    assert out['peak_force_n'] == api.peak_force_n and out['hic36'] == api.hic36
+
+
+def test_simulate_options_reach_the_scenario():
+    done = run('simulate', '--preload', '0.03', '--no-locked', '--cover-thickness', '0',
+               '--impact-speed', '1.5', '--payload', '0.5', '--set', 'head.mass=4.0',
+               '--duration', '0.03', '--json')
+    assert done.returncode == 0, done.stderr
+    out = json.loads(done.stdout)
+    expected = simulate(load_scenario('reference_arm', {
+        'linkage.preload': 0.03, 'linkage.locked': False, 'cover.thickness': 0.0,
+        'impact.speed': 1.5, 'arm.payload': 0.5, 'head.mass': 4.0,
+        'impact.duration': 0.03})).summary
+    assert out['preload_m'] == 0.03 and out['locked'] is False
+    assert out['peak_force_n'] == expected.peak_force_n
+
+
+def test_simulate_writes_csv_and_plot(tmp_path):
+    csv_path, png_path = tmp_path / 'series.csv', tmp_path / 'impact.png'
+    done = run('simulate', '--duration', '0.03', '--csv', str(csv_path), '--plot',
+               str(png_path))
+    assert done.returncode == 0, done.stderr
+    assert 'peak contact force' in done.stdout
+    with open(csv_path, newline='', encoding='utf-8') as stream:
+        rows = list(csv.reader(stream))
+    assert rows[0][:3] == ['t [s]', 'theta [rad]', 'beta [rad]']
+    assert 'contact_force [N]' in rows[0]
+    data = np.array(rows[1:], dtype=float)
+    assert data[-1, 0] == pytest.approx(0.03)
+    assert png_path.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+
+
+@pytest.mark.parametrize('args, message', [
+    (['simulate', '--set', 'arm.m1=-2'], 'arm.m1 = -2.0 kg is invalid; valid range: (0, inf)'),
+    (['simulate', '--preload', '0.08'], 'linkage.preload = 0.08 m is invalid'),
+    (['simulate', '--set', 'arm.mass=1'], "unknown scenario key 'arm.mass'"),
+    (['simulate', '--set', 'head.mass=nan'], 'head.mass = nan kg'),
+    (['simulate', '--set', 'nonsense'], '--set expects dotted.key=value'),
+    (['simulate', '--scenario', 'nowhere'], "unknown scenario 'nowhere'"),
+    (['simulate', '--csv', '/no/such/folder/x.csv'], 'does not exist'),
+    (['hic', 'missing.csv'], "cannot read 'missing.csv'"),
+])
+def test_bad_input_exits_2_with_a_clear_error_and_no_traceback(args, message, tmp_path):
+    done = run(*args, cwd=tmp_path)
+    assert done.returncode == 2
+    assert done.stderr.startswith('error: ')
+    assert message in done.stderr
+    assert 'Traceback' not in done.stderr
+
+
+def test_argparse_errors_also_exit_2():
+    done = run('simulate', '--preload', 'lots')
+    assert done.returncode == 2 and 'Traceback' not in done.stderr
+
+
+def write_half_sine(path, period=0.01, amplitude=60.0, unit_scale=1.0, header=True):
+    t = np.linspace(0.0, period, 2001)
+    a = amplitude * np.sin(np.pi * t / period) * unit_scale
+    with open(path, 'w', newline='', encoding='utf-8') as stream:
+        writer = csv.writer(stream)
+        if header:
+            writer.writerow(['time_s', 'accel'])
+        writer.writerows(zip(t.tolist(), a.tolist()))
+
+
+def test_hic_of_a_half_sine_recording(tmp_path):
+    period, amplitude = 0.01, 60.0
+    expected = 0.414646 * period * amplitude ** 2.5
+    g_file, si_file = tmp_path / 'g.csv', tmp_path / 'si.csv'
+    write_half_sine(g_file)
+    write_half_sine(si_file, unit_scale=9.80665, header=False)
+    for path, unit in ((g_file, 'g'), (si_file, 'mps2')):
+        done = run('hic', str(path), '--units', unit, '--json')
+        assert done.returncode == 0, done.stderr
+        out = json.loads(done.stdout)
+        assert out['hic'] == pytest.approx(expected, rel=1e-4)
+        assert out['t1_s'] < 0.005 < out['t2_s']
+    short = json.loads(run('hic', str(g_file), '--units', 'g', '--window', '0.002',
+                           '--json').stdout)
+    assert short['t2_s'] - short['t1_s'] <= 0.002 + 1e-12 and short['hic'] < expected
+
+
+def test_hic_with_cfc_filter_and_three_axes(tmp_path):
+    fs = 20_000.0
+    t = np.arange(0.0, 0.05, 1.0 / fs)
+    mag = 80.0 * np.exp(-((t - 0.025) / 0.003) ** 2)
+    path = tmp_path / 'tri.csv'
+    np.savetxt(path, np.column_stack((t, 0.6 * mag, 0.8 * mag, 0.0 * mag)), delimiter=',')
+    plain = json.loads(run('hic', str(path), '--units', 'g', '--json').stdout)
+    filtered = json.loads(run('hic', str(path), '--units', 'g', '--cfc', '1000',
+                              '--json').stdout)
+    # A smooth 3 ms pulse passes CFC 1000 almost untouched.
+    assert filtered['hic'] == pytest.approx(plain['hic'], rel=1e-3)
+    gauss = 80.0 ** 2.5 * 0.003 * math.sqrt(math.pi / 2.5)  # upper bound: whole pulse
+    assert plain['hic'] < gauss
+
+
+@pytest.mark.parametrize('content, message', [
+    ('t,a\n0,1\n0.001,x\n', 'line 3 is not numeric'),
+    ('t,a\n0,1\n0.001\n', 'line 3 has 1 columns, expected 2'),
+    ('0,1\n', 'at least 2 data rows'),
+    ('0,1\n0.001,2\n0.0005,3\n', 'time must increase strictly'),
+])
+def test_malformed_csv_is_rejected(tmp_path, content, message):
+    path = tmp_path / 'bad.csv'
+    path.write_text(content, encoding='utf-8')
+    done = run('hic', str(path))
+    assert done.returncode == 2 and message in done.stderr and 'Traceback' not in done.stderr
+
+
+def test_hic_window_of_zero_is_rejected(tmp_path):
+    path = tmp_path / 'ok.csv'
+    write_half_sine(path)
+    done = run('hic', str(path), '--window', '0')
+    assert done.returncode == 2
+    assert '--window = 0.0 s is invalid; valid range: (0, inf) s' in done.stderr
+
+
+def test_fields_lists_every_key_with_its_unit():
+    done = run('fields')
+    assert done.returncode == 0
+    assert 'linkage.preload' in done.stdout and '[m]' in done.stdout
+
+
+def test_reproduce_writes_the_report(tmp_path):
+    done = run('reproduce', '--out', str(tmp_path / 'report'))
+    assert done.returncode == 0, done.stderr
+    report = json.loads((tmp_path / 'report' / 'report.json').read_text(encoding='utf-8'))
+    assert report['locked']['paper'] == {'peak_force_n': 1404.0, 'peak_accel_mps2': 427.0,
+                                         'hic36': 20.81}
+    assert len(report['free']) == 6
+    assert '| peak contact force [N] |' in (tmp_path / 'report' / 'report.md').read_text(
+        encoding='utf-8')

@@ -1,0 +1,108 @@
+# Copyright 2026 The safe_linkage Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The foam-in-series-with-skull contact law against an independent solve."""
+
+import math
+
+import numpy as np
+import pytest
+from safe_linkage.core.contact import ContactLaw, foam_stress_derivative
+from safe_linkage.core.scenario import Cover
+from scipy.optimize import brentq
+
+K_H = 2.0e6
+# Avalle constants of the specification, 99 kg/m³ polyurethane.
+A, B, E, M, N = 0.1327e6, 0.1239e6, 1.186e6, 1.612, 1.328
+
+
+def avalle(strain):
+    return A * (1 - math.exp(-(E / A) * strain * (1 - strain) ** M)) + B * (
+        strain / (1 - strain)) ** N
+
+
+def series_force(delta, thickness, area):
+    """Solve d + area*sigma(d/thickness)/K_h = delta for the foam compression d."""
+    if delta <= 0:
+        return 0.0
+
+    def gap(d):
+        return d + area * avalle(d / thickness) / K_H - delta
+
+    d = brentq(gap, 0.0, min(delta, thickness * (1 - 1e-12)), xtol=1e-16, rtol=1e-15,
+               maxiter=500)
+    return area * avalle(d / thickness)
+
+
+@pytest.mark.parametrize('thickness, area', [(0.010, 4e-4), (0.012, 4e-4), (0.005, 1e-3)])
+def test_tabulated_law_matches_an_exact_series_solve(thickness, area):
+    law = ContactLaw(K_H, Cover(thickness=thickness, area=area))
+    for delta in np.concatenate((np.geomspace(1e-8, 1e-3, 40),
+                                 np.linspace(1e-3, thickness + 2e-3, 60))):
+        exact = series_force(float(delta), thickness, area)
+        # Cubic Hermite with exact slopes on 3000 knots: 1e-6 relative or 1 µN.
+        assert law.force(float(delta)) == pytest.approx(exact, rel=1e-6, abs=1e-6)
+
+
+def test_force_is_zero_without_contact_and_strictly_increasing_with_penetration():
+    law = ContactLaw(K_H, Cover(thickness=0.010, area=4e-4))
+    assert law.force(0.0) == 0.0
+    assert law.force(-1e-3) == 0.0
+    delta = np.linspace(1e-9, 0.02, 200001)
+    force = law.force_array(delta)
+    assert np.all(np.diff(force) > 0.0)
+    assert np.allclose(force[::997], [law.force(float(d)) for d in delta[::997]], rtol=1e-13)
+
+
+def test_no_cover_is_the_skull_spring_alone():
+    for law in (ContactLaw(K_H, None), ContactLaw(K_H, Cover(thickness=0.0, area=4e-4))):
+        assert not law.has_cover
+        for delta in (1e-6, 1e-4, 3e-3):
+            assert law.force(delta) == pytest.approx(K_H * delta, rel=1e-14)
+        assert law.force(-1e-4) == 0.0
+
+
+def test_stiffness_runs_from_foam_in_series_to_the_skull_alone():
+    thickness, area = 0.010, 4e-4
+    law = ContactLaw(K_H, Cover(thickness=thickness, area=area))
+    k_foam_0 = area * E / thickness  # Avalle law: d sigma / d strain = E at zero strain
+    # At 1e-12 m the B (strain)^n term still adds n B strain^(n-1) ~ 1e-4 E to the slope.
+    assert law.stiffness(1e-12) == pytest.approx(k_foam_0 * K_H / (k_foam_0 + K_H), rel=2e-4)
+    # Deeper in, foam and skull in series, from the independent solve's compression.
+    for delta in (1e-3, 8e-3, thickness + 5e-3):
+        force = series_force(delta, thickness, area)
+        d = delta - force / K_H
+        h = 1e-9
+        k_foam = area * (avalle((d + h) / thickness) - avalle((d - h) / thickness)) / (2 * h)
+        assert law.stiffness(delta) == pytest.approx(k_foam * K_H / (k_foam + K_H), rel=1e-4)
+    # Once the foam has densified, most added penetration is skull deflection.
+    assert law.stiffness(thickness + 5e-3) > 0.95 * K_H
+
+
+def test_foam_stress_derivative_matches_finite_differences():
+    cover = Cover(thickness=0.01, area=4e-4)
+    assert foam_stress_derivative(0.0, cover) == pytest.approx(E, rel=1e-12)
+    for strain in (0.05, 0.3, 0.6, 0.9):
+        h = 1e-7
+        slope = (avalle(strain + h) - avalle(strain - h)) / (2 * h)
+        assert foam_stress_derivative(strain, cover) == pytest.approx(slope, rel=1e-6)
+
+
+def test_unloading_follows_the_loading_curve():
+    # Elastic contact: the force depends on the penetration only, not on its history.
+    law = ContactLaw(K_H, Cover(thickness=0.010, area=4e-4))
+    path = np.linspace(0, 0.009, 50)
+    up = [law.force(float(d)) for d in path]
+    down = [law.force(float(d)) for d in path[::-1]]
+    assert up == down[::-1]

@@ -1,0 +1,162 @@
+# Copyright 2026 The safe_linkage Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Whole impacts: the published locked case, the free linkage, batches and accuracy."""
+
+import numpy as np
+import pytest
+from safe_linkage import load_scenario, simulate, simulate_batch, SolverOptions
+from safe_linkage.core.dynamics import ArmDynamics
+from safe_linkage.core.errors import ParameterError
+from safe_linkage.core.injury import hic
+from safe_linkage.core.integrate import integrate, Integrator
+from scipy.integrate import solve_ivp
+
+# The specification's section 4 (Table 3, rigid column).
+PAPER_FORCE, PAPER_ACCEL, PAPER_HIC36 = 1404.0, 427.0, 20.81
+PRELOADS = [0.010, 0.020, 0.030, 0.040, 0.050, 0.060]
+
+
+@pytest.fixture(scope='module')
+def locked():
+    return simulate(load_scenario('reference_arm', {'linkage.locked': True}))
+
+
+@pytest.fixture(scope='module')
+def free_runs():
+    base = load_scenario('reference_arm')
+    return simulate_batch([base.with_overrides({'linkage.preload': x}) for x in PRELOADS])
+
+
+def test_locked_reference_arm_reproduces_the_published_figures(locked):
+    s = locked.summary
+    assert s.peak_force_n == pytest.approx(PAPER_FORCE, rel=0.02)
+    assert s.peak_accel_mps2 == pytest.approx(PAPER_ACCEL, rel=0.02)
+    assert s.hic36 == pytest.approx(PAPER_HIC36, rel=0.02)
+    assert s.contact_phases == 1 and s.threshold_nm is None
+
+
+def test_free_linkage_is_below_the_locked_arm_and_rises_with_preload(locked, free_runs):
+    force = [r.summary.peak_force_n for r in free_runs]
+    first = [r.summary.first_impact_peak_force_n for r in free_runs]
+    hic36 = [r.summary.hic36 for r in free_runs]
+    assert max(force) < locked.summary.peak_force_n
+    assert max(hic36) < locked.summary.hic36
+    assert all(np.diff(force) >= 0) and all(np.diff(first) >= 0) and all(np.diff(hic36) >= 0)
+    # The lowest preload gives way early: a clearly softer first impact.
+    assert first[0] < 0.85 * locked.summary.peak_force_n
+
+
+def test_a_second_impact_follows_as_the_distal_link_swings_back(free_runs):
+    low = free_runs[0]
+    assert low.summary.contact_phases >= 2
+    assert low.phases[1].start_s > low.phases[0].end_s
+    angles = [r.summary.max_linkage_angle_rad for r in free_runs]
+    assert all(np.diff(angles) < 0)  # a lower threshold lets the linkage turn further
+
+
+def test_summary_fields_are_consistent(locked, free_runs):
+    for result in [locked] + list(free_runs):
+        s = result.summary
+        assert 0.0 <= s.hic36_t1_s < s.hic36_t2_s <= s.hic36_t1_s + 0.036 + 1e-12
+        assert s.hic15_t2_s - s.hic15_t1_s <= 0.015 + 1e-12
+        assert s.hic15 <= s.hic36 * (1 + 1e-12)
+        if result.series is not None:
+            series = result.series
+            assert s.peak_force_n == np.max(series.contact_force)
+            assert s.max_linkage_angle_rad == np.max(np.abs(series.beta))
+            assert np.all(np.diff(series.t) > 0)
+            assert series.t[-1] == pytest.approx(result.scenario.impact.duration)
+            again = hic(series.t, series.head_accel, 0.036)
+            assert again.value == s.hic36
+        assert set(s.to_dict()) >= {'peak_force_n', 'peak_accel_mps2', 'hic36', 'hic36_t1_s',
+                                    'hic36_t2_s', 'hic15', 'max_linkage_angle_rad'}
+
+
+def accurate_reference(scenario):
+    """Solve the same equations by LSODA at tight tolerances with a 10 µs step cap."""
+    dyn = ArmDynamics(scenario)
+    f = dyn.derivative_function()
+    sol = solve_ivp(lambda t, y: f(t, y)[:6], (0.0, scenario.impact.duration),
+                    dyn.initial_state(), method='LSODA', rtol=1e-10, atol=1e-13, max_step=1e-5)
+    out = np.array([f(t, y) for t, y in zip(sol.t, sol.y.T)])
+    return float(np.max(out[:, 6])), hic(sol.t, out[:, 5], 0.036).value
+
+
+@pytest.mark.parametrize('overrides', [{'linkage.locked': True}, {'linkage.preload': 0.02},
+                                       {'cover.thickness': 0.0}])
+def test_adaptive_solution_matches_an_accurate_reference(overrides):
+    s = load_scenario('reference_arm', dict(overrides, **{'impact.duration': 0.03}))
+    peak, hic36 = accurate_reference(s)
+    result = simulate(s)
+    assert result.summary.peak_force_n == pytest.approx(peak, rel=3e-3)
+    assert result.summary.hic36 == pytest.approx(hic36, rel=1e-2)
+
+
+def test_batch_gives_the_same_numbers_as_single_runs():
+    base = load_scenario('reference_arm', {'impact.duration': 0.05})
+    scenarios = [base.with_overrides(o) for o in (
+        {'linkage.locked': True}, {'linkage.preload': 0.015}, {'cover.thickness': 0.0},
+        {'impact.speed': 1.2, 'arm.payload': 1.0})] + [load_scenario('testbed')]
+    for workers in (1, 2):
+        batch = simulate_batch(scenarios, workers=workers)
+        for s, b in zip(scenarios, batch):
+            single = simulate(s)
+            assert b.scenario == s
+            assert b.stats == single.stats
+            assert b.summary.peak_force_n == pytest.approx(single.summary.peak_force_n,
+                                                           rel=1e-12)
+            assert b.summary.hic36 == pytest.approx(single.summary.hic36, rel=1e-9)
+            assert b.series is None
+
+
+def test_step_by_step_integration_equals_the_whole_run():
+    s = load_scenario('reference_arm', {'impact.duration': 0.02})
+    dyn = ArmDynamics(s)
+    whole = integrate(dyn.derivative_function(), 0.0, dyn.initial_state(), 0.02)
+    stepper = Integrator(dyn.derivative_function(), 0.0, dyn.initial_state())
+    for t_out in np.linspace(0.001, 0.02, 20):
+        stepper.advance_to(float(t_out))
+        assert stepper.t == t_out
+    # Other step sequences, same trajectory to well within the tolerances' accumulation.
+    assert stepper.y == pytest.approx(tuple(whole.y[-1]), rel=1e-4, abs=1e-7)
+
+
+def test_inputs_can_change_between_steps():
+    s = load_scenario('reference_arm', {'linkage.preload': 0.0})
+    dyn = ArmDynamics(s)
+    stepper = Integrator(dyn.derivative_function(), 0.0, dyn.initial_state())
+    stepper.advance_to(0.002)
+    soft = stepper.y[1]
+    stepper.set_rhs(dyn.derivative_function(locked=True))
+    stepper.advance_to(0.004)
+    assert stepper.extras[2] == float('inf')  # locked: no threshold
+    assert abs(soft) > 0.0
+
+
+def test_other_configurations_run():
+    bare = simulate(load_scenario('reference_arm', {'cover.thickness': 0.0,
+                                                    'impact.duration': 0.03}))
+    foam = simulate(load_scenario('reference_arm', {'impact.duration': 0.03}))
+    assert bare.summary.peak_force_n > 2 * foam.summary.peak_force_n
+    bench = simulate(load_scenario('testbed'))
+    assert bench.summary.peak_force_n > 0 and bench.summary.contact_phases >= 1
+
+
+def test_bad_solver_settings_are_rejected():
+    s = load_scenario('reference_arm')
+    with pytest.raises(ParameterError, match='rtol = 0.0'):
+        SolverOptions(rtol=0.0)
+    with pytest.raises(ParameterError, match='contact_max_step = -1'):
+        simulate(s, contact_max_step=-1)

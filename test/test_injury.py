@@ -1,0 +1,207 @@
+# Copyright 2026 The safe_linkage Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""HIC and the CFC filter against closed forms, a brute-force search and invariants."""
+
+import math
+
+from hypothesis import given, settings, strategies as st
+import numpy as np
+import pytest
+from safe_linkage.core.errors import DataError, ParameterError
+from safe_linkage.core.injury import cfc_filter, GRAVITY, hic
+
+
+def cumulative(t, a):
+    return np.concatenate(([0.0], np.cumsum(0.5 * (a[1:] + a[:-1]) * np.diff(t))))
+
+
+def brute_force(t, a, window):
+    """Best window over every pair of samples: the independent reference."""
+    c = cumulative(t, a)
+    best = 0.0
+    for i in range(len(t) - 1):
+        j = np.arange(i + 1, len(t))
+        j = j[t[j] - t[i] <= window]
+        if j.size:
+            span = t[j] - t[i]
+            best = max(best, float(np.max(span * ((c[j] - c[i]) / span) ** 2.5)))
+    return best
+
+
+def window_value(t, a, t1, t2):
+    """HIC of one window of the linearly interpolated signal, integrated on its own."""
+    inner = t[(t > t1) & (t < t2)]
+    nodes = np.concatenate(([t1], inner, [t2]))
+    values = np.interp(nodes, t, a)
+    area = float(np.sum(0.5 * (values[1:] + values[:-1]) * np.diff(nodes)))
+    return (t2 - t1) * (area / (t2 - t1)) ** 2.5
+
+
+def upsample(t, a, per_segment):
+    fine = np.unique(np.concatenate(
+        [np.linspace(t[i], t[i + 1], per_segment + 1) for i in range(len(t) - 1)]))
+    return fine, np.interp(fine, t, a)
+
+
+@pytest.mark.parametrize('duration, amplitude', [(0.002, 80.0), (0.010, 50.0), (0.036, 20.0)])
+def test_constant_pulse_gives_duration_times_amplitude_to_the_2_5(duration, amplitude):
+    ramp = 1e-9
+    t = np.array([-0.01, 0.0, ramp, duration - ramp, duration, duration + 0.02])
+    a = np.array([0.0, 0.0, amplitude, amplitude, 0.0, 0.0])
+    result = hic(t, a, 0.036, unit='g')
+    # The 1 ns ramps change the answer by about ramp/duration.
+    assert result.value == pytest.approx(duration * amplitude ** 2.5, rel=1e-5)
+    assert result.t2 - result.t1 <= 0.036 + 1e-15
+
+
+@pytest.mark.parametrize('period, window', [(0.010, 0.036), (0.020, 0.015), (0.050, 0.036)])
+def test_half_sine_gives_0_414646_t_a_to_the_2_5(period, window):
+    assert 0.67 * period <= window
+    amplitude = 60.0
+    t = np.linspace(0.0, period, 20001)
+    a = amplitude * np.sin(np.pi * t / period)
+    result = hic(t, a, window, unit='g')
+    assert result.value == pytest.approx(0.414646 * period * amplitude ** 2.5, rel=2e-6)
+    # The optimal window is centred on the peak.
+    assert 0.5 * (result.t1 + result.t2) == pytest.approx(period / 2, abs=1e-6 * period)
+
+
+def test_mps2_and_g_units_agree():
+    t = np.linspace(0.0, 0.01, 1001)
+    a_g = 50.0 * np.sin(np.pi * t / 0.01)
+    assert hic(t, a_g * GRAVITY, 0.036).value == pytest.approx(
+        hic(t, a_g, 0.036, unit='g').value, rel=1e-12)
+
+
+def test_resultant_of_several_axes_is_used():
+    t = np.linspace(0.0, 0.01, 501)
+    mag = 40.0 * np.sin(np.pi * t / 0.01)
+    axes = np.column_stack((0.6 * mag, -0.8 * mag, 0.0 * mag))
+    assert hic(t, axes, 0.036, unit='g').value == pytest.approx(
+        hic(t, mag, 0.036, unit='g').value, rel=1e-12)
+
+
+signals = st.integers(min_value=0, max_value=2 ** 32 - 1)
+
+
+def random_signal(seed):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(3, 40))
+    t = np.sort(rng.uniform(0.0, 0.08, n))
+    t = t[np.concatenate(([True], np.diff(t) > 1e-6))]
+    kind = seed % 3
+    if kind == 0:
+        a = np.abs(rng.normal(0.0, 20.0, t.size)) + 60.0 * np.exp(-((t - 0.04) / 0.008) ** 2)
+    elif kind == 1:
+        a = rng.exponential(15.0, t.size)
+    else:
+        a = 50.0 * np.abs(np.sin(t * rng.uniform(40.0, 400.0)))
+    return t, a
+
+
+@settings(max_examples=60, deadline=None)
+@given(signals, st.sampled_from([0.004, 0.015, 0.036]))
+def test_hic_beats_brute_force_with_a_real_feasible_window(seed, window):
+    t, a = random_signal(seed)
+    if t.size < 2:
+        return
+    result = hic(t, a, window, unit='g')
+    # The reported window is feasible and its value is what the test computes for it.
+    assert t[0] <= result.t1 < result.t2 <= t[-1]
+    assert result.t2 - result.t1 <= window * (1 + 1e-12)
+    assert result.value == pytest.approx(window_value(t, a, result.t1, result.t2), rel=1e-9)
+    # It is at least as good as every pair of samples, and every pair on a fine grid.
+    assert result.value >= brute_force(t, a, window) * (1 - 1e-12)
+    fine_t, fine_a = upsample(t, a, 12)
+    assert result.value >= brute_force(fine_t, fine_a, window) * (1 - 1e-9)
+
+
+@settings(max_examples=40, deadline=None)
+@given(signals, st.floats(min_value=-5.0, max_value=5.0))
+def test_time_shift_changes_nothing(seed, shift):
+    t, a = random_signal(seed)
+    base = hic(t, a, 0.015, unit='g')
+    moved = hic(t + shift, a, 0.015, unit='g')
+    assert moved.value == pytest.approx(base.value, rel=1e-6)
+    again = window_value(t + shift, a, moved.t1, moved.t2)
+    assert again == pytest.approx(moved.value, rel=1e-6)
+
+
+@settings(max_examples=40, deadline=None)
+@given(signals, st.floats(min_value=0.001, max_value=0.05),
+       st.floats(min_value=1.0, max_value=3.0))
+def test_longer_window_never_lowers_hic(seed, window, factor):
+    t, a = random_signal(seed)
+    longer = hic(t, a, window * factor, unit='g').value
+    assert longer >= hic(t, a, window, unit='g').value * (1 - 1e-12)
+
+
+@settings(max_examples=40, deadline=None)
+@given(signals, st.floats(min_value=0.01, max_value=100.0))
+def test_scaling_acceleration_by_k_scales_hic_by_k_to_the_2_5(seed, k):
+    t, a = random_signal(seed)
+    assert hic(t, k * a, 0.036, unit='g').value == pytest.approx(
+        k ** 2.5 * hic(t, a, 0.036, unit='g').value, rel=1e-9)
+
+
+def test_bad_input_names_the_quantity():
+    t = np.linspace(0, 0.01, 11)
+    with pytest.raises(ParameterError,
+                       match=r'HIC window = 0.0 s is invalid; valid range: \(0, inf\) s'):
+        hic(t, t, 0.0)
+    with pytest.raises(DataError, match='increase strictly'):
+        hic(np.array([0.0, 0.002, 0.001]), np.ones(3), 0.036)
+    with pytest.raises(DataError, match='not finite'):
+        hic(t, np.where(t > 0.005, np.nan, 1.0), 0.036)
+    with pytest.raises(DataError, match='11 samples but acceleration has 10'):
+        hic(t, np.ones(10), 0.036)
+    with pytest.raises(ParameterError, match='acceleration unit'):
+        hic(t, t, 0.036, unit='ft/s2')
+
+
+def cfc_gain(frequency, cfc=1000.0, fs=100_000.0):
+    t = np.arange(0.0, 0.2, 1.0 / fs)
+    x = np.sin(2 * np.pi * frequency * t)
+    y = cfc_filter(t, x, cfc)
+    middle = slice(len(t) // 4, 3 * len(t) // 4)
+    return np.max(np.abs(y[middle])) / np.max(np.abs(x[middle]))
+
+
+def test_cfc_1000_stays_in_the_j211_pass_band_and_halves_at_its_corner():
+    # SAE J211 CFC 1000 pass band: within +0.5 / -1 dB up to 1000 Hz.
+    for f in (10.0, 300.0, 1000.0):
+        gain_db = 20 * math.log10(cfc_gain(f))
+        assert -1.0 <= gain_db <= 0.5
+    # Forward and backward through a Butterworth whose -3 dB point is 2.0775 * CFC.
+    assert cfc_gain(2077.5) == pytest.approx(0.5, rel=2e-3)
+    assert cfc_gain(10_000.0) < 0.01
+
+
+def test_cfc_filter_has_zero_phase_and_unit_dc_gain():
+    fs = 20_000.0
+    t = np.arange(0.0, 0.1, 1.0 / fs)
+    pulse = 100.0 * np.exp(-((t - 0.05) / 0.003) ** 2)
+    out = cfc_filter(t, pulse + 3.0, 1000)
+    assert t[np.argmax(out)] == pytest.approx(0.05, abs=1.0 / fs)
+    assert out[:50] == pytest.approx(np.full(50, 3.0), rel=1e-6)
+
+
+def test_cfc_filter_rejects_what_it_cannot_filter():
+    t = np.sort(np.random.default_rng(0).uniform(0, 0.1, 1000))
+    with pytest.raises(DataError, match='uniform sampling'):
+        cfc_filter(t, np.ones_like(t), 1000)
+    t = np.arange(0, 0.1, 1e-3)
+    with pytest.raises(ParameterError, match='CFC class = 1000'):
+        cfc_filter(t, np.ones_like(t), 1000)

@@ -1,0 +1,140 @@
+# Copyright 2026 The safe_linkage Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The linkage equations against the specification's closed forms and Table 4."""
+
+import math
+
+import pytest
+from safe_linkage.core.errors import ParameterError
+from safe_linkage.core.linkage import (
+    effective_preload_force, holding_torque, linkage_potential_energy, LinkageLaw,
+    post_threshold_stiffness, preload_force, restoring_torque, TensorMotor, threshold_torque)
+from safe_linkage.core.scenario import Linkage, Motor
+from scipy.integrate import quad
+
+K_S = 44.0e3      # N/m, prototype spring
+R = 0.028         # m
+K_STRUCT = 7.4e4  # N·m/rad
+
+# Table 4, theoretical columns: x_so [mm] -> threshold [N·m]; stiffness 34.5 N·m/rad.
+TABLE_4 = [(1, 1.23), (3, 3.70), (5, 6.16), (7, 8.62)]
+
+
+@pytest.mark.parametrize('x_mm, threshold', TABLE_4)
+def test_table_4_threshold(x_mm, threshold):
+    # Published to two decimals: half a unit in the last place.
+    t_i = threshold_torque(R, preload_force(K_S, x_mm * 1e-3))
+    assert t_i == pytest.approx(threshold, abs=0.005)
+
+
+@pytest.mark.parametrize('x_mm, threshold', TABLE_4)
+def test_table_4_stiffness_after_threshold(x_mm, threshold):
+    f_si = preload_force(K_S, x_mm * 1e-3)
+    assert post_threshold_stiffness(f_si, K_S, R, 0.0) == pytest.approx(34.5, abs=0.05)
+    law = LinkageLaw(Linkage(preload=x_mm * 1e-3))
+    assert law.initial_stiffness == pytest.approx(34.5, abs=0.05)
+    assert law.threshold == pytest.approx(threshold, abs=0.005)
+
+
+def test_holding_torque_is_equation_5_and_its_slope_equation_6():
+    f_si = preload_force(K_S, 0.02)
+    for beta in (0.0, 0.1, 0.4, 1.0):
+        expected = f_si * R * math.cos(beta / 2) + K_S * R * R * math.sin(beta)
+        assert holding_torque(f_si, K_S, R, beta) == pytest.approx(expected, rel=1e-14)
+        step = 1e-6
+        slope = (holding_torque(f_si, K_S, R, beta + step)
+                 - holding_torque(f_si, K_S, R, beta - step)) / (2 * step)
+        assert post_threshold_stiffness(f_si, K_S, R, beta) == pytest.approx(slope, rel=1e-6)
+
+
+@pytest.mark.parametrize('preload', [0.0, 0.01, 0.06])
+def test_restoring_torque_is_continuous_odd_and_follows_the_law(preload):
+    f_si = K_S * preload
+    beta_0 = R * f_si / K_STRUCT
+    # Below the threshold: the structural spring.
+    for beta in (0.0, 0.3 * beta_0, beta_0):
+        assert restoring_torque(beta, f_si, K_S, R, K_STRUCT, False) == pytest.approx(
+            K_STRUCT * beta, rel=1e-12, abs=1e-15)
+    # Continuity at beta_0 (both sides within the local slope times the gap).
+    eps = 1e-12
+    below = restoring_torque(beta_0 - eps, f_si, K_S, R, K_STRUCT, False)
+    above = restoring_torque(beta_0 + eps, f_si, K_S, R, K_STRUCT, False)
+    assert abs(above - below) < 1e-6
+    # Beyond: equation (5) shifted by beta_0, odd in beta.
+    for b in (0.01, 0.2, 0.8):
+        expected = f_si * R * math.cos(b / 2) + K_S * R * R * math.sin(b)
+        got = restoring_torque(beta_0 + b, f_si, K_S, R, K_STRUCT, False)
+        assert got == pytest.approx(expected, rel=1e-12)
+        assert restoring_torque(-(beta_0 + b), f_si, K_S, R, K_STRUCT, False) == -got
+
+
+def test_locked_linkage_is_the_structural_spring_alone():
+    for beta in (-0.5, -1e-3, 0.0, 2e-3, 0.7):
+        assert restoring_torque(beta, 500.0, K_S, R, K_STRUCT, True) == K_STRUCT * beta
+
+
+def test_centrifugal_force_lowers_the_threshold():
+    law = LinkageLaw(Linkage(preload=0.01))
+    f_si = law.preload_force
+    # Just beyond the lowered beta_0, the torque is the lowered threshold.
+    f_c = 100.0
+    beta_0 = R * (f_si - f_c) / K_STRUCT
+    assert law.torque(beta_0, f_c) == pytest.approx(R * (f_si - f_c), rel=1e-12)
+    assert effective_preload_force(f_si, 2 * f_si) == 0.0
+
+
+@pytest.mark.parametrize('preload, locked', [(0.0, False), (0.02, False), (0.02, True)])
+def test_potential_energy_is_the_integral_of_the_torque(preload, locked):
+    f_si = K_S * preload
+    for beta in (-0.6, -0.01, 1e-5, 0.3, 0.9):
+        work, _ = quad(lambda b: restoring_torque(b, f_si, K_S, R, K_STRUCT, locked), 0.0, beta,
+                       points=[R * f_si / K_STRUCT, -R * f_si / K_STRUCT], limit=200,
+                       epsabs=1e-13, epsrel=1e-12)
+        assert linkage_potential_energy(beta, f_si, K_S, R, K_STRUCT, locked) == pytest.approx(
+            work, rel=1e-9, abs=1e-12)
+
+
+def test_preload_for_threshold_inverts_equation_2_and_checks_the_range():
+    law = LinkageLaw(Linkage(preload=0.0, max_preload=0.06))
+    assert law.preload_for_threshold(12.32) == pytest.approx(0.010, rel=1e-12)
+    with pytest.raises(ParameterError, match=r'threshold torque .* N·m'):
+        law.preload_for_threshold(80.0)
+
+
+def test_screw_transmission_maps_one_turn_to_one_lead():
+    motor = TensorMotor(Motor(transmission='screw', screw_lead=0.0015), max_preload=0.06)
+    assert motor.preload_at(2 * math.pi) == pytest.approx(0.0015, rel=1e-12)
+    assert motor.position_for(0.03) == pytest.approx(20 * 2 * math.pi, rel=1e-12)
+    assert motor.travel == pytest.approx(40 * 2 * math.pi, rel=1e-12)
+
+
+def test_worm_transmission_winds_drum_radius_per_worm_ratio():
+    motor = TensorMotor(Motor(transmission='worm', drum_radius=0.012, worm_ratio=40.0),
+                        max_preload=0.06)
+    # 40 motor radians turn the drum one radian: 12 mm of cable.
+    assert motor.preload_at(40.0) == pytest.approx(0.012, rel=1e-12)
+
+
+def test_motor_speed_limit_and_travel():
+    motor = TensorMotor(Motor(max_speed=10.0), max_preload=0.06)
+    target = motor.position_for(0.05)
+    assert motor.step_towards(0.0, target, 0.1) == pytest.approx(1.0)
+    assert motor.step_towards(target - 0.5, target, 0.1) == target
+    assert motor.step_towards(target, 0.0, 0.1) == pytest.approx(target - 1.0)
+    assert motor.time_to_reach(0.0, target) == pytest.approx(target / 10.0)
+    with pytest.raises(ParameterError, match='motor target position'):
+        motor.step_towards(0.0, motor.travel + 1.0, 0.1)
+    with pytest.raises(ParameterError, match=r'linkage.preload = 0.07 m'):
+        motor.position_for(0.07)
