@@ -128,6 +128,28 @@ def test_hic_beats_brute_force_with_a_real_feasible_window(seed, window):
     assert result.value >= brute_force(fine_t, fine_a, window) * (1 - 1e-9)
 
 
+def dense_signal(seed):
+    rng = np.random.default_rng(seed)
+    t = np.sort(rng.uniform(0.0, 0.1, int(rng.integers(300, 600))))
+    t = t[np.concatenate(([True], np.diff(t) > 1e-7))]
+    a = np.abs(rng.normal(0.0, rng.uniform(0.0, 5.0), t.size))
+    for _ in range(int(rng.integers(1, 5))):
+        a += rng.uniform(20.0, 100.0) * np.exp(
+            -((t - rng.uniform(0.0, 0.1)) / rng.uniform(0.001, 0.01)) ** 2)
+    return t, a
+
+
+@settings(max_examples=15, deadline=None)
+@given(signals, st.sampled_from([0.005, 0.015, 0.036]))
+def test_hic_of_densely_sampled_pulses_beats_brute_force(seed, window):
+    t, a = dense_signal(seed)
+    result = hic(t, a, window, unit='g')
+    assert result.t2 - result.t1 <= window * (1 + 1e-12)
+    assert result.value == pytest.approx(window_value(t, a, result.t1, result.t2), rel=1e-9)
+    fine_t, fine_a = upsample(t, a, 3)
+    assert result.value >= brute_force(fine_t, fine_a, window) * (1 - 1e-9)
+
+
 @settings(max_examples=40, deadline=None)
 @given(signals, st.floats(min_value=-5.0, max_value=5.0))
 def test_time_shift_changes_nothing(seed, shift):

@@ -19,13 +19,17 @@ HIC is the maximum over ``t1 < t2 <= t1 + W`` of ``(t2 - t1) * mean(a)^2.5`` wit
 resultant acceleration in units of standard gravity, linearly interpolated between samples.
 The maximum is taken over continuous ``t1`` and ``t2``, not only sample instants:
 
-1. A lower bound ``H0`` comes from the windows of full length ``W``.
-2. Where ``t1`` is not the record's start, optimality needs ``a(t1) >= 0.6 * mean(a)`` (else
-   moving ``t1`` later would raise HIC), and ``mean(a) >= (H/W)^0.4``; the same holds for
+1. The best window of full length ``W`` is found exactly (between breakpoints the
+   integral over a sliding window is quadratic in its start).
+2. Unless ``t1`` is the record's start, optimality needs ``a(t1) >= 0.6 * mean(a)`` (else
+   moving ``t1`` later would raise HIC) and ``mean(a) >= (H/W)^0.4``; the same holds for
    ``t2``. So only segments reaching ``0.6 (H0/W)^0.4`` can hold either end.
-3. The sample pairs among those segments give starting points; coordinate ascent then
-   maximises exactly in ``t1`` and ``t2`` in turn (each a one-dimensional problem solved in
-   closed form on the piecewise-linear signal) until it stops improving.
+3. When few segments qualify (sparse or short pulses), every kind of optimum is listed in
+   closed form: both ends at samples, one end at a sample and the other stationary inside a
+   segment, or both stationary inside segments. That search is exhaustive.
+4. When many qualify (densely sampled pulses), the best pair on a regular grid of them
+   starts a coordinate ascent, each step exact over one end, finished by Newton's method on
+   the optimality conditions ``a(t1) = a(t2) = 0.6 * mean(a)``.
 """
 
 from dataclasses import dataclass
@@ -39,7 +43,8 @@ from safe_linkage.core.scenario import GRAVITY
 
 __all__ = ['HicResult', 'hic', 'cfc_filter', 'resultant', 'GRAVITY']
 
-_MAX_PAIR_POINTS = 160
+_PAIR_POINTS = 320
+_EXHAUSTIVE_SEGMENTS = 160
 
 
 @dataclass(frozen=True)
@@ -190,6 +195,9 @@ def _hic(t: np.ndarray, a: np.ndarray, w: float) -> HicResult:
     seg_ok[0] = True
     seg_ok[-1] = True
     segs = np.flatnonzero(seg_ok)
+    if segs.shape[0] <= _EXHAUSTIVE_SEGMENTS:
+        h, t1, t2 = _hic_exhaustive(t, a, dt, slope, cum, w, best, segs, value)
+        return HicResult(h, t1, t2, w)
 
     # 3a. Starting points: the best full-length window, the best single segment, a window
     #     ending at the peak sample, and the best pair of candidate samples (HIC² =
@@ -200,10 +208,23 @@ def _hic(t: np.ndarray, a: np.ndarray, w: float) -> HicResult:
     points[:-1] |= seg_ok
     points[1:] |= seg_ok
     cand = np.flatnonzero(points)
-    if cand.shape[0] > _MAX_PAIR_POINTS:
-        # Only a starting point is sought here: a regular subset keeps this stage cheap.
-        cand = cand[np.linspace(0, cand.shape[0] - 1, _MAX_PAIR_POINTS).astype(int)]
-    tc, cc = t[cand], cum[cand]
+    if cand.shape[0] > _PAIR_POINTS:
+        # Densely sampled: a regular subset of the samples is a fine enough grid.
+        cand = cand[np.linspace(0, cand.shape[0] - 1, _PAIR_POINTS).astype(int)]
+        tc, cc = t[cand], cum[cand]
+    else:
+        # Sparsely sampled: add points inside the segments, so that the grid of pairs
+        # also sees optima far from any pair of samples.
+        per = max(1, min(16, _PAIR_POINTS // max(segs.shape[0], 1)))
+        frac = np.arange(1, per) / per
+        u = dt[segs][:, None] * frac[None, :]
+        inner_t = (t[segs][:, None] + u).ravel()
+        inner_c = (cum[segs][:, None] + a[segs][:, None] * u
+                   + 0.5 * slope[segs][:, None] * u * u).ravel()
+        tc = np.concatenate((t[cand], inner_t))
+        cc = np.concatenate((cum[cand], inner_c))
+        order = np.argsort(tc, kind='stable')
+        tc, cc = tc[order], cc[order]
     block = 256
     pair = (-1.0, 0, 0)
     for lo in range(0, cand.shape[0] - 1, block):
@@ -311,6 +332,164 @@ def _hic(t: np.ndarray, a: np.ndarray, w: float) -> HicResult:
         if current[0] > result[0]:
             result = current
     return HicResult(result[0], result[1], result[2], w)
+
+
+def _hic_exhaustive(t, a, dt, slope, cum, w, best, segs, value):
+    """
+    Return the exact optimum when few segments qualify, by listing every kind of optimum.
+
+    Each is in closed form on the piecewise-linear signal: (a) both ends at samples; (b) t1
+    at a sample, t2 stationary inside a segment; (c) the mirror of (b); (d) both stationary
+    inside segments, a(t1) = a(t2) = 0.6 mean(a). With the full-length windows (``best``
+    already holds the best of those) this is exhaustive. Blocks of pairs whose upper bound
+    cannot beat the best so far are skipped.
+    """
+    n = t.shape[0]
+    threshold = 0.6 * (best[0] / w) ** 0.4
+    pts = np.unique(np.concatenate(([0], np.flatnonzero(a >= threshold), [n - 1])))
+    candidates = [best]
+    top = [best[0]]
+    seg_t, seg_h, seg_a, seg_s, seg_c = t[segs], dt[segs], a[segs], slope[segs], cum[segs]
+    pt_t, pt_c = t[pts], cum[pts]
+    range_max = _RangeMax(a)
+
+    def promising(r0, r1, c0, c1):
+        """Whether windows from [r0, r1] to [c0, c1] might beat the best so far."""
+        longest = min(c1 - r0, w)
+        i0 = max(int(np.searchsorted(t, r0, side='right')) - 1, 0)
+        i1 = min(int(np.searchsorted(t, c1, side='left')), n - 1)
+        a_max = range_max(i0, i1)
+        # h = span * mean^2.5 <= span * max(a)^2.5, and h <= area^2.5 / span^1.5.
+        bound = longest * a_max ** 2.5
+        shortest = c0 - r1
+        if shortest > 0.0:
+            area = cum[i1] - cum[i0]
+            bound = min(bound, area ** 2.5 / shortest ** 1.5)
+        return bound > top[0]
+
+    def keep_best(t1, t2, area):
+        ok = (t2 > t1) & (t2 - t1 <= w) & np.isfinite(t1) & np.isfinite(t2)
+        if not ok.any():
+            return
+        t1, t2, area = t1[ok], t2[ok], area[ok]
+        span = t2 - t1
+        area = np.maximum(area, 0.0)
+        rank = area * area * area * area * area / (span * span * span)  # HIC², no powers
+        k = int(np.argmax(rank))
+        candidates.append((float(value(t1[k], t2[k], 0.0, area[k])), float(t1[k]),
+                           float(t2[k])))
+        top[0] = max(top[0], candidates[-1][0])
+
+    def cum_on(k_seg, u):
+        return seg_c[k_seg] + seg_a[k_seg] * u + 0.5 * seg_s[k_seg] * u * u
+
+    # (a) sample pairs: first a sparse subset, for a strong bound early, then all.
+    sparse = np.unique(np.linspace(0, pt_t.shape[0] - 1, min(pt_t.shape[0], 200)).astype(int))
+    for rows, cols in _window_blocks(pt_t[sparse], pt_t[sparse], pt_t[sparse], w):
+        t1, t2 = pt_t[sparse][rows][:, None], pt_t[sparse][cols][None, :]
+        keep_best(*np.broadcast_arrays(t1, t2),
+                  pt_c[sparse][cols][None, :] - pt_c[sparse][rows][:, None])
+    for rows, cols in _window_blocks(pt_t, pt_t, pt_t, w, promising):
+        t1, t2 = pt_t[rows][:, None], pt_t[cols][None, :]
+        keep_best(*np.broadcast_arrays(t1, t2), pt_c[cols][None, :] - pt_c[rows][:, None])
+    with np.errstate(divide='ignore', invalid='ignore'):
+        # (b) t1 = sample, t2 = t_q + u on segment q: 0.7 s u² + (0.4 al + s E) u
+        #     + (al E - 0.6 K) = 0 with E = t_q - t1 and K = I_q - I1.
+        for rows, cols in _window_blocks(pt_t, pt_t, seg_t, w, promising, seg_t + seg_h):
+            t1, i1 = pt_t[rows][:, None], pt_c[rows][:, None]
+            q = np.arange(cols.start, cols.stop)[None, :]
+            e0, k0 = seg_t[q] - t1, seg_c[q] - i1
+            for u in _quadratic_roots(0.7 * seg_s[q] + 0 * t1,
+                                      0.4 * seg_a[q] + seg_s[q] * e0,
+                                      seg_a[q] * e0 - 0.6 * k0):
+                u = np.where((u >= 0.0) & (u <= seg_h[q]), u, np.nan)
+                keep_best(np.broadcast_to(t1, u.shape), seg_t[q] + u, cum_on(q, u) - i1)
+        # (c) t2 = sample, t1 = t_p + u on segment p: -0.7 s u² + (s D - 0.4 al) u
+        #     + (al D - 0.6 J) = 0 with D = t2 - t_p and J = I2 - I_p.
+        for rows, cols in _window_blocks(seg_t, seg_t + seg_h, pt_t, w, promising):
+            p = np.arange(rows.start, rows.stop)[:, None]
+            t2, i2 = pt_t[cols][None, :], pt_c[cols][None, :]
+            d0, j0 = t2 - seg_t[p], i2 - seg_c[p]
+            for u in _quadratic_roots(-0.7 * seg_s[p] + 0 * t2,
+                                      seg_s[p] * d0 - 0.4 * seg_a[p],
+                                      seg_a[p] * d0 - 0.6 * j0):
+                u = np.where((u >= 0.0) & (u <= seg_h[p]), u, np.nan)
+                keep_best(seg_t[p] + u, np.broadcast_to(t2, u.shape), i2 - cum_on(p, u))
+        # (d) both inside segments p < q.
+        for rows, cols in _window_blocks(seg_t, seg_t + seg_h, seg_t, w, promising,
+                                         seg_t + seg_h):
+            p = np.arange(rows.start, rows.stop)[:, None]
+            q = np.arange(cols.start, cols.stop)[None, :]
+            for u, v in _interior_roots(seg_a[p], seg_s[p], seg_a[q], seg_s[q],
+                                        seg_t[q] - seg_t[p], seg_c[q] - seg_c[p]):
+                ok = (u >= 0.0) & (u <= seg_h[p]) & (v >= 0.0) & (v <= seg_h[q]) & (q > p)
+                u, v = np.where(ok, u, np.nan), np.where(ok, v, np.nan)
+                keep_best(seg_t[p] + u, seg_t[q] + v, cum_on(q, v) - cum_on(p, u))
+    return max(candidates)
+
+
+def _window_blocks(row_start: np.ndarray, row_end: np.ndarray, col_t: np.ndarray, w: float,
+                   promising=None, col_end: np.ndarray = None, block: int = 96):
+    """
+    Yield ``(rows, cols)`` slices covering every row-column pair that can form a window.
+
+    Rows span ``[row_start, row_end]`` (a sample: both equal; a segment: its ends); a column
+    at ``col_t`` (ending at ``col_end``) qualifies when it is not before the row's start and
+    not beyond its end + w. ``promising(r0, r1, c0, c1)`` may veto a block of pairs.
+    """
+    col_end = col_t if col_end is None else col_end
+    for lo in range(0, row_start.shape[0], block):
+        hi = min(lo + block, row_start.shape[0])
+        start = int(np.searchsorted(col_t, row_start[lo], side='left'))
+        stop = int(np.searchsorted(col_t, row_end[hi - 1] + w, side='right'))
+        for c_lo in range(start, stop, block):
+            c_hi = min(c_lo + block, stop)
+            if promising is None or promising(row_start[lo], row_end[hi - 1], col_t[c_lo],
+                                              col_end[c_hi - 1]):
+                yield slice(lo, hi), slice(c_lo, c_hi)
+
+
+class _RangeMax:
+    """Maximum of an array over index ranges, by a sparse table (O(1) per query)."""
+
+    def __init__(self, values: np.ndarray) -> None:
+        self.levels = [values]
+        span = 1
+        while 2 * span <= values.shape[0]:
+            prev = self.levels[-1]
+            self.levels.append(np.maximum(prev[:-span], prev[span:]))
+            span *= 2
+
+    def __call__(self, i0: int, i1: int) -> float:
+        k = (i1 - i0 + 1).bit_length() - 1
+        level = self.levels[k]
+        return float(max(level[i0], level[i1 - (1 << k) + 1]))
+
+
+def _interior_roots(ap, sp, aq, sq, d, j):
+    """
+    Yield the (u, v) pairs solving a(t1) = a(t2) = 0.6 mean(a) inside a segment pair.
+
+    With ``t1 = t_p + u``, ``t2 = t_q + v``, ``a(t1) = ap + sp u``, ``a(t2) = aq + sq v``,
+    ``d = t_q - t_p`` and ``j = I_q - I_p``. The first condition makes one unknown linear in
+    the other (dividing by the steeper slope); the second is then quadratic.
+    """
+    use_q = np.abs(sq) >= np.abs(sp)
+    # v = c0 + c1 u when dividing by sq; u = e0 + e1 v when dividing by sp.
+    c0, c1 = (ap - aq) / sq, sp / sq
+    qa = sp * (c1 - 1.0) - 0.3 * (sq * c1 * c1 - sp)
+    qb = ap * (c1 - 1.0) + sp * (d + c0) - 0.6 * (aq * c1 + sq * c0 * c1 - ap)
+    qc = ap * (d + c0) - 0.6 * (j + aq * c0 + 0.5 * sq * c0 * c0)
+    roots_u = _quadratic_roots(qa, qb, qc)
+    e0, e1 = (aq - ap) / sp, sq / sp
+    ra = sq * (1.0 - e1) - 0.3 * (sq - sp * e1 * e1)
+    rb = aq * (1.0 - e1) + sq * (d - e0) - 0.6 * (aq - ap * e1 - sp * e0 * e1)
+    rc = aq * (d - e0) - 0.6 * (j - ap * e0 - 0.5 * sp * e0 * e0)
+    roots_v = _quadratic_roots(ra, rb, rc)
+    for ru, rv in zip(roots_u, roots_v):
+        u = np.where(use_q, ru, e0 + e1 * rv)
+        v = np.where(use_q, c0 + c1 * ru, rv)
+        yield u, v
 
 
 def _quadratic_roots(qa: np.ndarray, qb: np.ndarray, qc: np.ndarray):
