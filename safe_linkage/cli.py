@@ -157,6 +157,8 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument('--rtol', type=float, default=SolverOptions.rtol,
                      help='integrator relative tolerance (default: %(default)g)')
     sim.add_argument('--json', action='store_true', help='print the summary as one JSON object')
+    sim.add_argument('--json-file', metavar='FILE',
+                     help='also write the --json summary to a file')
     sim.add_argument('--csv', metavar='FILE', help='write the time series to a CSV file')
     sim.add_argument('--plot', metavar='FILE.png',
                      help='plot contact force and head acceleration against time')
@@ -206,15 +208,23 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         _write_out(args.csv, result.series.to_csv)
     if args.plot:
         _write_out(args.plot, lambda path: plot_impact(result, path))
+    payload = dict(summary, scenario=scenario.name,
+                   solver={'steps': result.stats.steps, 'rejected': result.stats.rejected,
+                           'evaluations': result.stats.evaluations,
+                           'rtol': result.options.rtol, 'atol': result.options.atol})
+    if args.json_file:
+        _write_out(args.json_file, lambda path: _dump_json(payload, path))
     if args.json:
-        payload = dict(summary, scenario=scenario.name,
-                       solver={'steps': result.stats.steps, 'rejected': result.stats.rejected,
-                               'evaluations': result.stats.evaluations,
-                               'rtol': result.options.rtol, 'atol': result.options.atol})
-        print(json.dumps(payload, indent=None))
+        print(json.dumps(payload))
     else:
         print(_summary_text(scenario.name, result))
     return 0
+
+
+def _dump_json(payload: Dict[str, Any], path: str) -> None:
+    with open(path, 'w', encoding='utf-8') as stream:
+        json.dump(payload, stream, indent=2)
+        stream.write('\n')
 
 
 def _write_out(path: str, writer) -> None:

@@ -69,8 +69,9 @@ def test_simulate_options_reach_the_scenario():
 
 def test_simulate_writes_csv_and_plot(tmp_path):
     csv_path, png_path = tmp_path / 'series.csv', tmp_path / 'impact.png'
+    json_path = tmp_path / 'summary.json'
     done = run('simulate', '--duration', '0.03', '--csv', str(csv_path), '--plot',
-               str(png_path))
+               str(png_path), '--json-file', str(json_path))
     assert done.returncode == 0, done.stderr
     assert 'peak contact force' in done.stdout
     with open(csv_path, newline='', encoding='utf-8') as stream:
@@ -80,6 +81,7 @@ def test_simulate_writes_csv_and_plot(tmp_path):
     data = np.array(rows[1:], dtype=float)
     assert data[-1, 0] == pytest.approx(0.03)
     assert png_path.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    assert json.loads(json_path.read_text(encoding='utf-8'))['peak_force_n'] > 0
 
 
 @pytest.mark.parametrize('args, message', [
