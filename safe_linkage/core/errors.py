@@ -23,7 +23,6 @@ __all__ = [
     'ScenarioError',
     'DataError',
     'check_range',
-    'check_finite',
 ]
 
 
@@ -71,37 +70,6 @@ class ScenarioError(SafeLinkageError, ValueError):
 
 class DataError(SafeLinkageError, ValueError):
     """Input data (a CSV recording, a time series) that is malformed."""
-
-
-def check_finite(quantity: str, unit: str, value: Any) -> float:
-    """
-    Return ``value`` as a float, or raise if it is not a finite real number.
-
-    Parameters
-    ----------
-    quantity
-        Name of the quantity, for the error message.
-    unit
-        Its unit, for the error message.
-    value
-        The value to check.
-
-    Returns
-    -------
-    float
-        The value converted to float.
-
-    """
-    if isinstance(value, bool):
-        raise ParameterError(quantity, unit, value, 'a finite real number',
-                             'a boolean is not a number')
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(quantity, unit, value, 'a finite real number') from None
-    if not math.isfinite(number):
-        raise ParameterError(quantity, unit, value, 'a finite real number')
-    return number
 
 
 def check_range(quantity: str, unit: str, value: Any, low: float = -math.inf,

@@ -34,7 +34,7 @@ The maximum is taken over continuous ``t1`` and ``t2``, not only sample instants
 
 from dataclasses import dataclass
 import math
-from typing import Optional, Tuple
+from typing import Tuple
 
 import numpy as np
 
@@ -552,9 +552,3 @@ def cfc_filter(time: np.ndarray, signal: np.ndarray, cfc: float,
     padded = np.pad(x, pad_width, mode='reflect', reflect_type='odd')
     filtered = filtfilt(b, a, padded, axis=0, padlen=0)
     return filtered[pad:pad + x.shape[0]]
-
-
-def peak(values: np.ndarray) -> Optional[float]:
-    """Return the largest absolute value of a series, or ``None`` when it is empty."""
-    v = np.asarray(values, dtype=float)
-    return float(np.max(np.abs(v))) if v.size else None
