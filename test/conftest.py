@@ -21,6 +21,8 @@ inherits it.
 
 import os
 
+from hypothesis import settings
+
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 # Domain ids 1..100 are safe for any number of participants; derive one from the process
 # id so parallel sessions on one machine do not see each other.
@@ -29,3 +31,11 @@ os.environ['ROS_DOMAIN_ID'] = os.environ['SAFE_LINKAGE_TEST_DOMAIN']
 os.environ['ROS_PYTHON_CHECK_FIELDS'] = '1'
 # Plots render off screen.
 os.environ.setdefault('MPLBACKEND', 'Agg')
+
+# Property tests: 50 examples by default; the same fixed examples under CI (so a run is
+# reproducible), many more with SAFE_LINKAGE_HYPOTHESIS=thorough.
+settings.register_profile('default', max_examples=50)
+settings.register_profile('ci', max_examples=50, derandomize=True)
+settings.register_profile('thorough', max_examples=1000)
+settings.load_profile(os.environ.get('SAFE_LINKAGE_HYPOTHESIS',
+                                     'ci' if os.environ.get('CI') else 'default'))

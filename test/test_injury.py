@@ -111,7 +111,7 @@ def random_signal(seed):
     return t, a
 
 
-@settings(max_examples=60, deadline=None)
+@settings(deadline=None)
 @given(signals, st.sampled_from([0.004, 0.015, 0.036]))
 def test_hic_beats_brute_force_with_a_real_feasible_window(seed, window):
     t, a = random_signal(seed)
@@ -139,7 +139,7 @@ def dense_signal(seed):
     return t, a
 
 
-@settings(max_examples=15, deadline=None)
+@settings(deadline=None, max_examples=max(5, settings().max_examples // 4))
 @given(signals, st.sampled_from([0.005, 0.015, 0.036]))
 def test_hic_of_densely_sampled_pulses_beats_brute_force(seed, window):
     t, a = dense_signal(seed)
@@ -150,7 +150,7 @@ def test_hic_of_densely_sampled_pulses_beats_brute_force(seed, window):
     assert result.value >= brute_force(fine_t, fine_a, window) * (1 - 1e-9)
 
 
-@settings(max_examples=40, deadline=None)
+@settings(deadline=None)
 @given(signals, st.floats(min_value=-5.0, max_value=5.0))
 def test_time_shift_changes_nothing(seed, shift):
     t, a = random_signal(seed)
@@ -161,7 +161,7 @@ def test_time_shift_changes_nothing(seed, shift):
     assert again == pytest.approx(moved.value, rel=1e-6)
 
 
-@settings(max_examples=40, deadline=None)
+@settings(deadline=None)
 @given(signals, st.floats(min_value=0.001, max_value=0.05),
        st.floats(min_value=1.0, max_value=3.0))
 def test_longer_window_never_lowers_hic(seed, window, factor):
@@ -170,7 +170,7 @@ def test_longer_window_never_lowers_hic(seed, window, factor):
     assert longer >= hic(t, a, window, unit='g').value * (1 - 1e-12)
 
 
-@settings(max_examples=40, deadline=None)
+@settings(deadline=None)
 @given(signals, st.floats(min_value=0.01, max_value=100.0))
 def test_scaling_acceleration_by_k_scales_hic_by_k_to_the_2_5(seed, k):
     t, a = random_signal(seed)
