@@ -131,6 +131,14 @@ def test_ament_index_finds_the_installed_share(colcon_install):
     assert (share / 'config' / 'reference_arm.yaml').is_file()
 
 
+def test_the_installed_copy_is_the_one_imported(colcon_install, tmp_path):
+    code = 'import safe_linkage; print(safe_linkage.__file__)'
+    done = subprocess.run([sys.executable, '-c', code], env=installed_env(colcon_install),
+                          capture_output=True, text=True, timeout=60, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert Path(done.stdout.strip()).is_relative_to(colcon_install)
+
+
 def test_installed_executable_runs_as_ros2_run_would(colcon_install, tmp_path):
     exe = colcon_install / 'lib' / PACKAGE / 'safe-linkage'
     env = installed_env(colcon_install)
