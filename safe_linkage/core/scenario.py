@@ -121,7 +121,7 @@ class Head:
 @dataclass(frozen=True)
 class Cover:
     """
-    Foam cover on the distal tip, Avalle et al. compression law.
+    Foam cover on the distal tip, with the Avalle compression law.
 
     The material constants default to the 99 kg/m³ polyurethane of the specification.
     ``thickness = 0`` means no cover: only the skull spring acts.
