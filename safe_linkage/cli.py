@@ -30,8 +30,7 @@ from typing import Any, Dict, Optional, Sequence
 
 import numpy as np
 
-from safe_linkage.core.errors import (check_range, DataError, ParameterError, SafeLinkageError,
-                                      ScenarioError)
+from safe_linkage.core.errors import check_range, DataError, SafeLinkageError, ScenarioError
 from safe_linkage.core.impact import simulate
 from safe_linkage.core.injury import cfc_filter, hic
 from safe_linkage.core.integrate import SolverOptions
@@ -334,7 +333,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     args = parser.parse_args(argv)
     try:
         return _COMMANDS[args.command](args)
-    except (SafeLinkageError, ParameterError, ScenarioError, DataError) as exc:
+    except SafeLinkageError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return EXIT_USAGE
     except BrokenPipeError:

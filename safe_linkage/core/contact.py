@@ -27,13 +27,13 @@ from bisect import bisect_right
 from dataclasses import dataclass, field
 from functools import lru_cache
 import math
-from typing import List, Optional, Tuple
+from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
 from safe_linkage.core.scenario import Cover
 
-__all__ = ['foam_stress', 'foam_stress_derivative', 'ContactLaw']
+__all__ = ['foam_stress', 'foam_stress_derivative', 'ContactLaw', 'BatchContact']
 
 
 def foam_stress(strain: float, cover: Cover) -> float:
@@ -128,24 +128,22 @@ class ContactLaw:
     max_strain: float = 1.0 - 1e-4
     _deltas: List[float] = field(init=False, repr=False, compare=False)
     _coeffs: List[tuple] = field(init=False, repr=False, compare=False)
-    _arrays: tuple = field(init=False, repr=False, compare=False)
+    _batch: Optional['BatchContact'] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.has_cover:
-            deltas, coeffs = self._tabulate()
+            deltas, coeffs = _table(self.skull_stiffness, self.cover, self.knots,
+                                    self.max_strain)
         else:
             deltas, coeffs = [0.0], [(0.0, self.skull_stiffness, 0.0, 0.0)]
         object.__setattr__(self, '_deltas', deltas)
         object.__setattr__(self, '_coeffs', coeffs)
-        object.__setattr__(self, '_arrays', None)
+        object.__setattr__(self, '_batch', None)
 
     @property
     def has_cover(self) -> bool:
         """Whether a foam cover acts."""
         return self.cover is not None and self.cover.thickness > 0.0
-
-    def _tabulate(self):
-        return _table(self.skull_stiffness, self.cover, self.knots, self.max_strain)
 
     def table(self) -> Tuple[List[float], List[tuple]]:
         """
@@ -168,16 +166,10 @@ class ContactLaw:
 
     def force_array(self, penetration: np.ndarray) -> np.ndarray:
         """Return the contact force [N] for an array of penetrations [m]."""
+        if self._batch is None:
+            object.__setattr__(self, '_batch', BatchContact([self]))
         d = np.asarray(penetration, dtype=float)
-        if self._arrays is None:
-            object.__setattr__(self, '_arrays', (np.asarray(self._deltas),
-                                                 np.asarray(self._coeffs)))
-        deltas, coeffs = self._arrays
-        i = np.clip(np.searchsorted(deltas, d, side='right') - 1, 0, len(deltas) - 1)
-        u = d - deltas[i]
-        c = coeffs[i]
-        out = c[..., 0] + u * (c[..., 1] + u * (c[..., 2] + u * c[..., 3]))
-        return np.where(d > 0.0, out, 0.0)
+        return self._batch.force(d, np.zeros(d.shape, dtype=np.intp))
 
     def stiffness(self, penetration: float) -> float:
         """Return the contact stiffness ``dF/d delta`` [N/m] at a penetration [m]."""
@@ -187,3 +179,43 @@ class ContactLaw:
         _, c1, c2, c3 = self._coeffs[i]
         u = penetration - self._deltas[i]
         return c1 + u * (2.0 * c2 + 3.0 * u * c3)
+
+
+class BatchContact:
+    """
+    Several contact laws evaluated elementwise: member ``i`` uses ``laws[i]``.
+
+    The knot tables are laid end to end, each shifted by its own offset, so one sorted
+    search finds every member's interval at once.
+    """
+
+    def __init__(self, laws: Sequence[ContactLaw]) -> None:
+        shifted, local, coeffs, firsts, offsets = [], [], [], [], []
+        span = 1.0 + max(law.table()[0][-1] for law in laws)
+        slots = {}
+        total = 0
+        for law in laws:
+            knots, table = law.table()
+            key = id(knots)  # equal laws share one cached table
+            if key not in slots:
+                slots[key] = (total, len(shifted) * span)
+                local.append(np.asarray(knots))
+                shifted.append(local[-1] + len(shifted) * span)
+                coeffs.append(np.asarray(table))
+                total += len(knots)
+            first, offset = slots[key]
+            firsts.append(first)
+            offsets.append(offset)
+        self.knots = np.concatenate(shifted)
+        self.local_knots = np.concatenate(local)
+        self.coeffs = np.concatenate(coeffs).T.copy()
+        self.first = np.array(firsts, dtype=np.intp)
+        self.offset = np.array(offsets)
+
+    def force(self, pen: np.ndarray, members: np.ndarray) -> np.ndarray:
+        """Return the contact force [N] of each member at its penetration [m]."""
+        k = np.searchsorted(self.knots, pen + self.offset[members], side='right') - 1
+        k = np.maximum(k, self.first[members])
+        u = np.maximum(pen - self.local_knots[k], 0.0)
+        c0, c1, c2, c3 = self.coeffs[0][k], self.coeffs[1][k], self.coeffs[2][k], self.coeffs[3][k]
+        return np.where(pen > 0.0, c0 + u * (c1 + u * (c2 + u * c3)), 0.0)

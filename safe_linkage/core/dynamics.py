@@ -29,11 +29,12 @@ from typing import Callable, Dict, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from safe_linkage.core.contact import ContactLaw
+from safe_linkage.core.contact import BatchContact, ContactLaw
+from safe_linkage.core.elementwise import ARRAY_OPS, SCALAR_OPS
+from safe_linkage.core.linkage import effective_preload_force, restoring_torque
 from safe_linkage.core.scenario import Scenario
 
-__all__ = ['ArmDynamics', 'BatchDynamics', 'BatchContact', 'build_rhs', 'SCALAR_OPS', 'ARRAY_OPS',
-           'EXTRA_NAMES', 'STATE_NAMES']
+__all__ = ['ArmDynamics', 'BatchDynamics', 'build_rhs', 'EXTRA_NAMES', 'STATE_NAMES']
 
 STATE_NAMES = ('theta', 'beta', 'x_h', 'theta_dot', 'beta_dot', 'x_h_dot')
 """Names of the state components [rad, rad, m, rad/s, rad/s, m/s]."""
@@ -89,14 +90,10 @@ class ArmDynamics:
 
     def mass_matrix(self, beta: float) -> Tuple[Tuple[float, float], Tuple[float, float]]:
         """Return the arm block ``[[m11, m12], [m12, m22]]`` of ``M(q)`` [kg·m²]."""
-        arm = self.scenario.arm
-        a = self.distal_first_moment
-        m22 = self.distal_inertia
+        p = self.rhs_parameters()
         c = math.cos(beta)
-        m11 = (self.proximal_inertia + self.distal_mass * arm.l1 ** 2 + m22
-               + 2.0 * arm.l1 * a * c)
-        m12 = m22 + arm.l1 * a * c
-        return ((m11, m12), (m12, m22))
+        m12 = p['m22'] + p['l1a'] * c
+        return ((p['j0'] + 2.0 * p['l1a'] * c, m12), (m12, p['m22']))
 
     def tip_position(self, theta: float, beta: float) -> Tuple[float, float]:
         """Return the distal tip position (x, y) [m]; y is along the head axis."""
@@ -147,7 +144,7 @@ class ArmDynamics:
             'l1a': l1 * a,
             'k_struct': link.structural_stiffness,
             'd_link': link.damping,
-            'ksr2': link.spring_stiffness * link.radius ** 2,
+            'k_s': link.spring_stiffness,
             'r': link.radius,
             'f_si': link.spring_stiffness * x_so,
             # Centrifugal pull of the distal side: its mass times omega² times the distance
@@ -190,40 +187,6 @@ class ArmDynamics:
                          self.contact.force)
 
 
-class _ScalarOps:
-    """Elementary functions on floats."""
-
-    cos = staticmethod(math.cos)
-    sin = staticmethod(math.sin)
-    sqrt = staticmethod(math.sqrt)
-    copysign = staticmethod(math.copysign)
-    maximum = staticmethod(max)
-    absolute = staticmethod(abs)
-
-    @staticmethod
-    def where(condition: bool, if_true: float, if_false: float) -> float:
-        return if_true if condition else if_false
-
-
-class _ArrayOps:
-    """The same functions on numpy arrays, elementwise."""
-
-    cos = staticmethod(np.cos)
-    sin = staticmethod(np.sin)
-    sqrt = staticmethod(np.sqrt)
-    copysign = staticmethod(np.copysign)
-    maximum = staticmethod(np.maximum)
-    absolute = staticmethod(np.abs)
-    where = staticmethod(np.where)
-
-
-SCALAR_OPS = _ScalarOps()
-"""Operations for one scenario on plain floats."""
-
-ARRAY_OPS = _ArrayOps()
-"""Operations for many scenarios at once on arrays."""
-
-
 def build_rhs(ops, p: Mapping[str, object], contact_force: Callable) -> RhsFunction:
     """
     Return the derivative function ``f(t, y)`` of the impact model.
@@ -248,10 +211,9 @@ def build_rhs(ops, p: Mapping[str, object], contact_force: Callable) -> RhsFunct
         threshold, penetration)``.
 
     """
-    cos, sin, sqrt, copysign = ops.cos, ops.sin, ops.sqrt, ops.copysign
-    maximum, absolute, where = ops.maximum, ops.absolute, ops.where
+    cos, sin, sqrt, where = ops.cos, ops.sin, ops.sqrt, ops.where
     l1, l2, m22, j0, l1a = p['l1'], p['l2'], p['m22'], p['j0'], p['l1a']
-    k_struct, d_link, ksr2, r, f_si = p['k_struct'], p['d_link'], p['ksr2'], p['r'], p['f_si']
+    k_struct, d_link, k_s, r, f_si = p['k_struct'], p['d_link'], p['k_s'], p['r'], p['f_si']
     m_dist, rc_a, rc_b, g1, ga = p['m_dist'], p['rc_a'], p['rc_b'], p['g1'], p['ga']
     m_h, k_n, d_n, tau_base, locked = p['m_h'], p['k_n'], p['d_n'], p['tau_base'], p['locked']
     inf = math.inf
@@ -264,15 +226,9 @@ def build_rhs(ops, p: Mapping[str, object], contact_force: Callable) -> RhsFunct
         st = sin(theta)
         c12 = ct * cb - st * sb
         s12 = st * cb + ct * sb
-        # Torque law: the structural spring up to beta_0 = T_i / k (or always, when
-        # locked), then equation (5) shifted by beta_0; the threshold drops with the
-        # centrifugal force of the distal side.
-        f_eff = maximum(f_si - m_dist * w * w * sqrt(rc_a + rc_b * cb), 0.0)
-        beta_0 = r * f_eff / k_struct
-        mag = absolute(beta)
-        b = maximum(mag - beta_0, 0.0)
-        beyond = copysign(f_eff * r * cos(0.5 * b) + ksr2 * sin(b), beta)
-        tau = where(locked | (mag <= beta_0), k_struct * beta, beyond) + d_link * bd
+        # The threshold drops with the centrifugal force of the distal side.
+        f_eff = effective_preload_force(f_si, m_dist * w * w * sqrt(rc_a + rc_b * cb), ops)
+        tau = restoring_torque(beta, f_eff, k_s, r, k_struct, locked, ops) + d_link * bd
         # Contact along the head axis (+y).
         pen = l1 * st + l2 * s12 - x
         force = contact_force(pen)
@@ -322,43 +278,3 @@ class BatchDynamics:
             return contact.force(pen, members)
 
         return build_rhs(ARRAY_OPS, p, force)
-
-
-class BatchContact:
-    """
-    Several contact laws evaluated elementwise: member ``i`` uses ``laws[i]``.
-
-    The knot tables are laid end to end, each shifted by its own offset, so one sorted
-    search finds every member's interval at once.
-    """
-
-    def __init__(self, laws: Sequence[ContactLaw]) -> None:
-        shifted, local, coeffs, firsts, offsets = [], [], [], [], []
-        span = 1.0 + max(law.table()[0][-1] for law in laws)
-        slots = {}
-        total = 0
-        for law in laws:
-            knots, table = law.table()
-            key = id(knots)  # equal laws share one cached table
-            if key not in slots:
-                slots[key] = (total, len(shifted) * span)
-                local.append(np.asarray(knots))
-                shifted.append(local[-1] + len(shifted) * span)
-                coeffs.append(np.asarray(table))
-                total += len(knots)
-            first, offset = slots[key]
-            firsts.append(first)
-            offsets.append(offset)
-        self.knots = np.concatenate(shifted)
-        self.local_knots = np.concatenate(local)
-        self.coeffs = np.concatenate(coeffs).T.copy()
-        self.first = np.array(firsts, dtype=np.intp)
-        self.offset = np.array(offsets)
-
-    def force(self, pen: np.ndarray, members: np.ndarray) -> np.ndarray:
-        """Return the contact force [N] of each member at its penetration [m]."""
-        k = np.searchsorted(self.knots, pen + self.offset[members], side='right') - 1
-        k = np.maximum(k, self.first[members])
-        u = np.maximum(pen - self.local_knots[k], 0.0)
-        c0, c1, c2, c3 = self.coeffs[0][k], self.coeffs[1][k], self.coeffs[2][k], self.coeffs[3][k]
-        return np.where(pen > 0.0, c0 + u * (c1 + u * (c2 + u * c3)), 0.0)

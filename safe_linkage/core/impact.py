@@ -216,16 +216,13 @@ def simulate(scenario: Scenario, *, options: SolverOptions = SolverOptions(),
         Time series, summary, phases, options and solver statistics.
 
     """
-    check_range('contact_max_step', 's', contact_max_step, 0.0, 1.0, low_open=True)
-    check_range('contact_margin', 'm', contact_margin, 0.0, 1.0)
-    contact_substeps = int(check_range('contact_substeps', '', contact_substeps, 0, 100))
+    fractions = _contact_sampling(contact_max_step, contact_substeps, contact_margin)
     dyn = ArmDynamics(scenario)
     stepper = Integrator(dyn.derivative_function(), 0.0, dyn.initial_state(), options)
     end = scenario.impact.duration
     rows = [stepper.y + stepper.k1]
     times = [stepper.t]
     rhs = stepper.rhs
-    fractions = _fractions(contact_substeps)
     extra = 0
     while stepper.t < end:
         near = _near(stepper.k1, contact_margin)
@@ -249,7 +246,11 @@ def simulate(scenario: Scenario, *, options: SolverOptions = SolverOptions(),
                    keep_series=True)
 
 
-def _fractions(substeps: int) -> Tuple[float, ...]:
+def _contact_sampling(max_step: float, substeps: int, margin: float) -> Tuple[float, ...]:
+    """Check the contact sampling settings; return where inside a step to add samples."""
+    check_range('contact_max_step', 's', max_step, 0.0, 1.0, low_open=True)
+    check_range('contact_margin', 'm', margin, 0.0, 1.0)
+    substeps = int(check_range('contact_substeps', '', substeps, 0, 100))
     return tuple(i / (substeps + 1) for i in range(1, substeps + 1))
 
 
@@ -294,14 +295,14 @@ def summarise(scenario: Scenario, series: TimeSeries,
 
 
 def _simulate_chunk(job) -> List[ImpactResult]:
-    scenarios, options, contact_max_step, contact_substeps, margin, keep_series = job
+    scenarios, options, contact_max_step, fractions, margin, keep_series = job
     batch = BatchDynamics(scenarios)
     run = integrate_batch(
         batch.derivative_function, batch.initial_state(),
         np.array([s.impact.duration for s in scenarios]), options,
         step_limit=lambda k: np.where(_near(k, margin), contact_max_step, np.inf),
         dense=lambda k0, k1: _near(k0, margin) | _near(k1, margin),
-        fractions=_fractions(contact_substeps))
+        fractions=fractions)
     results = []
     for i, scenario in enumerate(scenarios):
         t, v = run.rows_of(i)
@@ -343,9 +344,7 @@ def simulate_batch(scenarios: Iterable[Scenario], *, workers: Optional[int] = No
 
     """
     scenarios = list(scenarios)
-    check_range('contact_max_step', 's', contact_max_step, 0.0, 1.0, low_open=True)
-    check_range('contact_margin', 'm', contact_margin, 0.0, 1.0)
-    contact_substeps = int(check_range('contact_substeps', '', contact_substeps, 0, 100))
+    fractions = _contact_sampling(contact_max_step, contact_substeps, contact_margin)
     if not scenarios:
         return []
     if workers is None:
@@ -353,8 +352,8 @@ def simulate_batch(scenarios: Iterable[Scenario], *, workers: Optional[int] = No
     workers = int(check_range('workers', '', workers, 1, 1024))
     # Chunks small enough to balance the workers, large enough to keep arrays long.
     size = max(1, min(250, math.ceil(len(scenarios) / workers)))
-    jobs = [(scenarios[i:i + size], options, contact_max_step, contact_substeps,
-             contact_margin, keep_series) for i in range(0, len(scenarios), size)]
+    jobs = [(scenarios[i:i + size], options, contact_max_step, fractions, contact_margin,
+             keep_series) for i in range(0, len(scenarios), size)]
     if workers == 1 or len(jobs) == 1:
         return [r for job in jobs for r in _simulate_chunk(job)]
     # Fork is cheap and the core holds no threads; elsewhere use the platform default.

@@ -31,6 +31,7 @@ from typing import Callable, List, Sequence, Tuple
 
 import numpy as np
 
+from safe_linkage.core.elementwise import ARRAY_OPS, SCALAR_OPS
 from safe_linkage.core.errors import check_range
 
 __all__ = ['SolverOptions', 'SolverStats', 'IntegrationResult', 'Integrator', 'integrate',
@@ -48,6 +49,17 @@ _A61, _A62, _A63, _A64, _A65 = 9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -
 _B1, _B3, _B4, _B5, _B6 = 35 / 384, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84
 _E1, _E3, _E4, _E5, _E6, _E7 = (71 / 57600, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525,
                                 -1 / 40)
+
+
+def _grow(err, ops):
+    """Step ratio after an accepted step with error norm ``err`` (at most 5x)."""
+    # The floor stands for err = 0: the ratio is then capped at 5 all the same.
+    return ops.minimum(5.0, 0.9 * ops.maximum(err, 1e-10) ** -0.2)
+
+
+def _shrink(err, ops):
+    """Step ratio after a rejected step with error norm ``err`` > 1 (at least 0.2x)."""
+    return ops.maximum(0.2, 0.9 * err ** -0.2)
 
 
 @lru_cache(maxsize=None)
@@ -221,15 +233,14 @@ class Integrator:
             self.evaluations += 6
             err_norm = math.sqrt(acc / self.n)
             if err_norm <= 1.0:
-                factor = 5.0 if err_norm == 0.0 else min(5.0, 0.9 * err_norm ** -0.2)
                 if not last:
-                    self.h = h * factor
+                    self.h = h * _grow(err_norm, SCALAR_OPS)
                 self.previous = (t, y, k1)
                 self.t, self.y, self.k1 = t_new, y_new, k7
                 self.steps += 1
                 return
             self.rejected += 1
-            h *= max(0.2, 0.9 * err_norm ** -0.2)
+            h *= _shrink(err_norm, SCALAR_OPS)
             last = False
             if h < 1e-14 * max(1.0, abs(t)):
                 raise FloatingPointError(f'step size underflow at t = {t!r} s')
@@ -402,9 +413,8 @@ def integrate_batch(make_rhs: Callable[[np.ndarray], RhsFunction], y0: Sequence[
         err = np.sqrt(acc / n)
         ok = err <= 1.0
         with np.errstate(divide='ignore'):
-            grow = np.where(err == 0.0, 5.0, np.minimum(5.0, 0.9 * err ** -0.2))
-            shrink = np.maximum(0.2, 0.9 * err ** -0.2)
-        h = np.where(ok, np.where(last, h, hh * grow), hh * shrink)
+            shrink = _shrink(err, ARRAY_OPS)
+        h = np.where(ok, np.where(last, h, hh * _grow(err, ARRAY_OPS)), hh * shrink)
         if np.any(h[~ok] < 1e-14 * np.maximum(1.0, t[~ok])):
             bad = int(members[~ok][np.argmin(h[~ok])])
             raise FloatingPointError(f'step size underflow in batch member {bad}')

@@ -23,6 +23,7 @@ Angles are in [rad], torques in [N·m], forces in [N], lengths in [m].
 from dataclasses import dataclass
 import math
 
+from safe_linkage.core.elementwise import SCALAR_OPS
 from safe_linkage.core.errors import check_range, ParameterError
 from safe_linkage.core.scenario import Linkage, Motor
 
@@ -76,13 +77,15 @@ def post_threshold_stiffness(preload_force_n: float, spring_stiffness: float, ra
             + spring_stiffness * radius * radius * math.cos(beta))
 
 
-def effective_preload_force(preload_force_n: float, centrifugal_force_n: float) -> float:
+def effective_preload_force(preload_force_n: float, centrifugal_force_n: float,
+                            ops=SCALAR_OPS) -> float:
     """Return the preload force less the centrifugal pull of the distal side [N], floored at 0."""
-    return max(preload_force_n - centrifugal_force_n, 0.0)
+    return ops.maximum(preload_force_n - centrifugal_force_n, 0.0)
 
 
 def restoring_torque(beta: float, effective_force_n: float, spring_stiffness: float,
-                     radius: float, structural_stiffness: float, locked: bool) -> float:
+                     radius: float, structural_stiffness: float, locked: bool,
+                     ops=SCALAR_OPS) -> float:
     """
     Return the linkage's elastic restoring torque at rotation ``beta`` [N·m].
 
@@ -104,6 +107,9 @@ def restoring_torque(beta: float, effective_force_n: float, spring_stiffness: fl
         ``k`` [N·m/rad].
     locked
         Whether the linkage is bolted rigid.
+    ops
+        :data:`~safe_linkage.core.elementwise.SCALAR_OPS` for floats, or ``ARRAY_OPS`` for
+        arrays (every argument then an array or a float); the dynamics use both.
 
     Returns
     -------
@@ -111,16 +117,12 @@ def restoring_torque(beta: float, effective_force_n: float, spring_stiffness: fl
         The torque [N·m], same sign as ``beta``.
 
     """
-    if locked:
-        return structural_stiffness * beta
     beta_0 = radius * effective_force_n / structural_stiffness
-    magnitude = abs(beta)
-    if magnitude <= beta_0:
-        return structural_stiffness * beta
-    b = magnitude - beta_0
-    torque = (effective_force_n * radius * math.cos(0.5 * b)
-              + spring_stiffness * radius * radius * math.sin(b))
-    return torque if beta > 0.0 else -torque
+    magnitude = ops.absolute(beta)
+    b = ops.maximum(magnitude - beta_0, 0.0)
+    beyond = ops.copysign(effective_force_n * radius * ops.cos(0.5 * b)
+                          + spring_stiffness * radius * radius * ops.sin(b), beta)
+    return ops.where(locked | (magnitude <= beta_0), structural_stiffness * beta, beyond)
 
 
 def linkage_potential_energy(beta: float, effective_force_n: float, spring_stiffness: float,
