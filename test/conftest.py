@@ -32,10 +32,9 @@ os.environ['ROS_PYTHON_CHECK_FIELDS'] = '1'
 # Plots render off screen.
 os.environ.setdefault('MPLBACKEND', 'Agg')
 
-# Property tests: 50 examples by default; the same fixed examples under CI (so a run is
-# reproducible), many more with SAFE_LINKAGE_HYPOTHESIS=thorough.
-settings.register_profile('default', max_examples=50)
-settings.register_profile('ci', max_examples=50, derandomize=True)
+# Property tests: the same 50 fixed examples on every machine, with or without CI, so a
+# result never depends on where the suite runs; SAFE_LINKAGE_HYPOTHESIS=thorough draws 1000
+# fresh random examples each for a deeper search.
+settings.register_profile('default', max_examples=50, derandomize=True)
 settings.register_profile('thorough', max_examples=1000)
-settings.load_profile(os.environ.get('SAFE_LINKAGE_HYPOTHESIS',
-                                     'ci' if os.environ.get('CI') else 'default'))
+settings.load_profile(os.environ.get('SAFE_LINKAGE_HYPOTHESIS', 'default'))

@@ -151,6 +151,9 @@ def test_batch_equations_equal_the_single_ones():
         together = np.array(rhs(0.0, tuple(y.T)))
         for i, s in enumerate(scenarios):
             alone = np.array(ArmDynamics(s).derivative_function()(0.0, tuple(y[i])))
+            # One evaluation: numpy's SIMD sin/cos/sqrt may differ from libm by a few ulp
+            # (1e-16 relative) on some CPUs; 1e-12 leaves room for the cancellations in
+            # the generalized forces while still catching any real difference of formula.
             assert together[:, i] == pytest.approx(alone, rel=1e-12, abs=1e-12)
 
 

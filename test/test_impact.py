@@ -105,19 +105,32 @@ def test_adaptive_solution_matches_an_accurate_reference(overrides):
 
 
 def test_batch_gives_the_same_numbers_as_single_runs():
+    # The batch runs the same method, tolerances and contact sampling on numpy arrays; the
+    # single run uses Python floats. They agree to floating-point rounding, not bit for bit:
+    # numpy's SIMD kernels (AVX2, AVX-512) round sin/cos/sqrt differently from libm by a few
+    # ulp per operation, and the stiff contact amplifies that over thousands of steps (1.8e-9
+    # relative was seen on an AVX-512 machine). The claim is agreement far inside the
+    # integrator's own error control, so the bound is a tenth of its rtol (1e-8).
+    options = SolverOptions()
+    rounding = options.rtol / 10
     base = load_scenario('reference_arm', {'impact.duration': 0.05})
     scenarios = [base.with_overrides(o) for o in (
         {'linkage.locked': True}, {'linkage.preload': 0.015}, {'cover.thickness': 0.0},
         {'impact.speed': 1.2, 'arm.payload': 1.0})] + [load_scenario('testbed')]
     for workers in (1, 2):
-        batch = simulate_batch(scenarios, workers=workers)
+        batch = simulate_batch(scenarios, workers=workers, options=options)
         for s, b in zip(scenarios, batch):
-            single = simulate(s)
+            single = simulate(s, options=options)
             assert b.scenario == s
-            assert b.stats == single.stats
+            # The same step sequence until rounding tips an accept/reject decision that
+            # sits on its threshold; from there the sequences differ but stay equally fine
+            # (654 vs 667 steps seen for the testbed on AVX-512): within 5 % of each other.
+            assert abs(b.stats.steps - single.stats.steps) <= 0.05 * single.stats.steps
             assert b.summary.peak_force_n == pytest.approx(single.summary.peak_force_n,
-                                                           rel=1e-12)
-            assert b.summary.hic36 == pytest.approx(single.summary.hic36, rel=1e-9)
+                                                           rel=rounding)
+            assert b.summary.hic36 == pytest.approx(single.summary.hic36, rel=rounding)
+            assert b.summary.max_linkage_angle_rad == pytest.approx(
+                single.summary.max_linkage_angle_rad, rel=rounding, abs=1e-12)
             assert b.series is None
 
 
