@@ -39,8 +39,11 @@ __all__ = ['ArmDynamics', 'BatchDynamics', 'build_rhs', 'EXTRA_NAMES', 'STATE_NA
 STATE_NAMES = ('theta', 'beta', 'x_h', 'theta_dot', 'beta_dot', 'x_h_dot')
 """Names of the state components [rad, rad, m, rad/s, rad/s, m/s]."""
 
-EXTRA_NAMES = ('contact_force', 'linkage_torque', 'threshold', 'penetration')
-"""Quantities the derivative function returns after the six derivatives [N, N·m, N·m, m]."""
+EXTRA_NAMES = ('contact_force', 'linkage_torque', 'threshold', 'penetration', 'base_torque')
+"""Quantities the derivative function returns after the six derivatives [N, N·m, N·m, m, N·m]."""
+
+DriveFunction = Callable[[float, float, float], float]
+"""``drive(t, theta, theta_dot) -> theta''``: a prescribed base acceleration [rad/s²]."""
 
 RhsFunction = Callable[[float, Sequence[float]], Tuple[float, ...]]
 
@@ -164,7 +167,8 @@ class ArmDynamics:
 
     def derivative_function(self, preload: Optional[float] = None,
                             locked: Optional[bool] = None,
-                            base_torque: float = 0.0) -> RhsFunction:
+                            base_torque: float = 0.0,
+                            drive: Optional[DriveFunction] = None) -> RhsFunction:
         """
         Return ``f(t, y)`` giving the six state derivatives followed by :data:`EXTRA_NAMES`.
 
@@ -176,6 +180,9 @@ class ArmDynamics:
             Whether the linkage is locked; the scenario's by default.
         base_torque
             Actuator torque at the base joint [N·m] (zero in the impact studies).
+        drive
+            If given, the base joint follows this prescribed acceleration [rad/s²] and the
+            base torque is whatever that takes (``base_torque`` is then ignored).
 
         Returns
         -------
@@ -184,10 +191,11 @@ class ArmDynamics:
 
         """
         return build_rhs(SCALAR_OPS, self.rhs_parameters(preload, locked, base_torque),
-                         self.contact.force)
+                         self.contact.force, drive)
 
 
-def build_rhs(ops, p: Mapping[str, object], contact_force: Callable) -> RhsFunction:
+def build_rhs(ops, p: Mapping[str, object], contact_force: Callable,
+              drive: Optional[DriveFunction] = None) -> RhsFunction:
     """
     Return the derivative function ``f(t, y)`` of the impact model.
 
@@ -203,12 +211,16 @@ def build_rhs(ops, p: Mapping[str, object], contact_force: Callable) -> RhsFunct
         Constants from :meth:`ArmDynamics.rhs_parameters` (floats, or arrays of them).
     contact_force
         Contact force [N] of a penetration [m] (zero when not touching).
+    drive
+        Optional prescribed base acceleration ``drive(t, theta, theta') -> theta''``
+        [rad/s²] (floats only): the base torque is then solved from the first equation
+        (inverse dynamics) instead of being the constant ``p['tau_base']``.
 
     Returns
     -------
     callable
         ``f(t, y) -> (theta', beta', x_h', theta'', beta'', x_h'', force, torque,
-        threshold, penetration)``.
+        threshold, penetration, base torque)``.
 
     """
     cos, sin, sqrt, where = ops.cos, ops.sin, ops.sqrt, ops.where
@@ -239,11 +251,19 @@ def build_rhs(ops, p: Mapping[str, object], contact_force: Callable) -> RhsFunct
         q2 = -h * w * w - force * j2 - tau - ga * s12
         m12 = m22 + l1a * cb
         m11 = j0 + 2.0 * l1a * cb
-        det = m11 * m22 - m12 * m12
-        wd = (m22 * q1 - m12 * q2) / det
-        bdd = (m11 * q2 - m12 * q1) / det
+        if drive is None:
+            det = m11 * m22 - m12 * m12
+            wd = (m22 * q1 - m12 * q2) / det
+            bdd = (m11 * q2 - m12 * q1) / det
+            torque = tau_base
+        else:
+            # The base follows the prescribed motion: the second equation gives beta'' and
+            # the first the torque the base actuator must add to q1 for it.
+            wd = drive(t, theta, w)
+            bdd = (q2 - m12 * wd) / m22
+            torque = tau_base + m11 * wd + m12 * bdd - q1
         vd = (force - k_n * x - d_n * v) / m_h
-        return (w, bd, v, wd, bdd, vd, force, tau, where(locked, inf, r * f_eff), pen)
+        return (w, bd, v, wd, bdd, vd, force, tau, where(locked, inf, r * f_eff), pen, torque)
 
     return rhs
 
