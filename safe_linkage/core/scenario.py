@@ -43,6 +43,8 @@ __all__ = [
     'scenario_from_dict',
     'scenario_search_path',
     'GRAVITY',
+    'SECTIONS',
+    'unwrap_ros_parameters',
 ]
 
 GRAVITY = 9.80665
@@ -216,6 +218,8 @@ class Impact:
 
 _SECTIONS = {'arm': Arm, 'head': Head, 'cover': Cover, 'linkage': Linkage, 'motor': Motor,
              'impact': Impact}
+SECTIONS = _SECTIONS
+"""The scenario sections and the dataclass of each."""
 
 
 @dataclass(frozen=True)
@@ -362,6 +366,26 @@ def _resolve(name_or_path: Union[str, os.PathLike]) -> Path:
                         f'{", ".join(known) or "none found"} (or give a path to a YAML file)')
 
 
+def unwrap_ros_parameters(data: Dict[str, Any], source: str = '<dict>') -> Dict[str, Any]:
+    """
+    Return the scenario inside a ROS parameter file, or ``data`` itself if it is not one.
+
+    A ROS parameter file (``--ros-args --params-file``) holds ``{node: {'ros__parameters':
+    {...}}}``; the scenario is the mapping under ``ros__parameters`` of its one node entry
+    (``/**`` for every node), nested by section exactly as a scenario file.
+    """
+    nodes = [v for v in data.values() if isinstance(v, dict) and 'ros__parameters' in v]
+    if not nodes:
+        return data
+    if len(nodes) != 1 or len(data) != 1:
+        raise ScenarioError(f'{source}: a scenario parameter file holds one node entry '
+                            "(such as '/**') with ros__parameters")
+    inner = nodes[0]['ros__parameters']
+    if not isinstance(inner, dict):
+        raise ScenarioError(f'{source}: ros__parameters must be a mapping')
+    return dict(inner)
+
+
 def load_scenario(name_or_path: Union[str, os.PathLike],
                   overrides: Optional[Mapping[str, Any]] = None) -> Scenario:
     """
@@ -390,6 +414,7 @@ def load_scenario(name_or_path: Union[str, os.PathLike],
         data = {}
     if not isinstance(data, dict):
         raise ScenarioError(f'{path}: a scenario must be a mapping of sections')
+    data = unwrap_ros_parameters(data, str(path))
     data.setdefault('name', path.stem)
     if overrides:
         _apply_overrides(data, overrides)

@@ -1,0 +1,134 @@
+# Copyright 2026 The safe_linkage Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Messages from and to core types, in small named functions (no physics here)."""
+
+import math
+from typing import Sequence
+
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+__all__ = ['JOINT_NAMES', 'stamp', 'seconds', 'joint_state', 'wrench', 'accel', 'twist',
+           'plan_message', 'plan_points', 'key_values', 'status']
+
+JOINT_NAMES = ['base_joint', 'linkage_joint', 'head_joint']
+"""Joint names of ``joint_states``: theta [rad], beta [rad], x_h [m]."""
+
+
+def stamp(t: float) -> Time:
+    """Return a ``builtin_interfaces/Time`` for ``t`` seconds."""
+    sec = math.floor(t)
+    nanosec = int(round((t - sec) * 1e9))
+    if nanosec >= 1_000_000_000:
+        sec, nanosec = sec + 1, nanosec - 1_000_000_000
+    return Time(sec=int(sec), nanosec=nanosec)
+
+
+def seconds(time_msg: Time) -> float:
+    """Return a ``builtin_interfaces/Time`` in seconds."""
+    return time_msg.sec + 1e-9 * time_msg.nanosec
+
+
+def joint_state(msg: JointState, t: float, position: Sequence[float],
+                velocity: Sequence[float], effort: Sequence[float]) -> JointState:
+    """Fill a JointState (reused between calls) with the three joints."""
+    msg.header.stamp = stamp(t)
+    msg.name = JOINT_NAMES
+    msg.position = [float(v) for v in position]
+    msg.velocity = [float(v) for v in velocity]
+    msg.effort = [float(v) for v in effort]
+    return msg
+
+
+def wrench(msg: WrenchStamped, t: float, force: float, frame: str) -> WrenchStamped:
+    """Fill the contact force on the head: along +y of ``frame``, the head axis [N]."""
+    msg.header.stamp = stamp(t)
+    msg.header.frame_id = frame
+    msg.wrench.force.y = float(force)
+    return msg
+
+
+def accel(msg: AccelStamped, t: float, value: float, frame: str) -> AccelStamped:
+    """Fill the head accelerometer: along +y of ``frame``, the head axis [m/s²]."""
+    msg.header.stamp = stamp(t)
+    msg.header.frame_id = frame
+    msg.accel.linear.y = float(value)
+    return msg
+
+
+def twist(msg: TwistStamped, t: float, vx: float, vy: float, frame: str) -> TwistStamped:
+    """Fill the tip's linear velocity [m/s]."""
+    msg.header.stamp = stamp(t)
+    msg.header.frame_id = frame
+    msg.twist.linear.x = float(vx)
+    msg.twist.linear.y = float(vy)
+    return msg
+
+
+def plan_message(t_now: float, points: Sequence[Sequence[float]]) -> JointTrajectory:
+    """
+    Return the base joint's planned motion as a JointTrajectory stamped ``t_now``.
+
+    ``points`` are ``(t, theta, theta', theta'')``; released stretches have no points.
+    """
+    msg = JointTrajectory()
+    msg.header.stamp = stamp(t_now)
+    msg.joint_names = ['base_joint']
+    for t, p, v, a in points:
+        point = JointTrajectoryPoint()
+        point.positions = [float(p)]
+        point.velocities = [float(v)]
+        point.accelerations = [float(a)]
+        dt = max(t - t_now, 0.0)
+        sec = math.floor(dt)
+        point.time_from_start.sec = int(sec)
+        point.time_from_start.nanosec = int(round((dt - sec) * 1e9)) % 1_000_000_000
+        msg.points.append(point)
+    return msg
+
+
+def plan_points(msg: JointTrajectory) -> list:
+    """Return ``(t, theta, theta', theta'')`` tuples from a plan message (absolute times)."""
+    t0 = seconds(msg.header.stamp)
+    out = []
+    for point in msg.points:
+        dt = point.time_from_start.sec + 1e-9 * point.time_from_start.nanosec
+        out.append((t0 + dt, point.positions[0], point.velocities[0], point.accelerations[0]))
+    return out
+
+
+def key_values(values: dict) -> list:
+    """Return ``[KeyValue]`` from a mapping; floats with full precision."""
+    out = []
+    for key, value in values.items():
+        if isinstance(value, bool):
+            text = 'true' if value else 'false'
+        elif isinstance(value, float):
+            text = repr(value)
+        else:
+            text = str(value)
+        out.append(KeyValue(key=str(key), value=text))
+    return out
+
+
+def status(name: str, level: int, message: str, values: dict,
+           hardware_id: str = 'safe_linkage') -> DiagnosticStatus:
+    """Return a DiagnosticStatus (``level`` one of DiagnosticStatus.OK, WARN, ERROR)."""
+    level = level if isinstance(level, bytes) else bytes([level])
+    return DiagnosticStatus(level=level, name=name, message=message,
+                            hardware_id=hardware_id, values=key_values(values))

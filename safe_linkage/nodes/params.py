@@ -1,0 +1,160 @@
+# Copyright 2026 The safe_linkage Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+ROS parameters of the nodes: descriptors with units and ranges, and the scenario as parameters.
+
+Every scenario field (``arm.m1``, ``linkage.spring_stiffness``, ...) is a parameter of the
+nodes that need the physics, with the unit in its description and its valid interval as a
+``FloatingPointRange``; ``config/*.yaml`` are ROS parameter files for them. A candidate
+change is validated by building the scenario it would give (so an inconsistent value, e.g.
+a preload beyond the spring's travel, is refused with the core's reason) before anything is
+applied.
+"""
+
+import dataclasses
+import math
+from typing import Any, Dict, Iterable, Optional, Sequence
+
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from safe_linkage.core.scenario import load_scenario, Scenario, SECTIONS
+
+__all__ = ['describe', 'declare_float', 'declare_scenario', 'scenario_overrides',
+           'scenario_keys', 'values_of']
+
+_TYPES = {float: ParameterType.PARAMETER_DOUBLE, bool: ParameterType.PARAMETER_BOOL,
+          str: ParameterType.PARAMETER_STRING, int: ParameterType.PARAMETER_INTEGER}
+
+
+def describe(description: str, unit: str = '', low: Optional[float] = None,
+             high: Optional[float] = None, read_only: bool = False,
+             kind: type = float, constraints: str = '') -> ParameterDescriptor:
+    """
+    Return a parameter descriptor with the unit in the description and a range.
+
+    Parameters
+    ----------
+    description
+        What the parameter is.
+    unit
+        SI unit, written into the description as ``[unit]``.
+    low, high
+        Closed physical bounds (a ``FloatingPointRange``), for floats.
+    read_only
+        Whether it can only be set at start-up.
+    kind
+        Python type of the value: float, bool, str or int.
+    constraints
+        Extra constraints in words (open bounds, choices, consistency with others).
+
+    Returns
+    -------
+    ParameterDescriptor
+        The descriptor.
+
+    """
+    text = f'{description} [{unit}]' if unit else description
+    desc = ParameterDescriptor(description=text, type=_TYPES[kind], read_only=read_only,
+                               additional_constraints=constraints)
+    if kind is float and (low is not None or high is not None):
+        desc.floating_point_range = [FloatingPointRange(
+            from_value=-math.inf if low is None else float(low),
+            to_value=math.inf if high is None else float(high), step=0.0)]
+    return desc
+
+
+def declare_float(node: Node, name: str, default: float, description: str, unit: str,
+                  low: Optional[float] = None, high: Optional[float] = None,
+                  read_only: bool = False, constraints: str = '') -> float:
+    """Declare a float parameter with its unit and range; return its value."""
+    return node.declare_parameter(name, float(default), describe(
+        description, unit, low, high, read_only, float, constraints)).value
+
+
+def scenario_keys() -> Dict[str, Any]:
+    """Return ``{'section.field': dataclass field}`` for every scenario field."""
+    out = {}
+    for section, cls in SECTIONS.items():
+        for f in dataclasses.fields(cls):
+            out[f'{section}.{f.name}'] = f
+    return out
+
+
+def _field_descriptor(key: str, f: Any, value: Any) -> ParameterDescriptor:
+    meta = f.metadata
+    unit = meta.get('unit', '')
+    doc = meta.get('doc', key)
+    if isinstance(value, bool):
+        return describe(doc, kind=bool)
+    if isinstance(value, str):
+        choices = ' or '.join(repr(c) for c in meta.get('choices', ()))
+        return describe(doc, kind=str, constraints=f'one of {choices}' if choices else '')
+    low, high, low_open, high_open = meta.get('range', (-math.inf, math.inf, False, False))
+    notes = []
+    if low_open:
+        notes.append(f'greater than {low:g}')
+    if high_open:
+        notes.append(f'less than {high:g}')
+    return describe(doc, unit, low, high, kind=float, constraints=', '.join(notes))
+
+
+def declare_scenario(node: Node, skip: Iterable[str] = ()) -> Scenario:
+    """
+    Declare ``scenario`` and every scenario field as parameters; return the scenario.
+
+    ``scenario`` (read-only) names the base scenario or a YAML file; each field defaults to
+    the base's value and may be overridden at start-up (``-p arm.payload:=1.0`` or a
+    parameter file such as ``config/reference_arm.yaml``) and, unless read-only, at run time.
+
+    Parameters
+    ----------
+    node
+        The node to declare on.
+    skip
+        Field keys not to declare (the node exposes them otherwise).
+
+    Returns
+    -------
+    Scenario
+        The validated scenario from the parameters' values.
+
+    """
+    name = node.declare_parameter('scenario', 'reference_arm', describe(
+        'base scenario: a name (reference_arm, testbed) or a YAML file; every field below '
+        'defaults to its value', kind=str, read_only=True)).value
+    base = load_scenario(name)
+    skipped = set(skip)
+    values = {}
+    for key, f in scenario_keys().items():
+        section, field_name = key.split('.')
+        value = getattr(getattr(base, section), field_name)
+        if key in skipped:
+            continue
+        if isinstance(value, float) or isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        values[key] = node.declare_parameter(key, value, _field_descriptor(key, f, value)).value
+    return base.with_overrides(values)
+
+
+def scenario_overrides(parameters: Sequence[Parameter]) -> Dict[str, Any]:
+    """Return the scenario fields among changed parameters as ``{'section.field': value}``."""
+    keys = scenario_keys()
+    return {p.name: p.value for p in parameters if p.name in keys}
+
+
+def values_of(parameters: Sequence[Parameter]) -> Dict[str, Any]:
+    """Return changed parameters as ``{name: value}``."""
+    return {p.name: p.value for p in parameters}
