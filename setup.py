@@ -25,6 +25,11 @@ package_name = 'safe_linkage'
 # lib/safe_linkage/ after a colcon build; a pip install puts them on PATH.
 CONSOLE_SCRIPTS = [
     'safe-linkage = safe_linkage.cli:main',
+    'arm_sim = safe_linkage.nodes.arm_sim:main',
+    'preload_controller = safe_linkage.nodes.preload_controller:main',
+    'impact_monitor = safe_linkage.nodes.impact_monitor:main',
+    'bag_recorder = safe_linkage.nodes.bag_recorder:main',
+    'bringup = safe_linkage.nodes.bringup:main',
 ]
 
 setup(

@@ -182,6 +182,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help='folder for report.md and report.json (default: %(default)s)')
     rep.add_argument('--json', action='store_true', help='print the report as JSON')
 
+    sub.add_parser('run', help='run the whole node suite in one process (ROS 2)',
+                   add_help=False,
+                   description='See `safe-linkage run --help`.')
     sub.add_parser('fields', help='list every scenario key with its unit',
                    description='Every key accepted in a scenario file or by --set.')
     return parser
@@ -329,6 +332,11 @@ _COMMANDS = {'simulate': _cmd_simulate, 'hic': _cmd_hic, 'fields': _cmd_fields,
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Run the command line; return the exit status."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ['run']:
+        # The node suite parses its own options (and ROS arguments); rclpy loads only here.
+        from safe_linkage.nodes.bringup import run
+        return run(argv[1:])
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

@@ -25,10 +25,10 @@ import time
 from typing import List
 
 from geometry_msgs.msg import AccelStamped, Point, TwistStamped, WrenchStamped
+from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from safe_linkage.core.dynamics import ArmDynamics
@@ -104,7 +104,6 @@ class ArmSim(Node):
                                  auto_cycle=self.get_parameter('auto_cycle').value)
         self.sim.set_target(self.get_parameter('preload').value)
         self._sequence = self._parse_sequence(self.get_parameter('cycle_sequence').value)
-        self._apply_sequence()
         self._dyn = ArmDynamics(self.scenario)
 
         self.pub_clock = self.create_publisher(Clock, topics.CLOCK, topics.CLOCK_QOS)
@@ -128,6 +127,7 @@ class ArmSim(Node):
         self.create_service(SetBool, topics.LINKAGE_LOCK_SERVICE, self._on_lock)
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
+        self._apply_sequence()
 
         self._msgs = (JointState(), WrenchStamped(), AccelStamped(), TwistStamped())
         self._plan_version = -1
@@ -136,6 +136,7 @@ class ArmSim(Node):
         self._wall0 = time.monotonic()
         self._sim0 = self.sim.t
         self.setpoints_refused = 0
+        self.published = 0
         self._publish_state()
         self._publish_plan()
         self.timer = self.create_timer(_TICK if self.rtf > 0 else 0.001, self._tick)
@@ -160,7 +161,7 @@ class ArmSim(Node):
         items = [x.strip().lower() for x in text.split(',') if x.strip()]
         bad = [x for x in items if x not in ('locked', 'free')]
         if bad:
-            raise SafeLinkageError(f"cycle_sequence = {text!r} is invalid: {bad[0]!r} is "
+            raise SafeLinkageError(f'cycle_sequence = {text!r} is invalid: {bad[0]!r} is '
                                    "neither 'locked' nor 'free'")
         return [x == 'locked' for x in items]
 
@@ -172,7 +173,7 @@ class ArmSim(Node):
             if preload > scenario.linkage.max_preload:
                 raise SafeLinkageError(
                     f'preload = {preload!r} m is invalid; valid range: [0, '
-                    f'{scenario.linkage.max_preload:g}] m (the spring\'s usable compression, '
+                    f'{scenario.linkage.max_preload:g}] m (the usable compression of the spring, '
                     'linkage.max_preload)')
             self._motion(changes).start_angle(scenario.arm.l1 + scenario.arm.l2)
             if 'cycle_sequence' in changes:
@@ -275,6 +276,7 @@ class ArmSim(Node):
         cols = block.values
         c = {name: cols[:, i].tolist() for i, name in enumerate(SAMPLE_FIELDS)}
         coarse = block.coarse.tolist()
+        self.published += len(block)
         for i, t in enumerate(block.t.tolist()):
             self.pub_accel.publish(convert.accel(accel, t, c['head_accel'][i], FRAME))
             self.pub_wrench.publish(convert.wrench(wrench, t, c['contact_force'][i], FRAME))

@@ -21,14 +21,14 @@ It feeds ``head/accel`` and ``contact/wrench`` to the core's event detector (the
 
 from collections import deque
 import math
-from typing import Deque, List, Optional, Tuple
+from typing import Deque, List, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped
+from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.parameter import Parameter
 from safe_linkage.core.errors import SafeLinkageError
 from safe_linkage.core.events import DetectorSettings, EventDetector, ImpactEvent
@@ -92,11 +92,14 @@ class ImpactMonitor(Node):
         self.add_post_set_parameters_callback(self._apply)
         self.detector = EventDetector(self._settings())
         self.events: Deque[ImpactEvent] = deque(maxlen=1000)
+        self.recent_reports: Deque[dict] = deque(maxlen=1000)
         self.reports = 0
-        self._twist: Deque[Tuple[float, float]] = deque(maxlen=200)
+        self._twist: Deque[Tuple[float, float]] = deque(maxlen=5000)
         self._latest = {'threshold_nm': math.nan, 'preload_m': math.nan,
                         'payload_kg': math.nan, 'locked': False}
-        self._context: Optional[dict] = None
+        # Unstamped values, with the latest stamp seen on any topic when they arrived.
+        self._history: Deque[Tuple[float, str, float]] = deque(maxlen=2000)
+        self._now = -math.inf
         self.pub_report = self.create_publisher(DiagnosticArray, topics.IMPACT_REPORT,
                                                 topics.REPORT_QOS)
         q = topics.MEASUREMENT_QOS
@@ -142,37 +145,47 @@ class ImpactMonitor(Node):
             # The detector's thresholds hold from the next event on.
             self.detector.settings = self._settings()
 
+    def close(self) -> List[ImpactEvent]:
+        """Report an event still open at the end of the data (truncated if in contact)."""
+        events = self.detector.flush()
+        self._report(events)
+        return events
+
     # -- inputs -------------------------------------------------------------------------
 
     def _on_accel(self, msg: AccelStamped) -> None:
         a = msg.accel.linear
+        self._now = max(self._now, convert.seconds(msg.header.stamp))
         self._report(self.detector.add_accel(convert.seconds(msg.header.stamp),
                                              (a.x, a.y, a.z)))
 
     def _on_wrench(self, msg: WrenchStamped) -> None:
         f = msg.wrench.force
         t = convert.seconds(msg.header.stamp)
-        was_open = self.detector.in_event
-        closed = self.detector.add_force(t, math.sqrt(f.x * f.x + f.y * f.y + f.z * f.z))
-        self._report(closed)
-        if self.detector.in_event and (not was_open or closed):
-            self._context = self._snapshot(t)
+        self._now = max(self._now, t)
+        self._report(self.detector.add_force(t, math.sqrt(f.x * f.x + f.y * f.y + f.z * f.z)))
 
     def _on_twist(self, msg: TwistStamped) -> None:
         v = msg.twist.linear
-        self._twist.append((convert.seconds(msg.header.stamp), math.hypot(v.x, v.y, v.z)))
+        t = convert.seconds(msg.header.stamp)
+        self._now = max(self._now, t)
+        self._twist.append((t, math.hypot(v.x, v.y, v.z)))
 
     def _on_threshold(self, msg: Float64) -> None:
         self._latest['threshold_nm'] = msg.data
+        self._history.append((self._now, 'threshold_nm', msg.data))
 
     def _on_motor(self, msg: Float64) -> None:
         self._latest['preload_m'] = msg.data
+        self._history.append((self._now, 'preload_m', msg.data))
 
     def _on_payload(self, msg: Float64) -> None:
         self._latest['payload_kg'] = msg.data
+        self._history.append((self._now, 'payload_kg', msg.data))
 
     def _on_locked(self, msg: Bool) -> None:
         self._latest['locked'] = bool(msg.data)
+        self._history.append((self._now, 'locked', bool(msg.data)))
 
     def _snapshot(self, t: float) -> dict:
         """Return the context at the start of an event: speed, threshold, preload, ..."""
@@ -182,6 +195,11 @@ class ImpactMonitor(Node):
                 speed = value
                 break
         context = dict(self._latest)
+        found = set()
+        for stamp, key, value in reversed(self._history):
+            if stamp <= t and key not in found:
+                context[key] = value
+                found.add(key)
         context['impact_speed_mps'] = speed
         return context
 
@@ -189,8 +207,7 @@ class ImpactMonitor(Node):
         for event in events:
             self.events.append(event)
             self.reports += 1
-            context = self._context or self._snapshot(event.start_s)
-            self._context = None
+            context = self._snapshot(event.start_s)
             counts = {}
             for name, c in (('force', self.detector.force_counts),
                             ('accel', self.detector.accel_counts)):
@@ -212,6 +229,8 @@ class ImpactMonitor(Node):
             msg.status = [convert.status(f'impact_monitor: impact {event.index}', level, line,
                                          values)]
             self.pub_report.publish(msg)
+            self.recent_reports.append({'level': _LEVELS[level], 'line': line,
+                                        'values': values})
             self.get_logger().info(line)
 
 

@@ -30,18 +30,18 @@ from typing import List, Optional
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import numpy as np
+from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from safe_linkage.core.dynamics import ArmDynamics
 from safe_linkage.core.errors import SafeLinkageError
 from safe_linkage.core.linkage import TensorMotor
-from safe_linkage.core.preload import (impact_table, ImpactTable, linkage_load, PreloadRule,
-                                       preload_schedule, required_preload)
+from safe_linkage.core.preload import (impact_table, ImpactTable, linkage_load,
+                                       preload_schedule, PreloadRule, required_preload)
 from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.params import (declare_float, declare_scenario, describe,
                                        scenario_overrides, values_of)
@@ -144,7 +144,7 @@ class PreloadController(Node):
             if manual > scenario.linkage.max_preload:
                 raise SafeLinkageError(
                     f'manual_preload = {manual!r} m is invalid; valid range: [0, '
-                    f'{scenario.linkage.max_preload:g}] m (the spring\'s usable compression, '
+                    f'{scenario.linkage.max_preload:g}] m (the usable compression of the spring, '
                     'linkage.max_preload)')
             top = scenario.linkage.radius * scenario.linkage.spring_stiffness * \
                 scenario.linkage.max_preload
@@ -243,7 +243,7 @@ class PreloadController(Node):
             return
         joints = self._joints
         t = convert.seconds(joints.header.stamp)
-        theta, beta = joints.position[0], joints.position[1]
+        theta = joints.position[0]
         rate = joints.velocity[0]
         link = self.planning.linkage
         level, message = DiagnosticStatus.OK, 'following the loads'
@@ -270,8 +270,9 @@ class PreloadController(Node):
                 setpoint = max(setpoint, planned)
         if setpoint > link.max_preload:
             level = DiagnosticStatus.WARN
-            message = (f'the loads need x_so = {1e3 * setpoint:.2f} mm, beyond the spring\'s '
-                       f'usable {1e3 * link.max_preload:.2f} mm: the linkage may open in work')
+            message = (f'the loads need x_so = {1e3 * setpoint:.2f} mm, beyond the '
+                       f'usable {1e3 * link.max_preload:.2f} mm of the spring: the linkage '
+                       'may open in work')
         self.setpoint = min(max(setpoint, 0.0), link.max_preload)
         self.pub_setpoint.publish(Float64(data=float(self.setpoint)))
         self.pub_required.publish(Float64(data=float(self.required_threshold)))
