@@ -22,6 +22,7 @@ __all__ = [
     'ParameterError',
     'ScenarioError',
     'DataError',
+    'BagError',
     'check_range',
 ]
 
@@ -70,6 +71,10 @@ class ScenarioError(SafeLinkageError, ValueError):
 
 class DataError(SafeLinkageError, ValueError):
     """Input data (a CSV recording, a time series) that is malformed."""
+
+
+class BagError(DataError):
+    """A rosbag2 bag that cannot be written or read: the message names the path and the fault."""
 
 
 def check_range(quantity: str, unit: str, value: Any, low: float = -math.inf,
