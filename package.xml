@@ -21,6 +21,8 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- The bag layer also needs mcap and mcap-ros2-support, and its tests rosbags: all from
+       PyPI (requirements.txt), as they have no rosdep keys. -->
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>

@@ -37,7 +37,7 @@ setup(
         ('share/' + package_name + '/config', sorted(glob('config/*.yaml'))),
         ('share/' + package_name + '/launch', sorted(glob('launch/*.launch.py'))),
     ],
-    install_requires=['setuptools', 'numpy', 'scipy', 'pyyaml'],
+    install_requires=['setuptools', 'numpy', 'scipy', 'pyyaml', 'mcap', 'mcap-ros2-support'],
     zip_safe=True,
     maintainer='safe_linkage maintainers',
     maintainer_email='maintainers@safe-linkage.invalid',
@@ -45,6 +45,6 @@ setup(
                 'for a spring-preloaded flexible safety linkage.',
     license='Apache-2.0',
     python_requires='>=3.10',
-    extras_require={'test': ['pytest', 'hypothesis']},
+    extras_require={'test': ['pytest', 'hypothesis', 'rosbags']},
     entry_points={'console_scripts': CONSOLE_SCRIPTS},
 )
