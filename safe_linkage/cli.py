@@ -16,8 +16,8 @@
 The ``safe-linkage`` command line (also ``python -m safe_linkage``).
 
 Subcommands: ``simulate`` (one impact), ``hic`` (HIC of an accelerometer CSV),
-``reproduce`` (the reference results side by side with the paper's) and ``fields`` (every
-scenario key with its unit). A user's mistake prints ``error: ...`` and exits with status 2.
+``reproduce`` (the reference results side by side with the paper's), ``fields`` (every
+scenario key with its unit) and ``bag info|reindex`` (rosbag2 bags). A user's mistake prints ``error: ...`` and exits with status 2.
 """
 
 import argparse
@@ -184,6 +184,19 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser('fields', help='list every scenario key with its unit',
                    description='Every key accepted in a scenario file or by --set.')
+
+    bag_p = sub.add_parser('bag', help='rosbag2 bags: info, reindex',
+                           description='Inspect or repair a rosbag2 MCAP bag.')
+    bag_sub = bag_p.add_subparsers(dest='bag_command', required=True, metavar='VERB')
+    info_p = bag_sub.add_parser('info', help='summary in the form of `ros2 bag info`',
+                                description='Print files, size, duration, start, end, '
+                                            'message count and topics of a bag.')
+    info_p.add_argument('bag', metavar='BAG', help='bag folder or .mcap file')
+    reindex_p = bag_sub.add_parser('reindex', help='finalise a bag a crash left behind',
+                                   description='Rewrite unfinalised MCAP files with an index '
+                                               'and rebuild metadata.yaml, like '
+                                               '`ros2 bag reindex`.')
+    reindex_p.add_argument('bag', metavar='BAG', help='bag folder')
     return parser
 
 
@@ -323,8 +336,30 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_bag(args: argparse.Namespace) -> int:
+    from safe_linkage.bag import format_info, open_bag, reindex
+
+    if args.bag_command == 'info':
+        reader = open_bag(args.bag)
+        _warn(reader.warnings)
+        print(format_info(reader), end='')
+    else:
+        result = reindex(args.bag)
+        _warn(result.warnings)
+        meta = result.metadata
+        rewritten = ', '.join(result.rewritten) or 'none (already indexed)'
+        print(f'reindexed {result.path}: {meta.message_count} messages on '
+              f'{len(meta.topics_with_message_count)} topics; files rewritten: {rewritten}')
+    return 0
+
+
+def _warn(warnings: Sequence[str]) -> None:
+    for text in warnings:
+        print(f'warning: {text}', file=sys.stderr)
+
+
 _COMMANDS = {'simulate': _cmd_simulate, 'hic': _cmd_hic, 'fields': _cmd_fields,
-             'reproduce': _cmd_reproduce}
+             'reproduce': _cmd_reproduce, 'bag': _cmd_bag}
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
