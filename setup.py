@@ -25,6 +25,7 @@ package_name = 'safe_linkage'
 # lib/safe_linkage/ after a colcon build; a pip install puts them on PATH.
 CONSOLE_SCRIPTS = [
     'safe-linkage = safe_linkage.cli:main',
+    'bag_recorder = safe_linkage.nodes.bag_recorder:main',
 ]
 
 setup(

@@ -29,13 +29,13 @@ import sys
 from mcap.reader import make_reader
 import pytest
 from safe_linkage.bag import BagError, BagWriter, format_info, open_bag, reindex
-import yaml
 
 rclpy = pytest.importorskip('rclpy')
-from geometry_msgs.msg import WrenchStamped  # noqa: E402
+from geometry_msgs.msg import WrenchStamped  # noqa: E402, I100
 from rclpy.serialization import serialize_message  # noqa: E402
 from rosbags.rosbag2 import Reader as RosbagsReader  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
+import yaml  # noqa: E402, I100
 
 T0 = 1_700_000_000_123_456_789
 BIN = Path(sys.executable).parent

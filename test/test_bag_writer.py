@@ -32,15 +32,15 @@ from mcap.stream_reader import StreamReader
 import pytest
 from safe_linkage.bag import BagError, BagWriter, open_bag, QosProfile, read_metadata
 from safe_linkage.bag.typedefs import DEFINITION_SEPARATOR, message_definition
-import yaml
 
 rclpy = pytest.importorskip('rclpy')
-from geometry_msgs.msg import AccelStamped, WrenchStamped  # noqa: E402
+from geometry_msgs.msg import AccelStamped, WrenchStamped  # noqa: E402, I100
 from rclpy.serialization import serialize_message  # noqa: E402
 from rosbags.rosbag2 import Reader as RosbagsReader  # noqa: E402
-from rosbags.typesys import get_typestore, get_types_from_msg, Stores  # noqa: E402
+from rosbags.typesys import get_types_from_msg, get_typestore, Stores  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
+import yaml  # noqa: E402, I100
 
 T0 = 1_700_000_000_123_456_789
 INFINITE = 9_223_372_036_854_775_807
@@ -272,7 +272,7 @@ def test_provisional_metadata_is_written_on_open_and_cleared_on_close(tmp_path):
     assert bag.close().message_count == 1  # closing twice is harmless
 
 
-CRASH_SCRIPT = textwrap.dedent('''
+CRASH_SCRIPT = textwrap.dedent("""
     import sys, time
     from rclpy.serialization import serialize_message
     from std_msgs.msg import Float64
@@ -288,7 +288,7 @@ CRASH_SCRIPT = textwrap.dedent('''
                   1_000_000_000 + 10_000_000 * i)
     print('written', flush=True)
     time.sleep(60)
-''')
+""")
 
 
 def test_a_killed_writer_loses_at_most_the_flush_period(tmp_path):

@@ -1,0 +1,369 @@
+# Copyright 2026 The safe_linkage Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+``bag_recorder``: record topics into a rosbag2 MCAP bag, raw bytes as received.
+
+Topics: the suite's topics (relative names, so a namespace applies) plus ``/clock``,
+``/diagnostics``, ``/parameter_events`` and ``/rosout``, or every topic with
+``all_topics``. The graph is polled every 0.5 s (wall time), so topics that appear after the
+start are picked up. Each topic is subscribed once it has a publisher, with ``raw=True`` and
+a QoS matched to the publishers as ``ros2 bag record`` does: reliable only if every
+publisher is, transient-local only if every publisher is (so best-effort and latched topics
+are recorded), keep-last with a deep queue for bursts. The publishers' offered profiles go
+into the bag's metadata. With ``use_sim_time`` the log time is the node clock (``/clock``),
+as with ``ros2 bag record --use-sim-time``.
+
+Services ``~/start`` and ``~/stop`` (std_srvs/Trigger) open a new bag and finalise it.
+``bag_path`` empty gives a new ``safe_linkage_YYYY_MM_DD-HH_MM_SS`` folder in the working
+directory at every start; a ``bag_path`` that exists is refused (start fails with the
+reason), never overwritten. SIGINT, SIGTERM and node destruction finalise the bag.
+"""
+
+from dataclasses import dataclass
+import importlib
+from pathlib import Path
+import sys
+import threading
+import time
+from typing import Any, Dict, List, Optional, Sequence, Tuple
+
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+import rclpy
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
+from rclpy.signals import SignalHandlerOptions
+from safe_linkage.bag.metadata import QosProfile
+from safe_linkage.bag.writer import BagWriter
+from safe_linkage.core.errors import BagError, ParameterError
+from std_srvs.srv import Trigger
+
+__all__ = ['BagRecorder', 'DEFAULT_TOPICS', 'RecorderConfig', 'SUITE_TOPICS', 'main',
+           'offered_profile', 'subscription_qos']
+
+#: The suite's topics, relative names.
+SUITE_TOPICS = (
+    'joint_states', 'contact/wrench', 'head/accel', 'linkage/threshold', 'linkage/locked',
+    'tensor_motor/position', 'tensor_motor/setpoint', 'tip/twist', 'arm/payload',
+    'motion/plan', 'visualization_markers', 'impact/report',
+    'preload_controller/required_threshold', 'preload_controller/predicted_hic36',
+    'preload_controller/predicted_peak_force',
+)
+DEFAULT_TOPICS = SUITE_TOPICS + ('/clock', '/diagnostics', '/parameter_events', '/rosout')
+GRAPH_POLL_PERIOD_S = 0.5
+
+
+@dataclass(frozen=True)
+class RecorderConfig:
+    """
+    The recorder's parameters, checked.
+
+    Parameters
+    ----------
+    topics
+        Topic names to record (relative names are resolved in the node's namespace).
+    all_topics
+        Record every topic of the graph instead.
+    bag_path
+        Bag folder; empty for a timestamped one per start.
+    autostart
+        Start recording when the node starts.
+    queue_depth
+        Subscription history depth [messages], for bursts.
+
+    """
+
+    topics: Tuple[str, ...]
+    all_topics: bool
+    bag_path: str
+    autostart: bool
+    queue_depth: int
+
+    def __post_init__(self) -> None:
+        """Reject values that cannot work."""
+        if not self.all_topics and not self.topics:
+            raise ParameterError('topics', '', list(self.topics), 'at least one topic name',
+                                 'nothing to record unless all_topics is true')
+        for name in self.topics:
+            if not name or name != name.strip() or ' ' in name:
+                raise ParameterError('topics', '', name, 'ROS topic names')
+        if not 1 <= self.queue_depth <= 1_000_000:
+            raise ParameterError('queue_depth', 'messages', self.queue_depth, '[1, 1000000]')
+
+
+def subscription_qos(publisher_profiles: Sequence[QoSProfile], depth: int) -> QoSProfile:
+    """
+    Return the QoS a recorder subscribes with, matched to the publishers' offers.
+
+    Parameters
+    ----------
+    publisher_profiles
+        The offered profiles (``get_publishers_info_by_topic``).
+    depth
+        History depth [messages].
+
+    Returns
+    -------
+    QoSProfile
+        Reliable if every publisher is, else best effort; transient local if every publisher
+        is, else volatile (so it connects to every publisher); keep last ``depth``.
+
+    """
+    reliable = bool(publisher_profiles) and all(
+        p.reliability == ReliabilityPolicy.RELIABLE for p in publisher_profiles)
+    latched = bool(publisher_profiles) and all(
+        p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in publisher_profiles)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+
+def offered_profile(profile: QoSProfile) -> QosProfile:
+    """Return a publisher's rclpy profile as the bag layer's :class:`QosProfile`."""
+    return QosProfile(
+        history=profile.history.name.lower(), depth=int(profile.depth),
+        reliability=profile.reliability.name.lower(),
+        durability=profile.durability.name.lower(),
+        deadline_ns=int(profile.deadline.nanoseconds),
+        lifespan_ns=int(profile.lifespan.nanoseconds),
+        liveliness=profile.liveliness.name.lower(),
+        liveliness_lease_duration_ns=int(profile.liveliness_lease_duration.nanoseconds),
+        avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions))
+
+
+def _message_class(msg_type: str) -> Any:
+    package, _, name = msg_type.partition('/msg/')
+    if not package or not name:
+        raise BagError(f'{msg_type!r} is not a message type (pkg/msg/Type)')
+    try:
+        return getattr(importlib.import_module(f'{package}.msg'), name)
+    except (ImportError, AttributeError):
+        raise BagError(f'message type {msg_type} is not installed (no Python module '
+                       f'{package}.msg with {name})') from None
+
+
+def default_bag_path(now: Optional[float] = None) -> Path:
+    """Return ``./safe_linkage_YYYY_MM_DD-HH_MM_SS`` (local time), as rosbag2 names bags."""
+    stamp = time.strftime('%Y_%m_%d-%H_%M_%S', time.localtime(now))
+    return Path.cwd() / f'safe_linkage_{stamp}'
+
+
+class BagRecorder(Node):
+    """
+    Record topics into rosbag2 MCAP bags; embeddable beside other nodes in one process.
+
+    Parameters
+    ----------
+    node_name
+        The node's name.
+    kwargs
+        Passed to :class:`rclpy.node.Node` (``namespace``, ``parameter_overrides``,
+        ``context``, ...).
+
+    """
+
+    def __init__(self, node_name: str = 'bag_recorder', **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        self._declare()
+        self._lock = threading.RLock()
+        self._writer: Optional[BagWriter] = None
+        self._recording: Dict[str, Any] = {}
+        self._failed: Dict[str, str] = {}
+        self._control = MutuallyExclusiveCallbackGroup()
+        self._data = ReentrantCallbackGroup()
+        self.create_service(Trigger, '~/start', self._on_start, callback_group=self._control)
+        self.create_service(Trigger, '~/stop', self._on_stop, callback_group=self._control)
+        self._poll = self.create_timer(GRAPH_POLL_PERIOD_S, self._discover,
+                                       callback_group=self._control,
+                                       clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.add_on_set_parameters_callback(self._check_parameters)
+        if self.config().autostart:
+            ok, message = self.start()
+            if not ok:
+                self.get_logger().error(message)
+
+    def _declare(self) -> None:
+        self.declare_parameter('topics', list(DEFAULT_TOPICS), ParameterDescriptor(
+            description='topics to record; relative names are resolved in the node '
+                        'namespace (ignored when all_topics is true)'))
+        self.declare_parameter('all_topics', False, ParameterDescriptor(
+            description='record every topic of the graph'))
+        self.declare_parameter('bag_path', '', ParameterDescriptor(
+            description='bag folder to create at the next start; empty: '
+                        './safe_linkage_YYYY_MM_DD-HH_MM_SS; an existing folder is refused'))
+        self.declare_parameter('autostart', True, ParameterDescriptor(
+            description='start recording when the node starts', read_only=True))
+        self.declare_parameter('queue_depth', 10000, ParameterDescriptor(
+            description='subscription history depth [messages], deep enough for bursts'))
+
+    def config(self, overrides: Sequence[Parameter] = ()) -> RecorderConfig:
+        """Return the current parameters (with ``overrides`` applied) as a checked config."""
+        values = {name: self.get_parameter(name).value
+                  for name in ('topics', 'all_topics', 'bag_path', 'autostart', 'queue_depth')}
+        values.update({p.name: p.value for p in overrides if p.name in values})
+        return RecorderConfig(topics=tuple(values['topics'] or ()),
+                              all_topics=bool(values['all_topics']),
+                              bag_path=str(values['bag_path']),
+                              autostart=bool(values['autostart']),
+                              queue_depth=int(values['queue_depth']))
+
+    def _check_parameters(self, params: List[Parameter]) -> SetParametersResult:
+        try:
+            self.config(params)
+        except (ParameterError, TypeError, ValueError) as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    @property
+    def bag_path(self) -> Optional[Path]:
+        """Return the folder being recorded into, or None when stopped."""
+        writer = self._writer
+        return writer.path if writer is not None else None
+
+    @property
+    def recorded_topics(self) -> Tuple[str, ...]:
+        """Return the topics subscribed to."""
+        return tuple(self._recording)
+
+    def start(self) -> Tuple[bool, str]:
+        """Open a new bag and subscribe; return ``(success, message)``."""
+        with self._lock:
+            if self._writer is not None:
+                return False, f'already recording to {self._writer.path}'
+            config = self.config()
+            path = Path(config.bag_path) if config.bag_path else default_bag_path()
+            if not config.bag_path:
+                base, n = path, 1
+                while path.exists():
+                    path = base.with_name(f'{base.name}_{n}')
+                    n += 1
+            try:
+                self._writer = BagWriter(path)
+            except BagError as exc:
+                return False, f'not recording: {exc}'
+            self._failed.clear()
+        self._discover()
+        self.get_logger().info(f'recording to {path}')
+        return True, f'recording to {path}'
+
+    def stop(self) -> Tuple[bool, str]:
+        """Unsubscribe and finalise the bag; return ``(success, message)``."""
+        with self._lock:
+            writer = self._writer
+            if writer is None:
+                return False, 'not recording'
+            self._writer = None
+            for sub in self._recording.values():
+                self.destroy_subscription(sub)
+            self._recording.clear()
+        metadata = writer.close()
+        message = f'closed {writer.path}: {metadata.message_count} messages'
+        if self.context.ok():
+            self.get_logger().info(message)
+        else:  # after SIGINT/SIGTERM rclpy is shut down and /rosout is gone
+            print(f'[bag_recorder] {message}', file=sys.stderr)
+        return True, message
+
+    def close(self) -> None:
+        """Finalise the bag if one is open (idempotent)."""
+        self.stop()
+
+    def destroy_node(self) -> None:
+        """Finalise the bag, then destroy the node."""
+        self.close()
+        super().destroy_node()
+
+    def _on_start(self, request: Trigger.Request, response: Trigger.Response
+                  ) -> Trigger.Response:
+        response.success, response.message = self.start()
+        return response
+
+    def _on_stop(self, request: Trigger.Request, response: Trigger.Response
+                 ) -> Trigger.Response:
+        response.success, response.message = self.stop()
+        return response
+
+    def _wanted(self, config: RecorderConfig, graph: Dict[str, List[str]]) -> List[str]:
+        if config.all_topics:
+            return sorted(graph)
+        return [self.resolve_topic_name(t) for t in config.topics]
+
+    def _discover(self) -> None:
+        with self._lock:
+            writer = self._writer
+            if writer is None:
+                return
+            config = self.config()
+            graph = dict(self.get_topic_names_and_types())
+            for name in self._wanted(config, graph):
+                if name in self._recording or name in self._failed or name not in graph:
+                    continue
+                publishers = self.get_publishers_info_by_topic(name)
+                if not publishers:
+                    continue  # subscribe once the offers are known, as rosbag2 does
+                self._subscribe(writer, name, publishers, config.queue_depth)
+
+    def _subscribe(self, writer: BagWriter, name: str, publishers: Sequence[Any],
+                   depth: int) -> None:
+        msg_type = publishers[0].topic_type
+        if any(p.topic_type != msg_type for p in publishers):
+            self.get_logger().warn(f'{name} is published with several types; recording '
+                                   f'{msg_type}')
+        profiles = [p.qos_profile for p in publishers if p.topic_type == msg_type]
+        try:
+            msg_class = _message_class(msg_type)
+            writer.add_topic(name, msg_type,
+                             offered_qos_profiles=[offered_profile(p) for p in profiles])
+        except BagError as exc:
+            self._failed[name] = str(exc)
+            self.get_logger().error(f'not recording {name}: {exc}')
+            return
+        clock = self.get_clock()
+
+        def on_message(data: bytes, info: Dict[str, int]) -> None:
+            try:
+                writer.write(name, data, clock.now().nanoseconds,
+                             info.get('source_timestamp') or None)
+            except BagError:
+                pass  # arrived after stop closed this bag
+
+        self._recording[name] = self.create_subscription(
+            msg_class, name, on_message, subscription_qos(profiles, depth), raw=True,
+            callback_group=self._data)
+        self.get_logger().info(f'recording {name} ({msg_type})')
+
+
+def main(args: Optional[List[str]] = None) -> None:
+    """Run the recorder until SIGINT or SIGTERM, then finalise the bag."""
+    # Both signals shut rclpy down, so spin returns and the bag is finalised below.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.ALL)
+    node = None
+    try:
+        node = BagRecorder()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()
