@@ -1,0 +1,335 @@
+# Copyright 2026 The safe_linkage Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The bag recorder on a real, isolated rclpy graph.
+
+The recorder runs as its own process (``bag_recorder`` console script), bounded in time and
+ended by its PID with SIGINT, SIGTERM or SIGKILL; the publishers run in this process. Bags
+are read back with rosbags and compared with what was published here. One case embeds
+``BagRecorder`` with a publisher node in one process on a MultiThreadedExecutor.
+"""
+
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from safe_linkage.bag import open_bag
+
+rclpy = pytest.importorskip('rclpy')
+from geometry_msgs.msg import WrenchStamped  # noqa: E402, I100
+from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor  # noqa: E402
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from rosbags.rosbag2 import Reader as RosbagsReader  # noqa: E402
+from rosbags.typesys import get_typestore, Stores  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
+from safe_linkage.nodes.bag_recorder import BagRecorder  # noqa: E402
+from std_msgs.msg import Float64, String  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+
+BIN = Path(sys.executable).parent
+STORE = get_typestore(Stores.ROS2_JAZZY)
+TIMEOUT = 30.0
+
+
+class Graph:
+    """A context, a node and an executor of the test's own, on the session's domain."""
+
+    def __init__(self, name):
+        self.context = rclpy.context.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def spin_until(self, predicate, timeout=TIMEOUT, step=0.05):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if predicate():
+                return True
+            self.executor.spin_once(timeout_sec=step)
+        return predicate()
+
+    def subscribed(self, topic, count=1):
+        return len(self.node.get_subscriptions_info_by_topic(topic)) >= count
+
+    def call(self, service, timeout=TIMEOUT):
+        client = self.node.create_client(Trigger, service)
+        assert self.spin_until(lambda: client.service_is_ready(), timeout)
+        future = client.call_async(Trigger.Request())
+        assert self.spin_until(future.done, timeout)
+        self.node.destroy_client(client)
+        return future.result()
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+@pytest.fixture
+def graph():
+    g = Graph('bag_test_publisher')
+    yield g
+    g.close()
+
+
+class Recorder:
+    """A ``bag_recorder`` process, ended by its pid."""
+
+    def __init__(self, tmp_path, *params, name='bag_recorder'):
+        self.log = open(tmp_path / f'{name}.log', 'w')
+        args = [str(BIN / 'bag_recorder'), '--ros-args', '-r', f'__node:={name}']
+        for p in params:
+            args += ['-p', p]
+        self.proc = subprocess.Popen(args, cwd=tmp_path, stdout=self.log,
+                                     stderr=subprocess.STDOUT)
+        self.name = name
+        self.tmp_path = tmp_path
+
+    def end(self, sig=signal.SIGINT):
+        if self.proc.poll() is None:
+            os.kill(self.proc.pid, sig)
+        try:
+            return self.proc.wait(timeout=TIMEOUT)
+        finally:
+            if self.proc.poll() is None:
+                os.kill(self.proc.pid, signal.SIGKILL)
+                self.proc.wait(timeout=TIMEOUT)
+            self.log.close()
+
+    def output(self):
+        return (self.tmp_path / f'{self.name}.log').read_text()
+
+
+def wrench(i):
+    msg = WrenchStamped()
+    msg.header.frame_id = 'tip'
+    msg.wrench.force.x = float(i)
+    return msg
+
+
+def rosbags_values(path):
+    """Return {topic: [decoded, ...]} and the connections, read by rosbags."""
+    out = {}
+    with RosbagsReader(path) as bag:
+        conns = {c.topic: c for c in bag.connections}
+        for conn, _, raw in bag.messages():
+            out.setdefault(conn.topic, []).append(STORE.deserialize_cdr(raw, conn.msgtype))
+    return out, conns
+
+
+def test_records_best_effort_latched_and_late_topics_then_sigint(tmp_path, graph):
+    node = graph.node
+    latched = node.create_publisher(Float64, 'linkage/threshold', QoSProfile(
+        depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    latched.publish(Float64(data=37.0))  # before the recorder exists
+    fast = node.create_publisher(WrenchStamped, 'contact/wrench', QoSProfile(
+        depth=100, reliability=ReliabilityPolicy.BEST_EFFORT))
+    bag = tmp_path / 'run'
+    rec = Recorder(tmp_path, f'bag_path:={bag}')
+    try:
+        assert graph.spin_until(lambda: graph.subscribed('/contact/wrench')
+                                and graph.subscribed('/linkage/threshold'))
+        for i in range(200):
+            fast.publish(wrench(i))
+            graph.executor.spin_once(timeout_sec=0.002)
+        # a topic that appears only now
+        late = node.create_publisher(String, 'impact/report', 10)
+        assert graph.spin_until(lambda: graph.subscribed('/impact/report'))
+        for i in range(20):
+            late.publish(String(data=f'impact {i}'))
+        # let the last messages arrive before stopping
+        graph.spin_until(lambda: False, timeout=1.0)
+    finally:
+        code = rec.end(signal.SIGINT)
+    assert code == 0, rec.output()
+    reader = open_bag(bag)
+    assert reader.warnings == () and reader.finalised
+    values, conns = rosbags_values(bag)
+    assert [m.data for m in values['/linkage/threshold']] == [37.0]
+    assert [m.wrench.force.x for m in values['/contact/wrench']] == [float(i)
+                                                                      for i in range(200)]
+    assert [m.data for m in values['/impact/report']] == [f'impact {i}' for i in range(20)]
+    topics = reader.topics
+    offered = topics['/contact/wrench'].topic_metadata.offered_qos_profiles
+    assert [q.reliability for q in offered] == ['best_effort']
+    offered = topics['/linkage/threshold'].topic_metadata.offered_qos_profiles
+    assert [(q.reliability, q.durability) for q in offered] == [('reliable', 'transient_local')]
+    graph_hash = str(node.get_publishers_info_by_topic('/contact/wrench')[0].topic_type_hash)
+    assert conns['/contact/wrench'].digest == graph_hash
+    assert conns['/contact/wrench'].msgtype == 'geometry_msgs/msg/WrenchStamped'
+
+
+def test_sigkill_leaves_a_readable_bag_that_reindex_finalises(tmp_path, graph):
+    pub = graph.node.create_publisher(Float64, 'tensor_motor/position', 100)
+    bag = tmp_path / 'killed'
+    rec = Recorder(tmp_path, f'bag_path:={bag}', 'topics:=[tensor_motor/position]')
+    published = 0
+    try:
+        assert graph.spin_until(lambda: graph.subscribed('/tensor_motor/position'))
+        deadline = time.monotonic() + TIMEOUT
+        # publish until some data has reached the file (the writer flushes every second)
+        while time.monotonic() < deadline:
+            for _ in range(50):
+                pub.publish(Float64(data=float(published)))
+                published += 1
+            graph.executor.spin_once(timeout_sec=0.05)
+            if open_bag(bag).message_count >= 100:
+                break
+    finally:
+        code = rec.end(signal.SIGKILL)
+    assert code == -signal.SIGKILL
+    crashed = open_bag(bag)
+    assert not crashed.finalised
+    assert any('not finalised' in w for w in crashed.warnings)
+    got = [crashed.decode(m).data for m in crashed.messages()]
+    assert len(got) >= 100
+    assert got == [float(i) for i in range(len(got))]  # in order, no gap, a prefix
+    done = subprocess.run([str(BIN / 'safe-linkage'), 'bag', 'reindex', str(bag)],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    clean = open_bag(bag)
+    assert clean.warnings == () and clean.finalised
+    values, _ = rosbags_values(bag)
+    assert [m.data for m in values['/tensor_motor/position']] == got
+
+
+def test_sigterm_finalises_like_sigint(tmp_path, graph):
+    pub = graph.node.create_publisher(Float64, 'arm/payload', 10)
+    bag = tmp_path / 'term'
+    rec = Recorder(tmp_path, f'bag_path:={bag}', 'topics:=[arm/payload]')
+    try:
+        assert graph.spin_until(lambda: graph.subscribed('/arm/payload'))
+        for i in range(10):
+            pub.publish(Float64(data=0.5 * i))
+        graph.spin_until(lambda: False, timeout=1.0)
+    finally:
+        code = rec.end(signal.SIGTERM)
+    assert code == 0, rec.output()
+    values, _ = rosbags_values(bag)
+    assert [m.data for m in values['/arm/payload']] == [0.5 * i for i in range(10)]
+
+
+def test_start_stop_services_and_never_overwrite(tmp_path, graph):
+    bag = tmp_path / 'svc'
+    rec = Recorder(tmp_path, f'bag_path:={bag}', 'autostart:=false', 'topics:=[linkage/locked]',
+                   name='svc_recorder')
+    pub = graph.node.create_publisher(Float64, 'linkage/locked', 10)
+    try:
+        stopped = graph.call('/svc_recorder/stop')
+        assert not stopped.success and 'not recording' in stopped.message
+        assert not bag.exists()
+        started = graph.call('/svc_recorder/start')
+        assert started.success and str(bag) in started.message
+        assert graph.spin_until(lambda: graph.subscribed('/linkage/locked'))
+        for i in range(5):
+            pub.publish(Float64(data=float(i)))
+        graph.spin_until(lambda: False, timeout=1.0)
+        again = graph.call('/svc_recorder/start')
+        assert not again.success and 'already recording' in again.message
+        stopped = graph.call('/svc_recorder/stop')
+        assert stopped.success and '5 messages' in stopped.message
+        assert open_bag(bag).finalised
+        before = {p.name: p.read_bytes() for p in bag.iterdir()}
+        refused = graph.call('/svc_recorder/start')
+        assert not refused.success and 'already exists' in refused.message
+        assert {p.name: p.read_bytes() for p in bag.iterdir()} == before
+    finally:
+        code = rec.end(signal.SIGINT)
+    assert code == 0, rec.output()
+
+
+def test_default_bag_path_is_timestamped_in_the_working_dir(tmp_path, graph):
+    rec = Recorder(tmp_path, 'topics:=[motion/plan]')
+    try:
+        assert graph.spin_until(lambda: any(tmp_path.glob('safe_linkage_*/metadata.yaml')))
+    finally:
+        assert rec.end(signal.SIGINT) == 0
+    (bag,) = [p for p in tmp_path.iterdir() if p.is_dir()]
+    assert bag.name.startswith('safe_linkage_') and len(bag.name) == len(
+        'safe_linkage_2026_01_31-23_59_59')
+    assert (bag / f'{bag.name}_0.mcap').is_file()
+    assert open_bag(bag).finalised
+
+
+def test_use_sim_time_takes_log_times_from_clock(tmp_path, graph):
+    clock = graph.node.create_publisher(Clock, '/clock', 10)
+    pub = graph.node.create_publisher(Float64, 'tip/twist_speed', 10)
+    bag = tmp_path / 'sim'
+    sim_s = 4242
+
+    def tick():
+        msg = Clock()
+        msg.clock.sec = sim_s
+        clock.publish(msg)
+
+    rec = Recorder(tmp_path, f'bag_path:={bag}', 'use_sim_time:=true',
+                   'topics:=[/clock, tip/twist_speed]')
+    try:
+        assert graph.spin_until(lambda: graph.subscribed('/tip/twist_speed')
+                                and graph.subscribed('/clock', 2))
+        for _ in range(20):  # the recorder's clock follows /clock
+            tick()
+            graph.spin_until(lambda: False, timeout=0.05)
+        for i in range(5):
+            pub.publish(Float64(data=float(i)))
+            tick()
+            graph.spin_until(lambda: False, timeout=0.05)
+        graph.spin_until(lambda: False, timeout=0.5)
+    finally:
+        assert rec.end(signal.SIGINT) == 0
+    reader = open_bag(bag)
+    stamps = [m.log_time_ns for m in reader.messages(['/tip/twist_speed'])]
+    assert stamps == [sim_s * 1_000_000_000] * 5
+
+
+def test_embedded_in_a_multithreaded_process(tmp_path):
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    bag = tmp_path / 'embedded'
+    try:
+        recorder = BagRecorder(context=context, parameter_overrides=[
+            rclpy.parameter.Parameter('bag_path', value=str(bag)),
+            rclpy.parameter.Parameter('topics', value=['visualization_markers_count'])])
+        source = rclpy.create_node('source', context=context)
+        pub = source.create_publisher(Float64, 'visualization_markers_count', 10)
+        executor = MultiThreadedExecutor(num_threads=2, context=context)
+        executor.add_node(recorder)
+        executor.add_node(source)
+        deadline = time.monotonic() + TIMEOUT
+        while not recorder.recorded_topics and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        assert recorder.recorded_topics == ('/visualization_markers_count',)
+        while len(source.get_subscriptions_info_by_topic('/visualization_markers_count')) < 1:
+            executor.spin_once(timeout_sec=0.05)
+        for i in range(30):
+            pub.publish(Float64(data=float(i)))
+            executor.spin_once(timeout_sec=0.01)
+        end = time.monotonic() + 1.0
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+        recorder.close()
+        executor.shutdown()
+        source.destroy_node()
+        recorder.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+    values, _ = rosbags_values(bag)
+    assert [m.data for m in values['/visualization_markers_count']] == [float(i)
+                                                                        for i in range(30)]
