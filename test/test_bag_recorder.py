@@ -163,8 +163,8 @@ def test_records_best_effort_latched_and_late_topics_then_sigint(tmp_path, graph
     assert reader.warnings == () and reader.finalised
     values, conns = rosbags_values(bag)
     assert [m.data for m in values['/linkage/threshold']] == [37.0]
-    assert [m.wrench.force.x for m in values['/contact/wrench']] == [float(i)
-                                                                      for i in range(200)]
+    forces = [m.wrench.force.x for m in values['/contact/wrench']]
+    assert forces == [float(i) for i in range(200)]
     assert [m.data for m in values['/impact/report']] == [f'impact {i}' for i in range(20)]
     topics = reader.topics
     offered = topics['/contact/wrench'].topic_metadata.offered_qos_profiles
