@@ -241,6 +241,11 @@ class BagRecorder(Node):
         """Return the topics subscribed to."""
         return tuple(self._recording)
 
+    def recorded(self, topic: str) -> int:
+        """Return how many messages of ``topic`` (absolute name) the open bag holds."""
+        writer = self._writer
+        return 0 if writer is None else writer.topic_counts().get(topic, 0)
+
     def start(self) -> Tuple[bool, str]:
         """Open a new bag and subscribe; return ``(success, message)``."""
         with self._lock:

@@ -25,14 +25,17 @@ import argparse
 import json
 import os
 import sys
+import threading
 import time
 from typing import List, Optional
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, \
+    SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
 from safe_linkage.core.errors import SafeLinkageError
+from safe_linkage.nodes import topics
 
 __all__ = ['build_parser', 'run', 'main']
 
@@ -101,6 +104,7 @@ def run(argv: Optional[List[str]] = None, prog: str = 'safe-linkage run') -> int
     rclpy.init(args=['bringup'] + argv)
     nodes = []
     recorder = None
+    recorder_executor = None
     monitor = None
     status = 0
     try:
@@ -121,14 +125,32 @@ def run(argv: Optional[List[str]] = None, prog: str = 'safe-linkage run') -> int
         nodes.append(monitor)
         if not args.no_controller:
             nodes.append(PreloadController(parameter_overrides=ctl_params))
-        if recorder is not None:
-            # Let the recorder see the publishers before the first sample is published.
-            _spin_for(nodes, 0.5)
-        sim = ArmSim(parameter_overrides=sim_params)
-        nodes.append(sim)
         executor = _executor()
         for node in nodes:
-            executor.add_node(node)
+            if node is not recorder:
+                executor.add_node(node)
+        if recorder is not None:
+            # The recorder's raw subscriptions run on a Python executor of their own, in a
+            # thread (the events executor does not take them).
+            recorder_executor = SingleThreadedExecutor()
+            recorder_executor.add_node(recorder)
+            recorder_thread = threading.Thread(target=recorder_executor.spin, daemon=True)
+            recorder_thread.start()
+            # Let the recorder see the publishers before the first sample is published.
+            time.sleep(0.5)
+        sim = ArmSim(parameter_overrides=sim_params)
+        nodes.append(sim)
+        executor.add_node(sim)
+        if recorder is not None:
+            # Hold the simulation until the recorder has subscribed to every topic the
+            # simulator publishes, so the bag starts with the first sample.
+            sim.timer.cancel()
+            deadline = time.monotonic() + 10.0
+            while time.monotonic() < deadline and not all(
+                    p.get_subscription_count() > 0 for p in sim.publishers
+                    if p.topic_name != '/rosout'):
+                executor.spin_once(timeout_sec=0.05)
+            sim.timer.reset()
         while rclpy.ok() and sim.sim.t < args.duration:
             executor.spin_once(timeout_sec=0.1)
         sim.timer.cancel()
@@ -136,6 +158,11 @@ def run(argv: Optional[List[str]] = None, prog: str = 'safe-linkage run') -> int
         # sample published, then a little more for the recorder.
         deadline = time.monotonic() + 60.0
         while rclpy.ok() and time.monotonic() < deadline and _seen(monitor) < sim.published:
+            executor.spin_once(timeout_sec=0.05)
+        deadline = time.monotonic() + 30.0
+        wrench = sim.resolve_topic_name(topics.CONTACT_WRENCH)
+        while (rclpy.ok() and recorder is not None and time.monotonic() < deadline
+               and recorder.recorded(wrench) < sim.published):
             executor.spin_once(timeout_sec=0.05)
         deadline = time.monotonic() + 0.5
         while rclpy.ok() and time.monotonic() < deadline:
@@ -149,6 +176,8 @@ def run(argv: Optional[List[str]] = None, prog: str = 'safe-linkage run') -> int
         status = 2
     finally:
         if recorder is not None:
+            if recorder_executor is not None:
+                recorder_executor.shutdown(timeout_sec=5.0)
             recorder.close()
         reports = list(monitor.recent_reports) if monitor is not None else []
         for node in nodes:
@@ -191,15 +220,10 @@ def _executor():
         return MultiThreadedExecutor(num_threads=4)
 
 
-def _spin_for(nodes: list, seconds: float) -> None:
-    executor = _executor()
-    for node in nodes:
-        executor.add_node(node)
+def _spin_for(executor, seconds: float) -> None:
     deadline = time.monotonic() + seconds
     while time.monotonic() < deadline:
         executor.spin_once(timeout_sec=0.05)
-    for node in nodes:
-        executor.remove_node(node)
 
 
 def _print_reports(reports: list) -> None:
