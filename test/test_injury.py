@@ -227,3 +227,73 @@ def test_cfc_filter_rejects_what_it_cannot_filter():
     t = np.arange(0, 0.1, 1e-3)
     with pytest.raises(ParameterError, match='CFC class = 1000'):
         cfc_filter(t, np.ones_like(t), 1000)
+
+
+def abs_interp_integral(t, a, t1, t2):
+    """Integral of |linear interpolant of a| over [t1, t2], segment by segment in closed form."""
+    nodes = np.concatenate(([t1], t[(t > t1) & (t < t2)], [t2]))
+    v = np.interp(nodes, t, a)
+    v0, v1, h = v[:-1], v[1:], np.diff(nodes)
+    same = v0 * v1 >= 0.0
+    # A segment through zero holds two triangles: (v0² + v1²) / (2 (|v0| + |v1|)) h.
+    with np.errstate(divide='ignore', invalid='ignore'):
+        cross = (v0 * v0 + v1 * v1) / (2.0 * (np.abs(v0) + np.abs(v1))) * h
+    return float(np.sum(np.where(same, 0.5 * np.abs(v0 + v1) * h, cross)))
+
+
+def test_signed_single_axis_signal_uses_the_magnitude_of_its_interpolant():
+    t = np.array([0.0, 1.0, 2.0, 3.0]) * 1e-3
+    a = np.array([0.0, 100.0, -100.0, 0.0])
+    result = hic(t, a, 0.036, unit='g')
+    # Brute force over every pair of a 1 µs grid of |interp(a)| (the grid holds the 1.5 ms
+    # crossing, so its trapezoids are exact); the continuous optimum can only beat it, by
+    # at most the grid's resolution (0.1 % here).
+    fine = np.linspace(0.0, 3e-3, 3001)
+    reference = brute_force(fine, np.abs(np.interp(fine, t, a)), 0.036)
+    assert reference == pytest.approx(63.9, abs=0.05)  # the figure quoted for this case
+    assert reference * (1 - 1e-12) <= result.value <= reference * (1 + 1e-3)
+    span = result.t2 - result.t1
+    assert result.value == pytest.approx(
+        span * (abs_interp_integral(t, a, result.t1, result.t2) / span) ** 2.5, rel=1e-9)
+
+
+@settings(deadline=None)
+@given(signals, st.sampled_from([0.004, 0.015, 0.036]))
+def test_signed_signals_beat_brute_force_on_the_magnitude_of_the_interpolant(seed, window):
+    t, a = random_signal(seed)
+    if t.size < 2:
+        return
+    rng = np.random.default_rng(seed + 1)
+    a = a * rng.choice([-1.0, 1.0], a.size)
+    result = hic(t, a, window, unit='g')
+    assert result.t2 - result.t1 <= window * (1 + 1e-12)
+    span = result.t2 - result.t1
+    if span > 0:
+        assert result.value == pytest.approx(
+            span * (abs_interp_integral(t, a, result.t1, result.t2) / span) ** 2.5, rel=1e-9)
+    # Every pair of a fine grid, the integral of |interp(a)| between grid points in closed
+    # form (so a crossing between grid points is not smeared by a trapezoid).
+    fine_t = np.unique(np.concatenate(
+        [np.linspace(t[i], t[i + 1], 13) for i in range(len(t) - 1)]))
+    cum = np.concatenate(([0.0], np.cumsum(
+        [abs_interp_integral(t, a, lo, hi) for lo, hi in zip(fine_t[:-1], fine_t[1:])])))
+    best = 0.0
+    for i in range(len(fine_t) - 1):
+        j = np.arange(i + 1, len(fine_t))
+        j = j[fine_t[j] - fine_t[i] <= window]
+        if j.size:
+            span = fine_t[j] - fine_t[i]
+            best = max(best, float(np.max(span * ((cum[j] - cum[i]) / span) ** 2.5)))
+    assert result.value >= best * (1 - 1e-9)
+
+
+@pytest.mark.parametrize('scale_t, scale_a, message', [
+    (1.0, 1e300, 'acceleration magnitude'),
+    (1e300, 1.0, 'time reaches'),
+    (1e-14, 1.0, 'apart; valid range: at least 1e-12 s'),
+])
+def test_values_beyond_floating_point_reach_are_refused(scale_t, scale_a, message):
+    t = np.array([0.0, 1.0, 2.0, 3.0]) * 1e-3 * scale_t
+    a = np.array([0.0, 100.0, -100.0, 0.0]) * scale_a
+    with pytest.raises(DataError, match=message):
+        hic(t, a, 0.036)

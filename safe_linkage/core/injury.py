@@ -41,7 +41,17 @@ import numpy as np
 from safe_linkage.core.errors import check_range, DataError, ParameterError
 from safe_linkage.core.scenario import GRAVITY
 
-__all__ = ['HicResult', 'hic', 'cfc_filter', 'resultant', 'GRAVITY']
+__all__ = ['HicResult', 'hic', 'cfc_filter', 'resultant', 'with_zero_crossings', 'GRAVITY',
+           'MAX_ACCEL_G', 'MIN_SAMPLE_SPACING', 'MAX_ABS_TIME']
+
+MAX_ACCEL_G = 1.0e6
+"""Largest acceleration magnitude HIC accepts [g]; real head impacts stay below 1e4 g."""
+
+MIN_SAMPLE_SPACING = 1.0e-12
+"""Smallest time between samples [s]; finer than any recorder or integrator step."""
+
+MAX_ABS_TIME = 1.0e6
+"""Largest magnitude of a sample time [s] (about 11 days)."""
 
 _PAIR_POINTS = 320
 _EXHAUSTIVE_SEGMENTS = 160
@@ -98,6 +108,13 @@ def _check_series(time: np.ndarray, accel: np.ndarray) -> Tuple[np.ndarray, np.n
         bad = int(np.argmax(steps <= 0.0))
         raise DataError(f'time must increase strictly; sample {bad + 1} (t = {t[bad + 1]!r} s) '
                         f'does not come after t = {t[bad]!r} s')
+    if np.max(np.abs(t)) > MAX_ABS_TIME:
+        raise DataError(f'time reaches {float(np.max(np.abs(t))):.6g} s; valid range: '
+                        f'|t| <= {MAX_ABS_TIME:g} s')
+    if np.min(steps) < MIN_SAMPLE_SPACING:
+        bad = int(np.argmin(steps))
+        raise DataError(f'samples {bad} and {bad + 1} are {float(steps[bad]):.3g} s apart; '
+                        f'valid range: at least {MIN_SAMPLE_SPACING:g} s')
     return t, a
 
 
@@ -128,10 +145,53 @@ def hic(time: np.ndarray, accel: np.ndarray, window: float = 0.036,
     if unit not in ('mps2', 'g'):
         raise ParameterError('acceleration unit', '', unit, "'mps2' or 'g'")
     t, a = _check_series(time, accel)
-    a = resultant(a)
     if unit == 'mps2':
         a = a / GRAVITY
-    return _hic(t, a, float(window))
+    peak = float(np.max(resultant(a)))
+    if peak > MAX_ACCEL_G:
+        scale, label = (1.0, 'g') if unit == 'g' else (GRAVITY, 'm/s²')
+        raise DataError(f'acceleration magnitude = {peak * scale:.6g} {label} is invalid; valid '
+                        f'range: [0, {MAX_ACCEL_G * scale:g}] {label} (no head impact comes '
+                        f'near it, and beyond it HIC leaves floating point)')
+    if a.ndim == 1:
+        # HIC is of the magnitude of the interpolated signal: where a single-axis signal
+        # changes sign the magnitude touches zero between the samples, so the crossings
+        # are inserted before taking |a|.
+        t, a = with_zero_crossings(t, a)
+    return _hic(t, resultant(a), float(window))
+
+
+def with_zero_crossings(time: np.ndarray, signal: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    """
+    Return a signed 1-D signal with a sample added at each zero crossing between samples.
+
+    The linear interpolant is unchanged, and its magnitude ``|a|`` becomes the linear
+    interpolant of the new samples' magnitudes.
+
+    Parameters
+    ----------
+    time
+        Sample times [s], strictly increasing.
+    signal
+        The signal at those times (any unit).
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(time, signal)`` with the crossings inserted, in time order.
+
+    """
+    t = np.asarray(time, dtype=float)
+    a = np.asarray(signal, dtype=float)
+    k = np.flatnonzero(a[:-1] * a[1:] < 0.0)
+    if k.shape[0] == 0:
+        return t, a
+    frac = a[k] / (a[k] - a[k + 1])
+    # Strictly inside the segment, so the times stay strictly increasing.
+    tz = t[k] + frac * (t[k + 1] - t[k])
+    inside = (tz > t[k]) & (tz < t[k + 1])
+    k, tz = k[inside], tz[inside]
+    return np.insert(t, k + 1, tz), np.insert(a, k + 1, 0.0)
 
 
 def _hic(t: np.ndarray, a: np.ndarray, w: float) -> HicResult:
