@@ -217,7 +217,22 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         print(json.dumps(payload))
     else:
         print(_summary_text(scenario.name, result))
+    for text in _warnings(result):
+        print(f'warning: {text}', file=sys.stderr)
     return 0
+
+
+def _warnings(result) -> list:
+    """Return what a user must know before trusting the figures of a run."""
+    s = result.summary
+    out = []
+    if s.contact_truncated:
+        last = result.phases[-1]
+        out.append(f'the run ends at {1e3 * result.scenario.impact.duration:g} ms while the '
+                   f'tip still presses on the head (contact from {1e3 * last.start_s:.2f} ms); '
+                   f'its peak force, acceleration and HIC are not final (run longer with '
+                   f'--duration)')
+    return out
 
 
 def _dump_json(payload: Dict[str, Any], path: str) -> None:
@@ -252,8 +267,12 @@ def _summary_text(name: str, result) -> str:
         f'  contact phases         {s.contact_phases:10d}',
     ]
     for i, phase in enumerate(result.phases, start=1):
+        cut = ' (truncated by the end of the run: not final)' if phase.truncated else ''
         lines.append(f'    #{i}: {1e3 * phase.start_s:8.2f} - {1e3 * phase.end_s:8.2f} ms, '
-                     f'peak {phase.peak_force_n:.1f} N, {phase.peak_accel_mps2:.1f} m/s²')
+                     f'peak {phase.peak_force_n:.1f} N, {phase.peak_accel_mps2:.1f} m/s²{cut}')
+    if s.contact_truncated:
+        lines.append('  truncated: the contact was still on when the run ended; the peaks '
+                     'and HIC above are lower bounds, not final figures')
     return '\n'.join(lines)
 
 

@@ -185,3 +185,14 @@ def test_reproduce_writes_the_report(tmp_path):
     assert len(report['free']) == 6
     assert '| peak contact force [N] |' in (tmp_path / 'report' / 'report.md').read_text(
         encoding='utf-8')
+
+
+def test_a_contact_cut_off_by_the_end_of_the_run_is_flagged():
+    done = run('simulate', '--duration', '0.004')
+    assert done.returncode == 0, done.stderr
+    assert 'truncated' in done.stdout and 'not final' in done.stdout
+    assert done.stderr.startswith('warning: ') and 'not final' in done.stderr
+    out = json.loads(run('simulate', '--duration', '0.004', '--json').stdout)
+    assert out['contact_truncated'] is True
+    whole = run('simulate', '--duration', '0.05', '--json')
+    assert json.loads(whole.stdout)['contact_truncated'] is False and whole.stderr == ''

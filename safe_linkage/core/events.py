@@ -37,6 +37,10 @@ class ContactPhase:
         When it occurred [s].
     peak_accel_mps2
         Largest head acceleration magnitude in the phase [m/s²].
+    truncated
+        Whether the record cuts the phase off: the force is still above the threshold at
+        its first or last sample. The phase's figures are then only what the record holds
+        (its true peak may lie outside), never final ones.
 
     """
 
@@ -45,6 +49,7 @@ class ContactPhase:
     peak_force_n: float
     peak_force_time_s: float
     peak_accel_mps2: float
+    truncated: bool = False
 
 
 def contact_phases(time: np.ndarray, force: np.ndarray, accel: np.ndarray,
@@ -66,7 +71,8 @@ def contact_phases(time: np.ndarray, force: np.ndarray, accel: np.ndarray,
     Returns
     -------
     list of ContactPhase
-        The phases in time order.
+        The phases in time order; one still on at the first or last sample is marked
+        ``truncated``.
 
     """
     t = np.asarray(time, dtype=float)
@@ -78,6 +84,7 @@ def contact_phases(time: np.ndarray, force: np.ndarray, accel: np.ndarray,
     phases = []
     for start, stop in zip(edges[::2], edges[1::2]):
         k = start + int(np.argmax(f[start:stop]))
+        cut = bool(start == 0 or stop == f.shape[0])
         phases.append(ContactPhase(float(t[start]), float(t[stop - 1]), float(f[k]),
-                                   float(t[k]), float(np.max(mag[start:stop]))))
+                                   float(t[k]), float(np.max(mag[start:stop])), cut))
     return phases

@@ -133,6 +133,10 @@ class ImpactSummary:
         Spring compression ``x_so`` [m].
     locked
         Whether the linkage was locked.
+    contact_truncated
+        Whether the run ended while the tip still pressed on the head. The last phase, and
+        with it the peaks and HIC, then hold only what happened before the end: they are
+        lower bounds, not final figures (run longer).
 
     """
 
@@ -151,6 +155,7 @@ class ImpactSummary:
     threshold_nm: Optional[float]
     preload_m: float
     locked: bool
+    contact_truncated: bool = False
 
     def to_dict(self) -> Dict[str, object]:
         """Return the summary as a plain dictionary (JSON-ready)."""
@@ -291,7 +296,8 @@ def summarise(scenario: Scenario, series: TimeSeries,
         first_impact_peak_accel_mps2=first.peak_accel_mps2 if first else 0.0,
         threshold_nm=None if locked else LinkageLaw(scenario.linkage).threshold,
         preload_m=scenario.linkage.preload,
-        locked=locked)
+        locked=locked,
+        contact_truncated=any(p.truncated for p in phases))
 
 
 def _simulate_chunk(job) -> List[ImpactResult]:

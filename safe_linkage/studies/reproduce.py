@@ -66,7 +66,8 @@ def reference_report(scenario: str = 'reference_arm',
     for x, result in zip(preloads, results[1:]):
         s = result.summary.to_dict()
         s['phases'] = [{'start_s': p.start_s, 'end_s': p.end_s, 'peak_force_n': p.peak_force_n,
-                        'peak_accel_mps2': p.peak_accel_mps2} for p in result.phases]
+                        'peak_accel_mps2': p.peak_accel_mps2, 'truncated': p.truncated}
+                       for p in result.phases]
         s['force_vs_locked'] = s['peak_force_n'] / locked['peak_force_n']
         s['hic36_vs_locked'] = s['hic36'] / locked['hic36']
         free.append(s)
@@ -115,6 +116,8 @@ def write_report(report: Dict[str, object], folder: str) -> List[str]:
     lines += ['', 'Contact phases of the free runs (start, peak force):', '']
     for s in report['free']:
         phases = ', '.join(f"{1e3 * p['start_s']:.1f} ms: {p['peak_force_n']:.1f} N"
+                           + (' (cut off by the end of the run, not final)'
+                              if p.get('truncated') else '')
                            for p in s['phases'])
         lines.append(f"- x_so = {1e3 * s['preload_m']:g} mm: {phases}")
     with open(md, 'w', encoding='utf-8') as stream:
