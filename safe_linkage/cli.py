@@ -232,6 +232,14 @@ def _warnings(result) -> list:
                    f'tip still presses on the head (contact from {1e3 * last.start_s:.2f} ms); '
                    f'its peak force, acceleration and HIC are not final (run longer with '
                    f'--duration)')
+    if s.stop_reached:
+        link = result.scenario.linkage
+        what = (f'the spring went solid at {1e3 * link.solid_compression:g} mm of compression'
+                if s.stop_cause == 'spring solid' else
+                f'the mechanism reached its rotation limit of '
+                f'{math.degrees(link.max_rotation):g}°')
+        out.append(f'the linkage reached its mechanical stop at {1e3 * s.stop_time_s:.2f} ms '
+                   f'({what}); from there on it transmits the impact like a locked linkage')
     return out
 
 
@@ -264,8 +272,12 @@ def _summary_text(name: str, result) -> str:
         f'  HIC15                  {s.hic15:10.3f}  (t1 = {1e3 * s.hic15_t1_s:.3f} ms, '
         f't2 = {1e3 * s.hic15_t2_s:.3f} ms)',
         f'  max linkage angle      {s.max_linkage_angle_rad:10.4f} rad',
+        f'  max spring compression {1e3 * s.max_spring_compression_m:10.2f} mm',
         f'  contact phases         {s.contact_phases:10d}',
     ]
+    if s.stop_reached:
+        lines.append(f'  mechanical stop        reached at {1e3 * s.stop_time_s:.2f} ms '
+                     f'({s.stop_cause})')
     for i, phase in enumerate(result.phases, start=1):
         cut = ' (truncated by the end of the run: not final)' if phase.truncated else ''
         lines.append(f'    #{i}: {1e3 * phase.start_s:8.2f} - {1e3 * phase.end_s:8.2f} ms, '

@@ -85,7 +85,7 @@ def test_simulate_writes_csv_and_plot(tmp_path):
 
 
 @pytest.mark.parametrize('args, message', [
-    (['simulate', '--set', 'arm.m1=-2'], 'arm.m1 = -2.0 kg is invalid; valid range: (0, inf)'),
+    (['simulate', '--set', 'arm.m1=-2'], 'arm.m1 = -2.0 kg is invalid; valid range: [0.05, 100]'),
     (['simulate', '--preload', '0.08'], 'linkage.preload = 0.08 m is invalid'),
     (['simulate', '--set', 'arm.mass=1'], "unknown scenario key 'arm.mass'"),
     (['simulate', '--set', 'head.mass=nan'], 'head.mass = nan kg'),

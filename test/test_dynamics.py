@@ -111,7 +111,8 @@ def test_mass_matrix_gives_the_kinetic_energy_of_the_mass_elements():
 
 
 CONSERVATIVE = {'linkage.damping': 0.0, 'head.neck_damping': 0.0,
-                'head.neck_stiffness': 0.0, 'linkage.centrifugal': False}
+                'head.neck_stiffness': 0.0, 'linkage.centrifugal': False,
+                'linkage.axial_weight': False}
 
 
 @pytest.mark.parametrize('name, overrides', [
@@ -122,8 +123,9 @@ CONSERVATIVE = {'linkage.damping': 0.0, 'head.neck_damping': 0.0,
     ('testbed', {'linkage.preload': 0.005}),
 ])
 def test_energy_is_conserved_without_damping_and_neck_spring(name, overrides):
-    # The centrifugal correction makes the torque law depend on the arm's speed, which no
-    # potential describes, so it is off here; everything else is conservative.
+    # The centrifugal and axial-weight corrections make the torque law depend on the arm's
+    # speed and attitude, which no potential describes, so they are off here; everything
+    # else is conservative.
     s = load_scenario(name, dict(CONSERVATIVE, **overrides, **{'impact.duration': 0.1}))
     result = simulate(s)
     series = result.series
@@ -163,3 +165,31 @@ def test_initial_state_is_a_straight_arm_at_impact_speed_touching_a_resting_head
         dyn.tip_position(0.0, 0.0), dyn.tip_position(y0[3] * 1e-9, 0.0))])
     assert tip_speed == pytest.approx(1.7, rel=1e-6)
     assert dyn.derivative_function()(0.0, y0)[6] == 0.0  # touching, no force yet
+
+
+@pytest.mark.parametrize('theta, expected', [
+    # 1.75 kg distal side (0.75 kg link, 1 kg payload): weight 17.1616 N along the link.
+    (0.0, 0.028 * (44.0 - 17.1616375)),        # hanging down: pulls the faces apart
+    (math.pi / 2, 0.028 * 44.0),               # horizontal: no axial weight
+    (math.pi, 0.028 * (44.0 + 17.1616375)),    # pointing up: presses them together
+])
+def test_threshold_of_a_still_arm_takes_the_axial_weight_off_the_preload(theta, expected):
+    s = load_scenario('testbed', {'linkage.preload': 0.001, 'arm.payload': 1.0})
+    f = ArmDynamics(s).derivative_function()
+    # At rest, head far away: the only axial load on the distal side is its weight.
+    out = f(0.0, (theta, 0.0, 10.0, 0.0, 0.0, 0.0))
+    assert out[6] == 0.0
+    assert out[8] == pytest.approx(expected, rel=1e-6)  # the weight is given to 6 digits
+
+
+def test_testbed_threshold_at_impact_takes_pull_and_weight_off():
+    s = load_scenario('testbed', {'linkage.preload': 0.001, 'impact.duration': 0.005})
+    omega = 1.4 / 0.72
+    pull = 0.75 * omega ** 2 * (0.46 + 0.26 / 2)   # centrifugal, 1.673 N
+    weight = 0.75 * G                               # axial weight at the bottom, 7.355 N
+    series = simulate(s).series
+    assert series.threshold[0] == pytest.approx(0.028 * (44.0 - pull - weight), rel=1e-12)
+    assert series.threshold[0] == pytest.approx(0.979, abs=5e-4)
+    # The pull alone, as before: 1.185 N·m.
+    alone = simulate(s.with_overrides({'linkage.axial_weight': False})).series
+    assert alone.threshold[0] == pytest.approx(0.028 * (44.0 - pull), rel=1e-12)

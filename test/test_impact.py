@@ -160,3 +160,46 @@ def test_bad_solver_settings_are_rejected():
         SolverOptions(rtol=0.0)
     with pytest.raises(ParameterError, match='contact_max_step = -1'):
         simulate(s, contact_max_step=-1)
+
+
+@pytest.mark.parametrize('speed, compression_mm', [(2.0, 60.6), (3.0, 61.6)])
+def test_below_the_stop_the_spring_compression_is_reported(speed, compression_mm):
+    # The figures quoted for the 60 mm preload before the stop existed (to 0.1 mm, so
+    # within one unit of that digit): below the solid compression nothing changes.
+    s = load_scenario('reference_arm', {'linkage.preload': 0.06, 'impact.speed': speed,
+                                        'impact.duration': 0.05})
+    summary = simulate(s).summary
+    assert 1e3 * summary.max_spring_compression_m == pytest.approx(compression_mm, abs=0.1)
+    assert not summary.stop_reached and summary.stop_time_s is None
+
+
+def test_a_fast_arm_reaches_the_stop_where_the_spring_goes_solid():
+    # Before the stop: 75.3 mm of compression at 10 m/s, past the 76 mm spring's solid length.
+    s = load_scenario('reference_arm', {'linkage.preload': 0.06, 'impact.speed': 10.0,
+                                        'impact.duration': 0.05})
+    result = simulate(s)
+    summary = result.summary
+    assert summary.stop_reached and summary.stop_cause == 'spring solid'
+    assert summary.max_spring_compression_m == pytest.approx(0.066, abs=1e-9)
+    assert 0.0 < summary.stop_time_s < 0.05
+    # Past the stop the linkage is structural-stiff: it turns little further.
+    stop = 2 * np.arcsin(0.006 / 0.056)
+    assert summary.max_linkage_angle_rad < stop + 0.05
+
+
+def test_the_rotation_limit_bounds_beta_at_20_m_per_s():
+    # Before the stop: beta passed 100°, where the torque law heads back to zero.
+    s = load_scenario('reference_arm', {'linkage.preload': 0.01, 'impact.speed': 20.0,
+                                        'impact.duration': 0.05})
+    summary = simulate(s).summary
+    assert summary.stop_reached and summary.stop_cause == 'rotation limit'
+    # Stiff beyond the 90° limit: a 7.4e4 N·m/rad stop lets it pass by a few degrees only.
+    assert summary.max_linkage_angle_rad < np.pi / 2 + 0.1
+    assert summary.max_spring_compression_m < 0.066
+
+
+def test_locked_linkage_reports_no_stop():
+    s = load_scenario('reference_arm', {'linkage.locked': True, 'impact.duration': 0.02})
+    summary = simulate(s).summary
+    assert not summary.stop_reached and summary.stop_cause is None
+    assert summary.max_spring_compression_m == 0.01

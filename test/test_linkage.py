@@ -16,11 +16,13 @@
 
 import math
 
+from hypothesis import given, strategies as st
 import pytest
 from safe_linkage.core.errors import ParameterError
 from safe_linkage.core.linkage import (
-    effective_preload_force, holding_torque, linkage_potential_energy, LinkageLaw,
-    post_threshold_stiffness, preload_force, restoring_torque, TensorMotor, threshold_torque)
+    axial_separating_force, effective_preload_force, holding_torque, linkage_potential_energy,
+    LinkageLaw, post_threshold_stiffness, preload_force, restoring_torque, spring_compression,
+    stop_cause, stop_opening, TensorMotor, threshold_torque)
 from safe_linkage.core.scenario import Linkage, Motor
 from scipy.integrate import quad
 
@@ -95,15 +97,18 @@ def test_centrifugal_force_lowers_the_threshold():
     assert effective_preload_force(f_si, 2 * f_si) == 0.0
 
 
-@pytest.mark.parametrize('preload, locked', [(0.0, False), (0.02, False), (0.02, True)])
-def test_potential_energy_is_the_integral_of_the_torque(preload, locked):
+@pytest.mark.parametrize('preload, locked, stop', [
+    (0.0, False, math.inf), (0.02, False, math.inf), (0.02, True, math.inf),
+    (0.02, False, 0.5), (0.05, False, 0.2)])
+def test_potential_energy_is_the_integral_of_the_torque(preload, locked, stop):
     f_si = K_S * preload
+    beta_0 = R * f_si / K_STRUCT
     for beta in (-0.6, -0.01, 1e-5, 0.3, 0.9):
-        work, _ = quad(lambda b: restoring_torque(b, f_si, K_S, R, K_STRUCT, locked), 0.0, beta,
-                       points=[R * f_si / K_STRUCT, -R * f_si / K_STRUCT], limit=200,
-                       epsabs=1e-13, epsrel=1e-12)
-        assert linkage_potential_energy(beta, f_si, K_S, R, K_STRUCT, locked) == pytest.approx(
-            work, rel=1e-9, abs=1e-12)
+        work, _ = quad(lambda b: restoring_torque(b, f_si, K_S, R, K_STRUCT, locked, stop=stop),
+                       0.0, beta, points=[beta_0, -beta_0, beta_0 + stop, -beta_0 - stop],
+                       limit=200, epsabs=1e-13, epsrel=1e-12)
+        assert linkage_potential_energy(beta, f_si, K_S, R, K_STRUCT, locked,
+                                        stop) == pytest.approx(work, rel=1e-9, abs=1e-12)
 
 
 def test_preload_for_threshold_inverts_equation_2_and_checks_the_range():
@@ -138,3 +143,82 @@ def test_motor_speed_limit_and_travel():
         motor.step_towards(0.0, motor.travel + 1.0, 0.1)
     with pytest.raises(ParameterError, match=r'linkage.preload = 0.07 m'):
         motor.position_for(0.07)
+
+
+SOLID = 0.066  # m, the default solid compression
+
+
+@pytest.mark.parametrize('x_mm, opening, cause', [
+    # 2 asin((66 - x) / 56): asin(6/56) = 0.1073489, asin(26/56) = 0.4828280.
+    (60, 0.2146978, 'spring solid'),
+    (40, 0.9656559, 'spring solid'),
+    # (66 - 20) / 56 = 0.821: solid only at 110.5°, past the 90° rotation limit.
+    (20, math.pi / 2, 'rotation limit'),
+    # 56 mm of room: the spring never goes solid (2 r sin(b/2) <= 56 mm).
+    (10, math.pi / 2, 'rotation limit'),
+])
+def test_stop_is_where_the_spring_goes_solid_or_the_rotation_limit(x_mm, opening, cause):
+    x = x_mm * 1e-3
+    # Hand values to 7 digits.
+    assert stop_opening(x, SOLID, R, math.pi / 2) == pytest.approx(opening, abs=1e-7)
+    assert stop_cause(x, SOLID, R, math.pi / 2) == cause
+    if cause == 'spring solid':
+        # At the stop the total compression is the solid one (rounding only).
+        assert spring_compression(x, R, opening) == pytest.approx(SOLID, abs=1e-9)
+    law = LinkageLaw(Linkage(preload=x))
+    assert law.stop_opening == pytest.approx(opening, abs=1e-7) and law.stop_cause == cause
+
+
+def test_beyond_the_stop_the_linkage_is_as_stiff_as_the_structure():
+    x = 0.06
+    f_si = K_S * x
+    beta_0 = R * f_si / K_STRUCT
+    stop = stop_opening(x, SOLID, R, math.pi / 2)
+    at_stop = f_si * R * math.cos(stop / 2) + K_S * R * R * math.sin(stop)  # eq. (5)
+    for extra in (0.0, 1e-4, 0.01, 0.3):
+        got = restoring_torque(beta_0 + stop + extra, f_si, K_S, R, K_STRUCT, False, stop=stop)
+        assert got == pytest.approx(at_stop + K_STRUCT * extra, rel=1e-12)
+    # Just below the stop, equation (5) itself.
+    b = 0.999 * stop
+    assert restoring_torque(beta_0 + b, f_si, K_S, R, K_STRUCT, False, stop=stop) == (
+        pytest.approx(f_si * R * math.cos(b / 2) + K_S * R * R * math.sin(b), rel=1e-12))
+
+
+@given(st.floats(0.0, 0.06), st.floats(0.0, 2 * math.pi))
+def test_with_the_stop_the_torque_never_falls_with_rotation(x, beta):
+    # Without a stop equation (5) is periodic: at 10 mm T(180°) = 0 and T(200°) < 0.
+    f_si = K_S * x
+    stop = stop_opening(x, SOLID, R, math.pi / 2)
+    lower = restoring_torque(beta, f_si, K_S, R, K_STRUCT, False, stop=stop)
+    higher = restoring_torque(beta + 1e-3, f_si, K_S, R, K_STRUCT, False, stop=stop)
+    assert lower >= 0.0 and higher > lower
+
+
+def test_without_a_stop_the_law_would_turn_round():
+    # The reason for the stop: equation (5) alone changes sign past 180°.
+    f_si = K_S * 0.01
+    assert holding_torque(f_si, K_S, R, math.radians(200)) == pytest.approx(-13.94, abs=0.01)
+
+
+def test_axial_separating_force_by_hand():
+    # 2 kg hanging straight down, still: its weight, 2 * 9.80665 N, pulls the faces apart.
+    assert axial_separating_force(2.0, 0.0, 0.5, 2.0 * 9.80665, 1.0) == pytest.approx(19.6133)
+    # Pointing straight up it presses them together; horizontal, no axial weight.
+    assert axial_separating_force(2.0, 0.0, 0.5, 2.0 * 9.80665, -1.0) == pytest.approx(-19.6133)
+    # Spinning at 3 rad/s with the centre of mass 0.5 m out: 2 * 9 * 0.5 = 9 N.
+    assert axial_separating_force(2.0, 3.0, 0.5) == pytest.approx(9.0, rel=1e-15)
+    assert axial_separating_force(2.0, 3.0, 0.5, 19.6133, 0.5) == pytest.approx(
+        9.0 + 9.80665, rel=1e-15)
+    # A push adds to the preload force; a pull larger than it leaves none.
+    assert effective_preload_force(44.0, -19.6133) == pytest.approx(63.6133, rel=1e-15)
+    assert effective_preload_force(44.0, 50.0) == 0.0
+
+
+@pytest.mark.parametrize('values, message', [
+    ({'solid_compression': 0.08}, r'linkage.solid_compression = 0.08 m is invalid'),
+    ({'max_preload': 0.07}, r'linkage.max_preload = 0.07 m is invalid.*past solid'),
+    ({'max_rotation': 3.5}, r'linkage.max_rotation = 3.5 rad is invalid'),
+])
+def test_mechanism_limits_are_checked(values, message):
+    with pytest.raises(ParameterError, match=message):
+        Linkage(**values)

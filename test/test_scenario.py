@@ -54,8 +54,8 @@ def test_overrides_make_a_new_validated_frozen_scenario():
 
 
 @pytest.mark.parametrize('key, value, message', [
-    ('arm.m1', -1.0, r'arm.m1 = -1.0 kg is invalid; valid range: \(0, inf\) kg'),
-    ('arm.l2', 0.0, r'arm.l2 = 0.0 m is invalid; valid range: \(0, inf\) m'),
+    ('arm.m1', -1.0, r'arm.m1 = -1.0 kg is invalid; valid range: \[0.05, 100\] kg'),
+    ('arm.l2', 0.0, r'arm.l2 = 0.0 m is invalid; valid range: \[0.05, 3\] m'),
     ('head.mass', float('nan'), r'head.mass = nan kg is invalid; .*not a finite number'),
     ('linkage.preload', 0.07, r'linkage.preload = 0.07 m is invalid; valid range: \[0, 0.06\]'),
     ('linkage.preload', -0.001, r'linkage.preload = -0.001 m is invalid'),

@@ -31,7 +31,8 @@ import numpy as np
 
 from safe_linkage.core.contact import BatchContact, ContactLaw
 from safe_linkage.core.elementwise import ARRAY_OPS, SCALAR_OPS
-from safe_linkage.core.linkage import effective_preload_force, restoring_torque
+from safe_linkage.core.linkage import (axial_separating_force, effective_preload_force,
+                                       restoring_torque, stop_opening)
 from safe_linkage.core.scenario import Scenario
 
 __all__ = ['ArmDynamics', 'BatchDynamics', 'build_rhs', 'EXTRA_NAMES', 'STATE_NAMES']
@@ -150,6 +151,12 @@ class ArmDynamics:
             # Centrifugal pull of the distal side: its mass times omega² times the distance
             # of its centre of mass from the base joint, sqrt(rc_a + rc_b cos(beta)).
             'm_dist': self.distal_mass if link.centrifugal else 0.0,
+            # Its weight, whose component along the distal link (gravity along +x) pulls the
+            # faces apart too, or presses them together when the link points up.
+            'w_dist': self.distal_mass * g if link.axial_weight else 0.0,
+            # Opening of the mechanical stop: spring solid or rotation limit.
+            'b_stop': stop_opening(x_so, link.solid_compression, link.radius,
+                                   link.max_rotation),
             'rc_a': l1 * l1 + c2 * c2,
             'rc_b': 2.0 * l1 * c2,
             'g1': g * (arm.m1 * l1 / 2.0 + arm.proximal_mass * arm.proximal_mass_position
@@ -216,6 +223,7 @@ def build_rhs(ops, p: Mapping[str, object], contact_force: Callable) -> RhsFunct
     k_struct, d_link, k_s, r, f_si = p['k_struct'], p['d_link'], p['k_s'], p['r'], p['f_si']
     m_dist, rc_a, rc_b, g1, ga = p['m_dist'], p['rc_a'], p['rc_b'], p['g1'], p['ga']
     m_h, k_n, d_n, tau_base, locked = p['m_h'], p['k_n'], p['d_n'], p['tau_base'], p['locked']
+    w_dist, b_stop = p['w_dist'], p['b_stop']
     inf = math.inf
 
     def rhs(t, y):
@@ -226,9 +234,10 @@ def build_rhs(ops, p: Mapping[str, object], contact_force: Callable) -> RhsFunct
         st = sin(theta)
         c12 = ct * cb - st * sb
         s12 = st * cb + ct * sb
-        # The threshold drops with the centrifugal force of the distal side.
-        f_eff = effective_preload_force(f_si, m_dist * w * w * sqrt(rc_a + rc_b * cb), ops)
-        tau = restoring_torque(beta, f_eff, k_s, r, k_struct, locked, ops) + d_link * bd
+        # The threshold drops with the axial pull on the distal side: centrifugal and weight.
+        f_eff = effective_preload_force(f_si, axial_separating_force(
+            m_dist, w, sqrt(rc_a + rc_b * cb), w_dist, c12), ops)
+        tau = restoring_torque(beta, f_eff, k_s, r, k_struct, locked, ops, b_stop) + d_link * bd
         # Contact along the head axis (+y).
         pen = l1 * st + l2 * s12 - x
         force = contact_force(pen)

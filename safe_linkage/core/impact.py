@@ -35,7 +35,7 @@ from safe_linkage.core.errors import check_range
 from safe_linkage.core.events import contact_phases, ContactPhase
 from safe_linkage.core.injury import hic
 from safe_linkage.core.integrate import integrate_batch, Integrator, SolverOptions, SolverStats
-from safe_linkage.core.linkage import LinkageLaw
+from safe_linkage.core.linkage import LinkageLaw, spring_compression
 from safe_linkage.core.scenario import Scenario
 
 __all__ = ['TimeSeries', 'ImpactSummary', 'ImpactResult', 'simulate', 'simulate_batch',
@@ -137,6 +137,16 @@ class ImpactSummary:
         Whether the run ended while the tip still pressed on the head. The last phase, and
         with it the peaks and HIC, then hold only what happened before the end: they are
         lower bounds, not final figures (run longer).
+    max_spring_compression_m
+        Largest total spring compression ``x_so + 2 r sin(b/2)`` reached [m] (the preload
+        when locked).
+    stop_reached
+        Whether the linkage reached its mechanical stop (spring solid or rotation limit),
+        beyond which it is as stiff as a locked one.
+    stop_time_s
+        First sample time at the stop [s] (None when not reached).
+    stop_cause
+        ``'spring solid'`` or ``'rotation limit'``: what the stop is (None when locked).
 
     """
 
@@ -156,6 +166,10 @@ class ImpactSummary:
     preload_m: float
     locked: bool
     contact_truncated: bool = False
+    max_spring_compression_m: float = 0.0
+    stop_reached: bool = False
+    stop_time_s: Optional[float] = None
+    stop_cause: Optional[str] = None
 
     def to_dict(self) -> Dict[str, object]:
         """Return the summary as a plain dictionary (JSON-ready)."""
@@ -285,6 +299,20 @@ def summarise(scenario: Scenario, series: TimeSeries,
     h15 = h36 if h36.t2 - h36.t1 <= 0.015 else hic(series.t, series.head_accel, 0.015)
     first = phases[0] if phases else None
     locked = scenario.linkage.locked
+    law = LinkageLaw(scenario.linkage)
+    link = scenario.linkage
+    if locked:
+        compression, stop_index, cause = link.preload, None, None
+    else:
+        # The faces open by b = |beta| - beta_0 once past the structural flex beta_0.
+        opening = np.maximum(np.abs(series.beta) - series.threshold / link.structural_stiffness,
+                             0.0)
+        stop = law.stop_opening
+        held = float(min(np.max(opening), stop))
+        compression = spring_compression(link.preload, link.radius, held)
+        at_stop = np.flatnonzero(opening >= stop)
+        stop_index = int(at_stop[0]) if at_stop.shape[0] else None
+        cause = law.stop_cause
     return ImpactSummary(
         peak_force_n=float(np.max(series.contact_force)),
         peak_accel_mps2=float(np.max(np.abs(series.head_accel))),
@@ -294,10 +322,14 @@ def summarise(scenario: Scenario, series: TimeSeries,
         contact_phases=len(phases),
         first_impact_peak_force_n=first.peak_force_n if first else 0.0,
         first_impact_peak_accel_mps2=first.peak_accel_mps2 if first else 0.0,
-        threshold_nm=None if locked else LinkageLaw(scenario.linkage).threshold,
+        threshold_nm=None if locked else law.threshold,
         preload_m=scenario.linkage.preload,
         locked=locked,
-        contact_truncated=any(p.truncated for p in phases))
+        contact_truncated=any(p.truncated for p in phases),
+        max_spring_compression_m=float(compression),
+        stop_reached=stop_index is not None,
+        stop_time_s=None if stop_index is None else float(series.t[stop_index]),
+        stop_cause=cause)
 
 
 def _simulate_chunk(job) -> List[ImpactResult]:

@@ -15,7 +15,9 @@
 """
 The flexible linkage: equations (1)-(6), torque law and tensor-motor transmissions.
 
-Also the centrifugal correction and the continuous torque law used by the dynamics.
+Also the axial load on the preload (the centrifugal pull and the axial weight of the distal
+side), the mechanism's limits (where the spring goes solid, the rotation limit) and the
+continuous torque law used by the dynamics, with its mechanical stop.
 
 Angles are in [rad], torques in [N·m], forces in [N], lengths in [m].
 """
@@ -35,6 +37,10 @@ __all__ = [
     'holding_torque',
     'post_threshold_stiffness',
     'effective_preload_force',
+    'axial_separating_force',
+    'spring_compression',
+    'stop_opening',
+    'stop_cause',
     'restoring_torque',
     'linkage_potential_energy',
     'LinkageLaw',
@@ -77,28 +83,124 @@ def post_threshold_stiffness(preload_force_n: float, spring_stiffness: float, ra
             + spring_stiffness * radius * radius * math.cos(beta))
 
 
-def effective_preload_force(preload_force_n: float, centrifugal_force_n: float,
+def effective_preload_force(preload_force_n: float, separating_force_n: float,
                             ops=SCALAR_OPS) -> float:
-    """Return the preload force less the centrifugal pull of the distal side [N], floored at 0."""
-    return ops.maximum(preload_force_n - centrifugal_force_n, 0.0)
+    """
+    Return the force pressing the linkage faces together [N], floored at 0.
+
+    It is the preload force less the axial force pulling the distal side away, see
+    :func:`axial_separating_force`; a negative separating force (the distal side pushed
+    onto the proximal one) adds to it.
+    """
+    return ops.maximum(preload_force_n - separating_force_n, 0.0)
+
+
+def axial_separating_force(distal_mass: float, omega: float, com_radius: float,
+                           distal_weight: float = 0.0, cos_distal: float = 1.0) -> float:
+    """
+    Return the axial force on the distal side that pulls the linkage faces apart [N].
+
+    It is the centrifugal pull ``m omega² rho`` plus the component of the distal side's
+    weight along the distal link, ``W cos(phi)``, with ``phi`` the angle of the distal link
+    from the direction of gravity (``theta + beta`` in the dynamics' vertical plane, where
+    gravity points along +x). Hanging down (``cos > 0``) the weight separates the faces like
+    the centrifugal pull; pointing up (``cos < 0``) it presses them together and the result
+    is negative: the compression has to be lifted off the pivot sphere too, so the threshold
+    rises (:func:`effective_preload_force` credits it). Works on floats and on numpy arrays.
+
+    Parameters
+    ----------
+    distal_mass
+        Mass of the distal link plus payload, for the centrifugal pull [kg] (0 to leave the
+        pull out).
+    omega
+        Angular rate of the arm at the base joint [rad/s].
+    com_radius
+        Distance of the distal side's centre of mass from the base joint [m].
+    distal_weight
+        Weight of the distal link plus payload, mass times gravity [N] (0 in a horizontal
+        plane, or to leave it out).
+    cos_distal
+        Cosine of the distal link's angle from the direction of gravity [-].
+
+    Returns
+    -------
+    float
+        The separating force [N]; negative when the weight presses the faces together.
+
+    """
+    return distal_mass * omega * omega * com_radius + distal_weight * cos_distal
+
+
+def spring_compression(preload: float, radius: float, opening: float) -> float:
+    """
+    Return the spring's total compression ``x_so + 2 r sin(b/2)`` [m] at opening ``b``.
+
+    ``b`` is the rotation of the faces about the pivot sphere (the linkage rotation beyond
+    the structural flex ``beta_0``), at most pi: the compression is largest there.
+    """
+    return preload + 2.0 * radius * math.sin(0.5 * min(abs(opening), math.pi))
+
+
+def stop_opening(preload: float, solid_compression: float, radius: float,
+                 max_rotation: float) -> float:
+    """
+    Return the opening ``b`` [rad] at which the linkage reaches its mechanical stop.
+
+    That is where the spring goes solid, ``x_so + 2 r sin(b/2) = x_solid``, or the rotation
+    limit of the mechanism, whichever comes first. With ``x_solid - x_so >= 2 r`` the spring
+    never goes solid and the rotation limit alone holds.
+
+    Parameters
+    ----------
+    preload
+        Spring compression ``x_so`` [m].
+    solid_compression
+        Compression at which the spring is solid [m].
+    radius
+        ``r`` [m].
+    max_rotation
+        Rotation limit of the mechanism [rad], in (0, pi).
+
+    Returns
+    -------
+    float
+        The opening of the stop [rad], in [0, max_rotation].
+
+    """
+    reach = max(solid_compression - preload, 0.0) / (2.0 * radius)
+    solid = 2.0 * math.asin(reach) if reach < 1.0 else math.inf
+    return min(solid, max_rotation)
+
+
+def stop_cause(preload: float, solid_compression: float, radius: float,
+               max_rotation: float) -> str:
+    """Return ``'spring solid'`` or ``'rotation limit'``: what :func:`stop_opening` meets."""
+    reach = max(solid_compression - preload, 0.0) / (2.0 * radius)
+    if reach < 1.0 and 2.0 * math.asin(reach) <= max_rotation:
+        return 'spring solid'
+    return 'rotation limit'
 
 
 def restoring_torque(beta: float, effective_force_n: float, spring_stiffness: float,
                      radius: float, structural_stiffness: float, locked: bool,
-                     ops=SCALAR_OPS) -> float:
+                     ops=SCALAR_OPS, stop: float = math.inf) -> float:
     """
     Return the linkage's elastic restoring torque at rotation ``beta`` [N·m].
 
     Below the threshold (``|beta| <= beta_0 = T_i / k``) the linkage is the stiff structural
     spring ``k beta``; beyond it, ``sign(beta) T(|beta| - beta_0)`` with ``T`` from (5). The
-    law is continuous at ``beta_0``. A locked linkage is the structural spring alone.
+    law is continuous at ``beta_0``. Past the mechanical stop (an opening
+    ``|beta| - beta_0 > stop``, see :func:`stop_opening`) the load goes metal to metal:
+    the torque grows from ``T(stop)`` with the structural stiffness ``k`` again. A locked
+    linkage is the structural spring alone.
 
     Parameters
     ----------
     beta
         Linkage rotation [rad].
     effective_force_n
-        Preload force after the centrifugal correction [N].
+        Force pressing the faces together after the axial correction [N].
     spring_stiffness
         ``K_s`` [N/m].
     radius
@@ -110,6 +212,8 @@ def restoring_torque(beta: float, effective_force_n: float, spring_stiffness: fl
     ops
         :data:`~safe_linkage.core.elementwise.SCALAR_OPS` for floats, or ``ARRAY_OPS`` for
         arrays (every argument then an array or a float); the dynamics use both.
+    stop
+        Opening of the mechanical stop [rad]; infinite for none.
 
     Returns
     -------
@@ -120,13 +224,16 @@ def restoring_torque(beta: float, effective_force_n: float, spring_stiffness: fl
     beta_0 = radius * effective_force_n / structural_stiffness
     magnitude = ops.absolute(beta)
     b = ops.maximum(magnitude - beta_0, 0.0)
-    beyond = ops.copysign(effective_force_n * radius * ops.cos(0.5 * b)
-                          + spring_stiffness * radius * radius * ops.sin(b), beta)
+    held = ops.minimum(b, stop)
+    beyond = ops.copysign(effective_force_n * radius * ops.cos(0.5 * held)
+                          + spring_stiffness * radius * radius * ops.sin(held)
+                          + structural_stiffness * (b - held), beta)
     return ops.where(locked | (magnitude <= beta_0), structural_stiffness * beta, beyond)
 
 
 def linkage_potential_energy(beta: float, effective_force_n: float, spring_stiffness: float,
-                             radius: float, structural_stiffness: float, locked: bool) -> float:
+                             radius: float, structural_stiffness: float, locked: bool,
+                             stop: float = math.inf) -> float:
     """
     Return the elastic energy stored in the linkage at rotation ``beta`` [J].
 
@@ -140,8 +247,14 @@ def linkage_potential_energy(beta: float, effective_force_n: float, spring_stiff
     if magnitude <= beta_0:
         return 0.5 * k * beta * beta
     b = magnitude - beta_0
-    return (0.5 * k * beta_0 * beta_0 + 2.0 * effective_force_n * radius * math.sin(0.5 * b)
-            + spring_stiffness * radius * radius * (1.0 - math.cos(b)))
+    held = min(b, stop)
+    energy = (0.5 * k * beta_0 * beta_0 + 2.0 * effective_force_n * radius * math.sin(0.5 * held)
+              + spring_stiffness * radius * radius * (1.0 - math.cos(held)))
+    if b > held:
+        torque = (effective_force_n * radius * math.cos(0.5 * held)
+                  + spring_stiffness * radius * radius * math.sin(held))
+        energy += torque * (b - held) + 0.5 * k * (b - held) ** 2
+    return energy
 
 
 @dataclass(frozen=True)
@@ -173,12 +286,24 @@ class LinkageLaw:
         """Return the stiffness right after the threshold, ``K_s r²`` [N·m/rad]."""
         return self.params.spring_stiffness * self.params.radius ** 2
 
-    def torque(self, beta: float, centrifugal_force_n: float = 0.0) -> float:
-        """Return the restoring torque [N·m] at ``beta`` [rad] under a centrifugal force [N]."""
+    @property
+    def stop_opening(self) -> float:
+        """Return the opening of the mechanical stop [rad], see :func:`stop_opening`."""
         p = self.params
-        force = effective_preload_force(self.preload_force, centrifugal_force_n)
+        return stop_opening(p.preload, p.solid_compression, p.radius, p.max_rotation)
+
+    @property
+    def stop_cause(self) -> str:
+        """Return what the stop is: ``'spring solid'`` or ``'rotation limit'``."""
+        p = self.params
+        return stop_cause(p.preload, p.solid_compression, p.radius, p.max_rotation)
+
+    def torque(self, beta: float, separating_force_n: float = 0.0) -> float:
+        """Return the restoring torque [N·m] at ``beta`` [rad] under an axial pull [N]."""
+        p = self.params
+        force = effective_preload_force(self.preload_force, separating_force_n)
         return restoring_torque(beta, force, p.spring_stiffness, p.radius,
-                                p.structural_stiffness, p.locked)
+                                p.structural_stiffness, p.locked, stop=self.stop_opening)
 
     def preload_for_threshold(self, threshold_nm: float) -> float:
         """

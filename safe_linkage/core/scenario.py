@@ -81,16 +81,15 @@ class Arm:
     """Two rigid uniform links in one plane, with optional lumped masses."""
 
     SECTION = 'arm'
-    m1: float = _q('kg', 'mass of the proximal link L1', 0.0, INF, low_open=True)
-    m2: float = _q('kg', 'mass of the distal link L2', 0.0, INF, low_open=True)
-    l1: float = _q('m', 'length of the proximal link (base joint to linkage)', 0.0, INF,
-                   low_open=True)
-    l2: float = _q('m', 'length of the distal link (linkage to tip)', 0.0, INF, low_open=True)
-    payload: float = _q('kg', 'lumped payload at the distal tip', 0.0, INF, default=0.0)
-    proximal_mass: float = _q('kg', 'lumped extra mass fixed to the proximal link', 0.0, INF,
-                              default=0.0)
+    m1: float = _q('kg', 'mass of the proximal link L1', 0.05, 100.0)
+    m2: float = _q('kg', 'mass of the distal link L2', 0.05, 100.0)
+    l1: float = _q('m', 'length of the proximal link (base joint to linkage)', 0.05, 3.0)
+    l2: float = _q('m', 'length of the distal link (linkage to tip)', 0.05, 3.0)
+    payload: float = _q('kg', 'lumped payload at the distal tip', 0.0, 100.0, default=0.0)
+    proximal_mass: float = _q('kg', 'lumped extra mass fixed to the proximal link', 0.0,
+                              100.0, default=0.0)
     proximal_mass_position: float = _q('m', 'distance of the proximal extra mass from the base',
-                                       0.0, INF, default=0.0)
+                                       0.0, 3.0, default=0.0)
     plane: str = field(default='horizontal', metadata={
         'unit': '', 'choices': ('horizontal', 'vertical'),
         'doc': "plane of motion: 'horizontal' (no gravity) or 'vertical' (gravity along the "
@@ -108,10 +107,10 @@ class Head:
     """One-degree-of-freedom head-neck dummy."""
 
     SECTION = 'head'
-    mass: float = _q('kg', 'head mass M_h', 0.0, INF, low_open=True)
-    neck_stiffness: float = _q('N/m', 'neck spring K_n to ground', 0.0, INF)
-    neck_damping: float = _q('N·s/m', 'neck damper D_n to ground', 0.0, INF)
-    skull_stiffness: float = _q('N/m', 'skull contact stiffness K_h', 0.0, INF, low_open=True,
+    mass: float = _q('kg', 'head mass M_h', 0.5, 50.0)
+    neck_stiffness: float = _q('N/m', 'neck spring K_n to ground', 0.0, 1.0e6)
+    neck_damping: float = _q('N·s/m', 'neck damper D_n to ground', 0.0, 1.0e4)
+    skull_stiffness: float = _q('N/m', 'skull contact stiffness K_h', 1.0e4, 1.0e8,
                                 default=2.0e6)
 
     def __post_init__(self) -> None:
@@ -128,13 +127,15 @@ class Cover:
     """
 
     SECTION = 'cover'
-    thickness: float = _q('m', 'cover thickness (0 = no cover)', 0.0, 1.0)
-    area: float = _q('m²', 'contact area', 0.0, 1.0, low_open=True)
-    plateau_stress: float = _q('Pa', 'Avalle A', 0.0, INF, low_open=True, default=0.1327e6)
-    densification_stress: float = _q('Pa', 'Avalle B', 0.0, INF, default=0.1239e6)
-    modulus: float = _q('Pa', 'Avalle E', 0.0, INF, low_open=True, default=1.186e6)
-    exponent_m: float = _q('', 'Avalle m', 0.0, INF, default=1.612)
-    exponent_n: float = _q('', 'Avalle n', 0.0, INF, low_open=True, default=1.328)
+    thickness: float = _q('m', 'cover thickness (0 = no cover)', 0.0, 0.1)
+    area: float = _q('m²', 'contact area', 1.0e-5, 0.01)
+    plateau_stress: float = _q('Pa', 'Avalle A', 1.0e3, 1.0e8, default=0.1327e6)
+    densification_stress: float = _q('Pa', 'Avalle B (> 0: the foam must densify)', 1.0e3,
+                                     1.0e8, default=0.1239e6)
+    modulus: float = _q('Pa', 'Avalle E', 1.0e4, 1.0e10, default=1.186e6)
+    exponent_m: float = _q('', 'Avalle m', 0.0, 10.0, default=1.612)
+    exponent_n: float = _q('', 'Avalle n (>= 1: a finite stiffness at zero strain)', 1.0, 10.0,
+                           default=1.328)
 
     def __post_init__(self) -> None:
         _validate(self)
@@ -145,29 +146,41 @@ class Linkage:
     """The spring-preloaded flexible linkage between L1 and L2."""
 
     SECTION = 'linkage'
-    spring_stiffness: float = _q('N/m', 'preload spring stiffness K_s', 0.0, INF,
-                                 low_open=True, default=44.0e3)
-    radius: float = _q('m', 'radius r of the sphere ring', 0.0, INF, low_open=True,
-                       default=0.028)
-    preload: float = _q('m', 'initial spring compression x_so', 0.0, INF, default=0.0)
-    max_preload: float = _q('m', "spring's usable compression (upper end of preload travel)",
-                            0.0, INF, low_open=True, default=0.060)
-    spring_free_length: float = _q('m', 'spring free length', 0.0, INF, low_open=True,
+    spring_stiffness: float = _q('N/m', 'preload spring stiffness K_s', 100.0, 1.0e6,
+                                 default=44.0e3)
+    radius: float = _q('m', 'radius r of the sphere ring', 0.005, 0.2, default=0.028)
+    preload: float = _q('m', 'initial spring compression x_so', 0.0, 0.5, default=0.0)
+    max_preload: float = _q('m', 'largest preload: the end of the tensor motor travel', 0.0,
+                            0.5, low_open=True, default=0.060)
+    solid_compression: float = _q('m', 'spring compression at which it is solid (the '
+                                  'mechanical stop)', 0.0, 0.5, low_open=True, default=0.066)
+    max_rotation: float = _q('rad', 'rotation limit of the mechanism (the mechanical stop if '
+                             'the spring is not solid first)', 0.0, math.pi, low_open=True,
+                             high_open=True, default=math.pi / 2)
+    spring_free_length: float = _q('m', 'spring free length', 0.0, 0.5, low_open=True,
                                    default=0.076)
-    structural_stiffness: float = _q('N·m/rad', 'torsional stiffness below the threshold', 0.0,
-                                     INF, low_open=True, default=7.4e4)
-    damping: float = _q('N·m·s/rad', 'linkage damping D_l', 0.0, INF, default=1.0)
+    structural_stiffness: float = _q('N·m/rad', 'torsional stiffness below the threshold',
+                                     100.0, 1.0e7, default=7.4e4)
+    damping: float = _q('N·m·s/rad', 'linkage damping D_l', 0.0, 100.0, default=1.0)
     locked: bool = field(default=False, metadata={
         'unit': '', 'kind': 'bool', 'doc': 'bolted rigid: the structural spring, no threshold'})
     centrifugal: bool = field(default=True, metadata={
         'unit': '', 'kind': 'bool',
         'doc': 'subtract the centrifugal force of the distal side from the preload force'})
+    axial_weight: bool = field(default=True, metadata={
+        'unit': '', 'kind': 'bool',
+        'doc': "subtract the distal side's weight along its link from the preload force "
+               '(vertical plane; pointing up, it adds)'})
 
     def __post_init__(self) -> None:
         _validate(self)
-        if self.max_preload >= self.spring_free_length:
-            raise ParameterError('linkage.max_preload', 'm', self.max_preload,
+        if self.solid_compression >= self.spring_free_length:
+            raise ParameterError('linkage.solid_compression', 'm', self.solid_compression,
                                  f'(0, linkage.spring_free_length = {self.spring_free_length:g})')
+        if self.max_preload > self.solid_compression:
+            raise ParameterError('linkage.max_preload', 'm', self.max_preload,
+                                 f'(0, linkage.solid_compression = {self.solid_compression:g}]',
+                                 'the motor cannot compress the spring past solid')
         if self.preload > self.max_preload:
             raise ParameterError('linkage.preload', 'm', self.preload,
                                  f'[0, {self.max_preload:g}]',
@@ -187,13 +200,14 @@ class Motor:
     SECTION = 'motor'
     transmission: str = field(default='screw', metadata={
         'unit': '', 'choices': ('screw', 'worm'), 'doc': "'screw' or 'worm'"})
-    screw_lead: float = _q('m', 'advance of the tensor screw per motor turn', 0.0, INF,
-                           low_open=True, default=0.001)
-    drum_radius: float = _q('m', 'cable drum radius (worm transmission)', 0.0, INF,
-                            low_open=True, default=0.01)
-    worm_ratio: float = _q('', 'worm gear reduction (worm transmission)', 0.0, INF,
-                           low_open=True, default=30.0)
-    max_speed: float = _q('rad/s', 'motor speed limit', 0.0, INF, low_open=True, default=50.0)
+    screw_lead: float = _q('m', 'advance of the tensor screw per motor turn', 1.0e-5, 0.1,
+                           default=0.001)
+    drum_radius: float = _q('m', 'cable drum radius (worm transmission)', 1.0e-4, 0.5,
+                            default=0.01)
+    worm_ratio: float = _q('', 'worm gear reduction (worm transmission)', 1.0, 1.0e4,
+                           default=30.0)
+    max_speed: float = _q('rad/s', 'motor speed limit', 0.0, 1.0e4, low_open=True,
+                          default=50.0)
 
     def __post_init__(self) -> None:
         _validate(self)
@@ -207,7 +221,7 @@ class Impact:
     speed: float = _q('m/s', 'tip speed at first contact', 0.0, 20.0, low_open=True)
     duration: float = _q('s', 'simulated time after first contact', 0.0, 10.0, low_open=True,
                          default=0.1)
-    gravity: float = _q('m/s²', 'gravitational acceleration (vertical plane only)', 0.0, 100.0,
+    gravity: float = _q('m/s²', 'gravitational acceleration (vertical plane only)', 0.0, 30.0,
                         default=GRAVITY)
 
     def __post_init__(self) -> None:
@@ -230,6 +244,12 @@ class Scenario:
     motor: Motor = field(default_factory=Motor)
     name: str = 'scenario'
     description: str = ''
+
+    def __post_init__(self) -> None:
+        if self.cover.thickness > self.arm.l2:
+            raise ParameterError('cover.thickness', 'm', self.cover.thickness,
+                                 f'[0, arm.l2 = {self.arm.l2:g}]',
+                                 'a cover cannot be thicker than the link it covers')
 
     def with_overrides(self, overrides: Mapping[str, Any]) -> 'Scenario':
         """
