@@ -14,12 +14,15 @@
 
 """The foam-in-series-with-skull contact law against an independent solve."""
 
+import dataclasses
 import math
 
+from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
 from safe_linkage.core.contact import ContactLaw, foam_stress_derivative
-from safe_linkage.core.scenario import Cover
+from safe_linkage.core.errors import ParameterError
+from safe_linkage.core.scenario import Cover, Head
 from scipy.optimize import brentq
 
 K_H = 2.0e6
@@ -106,3 +109,61 @@ def test_unloading_follows_the_loading_curve():
     up = [law.force(float(d)) for d in path]
     down = [law.force(float(d)) for d in path[::-1]]
     assert up == down[::-1]
+
+
+def log_uniform(low, high):
+    return st.floats(math.log10(low), math.log10(high)).map(lambda e: 10.0 ** e)
+
+
+def field_range(cls, name):
+    low, high, _, _ = next(f for f in dataclasses.fields(cls) if f.name == name).metadata['range']
+    return low, high
+
+
+def cover_strategy():
+    """Covers over the whole accepted ranges (log-uniform for the scale-like constants)."""
+    def bounds(name):
+        return field_range(Cover, name)
+    return st.builds(
+        Cover,
+        thickness=log_uniform(1e-4, bounds('thickness')[1]),
+        area=log_uniform(*bounds('area')),
+        plateau_stress=log_uniform(*bounds('plateau_stress')),
+        densification_stress=log_uniform(*bounds('densification_stress')),
+        modulus=log_uniform(*bounds('modulus')),
+        exponent_m=st.floats(*bounds('exponent_m')),
+        exponent_n=st.floats(*bounds('exponent_n')))
+
+
+@settings(deadline=None)
+@given(cover_strategy(), log_uniform(*field_range(Head, 'skull_stiffness')))
+def test_every_accepted_cover_gives_a_finite_non_negative_non_decreasing_force(cover, k_h):
+    law = ContactLaw(k_h, cover)
+    t = cover.thickness
+    delta = np.unique(np.concatenate((
+        np.geomspace(1e-10, 10.0 * t, 4000), np.linspace(0.0, 1.5 * t, 4000),
+        t + np.geomspace(1e-9, 0.05, 200))))
+    force = law.force_array(delta)
+    assert np.all(np.isfinite(force)) and np.all(force >= 0.0)
+    # Non-decreasing, up to the rounding of evaluating a cubic (a few ulps of the force).
+    assert np.all(np.diff(force) >= -1e-12 * force[1:])
+    # Past the cover's thickness at most the thickness is foam; the rest is skull
+    # deflection, so F >= K_h (delta - thickness): the tip never passes into the head.
+    beyond = delta > t
+    assert np.all(force[beyond] >= k_h * (delta[beyond] - t) * (1 - 1e-9))
+
+
+@pytest.mark.parametrize('key, value', [
+    ('densification_stress', 0.0), ('exponent_n', 0.5), ('exponent_n', 0.1),
+    ('thickness', 1.0), ('area', 0.0)])
+def test_covers_that_cannot_be_made_physical_are_refused(key, value):
+    with pytest.raises(ParameterError, match=f'cover.{key} = '):
+        Cover(**dict({'thickness': 0.01, 'area': 4e-4}, **{key: value}))
+
+
+def test_zero_densification_stress_no_longer_pulls():
+    # With B = 0 the old law fell back to 0 at full compression and then pulled (-10.9 N at
+    # 50 mm); the smallest accepted B still pushes back harder the deeper it goes.
+    low = field_range(Cover, 'densification_stress')[0]
+    law = ContactLaw(K_H, Cover(thickness=0.01, area=4e-4, densification_stress=low))
+    assert law.force(0.05) >= K_H * 0.04

@@ -90,17 +90,43 @@ def _table(k_h: float, cover: Cover, knots: int, max_strain: float):
     strain = np.unique(np.concatenate((
         [0.0], np.geomspace(1e-10, 1e-2, knots // 10),
         1.0 - np.exp(-s_max * np.arange(1, knots) / (knots - 1)))))
-    force = cover.area * _stress_array(strain, cover)
+    raw = cover.area * _stress_array(strain, cover)
+    # A foam never gets softer as it is compressed further. Where a parameter set makes the
+    # Avalle curve fall (a large A and m with a small B), it holds its highest stress so far.
+    force = np.maximum.accumulate(raw)
     k_foam = cover.area * _stress_derivative_array(strain, cover) / cover.thickness
+    k_foam = np.where(raw < force, 0.0, np.maximum(k_foam, 0.0))
     delta = cover.thickness * strain + force / k_h
     slope = k_foam * k_h / (k_foam + k_h)
     h = np.diff(delta)
     secant = np.diff(force) / h
+    slope = _monotone_slopes(slope, secant)
     c2 = (3.0 * secant - 2.0 * slope[:-1] - slope[1:]) / h
     c3 = (slope[:-1] + slope[1:] - 2.0 * secant) / (h * h)
     coeffs = list(zip(force[:-1].tolist(), slope[:-1].tolist(), c2.tolist(), c3.tolist()))
-    coeffs.append((float(force[-1]), float(slope[-1]), 0.0, 0.0))
+    # Beyond the table the foam is solid: only the skull deflects further.
+    coeffs.append((float(force[-1]), float(k_h), 0.0, 0.0))
     return delta.tolist(), coeffs
+
+
+def _monotone_slopes(slope: np.ndarray, secant: np.ndarray) -> np.ndarray:
+    """
+    Limit knot slopes so that every cubic Hermite interval is non-decreasing.
+
+    Fritsch and Carlson's condition: on an interval of secant ``s > 0`` the end slopes
+    ``s alpha``, ``s beta`` keep the cubic monotone when ``alpha² + beta² <= 9``; on a flat
+    interval both must be zero. Slopes are only ever lowered, and each knot takes the
+    lower of the limits of its two intervals, which keeps both conditions. The exact
+    slopes of a smooth increasing law pass untouched wherever the knots resolve it.
+    """
+    alpha = np.divide(slope[:-1], secant, out=np.zeros_like(secant), where=secant > 0.0)
+    beta = np.divide(slope[1:], secant, out=np.zeros_like(secant), where=secant > 0.0)
+    radius = np.hypot(alpha, beta)
+    scale = np.where(secant > 0.0, np.minimum(1.0, 3.0 / np.maximum(radius, 3.0)), 0.0)
+    out = slope.copy()
+    out[:-1] = np.minimum(out[:-1], scale * slope[:-1])
+    out[1:] = np.minimum(out[1:], scale * slope[1:])
+    return out
 
 
 @dataclass(frozen=True)
@@ -117,8 +143,8 @@ class ContactLaw:
     knots
         Number of strain knots of the table.
     max_strain
-        Largest tabulated foam strain; beyond it the law continues linearly with its
-        end slope.
+        Largest tabulated foam strain; beyond it the foam counts as solid and the force
+        grows with the skull stiffness alone.
 
     """
 
