@@ -201,6 +201,8 @@ def _overrides(args: argparse.Namespace) -> Dict[str, Any]:
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, _overrides(args))
+    if args.plot:
+        _check_image_format(args.plot)
     result = simulate(scenario, options=SolverOptions(rtol=args.rtol))
     summary = result.summary.to_dict()
     if args.csv:
@@ -288,6 +290,17 @@ def _summary_text(name: str, result) -> str:
     return '\n'.join(lines)
 
 
+def _check_image_format(path: str) -> None:
+    """Refuse an image file name whose suffix matplotlib cannot write, before simulating."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    formats = sorted(FigureCanvasBase.get_supported_filetypes())
+    suffix = os.path.splitext(path)[1].lower().lstrip('.')
+    if suffix not in formats:
+        raise DataError(f'--plot {path!r}: unknown image format {suffix or "(none)"!r}; the '
+                        f'file name must end in one of: .{", .".join(formats)}')
+
+
 def plot_impact(result, path: str) -> None:
     """Plot contact force and head acceleration against time into an image file."""
     import matplotlib
@@ -369,6 +382,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         return EXIT_USAGE
     except BrokenPipeError:
         return 0
+    except Exception as exc:  # noqa: B902 - the last resort: one line, never a traceback
+        text = ' '.join(str(exc).split()) or 'no message'
+        print(f'error: internal error ({type(exc).__name__}: {text}); please report it with '
+              f'the command line that caused it', file=sys.stderr)
+        return EXIT_USAGE
 
 
 if __name__ == '__main__':

@@ -196,3 +196,50 @@ def test_a_contact_cut_off_by_the_end_of_the_run_is_flagged():
     assert out['contact_truncated'] is True
     whole = run('simulate', '--duration', '0.05', '--json')
     assert json.loads(whole.stdout)['contact_truncated'] is False and whole.stderr == ''
+
+
+@pytest.mark.parametrize('args, message', [
+    (['simulate', '--set', 'cover.exponent_n=0.1'], 'cover.exponent_n = 0.1 is invalid'),
+    (['simulate', '--set', 'arm.l1=1e-9'], 'arm.l1 = 1e-09 m is invalid'),
+    (['simulate', '--set', 'head.mass=1e-6'], 'head.mass = 1e-06 kg is invalid'),
+    (['simulate', '--set', 'linkage.structural_stiffness=1e20'],
+     'linkage.structural_stiffness = 1e+20 N·m/rad is invalid'),
+    (['simulate', '--set', 'arm.payload=1e9'], 'arm.payload = 1000000000.0 kg is invalid'),
+    (['simulate', '--set', 'cover.densification_stress=0'], 'cover.densification_stress'),
+    (['simulate', '--duration', '0.004', '--plot', 'f.svgz2'], "unknown image format 'svgz2'"),
+])
+def test_inputs_that_used_to_crash_or_hang_give_one_error_line(args, message, tmp_path):
+    done = run(*args, cwd=tmp_path)
+    assert done.returncode == 2 and 'Traceback' not in done.stderr
+    assert done.stderr.startswith('error: ') and len(done.stderr.strip().splitlines()) == 1
+    assert message in done.stderr
+    assert not (tmp_path / 'f.svgz2').exists()
+
+
+def test_a_yaml_section_with_keys_that_are_not_names_is_refused(tmp_path):
+    path = tmp_path / 'mixed.yaml'
+    path.write_text('arm: {1: 2, foo: 3}\n', encoding='utf-8')
+    done = run('simulate', '--scenario', str(path))
+    assert done.returncode == 2 and 'Traceback' not in done.stderr
+    assert "section 'arm' has a key 1 that is not a name" in done.stderr
+
+
+def test_hic_of_values_near_1e300_is_an_error_line(tmp_path):
+    path = tmp_path / 'huge.csv'
+    path.write_text('0,0\n0.001,1e300\n0.002,0\n', encoding='utf-8')
+    done = run('hic', str(path))
+    assert done.returncode == 2 and 'Traceback' not in done.stderr
+    assert done.stderr.startswith('error: acceleration magnitude')
+
+
+def test_any_other_failure_is_one_error_line(monkeypatch, capsys):
+    from safe_linkage import cli
+
+    def broken(args):
+        raise RuntimeError('something\nunexpected')
+
+    monkeypatch.setitem(cli._COMMANDS, 'fields', broken)
+    assert cli.main(['fields']) == 2
+    err = capsys.readouterr().err
+    assert err.startswith('error: internal error (RuntimeError: something unexpected)')
+    assert len(err.strip().splitlines()) == 1

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from safe_linkage import load_scenario, simulate, simulate_batch, SolverOptions
 from safe_linkage.core.dynamics import ArmDynamics
-from safe_linkage.core.errors import ParameterError
+from safe_linkage.core.errors import ParameterError, SolverError
 from safe_linkage.core.injury import hic
 from safe_linkage.core.integrate import integrate, Integrator
 from scipy.integrate import solve_ivp
@@ -203,3 +203,17 @@ def test_locked_linkage_reports_no_stop():
     summary = simulate(s).summary
     assert not summary.stop_reached and summary.stop_cause is None
     assert summary.max_spring_compression_m == 0.01
+
+
+def test_a_run_beyond_its_step_budget_ends_in_a_clear_error():
+    s = load_scenario('reference_arm', {'impact.duration': 0.05})
+    with pytest.raises(SolverError, match=r'budget of 100 steps by t = .* the fastest time '
+                                          r'scale is linkage.structural_stiffness'):
+        simulate(s, options=SolverOptions(max_steps=100))
+    with pytest.raises(SolverError, match=r'scenario 1 of the batch.*budget of 100 steps'):
+        simulate_batch([s.with_overrides({'impact.duration': 0.001}), s], workers=1,
+                       options=SolverOptions(max_steps=100))
+    dyn = ArmDynamics(s)
+    with pytest.raises(SolverError, match='budget of 50 steps'):
+        integrate(dyn.derivative_function(), 0.0, dyn.initial_state(), 0.05,
+                  SolverOptions(max_steps=50))

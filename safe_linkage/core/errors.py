@@ -22,6 +22,7 @@ __all__ = [
     'ParameterError',
     'ScenarioError',
     'DataError',
+    'SolverError',
     'check_range',
 ]
 
@@ -70,6 +71,27 @@ class ScenarioError(SafeLinkageError, ValueError):
 
 class DataError(SafeLinkageError, ValueError):
     """Input data (a CSV recording, a time series) that is malformed."""
+
+
+class SolverError(SafeLinkageError, FloatingPointError):
+    """
+    The integrator could not finish: its step budget ran out, or its step size underflowed.
+
+    The message says where it stopped and, when known, the likely cause (the fastest time
+    scale of the scenario).
+
+    Parameters
+    ----------
+    message
+        What happened.
+    member
+        Index of the batch member that failed, if any.
+
+    """
+
+    def __init__(self, message: str, member: Optional[int] = None) -> None:
+        self.member = member
+        super().__init__(message)
 
 
 def check_range(quantity: str, unit: str, value: Any, low: float = -math.inf,

@@ -31,15 +31,16 @@ from typing import Dict, Iterable, List, Optional, Tuple
 import numpy as np
 
 from safe_linkage.core.dynamics import ArmDynamics, BatchDynamics
-from safe_linkage.core.errors import check_range
+from safe_linkage.core.errors import check_range, SolverError
 from safe_linkage.core.events import contact_phases, ContactPhase
 from safe_linkage.core.injury import hic
-from safe_linkage.core.integrate import integrate_batch, Integrator, SolverOptions, SolverStats
+from safe_linkage.core.integrate import (budget_message, integrate_batch, Integrator,
+                                         SolverOptions, SolverStats)
 from safe_linkage.core.linkage import LinkageLaw, spring_compression
 from safe_linkage.core.scenario import Scenario
 
 __all__ = ['TimeSeries', 'ImpactSummary', 'ImpactResult', 'simulate', 'simulate_batch',
-           'DEFAULT_CONTACT_MAX_STEP', 'DEFAULT_CONTACT_SUBSTEPS']
+           'likely_cause', 'DEFAULT_CONTACT_MAX_STEP', 'DEFAULT_CONTACT_SUBSTEPS']
 
 DEFAULT_CONTACT_MAX_STEP = 2e-4
 """Step limit while the tip is within reach of the head [s]."""
@@ -244,8 +245,16 @@ def simulate(scenario: Scenario, *, options: SolverOptions = SolverOptions(),
     rhs = stepper.rhs
     extra = 0
     while stepper.t < end:
+        if stepper.steps + stepper.rejected >= options.max_steps:
+            raise SolverError(f'{scenario.name}: '
+                              + budget_message(options.max_steps, stepper.t, end,
+                                               min(stepper.h, options.max_step))
+                              + f'; {likely_cause(scenario)}')
         near = _near(stepper.k1, contact_margin)
-        stepper.step(end, contact_max_step if near else None)
+        try:
+            stepper.step(end, contact_max_step if near else None)
+        except SolverError as exc:
+            raise SolverError(f'{scenario.name}: {exc}; {likely_cause(scenario)}') from None
         if fractions and (near or _near(stepper.k1, contact_margin)):
             # Dense output inside steps near contact: peaks and HIC see the pulse finely
             # without the cost of shorter steps.
@@ -263,6 +272,42 @@ def simulate(scenario: Scenario, *, options: SolverOptions = SolverOptions(),
     stats = SolverStats(work.steps, work.rejected, work.evaluations + extra)
     return _result(scenario, np.array(times), np.array(rows), options, contact_max_step, stats,
                    keep_series=True)
+
+
+def likely_cause(scenario: Scenario) -> str:
+    """
+    Name the scenario's fastest time scale: what makes an explicit integrator crawl.
+
+    Parameters
+    ----------
+    scenario
+        The scenario.
+
+    Returns
+    -------
+    str
+        A sentence naming the quantities behind the fastest rate and that rate [1/s].
+
+    """
+    dyn = ArmDynamics(scenario)
+    head, link = scenario.head, scenario.linkage
+    # The distal side's inertia about the linkage, as seen with the rest of the arm free.
+    (m11, m12), (_, m22) = dyn.mass_matrix(0.0)
+    inertia = m22 - m12 * m12 / m11 if m11 > 0.0 else m22
+    inertia = max(inertia, 1e-12)
+    rates = {
+        'head.skull_stiffness against head.mass': math.sqrt(head.skull_stiffness / head.mass),
+        'head.neck_damping against head.mass': head.neck_damping / head.mass,
+        'head.neck_stiffness against head.mass': math.sqrt(head.neck_stiffness / head.mass),
+        'linkage.structural_stiffness against the distal inertia (arm.m2, arm.l2, '
+        'arm.payload)': math.sqrt(link.structural_stiffness / inertia),
+        'linkage.damping against the distal inertia (arm.m2, arm.l2, arm.payload)':
+            link.damping / inertia,
+    }
+    name, rate = max(rates.items(), key=lambda item: item[1])
+    return (f'the fastest time scale is {name} ({rate:.3g} 1/s, so steps of about '
+            f'{3.0 / rate:.2g} s); a lighter mass, stiffer spring or higher damping than any '
+            f'real arm or head is the likely cause')
 
 
 def _contact_sampling(max_step: float, substeps: int, margin: float) -> Tuple[float, ...]:
@@ -333,14 +378,21 @@ def summarise(scenario: Scenario, series: TimeSeries,
 
 
 def _simulate_chunk(job) -> List[ImpactResult]:
-    scenarios, options, contact_max_step, fractions, margin, keep_series = job
+    scenarios, options, contact_max_step, fractions, margin, keep_series, first = job
     batch = BatchDynamics(scenarios)
-    run = integrate_batch(
-        batch.derivative_function, batch.initial_state(),
-        np.array([s.impact.duration for s in scenarios]), options,
-        step_limit=lambda k: np.where(_near(k, margin), contact_max_step, np.inf),
-        dense=lambda k0, k1: _near(k0, margin) | _near(k1, margin),
-        fractions=fractions)
+    try:
+        run = integrate_batch(
+            batch.derivative_function, batch.initial_state(),
+            np.array([s.impact.duration for s in scenarios]), options,
+            step_limit=lambda k: np.where(_near(k, margin), contact_max_step, np.inf),
+            dense=lambda k0, k1: _near(k0, margin) | _near(k1, margin),
+            fractions=fractions)
+    except SolverError as exc:
+        if exc.member is None:
+            raise
+        bad = scenarios[exc.member]
+        raise SolverError(f'{bad.name} (scenario {first + exc.member} of the batch): {exc}; '
+                          f'{likely_cause(bad)}', member=first + exc.member) from None
     results = []
     for i, scenario in enumerate(scenarios):
         t, v = run.rows_of(i)
@@ -391,7 +443,7 @@ def simulate_batch(scenarios: Iterable[Scenario], *, workers: Optional[int] = No
     # Chunks small enough to balance the workers, large enough to keep arrays long.
     size = max(1, min(250, math.ceil(len(scenarios) / workers)))
     jobs = [(scenarios[i:i + size], options, contact_max_step, fractions, contact_margin,
-             keep_series) for i in range(0, len(scenarios), size)]
+             keep_series, i) for i in range(0, len(scenarios), size)]
     if workers == 1 or len(jobs) == 1:
         return [r for job in jobs for r in _simulate_chunk(job)]
     # Fork is cheap and the core holds no threads; elsewhere use the platform default.

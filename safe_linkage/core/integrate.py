@@ -32,10 +32,10 @@ from typing import Callable, List, Sequence, Tuple
 import numpy as np
 
 from safe_linkage.core.elementwise import ARRAY_OPS, SCALAR_OPS
-from safe_linkage.core.errors import check_range
+from safe_linkage.core.errors import check_range, SolverError
 
 __all__ = ['SolverOptions', 'SolverStats', 'IntegrationResult', 'Integrator', 'integrate',
-           'BatchIntegration', 'integrate_batch']
+           'BatchIntegration', 'integrate_batch', 'budget_message']
 
 RhsFunction = Callable[[float, Sequence[float]], Tuple[float, ...]]
 
@@ -123,6 +123,11 @@ class SolverOptions:
         Largest step [s].
     first_step
         Trial size of the first step [s].
+    max_steps
+        Budget of step attempts (accepted plus rejected) of one run [-]: a run that needs
+        more ends in a :class:`~safe_linkage.core.errors.SolverError` instead of going on
+        for hours. The default allows a 10 s run at the largest step with room to spare
+        (about 6 s of work at 30 µs per step).
 
     """
 
@@ -130,12 +135,14 @@ class SolverOptions:
     atol: float = 1e-10
     max_step: float = 2e-4
     first_step: float = 1e-6
+    max_steps: int = 200_000
 
     def __post_init__(self) -> None:
         check_range('rtol', '', self.rtol, 0.0, 1.0, low_open=True)
         check_range('atol', '', self.atol, 0.0, 1.0, low_open=True)
         check_range('max_step', 's', self.max_step, 0.0, 10.0, low_open=True)
         check_range('first_step', 's', self.first_step, 0.0, 10.0, low_open=True)
+        check_range('max_steps', '', self.max_steps, 1, 1e9)
 
 
 @dataclass(frozen=True)
@@ -243,7 +250,8 @@ class Integrator:
             h *= _shrink(err_norm, SCALAR_OPS)
             last = False
             if h < 1e-14 * max(1.0, abs(t)):
-                raise FloatingPointError(f'step size underflow at t = {t!r} s')
+                raise SolverError(f'step size underflow at t = {t!r} s: the equations are too '
+                                  f'stiff there, or not finite')
 
     def interpolate(self, t: float) -> Tuple[float, ...]:
         """
@@ -271,7 +279,11 @@ class Integrator:
             If given, ``(t, y, extras)`` of every accepted point is appended to it.
 
         """
+        budget = self.steps + self.rejected + self.options.max_steps
         while self.t < t_target:
+            if self.steps + self.rejected >= budget:
+                raise SolverError(budget_message(self.options.max_steps, self.t, t_target,
+                                                 min(self.h, self.options.max_step)))
             self.step(t_target)
             if points is not None:
                 points.append((self.t, self.y, self.k1[self.n:]))
@@ -416,8 +428,15 @@ def integrate_batch(make_rhs: Callable[[np.ndarray], RhsFunction], y0: Sequence[
             shrink = _shrink(err, ARRAY_OPS)
         h = np.where(ok, np.where(last, h, hh * _grow(err, ARRAY_OPS)), hh * shrink)
         if np.any(h[~ok] < 1e-14 * np.maximum(1.0, t[~ok])):
-            bad = int(members[~ok][np.argmin(h[~ok])])
-            raise FloatingPointError(f'step size underflow in batch member {bad}')
+            k = int(np.argmin(np.where(ok, np.inf, h)))
+            raise SolverError(f'step size underflow at t = {float(t[k])!r} s: the equations '
+                              f'are too stiff there, or not finite', member=int(members[k]))
+        over = steps[members] + rejected[members] >= options.max_steps
+        if np.any(over):
+            k = int(np.argmax(over))
+            raise SolverError(budget_message(options.max_steps, float(t[k]), float(end[k]),
+                                             float(min(h[k], options.max_step))),
+                              member=int(members[k]))
         steps[members[ok]] += 1
         rejected[members[~ok]] += 1
         if dense is not None and fractions:
@@ -455,6 +474,13 @@ def integrate_batch(make_rhs: Callable[[np.ndarray], RhsFunction], y0: Sequence[
                 f = make_rhs(members)
     return BatchIntegration(np.concatenate(out_member), np.concatenate(out_t),
                             np.concatenate(out_values), steps, rejected, evaluations)
+
+
+def budget_message(max_steps: int, t: float, t_end: float, h: float) -> str:
+    """Return the message of a run that used up its step budget."""
+    return (f'the integrator used its budget of {max_steps} steps by t = {t:.6g} s of '
+            f'{t_end:.6g} s (step size then {h:.3g} s): the run is too long, or its '
+            f'equations too stiff, for that budget')
 
 
 def _hermite(y0, f0, y1, f1, h, s):

@@ -322,6 +322,7 @@ def scenario_from_dict(data: Mapping[str, Any], source: str = '<dict>') -> Scena
         raise ScenarioError(f'{source}: a scenario must be a mapping of sections, '
                             f'got {type(data).__name__}')
     allowed = set(_SECTIONS) | {'name', 'description'}
+    _check_key_names(data, source, 'the scenario')
     unknown = sorted(set(data) - allowed)
     if unknown:
         raise ScenarioError(f'{source}: unknown scenario key {unknown[0]!r}; valid top-level '
@@ -331,6 +332,7 @@ def scenario_from_dict(data: Mapping[str, Any], source: str = '<dict>') -> Scena
         raw = data.get(key, {}) or {}
         if not isinstance(raw, Mapping):
             raise ScenarioError(f'{source}: section {key!r} must be a mapping')
+        _check_key_names(raw, source, f'section {key!r}')
         valid = {f.name for f in dataclasses.fields(cls)}
         bad = sorted(set(raw) - valid)
         if bad:
@@ -345,6 +347,14 @@ def scenario_from_dict(data: Mapping[str, Any], source: str = '<dict>') -> Scena
                                 f'{", ".join(missing) or "?"} ({exc})') from None
     return Scenario(name=str(data.get('name', 'scenario')),
                     description=str(data.get('description', '')), **sections)
+
+
+def _check_key_names(mapping: Mapping[Any, Any], source: str, where: str) -> None:
+    """Refuse keys that are not names (YAML allows numbers, lists, ... as keys)."""
+    for key in mapping:
+        if not isinstance(key, str):
+            raise ScenarioError(f'{source}: {where} has a key {key!r} that is not a name; keys '
+                                f'are field names such as m1 or preload')
 
 
 def scenario_search_path() -> Tuple[Path, ...]:
@@ -406,6 +416,10 @@ def load_scenario(name_or_path: Union[str, os.PathLike],
             data = yaml.safe_load(stream)
     except yaml.YAMLError as exc:
         raise ScenarioError(f'{path}: not valid YAML: {exc}') from None
+    except UnicodeDecodeError:
+        raise ScenarioError(f'{path}: not a UTF-8 text file') from None
+    except OSError as exc:
+        raise ScenarioError(f'cannot read {str(path)!r}: {exc.strerror}') from None
     if data is None:
         data = {}
     if not isinstance(data, dict):
