@@ -23,6 +23,7 @@ __all__ = [
     'ScenarioError',
     'DataError',
     'BagError',
+    'SolverError',
     'check_range',
 ]
 
@@ -75,6 +76,27 @@ class DataError(SafeLinkageError, ValueError):
 
 class BagError(DataError):
     """A rosbag2 bag that cannot be written or read: the message names the path and the fault."""
+
+
+class SolverError(SafeLinkageError, FloatingPointError):
+    """
+    The integrator could not finish: its step budget ran out, or its step size underflowed.
+
+    The message says where it stopped and, when known, the likely cause (the fastest time
+    scale of the scenario).
+
+    Parameters
+    ----------
+    message
+        What happened.
+    member
+        Index of the batch member that failed, if any.
+
+    """
+
+    def __init__(self, message: str, member: Optional[int] = None) -> None:
+        self.member = member
+        super().__init__(message)
 
 
 def check_range(quantity: str, unit: str, value: Any, low: float = -math.inf,

@@ -31,15 +31,16 @@ from typing import Dict, Iterable, List, Optional, Tuple
 import numpy as np
 
 from safe_linkage.core.dynamics import ArmDynamics, BatchDynamics
-from safe_linkage.core.errors import check_range
+from safe_linkage.core.errors import check_range, SolverError
 from safe_linkage.core.events import contact_phases, ContactPhase
 from safe_linkage.core.injury import hic
-from safe_linkage.core.integrate import integrate_batch, Integrator, SolverOptions, SolverStats
-from safe_linkage.core.linkage import LinkageLaw
+from safe_linkage.core.integrate import (budget_message, integrate_batch, Integrator,
+                                         SolverOptions, SolverStats)
+from safe_linkage.core.linkage import LinkageLaw, spring_compression
 from safe_linkage.core.scenario import Scenario
 
 __all__ = ['TimeSeries', 'ImpactSummary', 'ImpactResult', 'simulate', 'simulate_batch',
-           'DEFAULT_CONTACT_MAX_STEP', 'DEFAULT_CONTACT_SUBSTEPS']
+           'likely_cause', 'DEFAULT_CONTACT_MAX_STEP', 'DEFAULT_CONTACT_SUBSTEPS']
 
 DEFAULT_CONTACT_MAX_STEP = 2e-4
 """Step limit while the tip is within reach of the head [s]."""
@@ -133,6 +134,20 @@ class ImpactSummary:
         Spring compression ``x_so`` [m].
     locked
         Whether the linkage was locked.
+    contact_truncated
+        Whether the run ended while the tip still pressed on the head. The last phase, and
+        with it the peaks and HIC, then hold only what happened before the end: they are
+        lower bounds, not final figures (run longer).
+    max_spring_compression_m
+        Largest total spring compression ``x_so + 2 r sin(b/2)`` reached [m] (the preload
+        when locked).
+    stop_reached
+        Whether the linkage reached its mechanical stop (spring solid or rotation limit),
+        beyond which it is as stiff as a locked one.
+    stop_time_s
+        First sample time at the stop [s] (None when not reached).
+    stop_cause
+        ``'spring solid'`` or ``'rotation limit'``: what the stop is (None when locked).
 
     """
 
@@ -151,6 +166,11 @@ class ImpactSummary:
     threshold_nm: Optional[float]
     preload_m: float
     locked: bool
+    contact_truncated: bool = False
+    max_spring_compression_m: float = 0.0
+    stop_reached: bool = False
+    stop_time_s: Optional[float] = None
+    stop_cause: Optional[str] = None
 
     def to_dict(self) -> Dict[str, object]:
         """Return the summary as a plain dictionary (JSON-ready)."""
@@ -225,8 +245,16 @@ def simulate(scenario: Scenario, *, options: SolverOptions = SolverOptions(),
     rhs = stepper.rhs
     extra = 0
     while stepper.t < end:
+        if stepper.steps + stepper.rejected >= options.max_steps:
+            raise SolverError(f'{scenario.name}: '
+                              + budget_message(options.max_steps, stepper.t, end,
+                                               min(stepper.h, options.max_step))
+                              + f'; {likely_cause(scenario)}')
         near = _near(stepper.k1, contact_margin)
-        stepper.step(end, contact_max_step if near else None)
+        try:
+            stepper.step(end, contact_max_step if near else None)
+        except SolverError as exc:
+            raise SolverError(f'{scenario.name}: {exc}; {likely_cause(scenario)}') from None
         if fractions and (near or _near(stepper.k1, contact_margin)):
             # Dense output inside steps near contact: peaks and HIC see the pulse finely
             # without the cost of shorter steps.
@@ -244,6 +272,42 @@ def simulate(scenario: Scenario, *, options: SolverOptions = SolverOptions(),
     stats = SolverStats(work.steps, work.rejected, work.evaluations + extra)
     return _result(scenario, np.array(times), np.array(rows), options, contact_max_step, stats,
                    keep_series=True)
+
+
+def likely_cause(scenario: Scenario) -> str:
+    """
+    Name the scenario's fastest time scale: what makes an explicit integrator crawl.
+
+    Parameters
+    ----------
+    scenario
+        The scenario.
+
+    Returns
+    -------
+    str
+        A sentence naming the quantities behind the fastest rate and that rate [1/s].
+
+    """
+    dyn = ArmDynamics(scenario)
+    head, link = scenario.head, scenario.linkage
+    # The distal side's inertia about the linkage, as seen with the rest of the arm free.
+    (m11, m12), (_, m22) = dyn.mass_matrix(0.0)
+    inertia = m22 - m12 * m12 / m11 if m11 > 0.0 else m22
+    inertia = max(inertia, 1e-12)
+    rates = {
+        'head.skull_stiffness against head.mass': math.sqrt(head.skull_stiffness / head.mass),
+        'head.neck_damping against head.mass': head.neck_damping / head.mass,
+        'head.neck_stiffness against head.mass': math.sqrt(head.neck_stiffness / head.mass),
+        'linkage.structural_stiffness against the distal inertia (arm.m2, arm.l2, '
+        'arm.payload)': math.sqrt(link.structural_stiffness / inertia),
+        'linkage.damping against the distal inertia (arm.m2, arm.l2, arm.payload)':
+            link.damping / inertia,
+    }
+    name, rate = max(rates.items(), key=lambda item: item[1])
+    return (f'the fastest time scale is {name} ({rate:.3g} 1/s, so steps of about '
+            f'{3.0 / rate:.2g} s); a lighter mass, stiffer spring or higher damping than any '
+            f'real arm or head is the likely cause')
 
 
 def _contact_sampling(max_step: float, substeps: int, margin: float) -> Tuple[float, ...]:
@@ -280,6 +344,20 @@ def summarise(scenario: Scenario, series: TimeSeries,
     h15 = h36 if h36.t2 - h36.t1 <= 0.015 else hic(series.t, series.head_accel, 0.015)
     first = phases[0] if phases else None
     locked = scenario.linkage.locked
+    law = LinkageLaw(scenario.linkage)
+    link = scenario.linkage
+    if locked:
+        compression, stop_index, cause = link.preload, None, None
+    else:
+        # The faces open by b = |beta| - beta_0 once past the structural flex beta_0.
+        opening = np.maximum(np.abs(series.beta) - series.threshold / link.structural_stiffness,
+                             0.0)
+        stop = law.stop_opening
+        held = float(min(np.max(opening), stop))
+        compression = spring_compression(link.preload, link.radius, held)
+        at_stop = np.flatnonzero(opening >= stop)
+        stop_index = int(at_stop[0]) if at_stop.shape[0] else None
+        cause = law.stop_cause
     return ImpactSummary(
         peak_force_n=float(np.max(series.contact_force)),
         peak_accel_mps2=float(np.max(np.abs(series.head_accel))),
@@ -289,20 +367,32 @@ def summarise(scenario: Scenario, series: TimeSeries,
         contact_phases=len(phases),
         first_impact_peak_force_n=first.peak_force_n if first else 0.0,
         first_impact_peak_accel_mps2=first.peak_accel_mps2 if first else 0.0,
-        threshold_nm=None if locked else LinkageLaw(scenario.linkage).threshold,
+        threshold_nm=None if locked else law.threshold,
         preload_m=scenario.linkage.preload,
-        locked=locked)
+        locked=locked,
+        contact_truncated=any(p.truncated for p in phases),
+        max_spring_compression_m=float(compression),
+        stop_reached=stop_index is not None,
+        stop_time_s=None if stop_index is None else float(series.t[stop_index]),
+        stop_cause=cause)
 
 
 def _simulate_chunk(job) -> List[ImpactResult]:
-    scenarios, options, contact_max_step, fractions, margin, keep_series = job
+    scenarios, options, contact_max_step, fractions, margin, keep_series, first = job
     batch = BatchDynamics(scenarios)
-    run = integrate_batch(
-        batch.derivative_function, batch.initial_state(),
-        np.array([s.impact.duration for s in scenarios]), options,
-        step_limit=lambda k: np.where(_near(k, margin), contact_max_step, np.inf),
-        dense=lambda k0, k1: _near(k0, margin) | _near(k1, margin),
-        fractions=fractions)
+    try:
+        run = integrate_batch(
+            batch.derivative_function, batch.initial_state(),
+            np.array([s.impact.duration for s in scenarios]), options,
+            step_limit=lambda k: np.where(_near(k, margin), contact_max_step, np.inf),
+            dense=lambda k0, k1: _near(k0, margin) | _near(k1, margin),
+            fractions=fractions)
+    except SolverError as exc:
+        if exc.member is None:
+            raise
+        bad = scenarios[exc.member]
+        raise SolverError(f'{bad.name} (scenario {first + exc.member} of the batch): {exc}; '
+                          f'{likely_cause(bad)}', member=first + exc.member) from None
     results = []
     for i, scenario in enumerate(scenarios):
         t, v = run.rows_of(i)
@@ -353,7 +443,7 @@ def simulate_batch(scenarios: Iterable[Scenario], *, workers: Optional[int] = No
     # Chunks small enough to balance the workers, large enough to keep arrays long.
     size = max(1, min(250, math.ceil(len(scenarios) / workers)))
     jobs = [(scenarios[i:i + size], options, contact_max_step, fractions, contact_margin,
-             keep_series) for i in range(0, len(scenarios), size)]
+             keep_series, i) for i in range(0, len(scenarios), size)]
     if workers == 1 or len(jobs) == 1:
         return [r for job in jobs for r in _simulate_chunk(job)]
     # Fork is cheap and the core holds no threads; elsewhere use the platform default.
