@@ -184,14 +184,20 @@ def test_beyond_the_stop_the_linkage_is_as_stiff_as_the_structure():
         pytest.approx(f_si * R * math.cos(b / 2) + K_S * R * R * math.sin(b), rel=1e-12))
 
 
-@given(st.floats(0.0, 0.06), st.floats(0.0, 2 * math.pi))
-def test_with_the_stop_the_torque_never_falls_with_rotation(x, beta):
-    # Without a stop equation (5) is periodic: at 10 mm T(180°) = 0 and T(200°) < 0.
+@given(st.floats(0.0, 0.06), st.floats(1e-6, 2 * math.pi))
+def test_with_the_stop_the_torque_never_turns_round(x, beta):
+    # Without a stop equation (5) is periodic: at 10 mm T(180°) = 0 and T(200°) < 0. With
+    # it the torque stays positive and grows past the stop. Up to 90° T is concave
+    # (T'' = -F r cos(b/2) / 4 - K r² sin b < 0), so T >= min(T(0), T(90°)).
     f_si = K_S * x
+    beta_0 = R * f_si / K_STRUCT
     stop = stop_opening(x, SOLID, R, math.pi / 2)
     lower = restoring_torque(beta, f_si, K_S, R, K_STRUCT, False, stop=stop)
     higher = restoring_torque(beta + 1e-3, f_si, K_S, R, K_STRUCT, False, stop=stop)
-    assert lower >= 0.0 and higher > lower
+    floor = min(K_STRUCT * beta, f_si * R, f_si * R * math.cos(math.pi / 4) + K_S * R * R)
+    assert lower > 0.0 and lower >= floor * (1 - 1e-12)
+    if beta >= beta_0 + stop:
+        assert higher > lower
 
 
 def test_without_a_stop_the_law_would_turn_round():
