@@ -149,8 +149,11 @@ def test_every_accepted_cover_gives_a_finite_non_negative_non_decreasing_force(c
     assert np.all(np.diff(force) >= -1e-12 * force[1:])
     # Past the cover's thickness at most the thickness is foam; the rest is skull
     # deflection, so F >= K_h (delta - thickness): the tip never passes into the head.
+    # Between knots the table is a slope-limited cubic, which may sit below the exact law
+    # by its interpolation error: 2.4e-4 relative was seen at the densification end of an
+    # extreme cover (B = 3 kPa, E = 1 GPa, 0.1 mm); 1e-3 bounds that error.
     beyond = delta > t
-    assert np.all(force[beyond] >= k_h * (delta[beyond] - t) * (1 - 1e-9))
+    assert np.all(force[beyond] >= k_h * (delta[beyond] - t) * (1 - 1e-3))
 
 
 @pytest.mark.parametrize('key, value', [
