@@ -1,0 +1,795 @@
+# Copyright 2026 The safe_linkage Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Offline analysis of recorded impacts: the live monitor's figures, recomputed from a bag.
+
+:func:`analyze_bag` reads the head acceleration and the contact force of a bag with
+:mod:`safe_linkage.bag.reader`, finds the impacts with the detector the live monitor runs
+(:func:`~safe_linkage.core.events.detect_events`, so both report alike) and adds the context
+of each impact from the other topics: tip speed, linkage threshold and preload at impact,
+payload, lock, and the largest linkage rotation. The monitor's own ``impact/report`` found
+in the bag is kept beside each impact. :func:`compare` puts several bags side by side.
+
+Acceleration may come from any ``geometry_msgs/AccelStamped`` (``accel.linear``),
+``sensor_msgs/Imu`` (``linear_acceleration``) or ``geometry_msgs/Vector3Stamped``
+(``vector``) topic, in m/s² or g; the resultant of the three axes is used. Without a force
+topic, impacts are found from the acceleration itself (:attr:`AnalyzeSettings.accel_on`).
+
+Stamped messages are placed at their header stamp. ``Float64`` and ``Bool`` carry none:
+their log time is mapped to the stamps' time through the recorded ``/clock`` (the clock's
+value interpolated against its log time), so a recorder logging in wall time or in sim time
+gives the same answer; without ``/clock`` the acceleration topic's own (log time, stamp)
+pairs serve as the clock. Nothing here imports rclpy.
+"""
+
+from dataclasses import dataclass, field, fields
+import math
+import os
+from pathlib import Path
+import sys
+from typing import Any, Dict, Iterable, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from safe_linkage.bag.reader import BagReader, open_bag
+from safe_linkage.core.errors import BagError, check_range, DataError, ParameterError
+from safe_linkage.core.events import detect_events, DetectorSettings, ImpactEvent
+from safe_linkage.core.injury import cfc_filter
+from safe_linkage.core.scenario import GRAVITY
+
+__all__ = ['ACCEL_TYPES', 'FORCE_TYPES', 'AnalyzeSettings', 'ImpactSeries', 'ImpactAnalysis',
+           'BagAnalysis', 'ComparisonRow', 'Comparison', 'analyze_bag', 'analyze_bags',
+           'compare', 'parse_report', 'PROGRESS_MIN_MESSAGES']
+
+ACCEL_TYPES = {
+    'geometry_msgs/msg/AccelStamped': ('accel', 'linear'),
+    'sensor_msgs/msg/Imu': ('linear_acceleration',),
+    'geometry_msgs/msg/Vector3Stamped': ('vector',),
+}
+"""Acceleration message types and the path to their three-axis vector."""
+
+FORCE_TYPES = {
+    'geometry_msgs/msg/WrenchStamped': ('wrench', 'force'),
+    'geometry_msgs/msg/Vector3Stamped': ('vector',),
+}
+"""Force message types and the path to their three-axis vector (the magnitude is used)."""
+
+PROGRESS_MIN_MESSAGES = 200_000
+"""Bags with fewer messages to read than this show no progress bar."""
+
+_REPORT_TYPE = 'diagnostic_msgs/msg/DiagnosticArray'
+_CLOCK_TOPIC = '/clock'
+_CLOCK_TYPE = 'rosgraph_msgs/msg/Clock'
+_UNITS = {'mps2': 1.0, 'g': GRAVITY}
+_BETA_HORIZON = 0.5  # s after the last contact of an event within which max |beta| counts
+
+
+@dataclass(frozen=True)
+class AnalyzeSettings:
+    """
+    What to read from a bag and how to find its impacts.
+
+    Parameters
+    ----------
+    accel_topic
+        Head-acceleration topic (default ``/head/accel``); a relative name gets a ``/``.
+    force_topic
+        Contact-force topic (default ``/contact/wrench`` when the bag has it); ``''``
+        finds the impacts from the acceleration even when a force topic is there.
+    units
+        Unit of the recorded acceleration: ``'mps2'`` [m/s²] or ``'g'``.
+    cfc
+        SAE J211 channel frequency class to filter the acceleration with first [Hz], or
+        None for no filter (the simulator's signals are exact); needs uniform sampling.
+    accel_on
+        Without a force topic: resultant acceleration above which an impact starts, in
+        ``units``; it ends below half of it. Default 5 g.
+    detector
+        Force thresholds [N], merge window and margin [s] of the event detector (the
+        monitor's defaults).
+
+    """
+
+    accel_topic: Optional[str] = None
+    force_topic: Optional[str] = None
+    units: str = 'mps2'
+    cfc: Optional[float] = None
+    accel_on: Optional[float] = None
+    detector: DetectorSettings = DetectorSettings()
+
+    def __post_init__(self) -> None:
+        if self.units not in _UNITS:
+            raise ParameterError('--units', '', self.units, "'mps2' or 'g'")
+        if self.cfc is not None:
+            check_range('--cfc', 'Hz', self.cfc, 0.0, math.inf, low_open=True)
+        if self.accel_on is not None:
+            check_range('--accel-on', self.units, self.accel_on, 0.0, math.inf,
+                        low_open=True)
+
+    @property
+    def accel_on_mps2(self) -> float:
+        """Return the acceleration on-threshold [m/s²]."""
+        if self.accel_on is None:
+            return 5.0 * GRAVITY
+        return self.accel_on * _UNITS[self.units]
+
+
+@dataclass(frozen=True)
+class ImpactSeries:
+    """
+    The samples of one impact (its margin included), for plots and CSV files.
+
+    Attributes
+    ----------
+    accel_t, accel_mps2
+        Sample times [s] and resultant head acceleration [m/s²] (after any CFC filter).
+    force_t, force_n
+        Sample times [s] and contact force magnitude [N]; empty without a force topic.
+
+    """
+
+    accel_t: np.ndarray
+    accel_mps2: np.ndarray
+    force_t: np.ndarray
+    force_n: np.ndarray
+
+
+@dataclass(frozen=True)
+class ImpactAnalysis:
+    """
+    One impact found in a bag, with its context at impact.
+
+    Attributes
+    ----------
+    index
+        Running number in the bag, from 1.
+    start_s, end_s, duration_s
+        First and last sample above the on-threshold, and the time between [s].
+    hic36, hic36_t1_s, hic36_t2_s
+        HIC over a 36 ms window and its window [-, s, s].
+    hic15, hic15_t1_s, hic15_t2_s
+        The same over 15 ms.
+    peak_force_n, peak_force_time_s
+        Largest contact force [N] and when [s]; None when impacts were found from the
+        acceleration.
+    peak_accel_mps2
+        Largest resultant head acceleration [m/s²].
+    contacts
+        Contacts merged into the impact (rebounds within the merge window).
+    truncated
+        The recording ended during the impact.
+    impact_speed_mps
+        Tip speed at the start of the impact, from ``tip/twist`` [m/s], or None.
+    threshold_nm
+        Linkage breakaway threshold at impact [N·m] (inf when locked), or None.
+    preload_m
+        Spring compression x_so at impact, from ``tensor_motor/position`` [m], or None.
+    payload_kg
+        Payload at impact [kg], or None.
+    locked
+        Whether the linkage was locked at impact, or None when not recorded.
+    max_linkage_angle_rad
+        Largest |beta| of ``linkage_joint`` from the start of the impact until the next
+        impact starts, at most 0.5 s after its last contact [rad], or None.
+    monitor
+        The live monitor's ``impact/report`` values for this impact, or None.
+    series
+        The impact's samples.
+
+    """
+
+    index: int
+    start_s: float
+    end_s: float
+    duration_s: float
+    hic36: float
+    hic36_t1_s: float
+    hic36_t2_s: float
+    hic15: float
+    hic15_t1_s: float
+    hic15_t2_s: float
+    peak_force_n: Optional[float]
+    peak_force_time_s: Optional[float]
+    peak_accel_mps2: float
+    contacts: int
+    truncated: bool
+    impact_speed_mps: Optional[float]
+    threshold_nm: Optional[float]
+    preload_m: Optional[float]
+    payload_kg: Optional[float]
+    locked: Optional[bool]
+    max_linkage_angle_rad: Optional[float]
+    monitor: Optional[Dict[str, Any]] = None
+    series: Optional[ImpactSeries] = field(default=None, repr=False, compare=False)
+
+    @property
+    def peak_accel_g(self) -> float:
+        """Return the largest resultant head acceleration in units of g."""
+        return self.peak_accel_mps2 / GRAVITY
+
+    def to_dict(self) -> Dict[str, Any]:
+        """Return the figures as JSON-ready values (non-finite numbers become None)."""
+        out: Dict[str, Any] = {}
+        for f in fields(self):
+            if f.name == 'series':
+                continue
+            out[f.name] = _jsonable(getattr(self, f.name))
+        out['peak_accel_g'] = _jsonable(self.peak_accel_g)
+        return out
+
+
+@dataclass(frozen=True)
+class BagAnalysis:
+    """
+    The impacts of one bag and how they were found.
+
+    Attributes
+    ----------
+    path
+        The bag.
+    accel_topic, accel_type
+        Topic and type the acceleration came from.
+    force_topic
+        Topic the force came from, or None when impacts were found from the acceleration.
+    detection
+        ``'force'`` or ``'acceleration'``.
+    units
+        Unit the acceleration was recorded in (``'mps2'`` or ``'g'``).
+    cfc
+        The CFC class applied [Hz], or None.
+    time_base
+        How log times were mapped to stamps: ``'/clock'``, the acceleration topic, or
+        ``'log time'``.
+    accel_samples, force_samples
+        Samples read.
+    impacts
+        The impacts in time order.
+    monitor_reports
+        Every ``impact/report`` status of the bag, parsed (see :func:`parse_report`).
+    warnings
+        What was unusual or skipped: a bag not finalised, bytes cut off, messages that did
+        not decode, missing context topics.
+
+    """
+
+    path: Path
+    accel_topic: str
+    accel_type: str
+    force_topic: Optional[str]
+    detection: str
+    units: str
+    cfc: Optional[float]
+    time_base: str
+    accel_samples: int
+    force_samples: int
+    impacts: Tuple[ImpactAnalysis, ...]
+    monitor_reports: Tuple[Dict[str, Any], ...]
+    warnings: Tuple[str, ...]
+
+    @property
+    def name(self) -> str:
+        """Return a short name: the bag folder's (or the file's stem)."""
+        return self.path.stem if self.path.is_file() else self.path.name
+
+    def to_dict(self) -> Dict[str, Any]:
+        """Return the analysis as JSON-ready values."""
+        return {
+            'path': str(self.path), 'name': self.name,
+            'accel_topic': self.accel_topic, 'accel_type': self.accel_type,
+            'force_topic': self.force_topic, 'detection': self.detection,
+            'units': self.units, 'cfc': self.cfc, 'time_base': self.time_base,
+            'accel_samples': self.accel_samples, 'force_samples': self.force_samples,
+            'impacts': [i.to_dict() for i in self.impacts],
+            'monitor_reports': [{k: _jsonable(v) for k, v in r.items()}
+                                for r in self.monitor_reports],
+            'warnings': list(self.warnings),
+        }
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, Path):
+        return str(value)
+    return value
+
+
+# -- reading --------------------------------------------------------------------------
+
+
+def _absolute(name: str) -> str:
+    return name if name.startswith('/') else '/' + name
+
+
+def _stamp(msg: Any) -> float:
+    s = msg.header.stamp
+    return s.sec + 1e-9 * s.nanosec
+
+
+def _vector(msg: Any, path: Sequence[str]) -> Tuple[float, float, float]:
+    v = msg
+    for name in path:
+        v = getattr(v, name)
+    return (v.x, v.y, v.z)
+
+
+class _Clock:
+    """Log time [ns] to the stamps' time [s], by interpolation between known pairs."""
+
+    def __init__(self, log_ns: Sequence[int], stamp_s: Sequence[float], source: str) -> None:
+        self.source = source
+        if len(log_ns):
+            order = np.argsort(np.asarray(log_ns, dtype=np.int64), kind='stable')
+            self.ref = int(np.asarray(log_ns, dtype=np.int64)[order[0]])
+            self.x = (np.asarray(log_ns, dtype=np.int64)[order] - self.ref) * 1e-9
+            self.y = np.asarray(stamp_s, dtype=float)[order]
+        else:
+            self.ref = 0
+            self.x = self.y = np.zeros(0)
+
+    def __call__(self, log_ns: Sequence[int]) -> np.ndarray:
+        x = (np.asarray(log_ns, dtype=np.int64) - self.ref) * 1e-9
+        if not len(self.x):
+            return x + self.ref * 1e-9
+        return np.interp(x, self.x, self.y)
+
+
+def _resolve_topics(reader: BagReader, settings: AnalyzeSettings
+                    ) -> Tuple[str, str, Optional[str], Optional[str]]:
+    topics = {name: info.topic_metadata.type for name, info in reader.topics.items()}
+    path = reader.path
+    accel = _absolute(settings.accel_topic) if settings.accel_topic else '/head/accel'
+    usable = sorted(n for n, t in topics.items() if t in ACCEL_TYPES)
+    if accel not in topics:
+        raise BagError(f'{path}: no acceleration topic {accel} in the bag (topics of an '
+                       f'acceleration type: {", ".join(usable) or "none"}; choose one with '
+                       f'--topic-accel)')
+    if topics[accel] not in ACCEL_TYPES:
+        raise BagError(f'{path}: {accel} is a {topics[accel]}, not one of '
+                       f'{", ".join(sorted(ACCEL_TYPES))}')
+    if not reader.topics[accel].message_count:
+        raise BagError(f'{path}: {accel} holds no message')
+    force: Optional[str]
+    if settings.force_topic == '':
+        force = None
+    elif settings.force_topic is not None:
+        force = _absolute(settings.force_topic)
+        if force not in topics:
+            usable_f = sorted(n for n, t in topics.items() if t in FORCE_TYPES)
+            raise BagError(f'{path}: no force topic {force} in the bag (topics of a force '
+                           f'type: {", ".join(usable_f) or "none"}; --topic-force "" finds '
+                           f'impacts from the acceleration)')
+        if topics[force] not in FORCE_TYPES:
+            raise BagError(f'{path}: {force} is a {topics[force]}, not one of '
+                           f'{", ".join(sorted(FORCE_TYPES))}')
+    else:
+        default = accel[:-len('head/accel')] + 'contact/wrench' \
+            if accel.endswith('/head/accel') else '/contact/wrench'
+        force = default if topics.get(default) in FORCE_TYPES else None
+    namespace = accel[:-len('head/accel')] if accel.endswith('/head/accel') else '/'
+    return accel, topics[accel], force, namespace
+
+
+def _read(reader: BagReader, wanted: Dict[str, str], progress: bool,
+          warnings: List[str]) -> Dict[str, List[Tuple[int, Any]]]:
+    """Return ``{topic: [(log time, decoded)]}`` for the wanted topics; skip what fails."""
+    out: Dict[str, List[Tuple[int, Any]]] = {t: [] for t in wanted}
+    total = sum(reader.topics[t].message_count for t in wanted)
+    bar = _progress_bar(total, reader.path) if progress else None
+    failed: Dict[str, int] = {}
+    first_error: Dict[str, str] = {}
+    try:
+        for message in reader.messages(wanted):
+            if bar is not None:
+                bar.update(1)
+            try:
+                out[message.topic].append((message.log_time_ns, reader.decode(message)))
+            except BagError as exc:
+                failed[message.topic] = failed.get(message.topic, 0) + 1
+                first_error.setdefault(message.topic, str(exc))
+    finally:
+        if bar is not None:
+            bar.close()
+    for topic, count in failed.items():
+        warnings.append(f'{reader.path.name}: skipped {count} message(s) on {topic} that do '
+                        f'not decode (first: {first_error[topic]})')
+    return out
+
+
+def _progress_bar(total: int, path: Path):
+    if total < PROGRESS_MIN_MESSAGES or not sys.stderr.isatty():
+        return None
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return None
+    return tqdm(total=total, desc=f'reading {path.name}', unit='msg', file=sys.stderr,
+                leave=False, mininterval=0.5)
+
+
+def parse_report(status: Any) -> Dict[str, Any]:
+    """
+    Return the key-values of one ``impact/report`` status as numbers and booleans.
+
+    Parameters
+    ----------
+    status
+        A decoded ``diagnostic_msgs/DiagnosticStatus``.
+
+    Returns
+    -------
+    dict
+        ``name``, ``level`` and ``message``, then each key with its value: ``true`` and
+        ``false`` as bool, numbers as float (``inf`` and ``nan`` too), else the text.
+
+    """
+    level = status.level
+    out: Dict[str, Any] = {'name': status.name,
+                           'level': int(level[0] if isinstance(level, (bytes, list))
+                                        else level),
+                           'message': status.message}
+    for kv in status.values:
+        text = kv.value
+        if text in ('true', 'false'):
+            out[kv.key] = text == 'true'
+            continue
+        try:
+            out[kv.key] = float(text)
+        except ValueError:
+            out[kv.key] = text
+    return out
+
+
+def _series(samples: List[Tuple[int, Any]], extract, clock: Optional[_Clock] = None
+            ) -> Tuple[np.ndarray, np.ndarray]:
+    """Return (times [s], values) of a topic; stamps, or log times through ``clock``."""
+    if not samples:
+        return np.zeros(0), np.zeros(0)
+    if clock is None:
+        t = np.array([_stamp(m) for _, m in samples], dtype=float)
+    else:
+        t = clock([log for log, _ in samples])
+    values = np.array([extract(m) for _, m in samples], dtype=float)
+    order = np.argsort(t, kind='stable')
+    return t[order], values[order]
+
+
+def _at(t: np.ndarray, v: np.ndarray, when: float) -> Optional[float]:
+    """Return the last value at or before ``when`` (else the first one), or None."""
+    if not len(t):
+        return None
+    k = int(np.searchsorted(t, when, side='right')) - 1
+    return float(v[max(k, 0)])
+
+
+def _joint_extractor(name: str):
+    def extract(msg: Any) -> float:
+        names = list(msg.name)
+        if name in names:
+            return float(msg.position[names.index(name)])
+        return math.nan
+    return extract
+
+
+# -- the analysis ---------------------------------------------------------------------
+
+
+def analyze_bag(path: os.PathLike, settings: AnalyzeSettings = AnalyzeSettings(), *,
+                progress: bool = False, keep_series: bool = True) -> BagAnalysis:
+    """
+    Find the impacts in a bag and compute their injury figures and context.
+
+    Parameters
+    ----------
+    path
+        Bag folder or ``.mcap`` file.
+    settings
+        Topics, units, filter and detection thresholds.
+    progress
+        Show a progress bar on standard error, for bags of at least
+        :data:`PROGRESS_MIN_MESSAGES` messages read, when standard error is a terminal.
+    keep_series
+        Keep each impact's samples (for plots and CSV files).
+
+    Returns
+    -------
+    BagAnalysis
+        The impacts, the monitor's reports and what was skipped.
+
+    Raises
+    ------
+    BagError
+        The path is not a readable bag, or it lacks the acceleration (or named force)
+        topic; the message names the path and the fault.
+
+    """
+    reader = open_bag(path)
+    warnings = list(reader.warnings)
+    accel_topic, accel_type, force_topic, ns = _resolve_topics(reader, settings)
+    topics = {name: info.topic_metadata.type for name, info in reader.topics.items()}
+    context = {key: ns + key for key in ('tip/twist', 'linkage/threshold',
+                                         'tensor_motor/position', 'arm/payload',
+                                         'linkage/locked', 'joint_states')}
+    wanted = {accel_topic: accel_type}
+    if force_topic:
+        wanted[force_topic] = topics[force_topic]
+    for topic in context.values():
+        if topic in topics:
+            wanted[topic] = topics[topic]
+    if topics.get(_CLOCK_TOPIC) == _CLOCK_TYPE:
+        wanted[_CLOCK_TOPIC] = _CLOCK_TYPE
+    reports = [n for n, t in topics.items() if t == _REPORT_TYPE and n.endswith('impact/report')]
+    for topic in reports:
+        wanted[topic] = _REPORT_TYPE
+    data = _read(reader, wanted, progress, warnings)
+
+    # Acceleration [m/s²], three axes, at its stamps.
+    accel_path = ACCEL_TYPES[accel_type]
+    scale = _UNITS[settings.units]
+    at, av = _series(data[accel_topic], lambda m: _vector(m, accel_path))
+    if not len(at):
+        raise BagError(f'{reader.path}: no readable message on {accel_topic}')
+    av = av.reshape(len(at), 3) * scale
+    at, av = _drop_repeats(at, av, accel_topic, reader.path.name, warnings)
+    if settings.cfc is not None:
+        if len(at) < 3:
+            raise BagError(f'{reader.path}: --cfc needs at least 3 samples on {accel_topic}')
+        try:
+            av = cfc_filter(at, av, settings.cfc)
+        except (DataError, ParameterError) as exc:
+            raise DataError(f'{reader.path}: --cfc {settings.cfc:g} on {accel_topic}: '
+                            f'{exc}') from None
+
+    # The clock: log time -> stamp time.
+    if data.get(_CLOCK_TOPIC):
+        clock = _Clock([log for log, _ in data[_CLOCK_TOPIC]],
+                       [m.clock.sec + 1e-9 * m.clock.nanosec for _, m in data[_CLOCK_TOPIC]],
+                       _CLOCK_TOPIC)
+    else:
+        clock = _Clock([log for log, _ in data[accel_topic]],
+                       [_stamp(m) for _, m in data[accel_topic]], accel_topic)
+
+    # Force [N] (magnitude) or detection from the acceleration.
+    mag = np.sqrt(np.sum(av * av, axis=1))
+    if force_topic:
+        force_path = FORCE_TYPES[topics[force_topic]]
+        ft, fv = _series(data[force_topic], lambda m: _vector(m, force_path))
+        fv = np.sqrt(np.sum(fv.reshape(len(ft), 3) ** 2, axis=1))
+        ft, fv = _drop_repeats(ft, fv, force_topic, reader.path.name, warnings)
+        events = detect_events(ft, fv, at, av, settings.detector)
+        detection = 'force'
+    else:
+        on = settings.accel_on_mps2
+        det = DetectorSettings(on_threshold=on, off_threshold=0.5 * on,
+                               merge_window=settings.detector.merge_window,
+                               margin=settings.detector.margin)
+        ft, fv = np.zeros(0), np.zeros(0)
+        events = detect_events(at, mag, at, av, det)
+        detection = 'acceleration'
+
+    ctx = _context_series(data, context, clock)
+    missing = [context[k] for k in ('tip/twist', 'linkage/threshold', 'tensor_motor/position',
+                                    'arm/payload', 'linkage/locked', 'joint_states')
+               if not data.get(context[k])]
+    if missing and detection == 'force':
+        warnings.append(f'{reader.path.name}: no message on {", ".join(missing)}: the '
+                        f'context figures from them are left empty')
+    parsed = []
+    for topic in reports:
+        for _, msg in data[topic]:
+            parsed.extend(parse_report(s) for s in msg.status
+                          if 'impact' in s.name and any(kv.key == 'hic36' for kv in s.values))
+    impacts = []
+    margin = settings.detector.margin
+    for n, event in enumerate(events):
+        nxt = events[n + 1].start_s if n + 1 < len(events) else math.inf
+        series = None
+        if keep_series:
+            lo, hi = event.start_s - margin, event.end_s + margin
+            ka = (at >= lo) & (at <= hi)
+            kf = (ft >= lo) & (ft <= hi)
+            series = ImpactSeries(at[ka], mag[ka], ft[kf], fv[kf])
+        impacts.append(_impact(event, detection, ctx, min(nxt, event.end_s + _BETA_HORIZON),
+                               _match(event, parsed), series))
+    return BagAnalysis(
+        path=reader.path, accel_topic=accel_topic, accel_type=accel_type,
+        force_topic=force_topic, detection=detection, units=settings.units, cfc=settings.cfc,
+        time_base=clock.source, accel_samples=len(at), force_samples=len(ft),
+        impacts=tuple(impacts), monitor_reports=tuple(parsed), warnings=tuple(warnings))
+
+
+def _drop_repeats(t: np.ndarray, v: np.ndarray, topic: str, name: str,
+                  warnings: List[str]) -> Tuple[np.ndarray, np.ndarray]:
+    """Drop samples whose stamp repeats the one before (the detector would skip them)."""
+    if len(t) < 2:
+        return t, v
+    keep = np.concatenate(([True], np.diff(t) > 0))
+    dropped = int(len(t) - np.count_nonzero(keep))
+    if dropped:
+        warnings.append(f'{name}: {dropped} message(s) on {topic} repeat the stamp before '
+                        f'them; skipped')
+    return t[keep], v[keep]
+
+
+def _context_series(data: Dict[str, List[Tuple[int, Any]]], context: Dict[str, str],
+                    clock: _Clock) -> Dict[str, Tuple[np.ndarray, np.ndarray]]:
+    def get(key: str, extract, timed_by_clock: bool):
+        return _series(data.get(context[key], []), extract, clock if timed_by_clock else None)
+
+    def speed(m: Any) -> float:
+        v = m.twist.linear
+        return math.sqrt(v.x * v.x + v.y * v.y + v.z * v.z)
+
+    return {
+        'speed': get('tip/twist', speed, False),
+        'threshold': get('linkage/threshold', lambda m: m.data, True),
+        'preload': get('tensor_motor/position', lambda m: m.data, True),
+        'payload': get('arm/payload', lambda m: m.data, True),
+        'locked': get('linkage/locked', lambda m: 1.0 if m.data else 0.0, True),
+        'beta': get('joint_states', _joint_extractor('linkage_joint'), False),
+    }
+
+
+def _match(event: ImpactEvent, reports: List[Dict[str, Any]]) -> Optional[Dict[str, Any]]:
+    """Return the monitor report of the event: the one starting closest, within 5 ms."""
+    best, best_gap = None, 0.005
+    for report in reports:
+        start = report.get('start_s')
+        if isinstance(start, float) and abs(start - event.start_s) <= best_gap:
+            best, best_gap = report, abs(start - event.start_s)
+    return best
+
+
+def _impact(event: ImpactEvent, detection: str, ctx: Dict[str, Tuple[np.ndarray, np.ndarray]],
+            beta_until: float, monitor: Optional[Dict[str, Any]],
+            series: Optional[ImpactSeries]) -> ImpactAnalysis:
+    locked = _at(*ctx['locked'], event.start_s)
+    bt, bv = ctx['beta']
+    k = (bt >= event.start_s) & (bt <= beta_until) & np.isfinite(bv)
+    beta = float(np.max(np.abs(bv[k]))) if np.any(k) else None
+    by_force = detection == 'force'
+    return ImpactAnalysis(
+        index=event.index, start_s=event.start_s, end_s=event.end_s,
+        duration_s=event.duration_s, hic36=event.hic36, hic36_t1_s=event.hic36_t1_s,
+        hic36_t2_s=event.hic36_t2_s, hic15=event.hic15, hic15_t1_s=event.hic15_t1_s,
+        hic15_t2_s=event.hic15_t2_s,
+        peak_force_n=event.peak_force_n if by_force else None,
+        peak_force_time_s=event.peak_force_time_s if by_force else None,
+        peak_accel_mps2=event.peak_accel_mps2, contacts=event.contacts,
+        truncated=event.truncated,
+        impact_speed_mps=_at(*ctx['speed'], event.start_s),
+        threshold_nm=_at(*ctx['threshold'], event.start_s),
+        preload_m=_at(*ctx['preload'], event.start_s),
+        payload_kg=_at(*ctx['payload'], event.start_s),
+        locked=None if locked is None else bool(locked),
+        max_linkage_angle_rad=beta, monitor=monitor, series=series)
+
+
+def analyze_bags(paths: Iterable[os.PathLike], settings: AnalyzeSettings = AnalyzeSettings(),
+                 *, progress: bool = False, keep_series: bool = True) -> List[BagAnalysis]:
+    """Return :func:`analyze_bag` of each path, in order."""
+    return [analyze_bag(p, settings, progress=progress, keep_series=keep_series)
+            for p in paths]
+
+
+# -- comparison -----------------------------------------------------------------------
+
+COMPARED = (('hic36', 'HIC36', ''), ('hic15', 'HIC15', ''), ('peak_force_n', 'peak force', 'N'),
+            ('peak_accel_mps2', 'peak head acceleration', 'm/s²'),
+            ('max_linkage_angle_rad', 'max linkage rotation', 'rad'))
+
+
+@dataclass(frozen=True)
+class ComparisonRow:
+    """
+    One figure across bags.
+
+    Attributes
+    ----------
+    key, label, unit
+        Field of :class:`ImpactAnalysis`, its name and unit.
+    values
+        The figure in each bag (None where a bag lacks it).
+    reduction_pct
+        ``100 * (1 - value / first bag's value)`` for each bag [%]; None for the first bag
+        and where a value is missing or the first is zero.
+
+    """
+
+    key: str
+    label: str
+    unit: str
+    values: Tuple[Optional[float], ...]
+    reduction_pct: Tuple[Optional[float], ...]
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """
+    The same impact of several bags side by side, against the first bag.
+
+    Attributes
+    ----------
+    names
+        Bag names, the baseline first.
+    impact
+        Which impact of each bag is compared (from 1).
+    rows
+        One row per compared figure.
+    context
+        ``locked``, ``preload_m``, ``threshold_nm`` and ``impact_speed_mps`` of each bag's
+        impact.
+
+    """
+
+    names: Tuple[str, ...]
+    impact: int
+    rows: Tuple[ComparisonRow, ...]
+    context: Dict[str, Tuple[Any, ...]]
+
+    def to_dict(self) -> Dict[str, Any]:
+        """Return the comparison as JSON-ready values."""
+        return {'names': list(self.names), 'impact': self.impact,
+                'rows': [{'key': r.key, 'label': r.label, 'unit': r.unit,
+                          'values': [_jsonable(v) for v in r.values],
+                          'reduction_pct': [_jsonable(v) for v in r.reduction_pct]}
+                         for r in self.rows],
+                'context': {k: [_jsonable(v) for v in vs] for k, vs in self.context.items()}}
+
+
+def compare(analyses: Sequence[BagAnalysis], impact: int = 1) -> Comparison:
+    """
+    Put the ``impact``-th impact of each bag side by side, with the reduction against the first.
+
+    Parameters
+    ----------
+    analyses
+        At least two analysed bags; the first is the baseline (e.g. the locked linkage).
+    impact
+        Which impact of each bag, from 1.
+
+    Returns
+    -------
+    Comparison
+        The figures and reductions.
+
+    Raises
+    ------
+    DataError
+        Fewer than two bags, or a bag with fewer impacts than ``impact``.
+
+    """
+    if len(analyses) < 2:
+        raise DataError('--compare needs at least two bags')
+    chosen = []
+    for a in analyses:
+        if len(a.impacts) < impact:
+            raise DataError(f'{a.path}: --compare needs impact {impact}, the bag has '
+                            f'{len(a.impacts)} impact(s)')
+        chosen.append(a.impacts[impact - 1])
+    rows = []
+    for key, label, unit in COMPARED:
+        values = tuple(getattr(i, key) for i in chosen)
+        base = values[0]
+        reductions: List[Optional[float]] = [None]
+        for v in values[1:]:
+            ok = base is not None and v is not None and base != 0.0
+            reductions.append(100.0 * (1.0 - v / base) if ok else None)
+        rows.append(ComparisonRow(key, label, unit, values, tuple(reductions)))
+    context = {k: tuple(getattr(i, k) for i in chosen)
+               for k in ('locked', 'preload_m', 'threshold_nm', 'impact_speed_mps')}
+    return Comparison(tuple(a.name for a in analyses), impact, tuple(rows), context)
