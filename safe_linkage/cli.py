@@ -198,7 +198,60 @@ def build_parser() -> argparse.ArgumentParser:
                                                'and rebuild metadata.yaml, like '
                                                '`ros2 bag reindex`.')
     reindex_p.add_argument('bag', metavar='BAG', help='bag folder')
+    _add_analyze(sub)
     return parser
+
+
+def _add_analyze(sub) -> None:
+    an = sub.add_parser(
+        'analyze', help='impacts in rosbag2 bags: HIC, peak force, context (no ROS needed)',
+        description="Find every impact in recorded bags with the live monitor's detector "
+                    'and report HIC36 (t1, t2), HIC15, peak force, peak head acceleration, '
+                    'threshold, preload and payload at impact and the largest linkage '
+                    "rotation, beside the monitor's impact/report found in the bag. "
+                    'Impacts are found from the contact force (--topic-force, default '
+                    '/contact/wrench when the bag has it); without a force topic, from the '
+                    'resultant acceleration crossing --accel-on.')
+    an.add_argument('bags', nargs='+', metavar='BAG', help='bag folder or .mcap file')
+    an.add_argument('--compare', action='store_true',
+                    help='put the bags side by side (the first is the baseline) with the %% '
+                         'reduction of each figure')
+    an.add_argument('--impact', type=int, default=1, metavar='N',
+                    help='which impact of each bag --compare uses (default: %(default)s)')
+    an.add_argument('--topic-accel', metavar='TOPIC',
+                    help='head acceleration: an AccelStamped, Imu or Vector3Stamped topic; '
+                         'the resultant of x, y, z is used (default: /head/accel)')
+    an.add_argument('--topic-force', metavar='TOPIC',
+                    help='contact force: a WrenchStamped or Vector3Stamped topic, its '
+                         'magnitude is used (default: /contact/wrench if present); "" finds '
+                         'impacts from the acceleration')
+    an.add_argument('--units', choices=('mps2', 'g'), default='mps2',
+                    help='unit of the recorded acceleration (default: %(default)s)')
+    an.add_argument('--cfc', type=float, metavar='CLASS',
+                    help='filter the acceleration with SAE J211 CFC CLASS first (e.g. 1000 '
+                         'for a real accelerometer; needs uniform sampling)')
+    an.add_argument('--accel-on', type=float, metavar='A',
+                    help='without a force topic: resultant acceleration above which an '
+                         'impact starts, in --units (default: 5 g); it ends below half')
+    an.add_argument('--force-on', type=float, default=5.0, metavar='N',
+                    help='force above which a contact starts [N] (default: %(default)s, as '
+                         'the monitor)')
+    an.add_argument('--force-off', type=float, default=2.0, metavar='N',
+                    help='force below which it ends [N] (default: %(default)s)')
+    an.add_argument('--merge-window', type=float, default=0.036, metavar='S',
+                    help='a contact this soon after the last belongs to the same impact [s] '
+                         '(default: %(default)s)')
+    an.add_argument('--json', action='store_true',
+                    help="print one JSON object: every bag, its impacts with the monitor's "
+                         'values beside, warnings, and the comparison')
+    an.add_argument('--csv', metavar='DIR',
+                    help="write impacts.csv and each impact's samples into DIR")
+    an.add_argument('--plot', metavar='DIR',
+                    help='plot force and head acceleration of each impact, and an overlay '
+                         'across bags, into DIR')
+    an.add_argument('--progress', action=argparse.BooleanOptionalAction, default=True,
+                    help='progress bar on standard error for large bags, on a terminal '
+                         '(default: on)')
 
 
 def _overrides(args: argparse.Namespace) -> Dict[str, Any]:
@@ -354,13 +407,48 @@ def _cmd_bag(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_analyze(args: argparse.Namespace) -> int:
+    from safe_linkage.bag.analysis_report import (format_analysis, format_comparison,
+                                                  write_csv)
+    from safe_linkage.bag.analyze import analyze_bag, AnalyzeSettings, compare
+    from safe_linkage.core.events import DetectorSettings
+
+    check_range('--impact', '', args.impact, 1, math.inf)
+    settings = AnalyzeSettings(
+        accel_topic=args.topic_accel, force_topic=args.topic_force, units=args.units,
+        cfc=args.cfc, accel_on=args.accel_on,
+        detector=DetectorSettings(on_threshold=args.force_on, off_threshold=args.force_off,
+                                  merge_window=args.merge_window))
+    keep = bool(args.csv or args.plot)
+    analyses = [analyze_bag(b, settings, progress=args.progress, keep_series=keep)
+                for b in args.bags]
+    comparison = compare(analyses, args.impact) if args.compare else None
+    for a in analyses:
+        _warn(a.warnings)
+    if args.csv:
+        write_csv(analyses, args.csv)
+    if args.plot:
+        from safe_linkage.bag.analysis_plots import plot_analyses
+        plot_analyses(analyses, args.plot)
+    if args.json:
+        payload = {'bags': [a.to_dict() for a in analyses],
+                   'comparison': comparison.to_dict() if comparison else None}
+        print(json.dumps(payload))
+    else:
+        print('\n\n'.join(format_analysis(a) for a in analyses))
+        if comparison is not None:
+            print()
+            print(format_comparison(comparison))
+    return 0
+
+
 def _warn(warnings: Sequence[str]) -> None:
     for text in warnings:
         print(f'warning: {text}', file=sys.stderr)
 
 
 _COMMANDS = {'simulate': _cmd_simulate, 'hic': _cmd_hic, 'fields': _cmd_fields,
-             'reproduce': _cmd_reproduce, 'bag': _cmd_bag}
+             'reproduce': _cmd_reproduce, 'bag': _cmd_bag, 'analyze': _cmd_analyze}
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
