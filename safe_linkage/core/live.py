@@ -422,5 +422,7 @@ class LiveSimulator:
             coarse_flags.append(k % ratio == 0)
             rows.append(self._row(y, kk))
             k += step
-        self._next_index = max(self._next_index, k if near else
+        # Past every sample taken and every fine index up to t_stop (floor may land one
+        # short when t_stop * rate rounds down, so the taken ones count too).
+        self._next_index = max(self._next_index, k - step + 1,
                                math.floor(t_stop * s.fine_rate) + 1)
