@@ -316,7 +316,12 @@ def test_embedded_in_a_multithreaded_process(tmp_path):
         while not recorder.recorded_topics and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
         assert recorder.recorded_topics == ('/visualization_markers_count',)
-        while len(source.get_subscriptions_info_by_topic('/visualization_markers_count')) < 1:
+        # Discovery is asymmetric: the publisher can see the subscription before the
+        # recorder's reader has matched it. Warm up with -1 until one arrives, then count.
+        deadline = time.monotonic() + TIMEOUT
+        while (recorder.recorded('/visualization_markers_count') < 1
+               and time.monotonic() < deadline):
+            pub.publish(Float64(data=-1.0))
             executor.spin_once(timeout_sec=0.05)
         for i in range(30):
             pub.publish(Float64(data=float(i)))
@@ -331,5 +336,7 @@ def test_embedded_in_a_multithreaded_process(tmp_path):
     finally:
         rclpy.try_shutdown(context=context)
     values, _ = rosbags_values(bag)
-    assert [m.data for m in values['/visualization_markers_count']] == [float(i)
-                                                                        for i in range(30)]
+    data = [m.data for m in values['/visualization_markers_count']]
+    warm_up = data.index(0.0)
+    assert warm_up >= 1 and set(data[:warm_up]) == {-1.0}
+    assert data[warm_up:] == [float(i) for i in range(30)]

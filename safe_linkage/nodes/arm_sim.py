@@ -26,8 +26,6 @@ from typing import List
 
 from geometry_msgs.msg import AccelStamped, Point, TwistStamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -38,6 +36,7 @@ from safe_linkage.core.motion import MotionSettings
 from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.params import (declare_float, declare_scenario, describe,
                                        scenario_overrides, values_of)
+from safe_linkage.nodes.runner import events_executor, run_node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, ColorRGBA, Float64
 from std_srvs.srv import SetBool, Trigger
@@ -68,10 +67,11 @@ class ArmSim(Node):
         super().__init__('arm_sim', **kwargs)
         self.scenario = declare_scenario(self)
         link = self.scenario.linkage
-        self.declare_parameter('preload', float(link.preload), describe(
-            'tensor motor target x_so while no controller sends tensor_motor/setpoint; a '
-            'change at run time moves the motor at its speed limit', 'm', 0.0,
-            link.spring_free_length, constraints='at most linkage.max_preload'))
+        declare_float(self, 'preload', float(link.preload),
+                      'tensor motor target x_so while no controller sends '
+                      'tensor_motor/setpoint; a change at run time moves the motor at its '
+                      'speed limit', 'm', 0.0, link.spring_free_length,
+                      constraints='at most linkage.max_preload')
         self.rtf = declare_float(self, 'real_time_factor', 1.0,
                                  'simulated seconds per wall-clock second; 0 runs as fast as '
                                  'the computer allows', '', 0.0, 100.0)
@@ -343,20 +343,7 @@ class ArmSim(Node):
 
 def main(args=None) -> None:
     """Run the arm simulator (the Jazzy node pattern)."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = ArmSim()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except SafeLinkageError as exc:
-        print(f'error: {exc}')
-        raise SystemExit(2)
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(ArmSim, args, executor=events_executor)
 
 
 if __name__ == '__main__':

@@ -39,18 +39,17 @@ import threading
 import time
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
-import rclpy
+from rcl_interfaces.msg import (IntegerRange, ParameterDescriptor, ParameterType,
+                                SetParametersResult)
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
-from rclpy.signals import SignalHandlerOptions
 from safe_linkage.bag.metadata import QosProfile
 from safe_linkage.bag.writer import BagWriter
 from safe_linkage.core.errors import BagError, ParameterError
+from safe_linkage.nodes.runner import run_node
 from std_srvs.srv import Trigger
 
 __all__ = ['BagRecorder', 'DEFAULT_TOPICS', 'RecorderConfig', 'SUITE_TOPICS', 'main',
@@ -194,7 +193,13 @@ class BagRecorder(Node):
                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.add_on_set_parameters_callback(self._check_parameters)
         if self.config().autostart:
-            ok, message = self.start()
+            try:
+                ok, message = self.start()
+            except BaseException:
+                # Ctrl-C or SIGTERM while the bag was being opened: the caller never gets
+                # the node to destroy, so finalise what was opened here.
+                self.close()
+                raise
             if not ok:
                 self.get_logger().error(message)
 
@@ -210,7 +215,9 @@ class BagRecorder(Node):
         self.declare_parameter('autostart', True, ParameterDescriptor(
             description='start recording when the node starts', read_only=True))
         self.declare_parameter('queue_depth', 10000, ParameterDescriptor(
-            description='subscription history depth [messages], deep enough for bursts'))
+            description='subscription history depth [messages], deep enough for bursts',
+            type=ParameterType.PARAMETER_INTEGER,
+            integer_range=[IntegerRange(from_value=1, to_value=1_000_000, step=1)]))
 
     def config(self, overrides: Sequence[Parameter] = ()) -> RecorderConfig:
         """Return the current parameters (with ``overrides`` applied) as a checked config."""
@@ -354,20 +361,9 @@ class BagRecorder(Node):
         self.get_logger().info(f'recording {name} ({msg_type})')
 
 
-def main(args: Optional[List[str]] = None) -> None:
+def main(args=None) -> None:
     """Run the recorder until SIGINT or SIGTERM, then finalise the bag."""
-    # Both signals shut rclpy down, so spin returns and the bag is finalised below.
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.ALL)
-    node = None
-    try:
-        node = BagRecorder()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(BagRecorder, args)
 
 
 if __name__ == '__main__':

@@ -26,14 +26,13 @@ from typing import Deque, List, Tuple
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from safe_linkage.core.errors import SafeLinkageError
 from safe_linkage.core.events import DetectorSettings, EventDetector, ImpactEvent
 from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.params import declare_float, values_of
+from safe_linkage.nodes.runner import events_executor, run_node
 from std_msgs.msg import Bool, Float64
 
 __all__ = ['ImpactMonitor', 'main', 'event_level', 'event_values']
@@ -236,17 +235,7 @@ class ImpactMonitor(Node):
 
 def main(args=None) -> None:
     """Run the impact monitor (the Jazzy node pattern)."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = ImpactMonitor()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(ImpactMonitor, args, executor=events_executor)
 
 
 if __name__ == '__main__':

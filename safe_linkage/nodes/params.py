@@ -28,11 +28,13 @@ import math
 from typing import Any, Dict, Iterable, Optional, Sequence
 
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from safe_linkage.core.errors import ParameterError
 from safe_linkage.core.scenario import load_scenario, Scenario, SECTIONS
 
-__all__ = ['describe', 'declare_float', 'declare_scenario', 'scenario_overrides',
+__all__ = ['describe', 'declare', 'declare_float', 'declare_scenario', 'scenario_overrides',
            'scenario_keys', 'values_of']
 
 _TYPES = {float: ParameterType.PARAMETER_DOUBLE, bool: ParameterType.PARAMETER_BOOL,
@@ -76,12 +78,37 @@ def describe(description: str, unit: str = '', low: Optional[float] = None,
     return desc
 
 
+def declare(node: Node, name: str, default: Any, descriptor: ParameterDescriptor,
+            unit: str = '') -> Any:
+    """
+    Declare a parameter; return its value.
+
+    A start-up value (``-p name:=value`` or a parameter file) outside the descriptor's range
+    or of the wrong type raises :class:`ParameterError` naming the parameter, its unit, the
+    value and the valid range, instead of rclpy's terser exceptions.
+    """
+    try:
+        return node.declare_parameter(name, default, descriptor).value
+    except InvalidParameterValueException as exc:
+        ranges = descriptor.floating_point_range
+        valid = (f'[{ranges[0].from_value:g}, {ranges[0].to_value:g}]' if ranges
+                 else 'see the parameter description')
+        value = node._parameter_overrides.get(name)
+        raise ParameterError(name, unit, getattr(value, 'value', value), valid,
+                             descriptor.additional_constraints or None) from exc
+    except InvalidParameterTypeException as exc:
+        kind = {v: k.__name__ for k, v in _TYPES.items()}.get(descriptor.type, 'other')
+        value = node._parameter_overrides.get(name)
+        raise ParameterError(name, unit, getattr(value, 'value', value),
+                             f'a value of type {kind}') from exc
+
+
 def declare_float(node: Node, name: str, default: float, description: str, unit: str,
                   low: Optional[float] = None, high: Optional[float] = None,
                   read_only: bool = False, constraints: str = '') -> float:
     """Declare a float parameter with its unit and range; return its value."""
-    return node.declare_parameter(name, float(default), describe(
-        description, unit, low, high, read_only, float, constraints)).value
+    return declare(node, name, float(default), describe(
+        description, unit, low, high, read_only, float, constraints), unit)
 
 
 def scenario_keys() -> Dict[str, Any]:
@@ -145,7 +172,8 @@ def declare_scenario(node: Node, skip: Iterable[str] = ()) -> Scenario:
             continue
         if isinstance(value, float) or isinstance(value, int) and not isinstance(value, bool):
             value = float(value)
-        values[key] = node.declare_parameter(key, value, _field_descriptor(key, f, value)).value
+        values[key] = declare(node, key, value, _field_descriptor(key, f, value),
+                              f.metadata.get('unit', ''))
     return base.with_overrides(values)
 
 

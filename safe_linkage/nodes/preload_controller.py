@@ -31,9 +31,7 @@ from typing import List, Optional
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
-import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -45,6 +43,7 @@ from safe_linkage.core.preload import (impact_table, ImpactTable, linkage_load,
 from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.params import (declare_float, declare_scenario, describe,
                                        scenario_overrides, values_of)
+from safe_linkage.nodes.runner import run_node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
 from trajectory_msgs.msg import JointTrajectory
@@ -328,20 +327,7 @@ class PreloadController(Node):
 
 def main(args=None) -> None:
     """Run the preload controller (the Jazzy node pattern)."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = PreloadController()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except SafeLinkageError as exc:
-        print(f'error: {exc}')
-        raise SystemExit(2)
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(PreloadController, args)
 
 
 if __name__ == '__main__':

@@ -1,0 +1,99 @@
+# Copyright 2026 The safe_linkage Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The Jazzy ``main()`` pattern, once for every node.
+
+``rclpy.init`` with rclpy's handlers for SIGINT and SIGTERM (either shuts rclpy down, so
+``spin`` returns), the node built and spun, and on the way out, whatever happened, the node
+destroyed (the recorder finalises its bag there) and rclpy shut down. Ctrl-C and SIGTERM
+exit with status 0 and no traceback; a start-up value a node refuses (out of range, wrong
+type, inconsistent) prints one ``error:`` line and exits with status 2.
+"""
+
+import sys
+from typing import Callable, List, Optional
+
+import rclpy
+from rclpy.exceptions import ParameterException
+from rclpy.executors import Executor, ExternalShutdownException
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from safe_linkage.core.errors import SafeLinkageError
+
+__all__ = ['events_executor', 'run_node']
+
+
+def events_executor() -> Executor:
+    """
+    Return rclpy's C++ events executor where it exists, else the single-threaded one.
+
+    At the simulator's message rates (tens of thousands a second in contact) it has many
+    times the throughput of the Python executors.
+    """
+    try:
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    except ImportError:  # pragma: no cover - every Jazzy rclpy has it
+        return rclpy.executors.SingleThreadedExecutor()
+
+
+def run_node(factory: Callable[[], Node], args: Optional[List[str]] = None,
+             executor: Optional[Callable[[], Executor]] = None) -> None:
+    """
+    Build a node with ``factory`` and spin it until Ctrl-C, SIGTERM or shutdown.
+
+    Parameters
+    ----------
+    factory
+        Builds the node (after ``rclpy.init``).
+    args
+        Command-line arguments for rclpy (``--ros-args ...``); ``None`` takes ``sys.argv``.
+    executor
+        Builds the executor to spin on (default: rclpy's single-threaded one).
+
+    Raises
+    ------
+    SystemExit
+        With status 2 when the node refuses its start-up parameters.
+
+    """
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.ALL)
+    node = None
+    status = 0
+    try:
+        node = factory()
+        if executor is None:
+            rclpy.spin(node)
+        else:
+            spinner = executor()
+            spinner.add_node(node)
+            try:
+                # Back in Python every 0.1 s: a C++ spin() never returns to the interpreter,
+                # so rclpy's shutdown and Python's signal handlers would not be seen.
+                while node.context.ok():
+                    spinner.spin_once(timeout_sec=0.1)
+            finally:
+                spinner.shutdown()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (SafeLinkageError, ParameterException) as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        status = 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    if status:
+        raise SystemExit(status)
