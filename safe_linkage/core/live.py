@@ -148,7 +148,6 @@ class LiveSimulator:
     def __init__(self, scenario: Scenario, motion: MotionSettings,
                  sampling: SamplingSettings = SamplingSettings(),
                  options: Optional[SolverOptions] = None, auto_cycle: bool = True) -> None:
-        motion.start_angle(scenario.arm.l1 + scenario.arm.l2)
         self.scenario = scenario
         self._dynamics = ArmDynamics(scenario)
         self.motion = motion
@@ -204,8 +203,7 @@ class LiveSimulator:
 
         The preload and lock stay as they are; a new arm geometry shapes the next cycle.
         """
-        motion_check = self.motion
-        motion_check.start_angle(scenario.arm.l1 + scenario.arm.l2)
+        self.motion.start_angle(scenario.arm.l1 + scenario.arm.l2)
         if scenario.linkage.max_preload < self.preload:
             raise ParameterError('linkage.max_preload', 'm', scenario.linkage.max_preload,
                                  f'[{self.preload:g}, {scenario.linkage.spring_free_length:g})',
@@ -325,11 +323,11 @@ class LiveSimulator:
 
     def _contact_time(self, stepper: Integrator) -> float:
         """Locate the first contact inside the last step by bisection on the interpolant."""
-        arm = self.scenario.arm
+        tip = self._dynamics.tip_position
 
         def gap(t: float) -> float:
             y = stepper.interpolate(t)
-            return arm.l1 * math.sin(y[0]) + arm.l2 * math.sin(y[0] + y[1]) - y[2]
+            return tip(y[0], y[1])[1] - y[2]
 
         lo, hi = stepper.previous[0], stepper.t
         if gap(lo) > 0.0:
@@ -370,9 +368,8 @@ class LiveSimulator:
             return
         index = self.plan.segments.index(seg)
         if index + 1 < len(self.plan.segments):
+            # Driven to driven (the release is left above): the drive reads the segment.
             self._segment = self.plan.segments[index + 1]
-            if self._segment.coefficients is None:
-                self._stepper.set_rhs(self._rhs())
         elif self.auto_cycle:
             self._begin_cycle(skip_rest=False)
         else:
