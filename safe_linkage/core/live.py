@@ -399,10 +399,14 @@ class LiveSimulator:
         Append the grid samples in ``(last sample, t_stop]`` from the step's interpolant.
 
         Both grids are one: the coarse rate divides the fine rate, so a coarse sample is
-        every ``ratio``-th fine one; away from contact only those are taken.
+        every ``ratio``-th fine one. In a step with either end within the margin every fine
+        time is looked at and kept if the tip is within the margin there (or it is a coarse
+        time): which samples are fine then depends on where the tip is, not on where the
+        steps (and with them the chunks of :meth:`advance`) happen to end.
         """
         s = self.sampling
         ratio = self._ratio
+        margin = s.contact_margin
         k = self._next_index
         if not near:
             k = -(-k // ratio) * ratio
@@ -414,10 +418,13 @@ class LiveSimulator:
             else:
                 y = stepper.interpolate(t)
                 kk = stepper.rhs(t, y)
-            times.append(t)
-            near_flags.append(near)
-            coarse_flags.append(k % ratio == 0)
-            rows.append(self._row(y, kk))
+            fine = near and kk[9] > -margin
+            coarse = k % ratio == 0
+            if fine or coarse:
+                times.append(t)
+                near_flags.append(fine)
+                coarse_flags.append(coarse)
+                rows.append(self._row(y, kk))
             k += step
         # Past every sample taken and every fine index up to t_stop (floor may land one
         # short when t_stop * rate rounds down, so the taken ones count too).
