@@ -37,6 +37,7 @@ import numpy as np
 
 from safe_linkage.core.dynamics import ArmDynamics
 from safe_linkage.core.errors import check_range
+from safe_linkage.core.linkage import axial_separating_force
 from safe_linkage.core.scenario import Scenario
 
 __all__ = ['PreloadRule', 'LinkageLoad', 'linkage_load', 'required_preload',
@@ -116,15 +117,13 @@ def linkage_load(scenario: Scenario, theta: float, rate: float, accel: float,
         Torque [N·m] and axial force [N].
 
     """
-    dyn = ArmDynamics(scenario)
-    p = dyn.rhs_parameters()
-    g = scenario.impact.gravity if scenario.arm.plane == 'vertical' else 0.0
-    m = dyn.distal_mass
-    a = dyn.distal_first_moment
+    p = ArmDynamics(scenario).rhs_parameters()
     cb = math.cos(beta)
-    torque = (p['m22'] + p['l1a'] * cb) * accel + g * a * math.sin(theta + beta)
-    radius = math.sqrt(p['rc_a'] + p['rc_b'] * cb)
-    axial = m * rate * rate * radius + m * g * math.cos(theta + beta)
+    torque = (p['m22'] + p['l1a'] * cb) * accel + p['ga'] * math.sin(theta + beta)
+    # As the dynamics reduce the threshold: the pull and the weight only where the scenario
+    # has them (linkage.centrifugal, linkage.axial_weight, the vertical plane).
+    axial = axial_separating_force(p['m_dist'], rate, math.sqrt(p['rc_a'] + p['rc_b'] * cb),
+                                   p['w_dist'], math.cos(theta + beta))
     return LinkageLoad(abs(torque), axial)
 
 
