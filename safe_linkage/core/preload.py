@@ -97,10 +97,11 @@ def linkage_load(scenario: Scenario, theta: float, rate: float, accel: float,
     Return the loads on the linkage for a base motion, the linkage closed.
 
     With the linkage closed (``beta'' = 0``), the second equation of motion gives the torque
-    across it: ``(m22 + l1 a cos beta) theta'' + g a sin(theta + beta)`` (``a``: the distal
-    first moment; gravity only in the vertical plane, along +x). The axial force is the
-    distal side's centrifugal pull ``m omega² r_c`` plus, in the vertical plane, its weight
-    along the link ``m g cos(theta + beta)``.
+    across it: ``(m22 + l1 a cos beta) theta'' + l1 a sin(beta) theta'^2
+    + g a sin(theta + beta)`` (``a``: the distal first moment; gravity only in the vertical
+    plane, along +x). The axial force is the distal side's centrifugal pull
+    ``m omega² r_c`` plus, in the vertical plane, its weight along the link
+    ``m g cos(theta + beta)``.
 
     Parameters
     ----------
@@ -119,7 +120,8 @@ def linkage_load(scenario: Scenario, theta: float, rate: float, accel: float,
     """
     p = ArmDynamics(scenario).rhs_parameters()
     cb = math.cos(beta)
-    torque = (p['m22'] + p['l1a'] * cb) * accel + p['ga'] * math.sin(theta + beta)
+    torque = ((p['m22'] + p['l1a'] * cb) * accel + p['l1a'] * math.sin(beta) * rate * rate
+              + p['ga'] * math.sin(theta + beta))
     # As the dynamics reduce the threshold: the pull and the weight only where the scenario
     # has them (linkage.centrifugal, linkage.axial_weight, the vertical plane).
     axial = axial_separating_force(p['m_dist'], rate, math.sqrt(p['rc_a'] + p['rc_b'] * cb),
