@@ -306,10 +306,12 @@ class EventDetector:
     def _close_if_due(self) -> List[ImpactEvent]:
         s = self.settings
         if self._start is None:
-            # Keep only what a future event's margin needs.
-            horizon = min(self._force.last, self._accel.last) - s.margin
+            # Keep only what a future event's margin needs: an event starts at a force
+            # sample after the last one. Acceleration that runs more than a merge window
+            # ahead of a stalled force stream goes too, so neither buffer grows without it.
+            horizon = self._force.last - s.margin
             self._force.drop_before(horizon)
-            self._accel.drop_before(horizon)
+            self._accel.drop_before(max(horizon, self._accel.last - s.merge_window - s.margin))
             return []
         if self._in_contact:
             return []
