@@ -21,7 +21,9 @@ belong to the same event) with bounded memory, for the monitor node; ``detect_ev
 the same detector over whole recordings, for the bag analysis, so both report alike.
 """
 
+import bisect
 from dataclasses import dataclass
+import math
 from typing import List, Tuple
 
 import numpy as np
@@ -201,7 +203,7 @@ class _Stream:
         self.last = -np.inf
 
     def add(self, t: float, values: tuple) -> bool:
-        if not (np.isfinite(t) and all(np.isfinite(x) for x in values)):
+        if not (math.isfinite(t) and all(math.isfinite(x) for x in values)):
             self.counts.not_finite += 1
             return False
         if t == self.last:
@@ -217,14 +219,14 @@ class _Stream:
         return True
 
     def drop_before(self, t: float) -> None:
-        k = int(np.searchsorted(self.t, t))
+        k = bisect.bisect_left(self.t, t)
         if k:
             del self.t[:k]
             del self.v[:k]
 
     def window(self, t0: float, t1: float) -> Tuple[np.ndarray, np.ndarray]:
-        lo = int(np.searchsorted(self.t, t0))
-        hi = int(np.searchsorted(self.t, t1, side='right'))
+        lo = bisect.bisect_left(self.t, t0)
+        hi = bisect.bisect_right(self.t, t1)
         return (np.array(self.t[lo:hi], dtype=float),
                 np.array(self.v[lo:hi], dtype=float).reshape(hi - lo, self.width))
 
