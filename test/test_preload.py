@@ -1,0 +1,234 @@
+# Copyright 2026 The safe_linkage Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Preload planning: loads from first principles, the rule, the schedule, the impact table."""
+
+import math
+
+from hypothesis import given, strategies as st
+import numpy as np
+import pytest
+from safe_linkage import load_scenario, simulate
+from safe_linkage.core.errors import ParameterError
+from safe_linkage.core.preload import (impact_table, LinkageLoad, linkage_load,
+                                       preload_schedule, PreloadRule, required_preload)
+
+G = 9.80665
+
+
+def distal_loads(arm, theta, rate, accel, beta, g, elements=2000):
+    """
+    Torque and axial pull the linkage must carry, from Newton's law on mass elements.
+
+    The distal link (a uniform rod, cut into ``elements`` pieces at their midpoints) and
+    the tip payload turn rigidly with the base (beta fixed). Each piece at ``s`` from the
+    linkage point P needs the force ``dm (a - g)``; the linkage supplies their sum and their
+    moment about P. Gravity points along +x (the dynamics' vertical plane).
+    """
+    e_t = np.array([math.cos(theta), math.sin(theta)])
+    phi = theta + beta
+    e_p = np.array([math.cos(phi), math.sin(phi)])
+    ds = arm.l2 / elements
+    s = (np.arange(elements) + 0.5) * ds
+    dm = np.full(elements, arm.m2 / elements)
+    s = np.append(s, arm.l2)
+    dm = np.append(dm, arm.payload)
+    pos = arm.l1 * e_t[None, :] + s[:, None] * e_p[None, :]   # from the base joint
+    perp = np.stack((-pos[:, 1], pos[:, 0]), axis=1)
+    acc = -rate * rate * pos + accel * perp                    # rigid rotation about the base
+    need = dm[:, None] * (acc - np.array([g, 0.0]))            # force each piece must get
+    arm_p = s[:, None] * e_p[None, :]                          # from P
+    torque = float(np.sum(arm_p[:, 0] * need[:, 1] - arm_p[:, 1] * need[:, 0]))
+    axial = float(-np.sum(need @ e_p))                         # outward pull on the faces
+    return torque, axial
+
+
+# Midpoint rule on the rod: exact for the first moment, 1/(4 N²) relative on the second
+# (N = 2000: 6e-8); 1e-6 stands for that quadrature error.
+QUAD = 1e-6
+
+
+@pytest.mark.parametrize('name, payload', [('reference_arm', 0.0), ('reference_arm', 1.5),
+                                           ('testbed', 0.0), ('testbed', 0.8)])
+@pytest.mark.parametrize('theta, rate, accel', [
+    (0.0, 0.0, 0.0), (-0.7, 0.0, 17.0), (-0.3, 2.86, 0.0), (0.4, -1.5, -9.0), (2.5, 4.0, 3.0)])
+def test_linkage_load_from_first_principles(name, payload, theta, rate, accel):
+    scenario = load_scenario(name, {'arm.payload': payload})
+    arm = scenario.arm
+    g = G if arm.plane == 'vertical' else 0.0
+    torque, axial = distal_loads(arm, theta, rate, accel, 0.0, g)
+    load = linkage_load(scenario, theta, rate, accel)
+    scale = (arm.m2 + payload) * arm.l2 * (abs(accel) * (arm.l1 + arm.l2) + g + rate ** 2)
+    assert load.torque_nm == pytest.approx(abs(torque), rel=QUAD, abs=QUAD * scale)
+    assert load.axial_n == pytest.approx(axial, rel=QUAD, abs=QUAD * scale)
+
+
+@pytest.mark.parametrize('beta', [-0.3, 1e-4, 0.6])
+def test_linkage_load_torque_with_the_linkage_turned(beta):
+    # The centrifugal term l1 a sin(beta) theta'^2 shows only here.
+    scenario = load_scenario('testbed', {'arm.payload': 0.5})
+    torque, _ = distal_loads(scenario.arm, -0.2, 3.0, 5.0, beta, G)
+    load = linkage_load(scenario, -0.2, 3.0, 5.0, beta=beta)
+    assert load.torque_nm == pytest.approx(abs(torque), rel=QUAD)
+
+
+def test_switched_off_axial_terms_stay_off_as_in_the_dynamics():
+    base = load_scenario('testbed', {'arm.payload': 0.5})
+    m = base.arm.m2 + 0.5
+    c = (base.arm.m2 * base.arm.l2 / 2 + 0.5 * base.arm.l2) / m
+    pull = m * 9.0 * (base.arm.l1 + c)  # rate 3 rad/s, straight arm
+    weight = m * G * math.cos(0.3)
+    cases = {(True, True): pull + weight, (False, True): weight, (True, False): pull,
+             (False, False): 0.0}
+    for (centrifugal, axial_weight), want in cases.items():
+        scenario = base.with_overrides({'linkage.centrifugal': centrifugal,
+                                        'linkage.axial_weight': axial_weight})
+        assert linkage_load(scenario, 0.3, 3.0, 0.0).axial_n == pytest.approx(want, rel=1e-12)
+
+
+@given(st.floats(0.0, 50.0), st.floats(-200.0, 200.0), st.floats(1.0, 3.0),
+       st.floats(0.0, 5.0))
+def test_required_preload_inverts_equations_1_and_2(torque, axial, margin, floor):
+    scenario = load_scenario('reference_arm')
+    k_s, r = scenario.linkage.spring_stiffness, scenario.linkage.radius
+    rule = PreloadRule(margin=margin, min_threshold=floor)
+    x = required_preload(scenario, LinkageLoad(torque, axial), rule)
+    # Threshold after the axial correction, from (1) F_si = K_s x_so and (2) T_i = r F.
+    threshold = r * (k_s * x - axial)
+    want = max(margin * torque, floor)
+    if x > 0.0:
+        # x_so ~ 1e-2 m: rounding of K_s x (1e-16 relative of ~1e3 N) is far below 1e-9.
+        assert threshold == pytest.approx(want, rel=1e-9, abs=1e-9)
+    else:
+        # The axial force alone presses the faces hard enough: no compression needed.
+        assert -r * axial >= want - 1e-12
+
+
+def test_required_threshold_is_margin_times_load_or_the_floor():
+    rule = PreloadRule()
+    assert (rule.margin, rule.min_threshold) == (1.2, 0.5)
+    assert rule.threshold(10.0) == pytest.approx(12.0)
+    assert rule.threshold(-10.0) == pytest.approx(12.0)
+    assert rule.threshold(0.1) == 0.5
+    with pytest.raises(ParameterError, match=r'margin = 0\.9 is invalid; valid range: '
+                                             r'\[1, 10\]'):
+        PreloadRule(margin=0.9)
+    with pytest.raises(ParameterError, match=r'min_threshold = -1\.0 N·m'):
+        PreloadRule(min_threshold=-1.0)
+
+
+def brute_schedule(t, req, speed, lead):
+    """x(t) = max over t' >= t of req(t') - v max(0, t' - t - lead), written out."""
+    return np.array([max(req[j] - speed * max(0.0, t[j] - t[i] - lead)
+                         for j in range(i, len(t))) for i in range(len(t))])
+
+
+@given(st.lists(st.floats(0.0, 0.05), min_size=2, max_size=80), st.floats(1e-3, 0.05),
+       st.floats(1e-3, 0.1), st.floats(0.0, 0.3))
+def test_preload_schedule_is_in_time_speed_limited_and_lowest(req, dt, speed, lead):
+    req = np.array(req)
+    t = 1.0 + dt * np.arange(len(req))
+    x = preload_schedule(t, req, speed, lead)
+    eps = 1e-12  # rounding of sums of a few hundred m/s * s products
+    # Never below the requirement, and already there `lead` seconds before each one.
+    for i in range(len(t)):
+        ahead = (t >= t[i] - eps) & (t <= t[i] + lead + eps)
+        assert x[i] >= np.max(req[ahead]) - eps
+    # Never rising faster than the motor.
+    assert np.all(np.diff(x) <= speed * dt + eps)
+    # A motor that starts at the first setpoint and follows at its speed limit meets every
+    # requirement lead early.
+    p = np.empty_like(x)
+    p[0] = x[0]
+    for i in range(1, len(x)):
+        p[i] = p[i - 1] + np.clip(x[i] - p[i - 1], -speed * dt, speed * dt)
+    for i in range(len(t)):
+        ahead = (t >= t[i] - eps) & (t <= t[i] + lead + eps)
+        assert p[i] >= np.max(req[ahead]) - 1e-9
+    # The lowest such schedule: the closed form with the lead, at most one more sample of
+    # lead (the lead is taken in whole samples, rounded up).
+    assert np.all(x >= brute_schedule(t, req, speed, lead) - eps)
+    assert np.all(x <= brute_schedule(t, req, speed, lead + dt) + eps)
+
+
+def test_preload_schedule_raises_early_for_a_step():
+    t = np.arange(0.0, 2.0, 0.01)
+    req = np.where(t >= 1.5, 0.02, 0.0)
+    x = preload_schedule(t, req, speed=0.01, lead=0.2)
+    # 20 mm at 10 mm/s takes 2 s: the whole window ramps, reaching 20 mm at 1.3 s.
+    reached = t[np.flatnonzero(x >= 0.02 - 1e-12)[0]]
+    assert reached == pytest.approx(1.3, abs=0.01 + 1e-9)
+    assert x[0] == pytest.approx(0.02 - 0.01 * 1.3, abs=1e-12)
+    with pytest.raises(ParameterError, match='tensor motor speed'):
+        preload_schedule(t, req, speed=0.0)
+
+
+SPEEDS = (1.5, 2.0, 2.5)       # m/s: nodes of the controller's own table
+PRELOADS = (0.005, 0.01, 0.02)  # m
+
+
+@pytest.fixture(scope='module')
+def table_case():
+    scenario = load_scenario('reference_arm', {'arm.payload': 0.5})
+    return scenario, impact_table(scenario, SPEEDS, PRELOADS)
+
+
+def direct(scenario, speed, preload):
+    s = simulate(scenario.with_overrides({'impact.speed': speed, 'linkage.preload': preload,
+                                          'impact.duration': 0.03})).summary
+    return s.hic36, s.peak_force_n
+
+
+def test_impact_table_nodes_are_the_simulated_impacts(table_case):
+    scenario, table = table_case
+    assert table.hic36.shape == table.peak_force.shape == (3, 3)
+    for i, v in enumerate(SPEEDS):
+        for j, x in enumerate(PRELOADS):
+            # At a node the interpolation is the tabulated value itself, exactly.
+            assert table.predict(v, x) == (table.hic36[i, j], table.peak_force[i, j])
+    # The table is the batch run; a single run agrees to rounding (see test_impact: a
+    # tenth of the integrator's rtol).
+    h, f = direct(scenario, 2.0, 0.01)
+    assert (table.hic36[1, 1], table.peak_force[1, 1]) == pytest.approx((h, f), rel=1e-8)
+
+
+def test_impact_table_between_nodes(table_case):
+    scenario, table = table_case
+    # Bilinear: a convex combination of the cell's corners, so between them (rounding
+    # 1e-12), and clamped to the grid outside it.
+    for v, x in ((1.7, 0.006), (2.2, 0.018), (2.49, 0.011)):
+        i = int(np.searchsorted(SPEEDS, v)) - 1
+        j = int(np.searchsorted(PRELOADS, x)) - 1
+        for k, values in enumerate((table.hic36, table.peak_force)):
+            corners = values[i:i + 2, j:j + 2]
+            got = table.predict(v, x)[k]
+            assert corners.min() * (1 - 1e-12) <= got <= corners.max() * (1 + 1e-12)
+    assert table.predict(9.0, 1.0) == table.predict(2.5, 0.02)
+    assert table.predict(0.1, 0.0) == table.predict(1.5, 0.005)
+    # Against a direct simulation at the cell centres. Bilinear interpolation errs by at
+    # most h_v²/8 |f_vv| + h_x²/8 |f_xx| (+ the cross term, zero at a cell centre); the
+    # second differences of the nodes measure h² f'' on this grid, and twice that bound
+    # allows the curvature to change across the cell.
+    for i, j in ((0, 0), (1, 1)):
+        v = 0.5 * (SPEEDS[i] + SPEEDS[i + 1])
+        x = 0.5 * (PRELOADS[j] + PRELOADS[j + 1])
+        for k, values in enumerate((table.hic36, table.peak_force)):
+            d2v = abs(values[0, j] - 2 * values[1, j] + values[2, j])
+            d2x = abs(values[i, 0] - 2 * values[i, 1] + values[i, 2])
+            # The preload nodes are unevenly spaced (5, 10, 20 mm): scale each cell's h².
+            hx = (PRELOADS[j + 1] - PRELOADS[j]) / (PRELOADS[2] - PRELOADS[1])
+            bound = 2 * (d2v / 8 + hx * hx * d2x / 8)
+            got = table.predict(v, x)[k]
+            want = direct(scenario, v, x)[k]
+            assert abs(got - want) <= bound, (k, got, want, bound)
