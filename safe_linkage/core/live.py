@@ -230,18 +230,34 @@ class LiveSimulator:
         """
         Put the arm at rest in the start pose, head at rest, linkage closed, from now on.
 
+        The closed linkage starts at its static flex under the distal weight (zero in a
+        horizontal plane).
+
         Time goes on (a simulated clock never runs backwards). With ``auto_cycle`` a new
         cycle starts with its rest; otherwise the arm waits for :meth:`start_cycle`.
         """
         theta0 = self.motion.start_angle(self.reach)
         self._stepper = None
-        self._y_reset = (theta0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        self._y_reset = (theta0, self._rest_flex(theta0), 0.0, 0.0, 0.0, 0.0)
         if self.auto_cycle:
             self._begin_cycle(skip_rest=False)
         else:
             self._wait()
         self._ratio = int(round(self.sampling.fine_rate / self.sampling.coarse_rate))
         self._next_index = math.floor(self.t * self.sampling.fine_rate) + 1
+
+    def _rest_flex(self, theta: float) -> float:
+        """
+        Return the closed linkage's static flex [rad] under the distal side's weight at rest.
+
+        Starting straight instead would let the weight's moment come on as a step, and the
+        linkage ring to twice its static flex: past a threshold set with a margin below 2.
+        """
+        p = self._dynamics.rhs_parameters(preload=self.preload, locked=self.locked)
+        beta = 0.0
+        for _ in range(20):  # a contraction by g a / k (~1e-4): converged after a few
+            beta = -p['ga'] * math.sin(theta + beta) / p['k_struct']
+        return beta
 
     # -- stepping ----------------------------------------------------------------------
 
