@@ -279,18 +279,23 @@ class EventDetector:
         if not self._force.add(t, (force,)):
             return []
         s = self.settings
+        closed = []
         if self._in_contact:
             if force < s.off_threshold:
                 self._in_contact = False
             else:
                 self._last_on = t
         elif force > s.on_threshold:
+            if self._start is not None and t - self._last_on > s.merge_window:
+                # Past the merge window: the open event (held open only while the
+                # acceleration margin comes in) ends before this contact starts one.
+                closed.append(self._close(truncated=False))
             self._in_contact = True
             self._contacts += 1
             self._last_on = t
             if self._start is None:
                 self._start = t
-        return self._close_if_due()
+        return closed + self._close_if_due()
 
     def add_accel(self, t: float, accel) -> List[ImpactEvent]:
         """Add a head-acceleration sample [s, m/s²] (a scalar or up to three axes)."""
