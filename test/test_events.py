@@ -12,11 +12,14 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Contact phases, and phases that the end (or the start) of a record cuts off."""
+"""Contact phases, cut-off phases, and the streaming event detector against its definition."""
 
 import numpy as np
+import pytest
 from safe_linkage import load_scenario, simulate
-from safe_linkage.core.events import contact_phases
+from safe_linkage.core.events import (contact_phases, detect_events, DetectorSettings,
+                                      EventDetector)
+from safe_linkage.core.injury import hic
 
 
 def test_complete_and_cut_off_phases_are_told_apart():
@@ -41,3 +44,164 @@ def test_a_run_ending_inside_the_contact_is_marked_truncated():
     full = simulate(load_scenario('reference_arm', {'impact.duration': 0.05}))
     assert not full.summary.contact_truncated
     assert not any(p.truncated for p in full.phases)
+
+
+# -- the streaming event detector -------------------------------------------------------
+
+RATE = 20000.0  # Hz
+
+
+def pulse_train(pulses, length=0.3, rate=RATE):
+    """Force and acceleration of half-sine pulses ``(start, duration, peak force)``."""
+    t = np.arange(int(length * rate)) / rate
+    force = np.zeros_like(t)
+    for start, duration, peak in pulses:
+        inside = (t >= start) & (t <= start + duration)
+        force[inside] = peak * np.sin(np.pi * (t[inside] - start) / duration)
+    return t, force, force / 3.25  # a free head of 3.25 kg
+
+
+def reference_events(t, force, accel, s):
+    """
+    Events written out from the settings' definitions, for whole arrays.
+
+    On above on_threshold, off below off_threshold; a contact starting within the merge
+    window of the last on-sample joins the event; figures over [start - margin,
+    last on-sample + margin].
+    """
+    contacts, on = [], False
+    for ti, fi in zip(t, force):
+        if on:
+            if fi < s.off_threshold:
+                on = False
+            else:
+                contacts[-1][1] = ti
+        elif fi > s.on_threshold:
+            on = True
+            contacts.append([ti, ti])
+    events = []
+    for start, end in contacts:
+        if events and start - events[-1][1] <= s.merge_window:
+            events[-1][1] = end
+            events[-1][2] += 1
+        else:
+            events.append([start, end, 1])
+    out = []
+    for start, end, n in events:
+        w = (t >= start - s.margin) & (t <= end + s.margin)
+        out.append((start, end, n, float(np.max(force[w])),
+                    hic(t[w], accel[w], 0.036).value))
+    return out
+
+
+def feed(detector, t, force, accel, lag=0):
+    """Stream the samples as a monitor gets them: acceleration ``lag`` samples late."""
+    events = []
+    for i in range(len(t) + lag):
+        if i < len(t):
+            events += detector.add_force(t[i], force[i])
+        if i >= lag:
+            events += detector.add_accel(t[i - lag], accel[i - lag])
+    return events + detector.flush()
+
+
+def summary(events):
+    return [(e.start_s, e.end_s, e.contacts, e.peak_force_n, e.hic36) for e in events]
+
+
+PULSES = [(0.010, 0.004, 900.0), (0.030, 0.002, 60.0),   # a rebound 16 ms after: merged
+          (0.120, 0.005, 400.0),                          # 85 ms later: an event of its own
+          (0.200, 0.006, 4.0)]                            # never above on_threshold
+
+
+def test_streaming_equals_batch_and_the_written_out_definition():
+    t, force, accel = pulse_train(PULSES)
+    settings = DetectorSettings()
+    batch = detect_events(t, force, t, accel, settings)
+    want = reference_events(t, force, accel, settings)
+    assert [e[:3] for e in summary(batch)] == [w[:3] for w in want]
+    # The same arithmetic on the same samples: equal to rounding.
+    got = [x for e in summary(batch) for x in e[3:]]
+    assert got == pytest.approx([x for w in want for x in w[3:]], rel=1e-12)
+    assert [e.contacts for e in batch] == [2, 1] and [e.index for e in batch] == [1, 2]
+    # Streamed live, the acceleration arriving up to 3 ms behind the force: the same.
+    for lag in (0, 7, 60):
+        assert summary(feed(EventDetector(settings), t, force, accel, lag)) == summary(batch)
+
+
+def test_hysteresis_holds_a_contact_between_the_thresholds():
+    settings = DetectorSettings(on_threshold=5.0, off_threshold=2.0, merge_window=0.0)
+    t = np.arange(12) * 1e-3
+    # Dips to 3 N (between the thresholds) do not end the contact; 1 N does.
+    force = [0, 6, 3, 6, 3, 1, 0, 6, 4, 1, 0, 0]
+    events = detect_events(t, force, t, np.zeros(12), settings)
+    assert [(e.start_s, e.end_s, e.contacts) for e in events] == [
+        (t[1], t[4], 1), (t[7], t[8], 1)]
+    # With no hysteresis (off = on), the dip at 3 N splits the first contact in two.
+    plain = detect_events(t, force, t, np.zeros(12),
+                          DetectorSettings(on_threshold=5.0, off_threshold=5.0,
+                                           merge_window=0.0))
+    assert [(e.start_s, e.end_s) for e in plain] == [(t[1], t[1]), (t[3], t[3]),
+                                                     (t[7], t[7])]
+
+
+def test_rebounds_inside_the_merge_window_merge_and_outside_do_not():
+    t, force, accel = pulse_train([(0.01, 0.003, 500.0), (0.04, 0.003, 200.0)])
+    # The second contact starts 27 ms after the first one's last on-sample.
+    assert len(detect_events(t, force, t, accel, DetectorSettings(merge_window=0.036))) == 1
+    assert len(detect_events(t, force, t, accel, DetectorSettings(merge_window=0.02))) == 2
+
+
+def test_a_run_ending_in_contact_gives_a_truncated_event():
+    t, force, accel = pulse_train([(0.09, 0.02, 500.0)], length=0.1)
+    events = detect_events(t, force, t, accel)
+    assert len(events) == 1 and events[0].truncated
+
+
+def test_memory_stays_bounded_over_a_long_stream():
+    detector = EventDetector()
+    settings = detector.settings
+    bound = int(settings.margin * RATE) + 2
+    sizes = []
+    # 10^6 samples with no contact: 5e5 on each stream, 25 s at 20 kHz.
+    for i in range(500_000):
+        ti = i / RATE
+        detector.add_force(ti, 0.5)
+        detector.add_accel(ti, (0.1, 0.0, 0.0))
+        if i % 50_000 == 0:
+            sizes.append((len(detector._force.t), len(detector._accel.t)))
+    assert max(max(s) for s in sizes) <= bound
+    assert detector.force_counts.accepted == detector.accel_counts.accepted == 500_000
+    # One stream stalled (a dead accelerometer topic, then a dead force topic): neither
+    # buffer grows beyond the margin (and a merge window for acceleration running ahead).
+    stalled = EventDetector()
+    for i in range(100_000):
+        stalled.add_force(i / RATE, 0.5)
+    assert len(stalled._force.t) <= bound
+    ahead = EventDetector()
+    for i in range(100_000):
+        ahead.add_accel(i / RATE, 0.1)
+    assert len(ahead._accel.t) <= int((settings.margin + settings.merge_window) * RATE) + 2
+
+
+def test_bad_samples_are_counted_and_skipped_not_fatal():
+    t, force, accel = pulse_train(PULSES[:1], length=0.06)
+    clean = summary(detect_events(t, force, t, accel))
+    detector = EventDetector()
+    events = []
+    for i in range(len(t)):
+        events += detector.add_force(t[i], force[i])
+        events += detector.add_accel(t[i], accel[i])
+        if i == 100:
+            events += detector.add_force(t[i], 1e4)         # the same time again
+            events += detector.add_force(t[i] - 1e-3, 1e4)  # from the past
+            events += detector.add_force(float('nan'), 1e4)
+            events += detector.add_force(t[i] + 1e-6, float('inf'))
+            events += detector.add_accel(t[i], (float('nan'), 0.0, 0.0))
+            events += detector.add_accel(t[i] - 1e-3, 1e3)
+            events += detector.add_accel(t[i], 1e3)
+    events += detector.flush()
+    assert summary(events) == clean
+    f, a = detector.force_counts, detector.accel_counts
+    assert (f.accepted, f.duplicated, f.out_of_order, f.not_finite) == (len(t), 1, 1, 2)
+    assert (a.accepted, a.duplicated, a.out_of_order, a.not_finite) == (len(t), 1, 1, 1)
