@@ -44,7 +44,7 @@ def run(sim, t_end, cuts=()):
 
 
 def contact_time(sim):
-    """The release instant: the start of the release segment the simulator planned."""
+    """Return the release instant: the start of the release segment the simulator planned."""
     release = [s for s in sim.plan.segments if s.kind == 'release']
     return release[0].t0
 

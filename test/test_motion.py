@@ -39,6 +39,7 @@ def assert_pva(got, want, duration, scale=1.0):
     for x, y, tol in zip(got, want, (1.0, 1.0 / duration, duration ** -2)):
         assert x == pytest.approx(y, abs=ROUND * scale * max(1.0, tol))
 
+
 settings_strategy = st.builds(
     MotionSettings,
     tip_speed=st.floats(0.1, 5.0), rest_time=st.floats(0.0, 1.0),

@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 from safe_linkage import load_scenario, simulate
 from safe_linkage.core.errors import ParameterError
-from safe_linkage.core.preload import (impact_table, LinkageLoad, linkage_load,
+from safe_linkage.core.preload import (impact_table, linkage_load, LinkageLoad,
                                        preload_schedule, PreloadRule, required_preload)
 
 G = 9.80665
