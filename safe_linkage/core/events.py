@@ -21,7 +21,9 @@ belong to the same event) with bounded memory, for the monitor node; ``detect_ev
 the same detector over whole recordings, for the bag analysis, so both report alike.
 """
 
+import bisect
 from dataclasses import dataclass
+import math
 from typing import List, Tuple
 
 import numpy as np
@@ -201,7 +203,7 @@ class _Stream:
         self.last = -np.inf
 
     def add(self, t: float, values: tuple) -> bool:
-        if not (np.isfinite(t) and all(np.isfinite(x) for x in values)):
+        if not (math.isfinite(t) and all(math.isfinite(x) for x in values)):
             self.counts.not_finite += 1
             return False
         if t == self.last:
@@ -217,14 +219,14 @@ class _Stream:
         return True
 
     def drop_before(self, t: float) -> None:
-        k = int(np.searchsorted(self.t, t))
+        k = bisect.bisect_left(self.t, t)
         if k:
             del self.t[:k]
             del self.v[:k]
 
     def window(self, t0: float, t1: float) -> Tuple[np.ndarray, np.ndarray]:
-        lo = int(np.searchsorted(self.t, t0))
-        hi = int(np.searchsorted(self.t, t1, side='right'))
+        lo = bisect.bisect_left(self.t, t0)
+        hi = bisect.bisect_right(self.t, t1)
         return (np.array(self.t[lo:hi], dtype=float),
                 np.array(self.v[lo:hi], dtype=float).reshape(hi - lo, self.width))
 
@@ -277,18 +279,23 @@ class EventDetector:
         if not self._force.add(t, (force,)):
             return []
         s = self.settings
+        closed = []
         if self._in_contact:
             if force < s.off_threshold:
                 self._in_contact = False
             else:
                 self._last_on = t
         elif force > s.on_threshold:
+            if self._start is not None and t - self._last_on > s.merge_window:
+                # Past the merge window: the open event (held open only while the
+                # acceleration margin comes in) ends before this contact starts one.
+                closed.append(self._close(truncated=False))
             self._in_contact = True
             self._contacts += 1
             self._last_on = t
             if self._start is None:
                 self._start = t
-        return self._close_if_due()
+        return closed + self._close_if_due()
 
     def add_accel(self, t: float, accel) -> List[ImpactEvent]:
         """Add a head-acceleration sample [s, m/s²] (a scalar or up to three axes)."""
@@ -306,10 +313,12 @@ class EventDetector:
     def _close_if_due(self) -> List[ImpactEvent]:
         s = self.settings
         if self._start is None:
-            # Keep only what a future event's margin needs.
-            horizon = min(self._force.last, self._accel.last) - s.margin
+            # Keep only what a future event's margin needs: an event starts at a force
+            # sample after the last one. Acceleration that runs more than a merge window
+            # ahead of a stalled force stream goes too, so neither buffer grows without it.
+            horizon = self._force.last - s.margin
             self._force.drop_before(horizon)
-            self._accel.drop_before(horizon)
+            self._accel.drop_before(max(horizon, self._accel.last - s.merge_window - s.margin))
             return []
         if self._in_contact:
             return []

@@ -148,7 +148,6 @@ class LiveSimulator:
     def __init__(self, scenario: Scenario, motion: MotionSettings,
                  sampling: SamplingSettings = SamplingSettings(),
                  options: Optional[SolverOptions] = None, auto_cycle: bool = True) -> None:
-        motion.start_angle(scenario.arm.l1 + scenario.arm.l2)
         self.scenario = scenario
         self._dynamics = ArmDynamics(scenario)
         self.motion = motion
@@ -204,8 +203,7 @@ class LiveSimulator:
 
         The preload and lock stay as they are; a new arm geometry shapes the next cycle.
         """
-        motion_check = self.motion
-        motion_check.start_angle(scenario.arm.l1 + scenario.arm.l2)
+        self.motion.start_angle(scenario.arm.l1 + scenario.arm.l2)
         if scenario.linkage.max_preload < self.preload:
             raise ParameterError('linkage.max_preload', 'm', scenario.linkage.max_preload,
                                  f'[{self.preload:g}, {scenario.linkage.spring_free_length:g})',
@@ -232,18 +230,34 @@ class LiveSimulator:
         """
         Put the arm at rest in the start pose, head at rest, linkage closed, from now on.
 
+        The closed linkage starts at its static flex under the distal weight (zero in a
+        horizontal plane).
+
         Time goes on (a simulated clock never runs backwards). With ``auto_cycle`` a new
         cycle starts with its rest; otherwise the arm waits for :meth:`start_cycle`.
         """
         theta0 = self.motion.start_angle(self.reach)
         self._stepper = None
-        self._y_reset = (theta0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        self._y_reset = (theta0, self._rest_flex(theta0), 0.0, 0.0, 0.0, 0.0)
         if self.auto_cycle:
             self._begin_cycle(skip_rest=False)
         else:
             self._wait()
         self._ratio = int(round(self.sampling.fine_rate / self.sampling.coarse_rate))
         self._next_index = math.floor(self.t * self.sampling.fine_rate) + 1
+
+    def _rest_flex(self, theta: float) -> float:
+        """
+        Return the closed linkage's static flex [rad] under the distal side's weight at rest.
+
+        Starting straight instead would let the weight's moment come on as a step, and the
+        linkage ring to twice its static flex: past a threshold set with a margin below 2.
+        """
+        p = self._dynamics.rhs_parameters(preload=self.preload, locked=self.locked)
+        beta = 0.0
+        for _ in range(20):  # a contraction by g a / k (~1e-4): converged after a few
+            beta = -p['ga'] * math.sin(theta + beta) / p['k_struct']
+        return beta
 
     # -- stepping ----------------------------------------------------------------------
 
@@ -325,11 +339,11 @@ class LiveSimulator:
 
     def _contact_time(self, stepper: Integrator) -> float:
         """Locate the first contact inside the last step by bisection on the interpolant."""
-        arm = self.scenario.arm
+        tip = self._dynamics.tip_position
 
         def gap(t: float) -> float:
             y = stepper.interpolate(t)
-            return arm.l1 * math.sin(y[0]) + arm.l2 * math.sin(y[0] + y[1]) - y[2]
+            return tip(y[0], y[1])[1] - y[2]
 
         lo, hi = stepper.previous[0], stepper.t
         if gap(lo) > 0.0:
@@ -370,9 +384,8 @@ class LiveSimulator:
             return
         index = self.plan.segments.index(seg)
         if index + 1 < len(self.plan.segments):
+            # Driven to driven (the release is left above): the drive reads the segment.
             self._segment = self.plan.segments[index + 1]
-            if self._segment.coefficients is None:
-                self._stepper.set_rhs(self._rhs())
         elif self.auto_cycle:
             self._begin_cycle(skip_rest=False)
         else:
@@ -402,10 +415,14 @@ class LiveSimulator:
         Append the grid samples in ``(last sample, t_stop]`` from the step's interpolant.
 
         Both grids are one: the coarse rate divides the fine rate, so a coarse sample is
-        every ``ratio``-th fine one; away from contact only those are taken.
+        every ``ratio``-th fine one. In a step with either end within the margin every fine
+        time is looked at and kept if the tip is within the margin there (or it is a coarse
+        time): which samples are fine then depends on where the tip is, not on where the
+        steps (and with them the chunks of :meth:`advance`) happen to end.
         """
         s = self.sampling
         ratio = self._ratio
+        margin = s.contact_margin
         k = self._next_index
         if not near:
             k = -(-k // ratio) * ratio
@@ -417,10 +434,13 @@ class LiveSimulator:
             else:
                 y = stepper.interpolate(t)
                 kk = stepper.rhs(t, y)
-            times.append(t)
-            near_flags.append(near)
-            coarse_flags.append(k % ratio == 0)
-            rows.append(self._row(y, kk))
+            fine = near and kk[9] > -margin
+            coarse = k % ratio == 0
+            if fine or coarse:
+                times.append(t)
+                near_flags.append(fine)
+                coarse_flags.append(coarse)
+                rows.append(self._row(y, kk))
             k += step
         # Past every sample taken and every fine index up to t_stop (floor may land one
         # short when t_stop * rate rounds down, so the taken ones count too).
