@@ -13,9 +13,11 @@
 # limitations under the License.
 
 """
-Support for tests on a real, isolated rclpy graph: a context of the test's own and the
-node processes under test, started as ``ros2 run`` starts them (the console scripts) and
-ended by signal. The domain id and localhost-only discovery come from conftest.py.
+Support for tests on a real, isolated rclpy graph.
+
+A context of the test's own and the node processes under test, started as ``ros2 run``
+starts them (the console scripts) and ended by signal. The domain id and localhost-only
+discovery come from conftest.py.
 """
 
 import os
@@ -25,8 +27,8 @@ import subprocess
 import sys
 import time
 
-import rclpy
 from rcl_interfaces.srv import GetParameters, SetParameters
+import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter, parameter_value_to_python
 

@@ -21,7 +21,6 @@ and sets parameters, as a user's tools would. The expectations come from the off
 (``simulate()``) and from the measured topics themselves, never from the node under test.
 """
 
-import math
 import signal
 
 import pytest
@@ -30,12 +29,14 @@ rclpy = pytest.importorskip('rclpy')
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402, I100
 from graph_support import Graph, NodeProcess  # noqa: E402
 from safe_linkage.core.impact import simulate  # noqa: E402
+from safe_linkage.core.motion import MotionSettings  # noqa: E402
+from safe_linkage.core.preload import linkage_load  # noqa: E402
 from safe_linkage.core.scenario import load_scenario  # noqa: E402
 from safe_linkage.nodes import topics  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Bool, Float64  # noqa: E402
 from std_srvs.srv import SetBool, Trigger  # noqa: E402
-from geometry_msgs.msg import WrenchStamped  # noqa: E402, I100
+from geometry_msgs.msg import TwistStamped, WrenchStamped  # noqa: E402, I100
 
 pytestmark = pytest.mark.slow
 
@@ -99,7 +100,7 @@ def test_reference_arm_impact_monitored_equals_offline(tmp_path, graph, procs):
     # HIC36 of the locked reference arm is above the paper's limit of 10: WARN, not OK.
     assert live['level'] != DiagnosticStatus.OK
     for p in procs:
-        assert p.stop(signal.SIGINT) == 0
+        assert p.stop(signal.SIGINT) == 0, p.output()
         assert 'Traceback' not in p.output()
 
 
@@ -115,8 +116,9 @@ def test_controller_holds_the_payload_and_the_linkage_opens_at_impact(tmp_path, 
     margin = 1.2
     q = topics.MEASUREMENT_QOS
     joints = graph.collect(JointState, topics.JOINT_STATES, q, lambda m: (
-        stamp_ns(m.header), m.position[1], m.effort[1]))
+        stamp_ns(m.header), m.position[1], m.effort[1], m.position[0], m.velocity[0]))
     thresholds = graph.collect(Float64, topics.LINKAGE_THRESHOLD, q, lambda m: m.data)
+    twists = graph.collect(TwistStamped, topics.TIP_TWIST, q, lambda m: stamp_ns(m.header))
     forces = graph.collect(WrenchStamped, topics.CONTACT_WRENCH, q, lambda m: (
         stamp_ns(m.header), m.wrench.force.y))
     reports = graph.collect(DiagnosticArray, topics.IMPACT_REPORT, topics.REPORT_QOS,
@@ -126,32 +128,234 @@ def test_controller_holds_the_payload_and_the_linkage_opens_at_impact(tmp_path, 
     start(procs, tmp_path, 'preload_controller', 'use_sim_time:=true', 'payload_mass:=1.0',
           f'margin:={margin}', *scenario)
     assert graph.spin_until(lambda: graph.has_nodes('impact_monitor', 'preload_controller'))
-    start(procs, tmp_path, 'arm_sim', 'linkage.locked:=false', 'motion.rest_time:=1.0',
-          *scenario)
-    assert graph.spin_until(lambda: reports, timeout=120.0), procs[-1].output()
+    # The arm waits at rest until every subscription here has matched the simulator's
+    # publishers (discovery takes seconds on a busy machine); then ~/start_impact starts a
+    # cycle, which begins with its rest so the controller sees the approach coming.
+    sim = start(procs, tmp_path, 'arm_sim', 'linkage.locked:=false', 'auto_cycle:=false',
+                'motion.rest_time:=1.0', *scenario)
+    subscriptions = list(graph.node.subscriptions)
+    diagnostics = graph.collect(DiagnosticArray, topics.DIAGNOSTICS, topics.COMMAND_QOS,
+                                lambda m: m.status[0])
+    assert graph.spin_until(lambda: all(sub.get_publisher_count() > 0
+                                        for sub in subscriptions)
+                            and any(d.level == DiagnosticStatus.OK for d in diagnostics
+                                    if d.name == 'preload_controller')), diagnostics[-1:]
     graph.spin_for(0.5)
+    answer = graph.call(Trigger, '/arm_sim/start_impact', Trigger.Request())
+    assert answer.success, answer.message
+    assert graph.spin_until(lambda: reports, timeout=120.0), procs[-1].output()
+    # Freeze the simulator and let this process take everything already published, so the
+    # last threshold and the last coarse joint state are of the same sample (or of
+    # neighbouring ones, if the freeze fell between the two publications).
+    sim.send(signal.SIGSTOP)
+    graph.spin_for(1.0)
     first_contact = min(t for t, f in forces if f > 0.0)
-    # The simulator publishes linkage/threshold on its coarse grid (every 40th sample of the
-    # 20 kHz one, 500 Hz): pair each with the joint state of that sample, in order.
-    coarse = [j for j in joints if round(j[0] / 50_000) % 40 == 0]
-    assert len(thresholds) >= len([j for j in coarse if j[0] <= first_contact])
-    before = [(j, th) for j, th in zip(coarse, thresholds) if j[0] < first_contact]
-    assert len(before) > 500   # 1 s rest + 1.1 s approach at 500 Hz
-    worst = min(th / (margin * abs(j[2])) for j, th in before if abs(j[2]) > 1e-6)
-    assert worst >= 1.0, f'threshold fell to {worst:.3f} x margin x load out of contact'
+    # linkage/threshold is unstamped. Each coarse sample (500 Hz) is published in one order:
+    # joint_states, linkage/threshold, tensor_motor/position, tip/twist (stamped); so after
+    # the freeze the thresholds end with the last twist's sample, or one after it.
+    if len(thresholds) == len(twists) + 1:
+        thresholds.pop()
+    n = min(len(thresholds), len(twists))
+    by_stamp = {j[0]: j for j in joints}
+    paired = list(zip((by_stamp[t] for t in twists[len(twists) - n:]),
+                      thresholds[len(thresholds) - n:]))
+    approach_start = first_contact - 1_100_000_000   # accel_time 0.5 s + cruise 0.6 s
+    assert paired[0][0][0] < approach_start - 900_000_000
+    # The load the rule covers: the torque a closed linkage must carry for this motion
+    # (core.preload.linkage_load, checked against Newton's law in test_preload.py) at the
+    # measured base angle and rate, with the base acceleration from a five-point central
+    # difference of the measured rate (the base follows a C2 plan: error O(h^4), h = 2 ms).
+    planning = load_scenario('reference_arm').with_overrides(
+        {'arm.payload': 1.0, 'arm.plane': 'vertical'})
+    before = []
+    for w in zip(paired, paired[1:], paired[2:], paired[3:], paired[4:]):
+        j, th = w[2]
+        if j[0] >= first_contact or w[4][0][0] - w[0][0][0] != 8_000_000:
+            continue
+        v = [x[0][4] for x in w]
+        accel = (-v[4] + 8.0 * v[3] - 8.0 * v[1] + v[0]) / (12.0 * 2e-3)
+        before.append((j, linkage_load(planning, j[3], j[4], accel).torque_nm, th))
+    assert len(before) > 1000   # the 1.1 s approach and the 1 s rest before it, at 500 Hz
+    ratios = [(th / (margin * load), j[0] * 1e-9, th, load) for j, load, th in before
+              if load > 1e-6]
+    worst = min(ratios)
+    # 1e-4: the simulator takes the axial weight at the flexed angle theta + beta (beta is
+    # the structural flex, ~1e-4 rad) where linkage_load takes the closed angle; the
+    # schedule itself is tight to the requirement at its peaks.
+    assert worst[0] >= 1.0 - 1e-4, (
+        f'threshold fell to {worst[0]:.5f} x margin x load at t = {worst[1]:.3f} s: '
+        f'{worst[2]:.4f} N m over {worst[3]:.4f} N m')
+    # What the linkage really carried (joint_states effort: the load plus the ringing of
+    # the lightly damped closed linkage) stayed below the threshold: it never opened.
+    assert max(abs(j[2]) / th for j, _, th in before) < 1.0
     # Closed until the first contact: the rotation is the structural spring's, below the
     # threshold's kink beta_0 = T_i / k (7.4e4 N m/rad), so far under a milliradian.
     k = load_scenario('reference_arm').linkage.structural_stiffness
-    assert max(abs(j[1]) for j, _ in before) < max(th for _, th in before) / k
-    assert all(abs(j[1]) < th / k for j, th in before)
-    # The controller did its work: the threshold it set in the approach is far below the
-    # one the simulator starts with (x_so = 10 mm), yet the linkage held.
-    start_threshold = before[0][1]
-    approach = [th for j, th in before if j[0] > first_contact - 600_000_000]
-    assert max(approach) < 0.5 * start_threshold
+    assert all(abs(j[1]) < th / k for j, _, th in before)
+    # The controller did its work: while the arm rested it brought the threshold down from
+    # the simulator's own preload's (x_so = 10 mm) to margin x the static load (within
+    # 1e-3: the flexed-angle detail above), before raising it ahead of the approach.
+    rest = [(th, load) for j, load, th in before if j[0] < approach_start]
+    assert any(th == pytest.approx(margin * load, rel=1e-3) for th, load in rest)
+    link = load_scenario('reference_arm').linkage
+    assert min(th for th, _ in rest) < 0.7 * link.radius * link.spring_stiffness * link.preload
     # It opens at the impact: well past its kink within the first contact.
-    during = [abs(b) for t, b, _ in joints if first_contact <= t < first_contact + 50_000_000]
+    during = [abs(j[1]) for j in joints if first_contact <= j[0] < first_contact + 50_000_000]
     assert max(during) > 0.05
     report = reports[0]
     assert report['locked'] in ('False', 'false', 0.0)
     assert report['payload_kg'] == pytest.approx(1.0)
+
+
+def latest(values, predicate=lambda v: True):
+    """Return the last value that satisfies ``predicate``, or None."""
+    for v in reversed(values):
+        if predicate(v):
+            return v
+    return None
+
+
+def refused(graph, node, **values):
+    """Set parameters that must be refused; return the reason."""
+    (result,) = graph.set_parameters(node, **values)
+    assert not result.successful, f'{values} was accepted'
+    assert result.reason
+    return result.reason
+
+
+def test_arm_sim_parameters_and_services(tmp_path, graph, procs):
+    """Through the real parameter services and the node's services, arm_sim alone."""
+    motor = graph.collect(Float64, topics.MOTOR_POSITION, topics.MEASUREMENT_QOS,
+                          lambda m: m.data)
+    locked = graph.collect(Bool, topics.LINKAGE_LOCKED, topics.STATE_QOS, lambda m: m.data)
+    joints = graph.collect(JointState, topics.JOINT_STATES, topics.MEASUREMENT_QOS,
+                           lambda m: (tuple(m.position), tuple(m.velocity)))
+    start(procs, tmp_path, 'arm_sim', 'auto_cycle:=false')
+    assert graph.spin_until(lambda: motor and locked and joints)
+    link = load_scenario('reference_arm').linkage
+    assert motor[-1] == link.preload and locked[-1] is False
+    # Refused, with the reason, and nothing changes: beyond the spring's usable travel
+    # (inside the descriptor's range, so the node's own check refuses it), outside the
+    # range, of the wrong type, read-only.
+    reason = refused(graph, 'arm_sim', preload=0.07)
+    assert 'preload' in reason and ' m' in reason and '0.06' in reason
+    assert 'preload' in refused(graph, 'arm_sim', preload=-0.001)
+    assert refused(graph, 'arm_sim', preload='deep')
+    assert refused(graph, 'arm_sim', contact_rate=5000.0)
+    assert 'arm.m1' in refused(graph, 'arm_sim', **{'arm.m1': -1.0})
+    graph.spin_for(0.5)
+    assert graph.get_parameters('arm_sim', 'preload', 'contact_rate', 'arm.m1') == {
+        'preload': link.preload, 'contact_rate': 20000.0, 'arm.m1': 3.0}
+    assert motor[-1] == link.preload
+    # Valid: the motor moves to the new preload at its speed limit.
+    (ok,) = graph.set_parameters('arm_sim', preload=0.005)
+    assert ok.successful, ok.reason
+    assert graph.spin_until(lambda: motor[-1] == pytest.approx(0.005, abs=1e-12))
+    # linkage/lock, like the prototype's bolts: the topic and the parameter follow.
+    answer = graph.call(SetBool, '/linkage/lock', SetBool.Request(data=True))
+    assert answer.success, answer.message
+    assert graph.spin_until(lambda: locked[-1] is True)
+    assert graph.get_parameters('arm_sim', 'linkage.locked') == {'linkage.locked': True}
+    answer = graph.call(SetBool, '/linkage/lock', SetBool.Request(data=False))
+    assert answer.success and graph.spin_until(lambda: locked[-1] is False)
+    # ~/start_impact starts a cycle, once; ~/reset brings the arm back to rest.
+    answer = graph.call(Trigger, '/arm_sim/start_impact', Trigger.Request())
+    assert answer.success, answer.message
+    again = graph.call(Trigger, '/arm_sim/start_impact', Trigger.Request())
+    assert not again.success and 'under way' in again.message
+    assert graph.spin_until(lambda: abs(joints[-1][1][0]) > 1.0)   # cruising
+    answer = graph.call(Trigger, '/arm_sim/reset', Trigger.Request())
+    assert answer.success, answer.message
+    theta0 = MotionSettings().start_angle(0.7)
+    # At rest in the start pose (to rounding: the base is held by its drive's equation).
+    assert graph.spin_until(lambda: abs(joints[-1][0][0] - theta0) < 1e-12
+                            and joints[-1][1][0] == 0.0)
+    count = len(joints)
+    graph.spin_for(0.3)
+    assert len(joints) > count and all(j[1][0] == 0.0 and abs(j[0][0] - theta0) < 1e-12
+                                       for j in joints[count:])
+    assert procs[0].stop(signal.SIGINT) == 0 and 'Traceback' not in procs[0].output()
+
+
+def test_controller_and_monitor_parameters(tmp_path, graph, procs):
+    """Valid changes take effect, invalid ones are refused and change nothing."""
+    required = graph.collect(Float64, 'preload_controller/required_threshold',
+                             topics.COMMAND_QOS, lambda m: m.data)
+    threshold = graph.collect(Float64, topics.LINKAGE_THRESHOLD, topics.MEASUREMENT_QOS,
+                              lambda m: m.data)
+    reports = graph.collect(DiagnosticArray, topics.IMPACT_REPORT, topics.REPORT_QOS,
+                            report_values)
+    start(procs, tmp_path, 'impact_monitor', 'use_sim_time:=true')
+    start(procs, tmp_path, 'preload_controller', 'use_sim_time:=true', 'arm.plane:=vertical')
+    start(procs, tmp_path, 'arm_sim', 'auto_cycle:=false', 'arm.plane:=vertical')
+    assert graph.spin_until(lambda: required and threshold)
+    scenario = load_scenario('reference_arm').with_overrides({'arm.plane': 'vertical'})
+
+    def static_required(payload):
+        # margin x the static torque at the start pose, from the core's rule (its own test
+        # checks it against Newton's law); the start pose is the one the simulator rests in.
+        arm = scenario.arm
+        theta = MotionSettings().start_angle(arm.l1 + arm.l2)
+        load = linkage_load(scenario.with_overrides({'arm.payload': payload}), theta, 0.0,
+                            0.0)
+        return max(1.2 * load.torque_nm, 0.5)
+
+    expected = static_required(0.0)
+    assert graph.spin_until(lambda: required[-1] == pytest.approx(expected, rel=1e-9))
+    # Refused, nothing changes.
+    assert 'margin' in refused(graph, 'preload_controller', margin=0.5)
+    assert 'mode' in refused(graph, 'preload_controller', mode='bogus')
+    assert 'manual_threshold' in refused(graph, 'preload_controller',
+                                         manual_threshold=500.0)
+    assert 'manual_preload' in refused(graph, 'preload_controller', manual_preload=0.07)
+    graph.spin_for(0.3)
+    assert required[-1] == pytest.approx(static_required(0.0), rel=1e-9)
+    assert graph.get_parameters('preload_controller', 'margin', 'mode') == {
+        'margin': 1.2, 'mode': 'auto'}
+    # payload_mass takes effect at run time.
+    (ok,) = graph.set_parameters('preload_controller', payload_mass=2.0)
+    assert ok.successful, ok.reason
+    expected = static_required(2.0)
+    assert graph.spin_until(lambda: required[-1] == pytest.approx(expected, rel=1e-9))
+    # Manual threshold: the simulator's threshold follows it once the motor is there (with
+    # the payload the simulator really carries, so the axial loads agree; 1e-4: it takes
+    # the axial weight at the flexed angle theta + beta, the controller at theta).
+    results = graph.set_parameters('preload_controller', payload_mass=0.0, mode='manual',
+                                   manual_threshold=5.0)
+    assert all(r.successful for r in results), [r.reason for r in results]
+    assert graph.spin_until(lambda: threshold[-1] == pytest.approx(5.0, rel=1e-4)), \
+        threshold[-1]
+    # The monitor: inconsistent limits are refused; a lower HIC36 error limit applies to
+    # the next impact (the free reference arm at 5 N m: HIC36 about 8, so above 1).
+    assert 'hic36_warn' in refused(graph, 'impact_monitor', hic36_warn=200.0)
+    assert graph.get_parameters('impact_monitor', 'hic36_warn') == {'hic36_warn': 10.0}
+    results = graph.set_parameters('impact_monitor', hic36_warn=0.5, hic36_error=1.0)
+    assert all(r.successful for r in results), [r.reason for r in results]
+    answer = graph.call(Trigger, '/arm_sim/start_impact', Trigger.Request())
+    assert answer.success, answer.message
+    assert graph.spin_until(lambda: reports, timeout=120.0)
+    assert reports[0]['hic36'] > 1.0 and reports[0]['level'] == DiagnosticStatus.ERROR
+    assert reports[0]['threshold_nm'] == pytest.approx(5.0, rel=0.01)
+
+
+def test_stale_joint_states_hold_the_setpoint_and_report_error(tmp_path, graph, procs):
+    """The simulator frozen (SIGSTOP): ERROR and the held setpoint; it recovers by itself."""
+    setpoints = graph.collect(Float64, topics.MOTOR_SETPOINT, topics.COMMAND_QOS,
+                              lambda m: m.data)
+    diagnostics = graph.collect(DiagnosticArray, topics.DIAGNOSTICS, topics.COMMAND_QOS,
+                                lambda m: m.status[0])
+    start(procs, tmp_path, 'preload_controller', 'use_sim_time:=true', 'input_timeout:=0.3')
+    sim = start(procs, tmp_path, 'arm_sim')
+    ok = DiagnosticStatus.OK
+    assert graph.spin_until(lambda: latest(diagnostics) and latest(diagnostics).level == ok)
+    graph.spin_for(1.0)
+    sim.send(signal.SIGSTOP)
+    graph.spin_for(0.2)
+    held = setpoints[-1]
+    count = len(setpoints)
+    assert graph.spin_until(lambda: latest(diagnostics).level == DiagnosticStatus.ERROR)
+    assert 'stale' in latest(diagnostics).message
+    graph.spin_for(1.0)
+    assert len(setpoints) > count + 10 and set(setpoints[count:]) == {held}
+    sim.send(signal.SIGCONT)
+    assert graph.spin_until(lambda: latest(diagnostics).level == ok)

@@ -219,11 +219,17 @@ class LiveSimulator:
         motion.start_angle(self.reach)
         self.motion = motion
 
-    def start_cycle(self) -> bool:
-        """Start an approach now if the arm waits at rest; return whether it did."""
+    def start_cycle(self, rest: bool = False) -> bool:
+        """
+        Start a cycle if the arm waits at rest; return whether it did.
+
+        With ``rest`` the cycle begins with its rest (``motion.rest_time``), so whoever
+        reads the plan (the preload controller) knows the approach that long ahead;
+        without, the approach starts now.
+        """
         if self._segment.kind != 'wait':
             return False
-        self._begin_cycle(skip_rest=True)
+        self._begin_cycle(skip_rest=not rest)
         return True
 
     def reset(self) -> None:

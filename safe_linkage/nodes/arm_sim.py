@@ -140,10 +140,13 @@ class ArmSim(Node):
         self._publish_state()
         self._publish_plan()
         self.timer = self.create_timer(_TICK if self.rtf > 0 else 0.001, self._tick)
+        segments = self.sim.plan.segments
+        when = (f'first contact at t = {segments[2].t1:.2f} s (sim time)' if len(segments) > 2
+                else 'waiting at rest for ~/start_impact')
         self.get_logger().info(
             f'arm_sim: scenario {self.scenario.name}, linkage '
             f'{"locked" if self.sim.locked else "free"}, x_so {1e3 * self.sim.preload:.2f} mm, '
-            f'first contact at t = {self.sim.plan.segments[2].t1:.2f} s (sim time)')
+            f'{when}')
 
     # -- parameters -------------------------------------------------------------------
 
@@ -218,8 +221,12 @@ class ArmSim(Node):
 
     def _on_start_impact(self, request: Trigger.Request,
                          response: Trigger.Response) -> Trigger.Response:
-        response.success = self.sim.start_cycle()
-        response.message = (f'approach started at t = {self.sim.t:.3f} s' if response.success
+        # The cycle begins with its rest, so the preload controller, which reads the plan,
+        # has rest_time to set the preload before the approach loads the linkage.
+        response.success = self.sim.start_cycle(rest=True)
+        response.message = (f'cycle started at t = {self.sim.t:.3f} s: approach at t = '
+                            f'{self.sim.plan.segments[1].t0:.3f} s, contact at t = '
+                            f'{self.sim.plan.segments[2].t1:.3f} s' if response.success
                             else f'a cycle is under way (phase {self.sim.phase}); set '
                                  'auto_cycle false to trigger each impact')
         return response

@@ -80,7 +80,7 @@ class PreloadController(Node):
         declare_float(self, 'input_timeout', 0.5,
                       'joint_states older than this (wall clock) is stale: the setpoint is '
                       'held and /diagnostics reports ERROR', 's', 0.01, 60.0)
-        declare_float(self, 'lead_time', 0.1,
+        declare_float(self, 'lead_time', 0.3,
                       'how much earlier than the motor needs the preload is raised', 's',
                       0.0, 10.0)
         declare_float(self, 'rate', 50.0, 'control and publishing rate (wall clock)', 'Hz',
@@ -222,6 +222,14 @@ class PreloadController(Node):
             if 0 <= k < n:
                 load = linkage_load(self.planning, p, v, a)
                 required[k] = required_preload(self.planning, load, self.rule)
+        # Between plan points a requirement near its peak rises above both neighbours; a
+        # parabola through three points overshoots them by at most |second difference|/8.
+        if n >= 3:
+            bend = np.zeros(n)
+            bend[1:-1] = np.maximum(0.0, -(required[2:] - 2.0 * required[1:-1]
+                                           + required[:-2])) / 8.0
+            bend[0], bend[-1] = bend[1], bend[-2]
+            required = required + bend
         speed = 0.9 * self.motor.motor.max_speed * self.motor.metres_per_radian
         setpoints = preload_schedule(times, required, speed,
                                      self.get_parameter('lead_time').value)

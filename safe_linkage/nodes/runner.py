@@ -27,7 +27,7 @@ from typing import Callable, List, Optional
 
 import rclpy
 from rclpy.exceptions import ParameterException
-from rclpy.executors import Executor, ExternalShutdownException
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from safe_linkage.core.errors import SafeLinkageError
@@ -46,7 +46,7 @@ def events_executor() -> Executor:
         from rclpy.experimental import EventsExecutor
         return EventsExecutor()
     except ImportError:  # pragma: no cover - every Jazzy rclpy has it
-        return rclpy.executors.SingleThreadedExecutor()
+        return SingleThreadedExecutor()
 
 
 def run_node(factory: Callable[[], Node], args: Optional[List[str]] = None,
@@ -74,18 +74,21 @@ def run_node(factory: Callable[[], Node], args: Optional[List[str]] = None,
     status = 0
     try:
         node = factory()
-        if executor is None:
-            rclpy.spin(node)
-        else:
-            spinner = executor()
-            spinner.add_node(node)
-            try:
-                # Back in Python every 0.1 s: a C++ spin() never returns to the interpreter,
-                # so rclpy's shutdown and Python's signal handlers would not be seen.
-                while node.context.ok():
+        spinner = executor() if executor is not None else SingleThreadedExecutor()
+        spinner.add_node(node)
+        try:
+            # Back in Python every 0.1 s: a C++ spin() never returns to the interpreter,
+            # so rclpy's shutdown and Python's signal handlers would not be seen.
+            while node.context.ok():
+                try:
                     spinner.spin_once(timeout_sec=0.1)
-            finally:
-                spinner.shutdown()
+                except RuntimeError:
+                    # Taking a message that was queued when SIGINT or SIGTERM shut the
+                    # context down fails in rclpy; the node is on its way out then.
+                    if node.context.ok():
+                        raise
+        finally:
+            spinner.shutdown()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (SafeLinkageError, ParameterException) as exc:
