@@ -16,8 +16,8 @@
 The ``safe-linkage`` command line (also ``python -m safe_linkage``).
 
 Subcommands: ``simulate`` (one impact), ``hic`` (HIC of an accelerometer CSV),
-``reproduce`` (the reference results side by side with the paper's), ``fields`` (every
-scenario key with its unit) and ``bag info|reindex`` (rosbag2 bags). A user's mistake
+``reproduce`` (the reference results side by side with the paper's; with OUTDIR, the
+paper's studies as a report), ``fields`` (every scenario key with its unit) and ``bag info|reindex`` (rosbag2 bags). A user's mistake
 prints ``error: ...`` and exits with status 2.
 """
 
@@ -175,13 +175,26 @@ def build_parser() -> argparse.ArgumentParser:
                        help='filter with SAE J211 channel class CLASS first (e.g. 1000)')
     hic_p.add_argument('--json', action='store_true', help='print hic, t1_s, t2_s as JSON')
 
-    rep = sub.add_parser('reproduce', help="the reference arm's results beside the paper's",
-                         description='Simulate the reference arm locked and with preloads of '
-                                     '10-60 mm; compare the locked case with the published '
-                                     'figures; write a report.')
+    rep = sub.add_parser('reproduce', help="the paper's studies, or the reference table",
+                         description="With OUTDIR: regenerate the paper's theoretical studies "
+                                     'with this model, as OUTDIR/report.md with a PNG figure '
+                                     'and a CSV per study. Without: simulate the reference '
+                                     'arm locked and with preloads of 10-60 mm, compare the '
+                                     'locked case with the published figures, print the '
+                                     'table and write it to --out.')
+    rep.add_argument('outdir', nargs='?', metavar='OUTDIR',
+                     help="folder for the studies' report.md, figures and CSV files")
+    rep.add_argument('--quick', action='store_true',
+                     help='with OUTDIR: two or so points per axis, a fast check of the '
+                          'pipeline (not the report)')
+    rep.add_argument('--workers', type=int, metavar='N',
+                     help='with OUTDIR: processes for the batch of impacts (default: all '
+                          'cores)')
     rep.add_argument('--out', default='out', metavar='DIR',
-                     help='folder for report.md and report.json (default: %(default)s)')
-    rep.add_argument('--json', action='store_true', help='print the report as JSON')
+                     help='without OUTDIR: folder for report.md and report.json of the '
+                          'table (default: %(default)s)')
+    rep.add_argument('--json', action='store_true',
+                     help='print the table (or, with OUTDIR, the files written) as JSON')
 
     sub.add_parser('run', help='run the whole node suite in one process (ROS 2)',
                    add_help=False,
@@ -425,6 +438,8 @@ def _cmd_fields(args: argparse.Namespace) -> int:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
+    if args.outdir is not None:
+        return _reproduce_studies(args)
     from safe_linkage.studies.reproduce import reference_report, write_report
 
     report = reference_report()
@@ -434,6 +449,23 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     else:
         print(open(paths[0], encoding='utf-8').read())
         print(f'written: {", ".join(paths)}')
+    return 0
+
+
+def _reproduce_studies(args: argparse.Namespace) -> int:
+    from safe_linkage.studies.paper_report import write_paper_report
+    from safe_linkage.studies.paper_studies import FULL, QUICK
+
+    if args.workers is not None:
+        check_range('--workers', '', args.workers, 1, 1024)
+    done = write_paper_report(args.outdir, QUICK if args.quick else FULL, args.workers)
+    if args.json:
+        print(json.dumps({'report': done.report, 'figures': list(done.figures),
+                          'tables': list(done.tables), 'cases': done.cases,
+                          'elapsed_s': done.elapsed_s}))
+    else:
+        print(f'{done.report}: {len(done.figures)} figures, {len(done.tables)} CSV files, '
+              f'{done.cases} impacts in {done.elapsed_s:.1f} s')
     return 0
 
 

@@ -1,0 +1,611 @@
+# Copyright 2026 The safe_linkage Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+``safe-linkage reproduce OUTDIR``: the paper's theoretical studies as a Markdown report.
+
+Runs every study of :mod:`safe_linkage.studies.paper_studies` (the many cases in one
+:func:`~safe_linkage.core.impact.simulate_batch` call over the cores, the few time
+histories with :func:`~safe_linkage.core.impact.simulate`), then writes one CSV per study,
+its PNG figure and ``report.md``, which says for each study what it shows and how it
+compares with what the paper reports (the figures the specification quotes).
+"""
+
+import csv
+from dataclasses import dataclass
+import math
+import os
+import tempfile
+import time
+from typing import Callable, Dict, List, Mapping, Optional, Sequence, Tuple
+
+from safe_linkage.core.errors import DataError
+from safe_linkage.core.impact import simulate, simulate_batch
+from safe_linkage.core.scenario import load_scenario
+from safe_linkage.studies import paper_figures as figs
+from safe_linkage.studies.paper_studies import (FULL, Grid, linkage_law_rows, plans,
+                                                RUBBER_COVER, RUBBER_MODULUS, StudyData,
+                                                table4_rows)
+from safe_linkage.studies.reproduce import PAPER_LOCKED
+
+__all__ = ['PaperReport', 'prepare_folder', 'write_csv', 'write_paper_report']
+
+
+@dataclass(frozen=True)
+class PaperReport:
+    """
+    What ``reproduce OUTDIR`` wrote.
+
+    Attributes
+    ----------
+    folder
+        The output folder.
+    report
+        Path of ``report.md``.
+    figures
+        Paths of the PNG figures.
+    tables
+        Paths of the CSV files.
+    cases
+        Number of impacts simulated.
+    elapsed_s
+        Wall-clock time of the whole run [s].
+
+    """
+
+    folder: str
+    report: str
+    figures: Tuple[str, ...]
+    tables: Tuple[str, ...]
+    cases: int
+    elapsed_s: float
+
+
+def prepare_folder(folder: str) -> None:
+    """
+    Create ``folder`` if needed and check that files can be written in it.
+
+    Raises :class:`~safe_linkage.core.errors.DataError` naming the folder and the reason,
+    before any simulation is spent.
+    """
+    if os.path.exists(folder) and not os.path.isdir(folder):
+        raise DataError(f'OUTDIR {folder!r} exists and is not a folder')
+    try:
+        os.makedirs(folder, exist_ok=True)
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as exc:
+        raise DataError(f'cannot write into OUTDIR {folder!r}: '
+                        f'{exc.strerror or exc}') from None
+
+
+def _cell(value: object) -> str:
+    if value is None:
+        return ''
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def write_csv(path: str, columns: Sequence[str], rows: Sequence[Mapping[str, object]]) -> None:
+    """Write rows as CSV with a header of column names (units in brackets), full precision."""
+    with open(path, 'w', newline='', encoding='utf-8') as stream:
+        writer = csv.writer(stream)
+        writer.writerow(columns)
+        for row in rows:
+            writer.writerow([_cell(row.get(c)) for c in columns])
+
+
+# -- helpers for the text ----------------------------------------------------------------
+
+def _by(rows, **match):
+    """Rows whose columns equal the given values (keys use ``__`` for ' ' and no units)."""
+    return [r for r in rows if all(r[k] == v for k, v in match.items())]
+
+
+def _col(name: str) -> Callable[[Mapping[str, object]], float]:
+    return lambda r: float(r[name])
+
+
+def _pct(a: float, b: float) -> str:
+    return f'{100.0 * (a / b - 1.0):+.1f} %'
+
+
+def _span(values: Sequence[float], fmt: str = '.1f', unit: str = '') -> str:
+    lo, hi = min(values), max(values)
+    if f'{lo:{fmt}}' == f'{hi:{fmt}}':
+        return f'{lo:{fmt}}{unit}'
+    return f'{lo:{fmt}}–{hi:{fmt}}{unit}'
+
+
+def _rising(values: Sequence[float]) -> bool:
+    return all(b >= a for a, b in zip(values, values[1:]))
+
+
+def _flags(rows: Sequence[Mapping[str, object]]) -> str:
+    """A sentence on runs whose figures need care: truncated contact or mechanical stop."""
+    cut = sum(1 for r in rows if r.get('truncated [-]'))
+    stop = sum(1 for r in rows if r.get('stop_reached [-]'))
+    parts = []
+    if cut:
+        parts.append(f'{cut} of {len(rows)} runs end while the tip still presses on the '
+                     f'head (their last contact is cut off: its figures are lower bounds)')
+    if stop:
+        parts.append(f'{stop} of {len(rows)} runs reach the mechanical stop of the linkage '
+                     f'(from there it is as stiff as a locked one)')
+    if not parts:
+        return (f'None of the {len(rows)} runs reaches the mechanical stop or ends with the '
+                f'contact still on.')
+    return '; '.join(parts).capitalize() + '.'
+
+
+NO_PAPER = ('The specification quotes no published figure for this study, so there is '
+            'nothing of the paper\'s to set beside ours; these are the model\'s own results.')
+
+
+@dataclass
+class _Section:
+    title: str
+    shows: str
+    compare: str
+    body: List[str]
+    figures: List[str]
+    data: List[Tuple[str, Sequence[str]]]
+
+
+def _md_table(header: Sequence[str], lines: Sequence[Sequence[str]]) -> List[str]:
+    out = ['| ' + ' | '.join(header) + ' |', '|' + '---|' * len(header)]
+    out += ['| ' + ' | '.join(line) + ' |' for line in lines]
+    return out
+
+
+# -- the studies' texts and figures --------------------------------------------------------
+
+def _law_section(data: StudyData, folder: str) -> _Section:
+    rows = data.rows
+    figs.curves_figure(os.path.join(folder, 'linkage_law.png'),
+                       'Linkage torque and stiffness against rotation past the threshold', [
+                           {'rows': _series(rows, 'x_so [m]', 'x_so = {:g} mm', 1e3),
+                            'x': 'opening [deg]', 'y': 'torque [N*m]',
+                            'xlabel': 'rotation past the threshold β [°]',
+                            'ylabel': 'holding torque T(β) [N·m]', 'title': 'Torque, eq. (5)',
+                            'legend': 'upper left'},
+                           {'rows': _series(rows, 'x_so [m]', 'x_so = {:g} mm', 1e3),
+                            'x': 'opening [deg]', 'y': 'stiffness [N*m/rad]',
+                            'xlabel': 'rotation past the threshold β [°]',
+                            'ylabel': 'stiffness dT/dβ [N·m/rad]',
+                            'title': 'Stiffness, eq. (6)', 'legend': 'lower left'}])
+    at0 = [r['stiffness [N*m/rad]'] for r in rows if r['opening [deg]'] == 0.0]
+    last = max(r['opening [deg]'] for r in rows)
+    end = {r['x_so [m]']: r for r in rows if r['opening [deg]'] == last}
+    ends = ', '.join(f'{v["stiffness [N*m/rad]"]:.1f} N·m/rad at {1e3 * k:g} mm'
+                     for k, v in end.items())
+    return _Section(
+        'Linkage torque and stiffness against rotation',
+        f'Past its threshold the linkage gives way with a stiffness of {_span(at0)} N·m/rad '
+        f'at every preload, and the stiffness falls with rotation, the more for a higher '
+        f'preload (at {last:g}°: {ends}).',
+        'The specification states that right after the threshold the stiffness is '
+        f'K_s r², independent of the preload: ours is {_span(at0, ".2f")} N·m/rad for every '
+        f'preload shown, as the paper says.',
+        [], ['linkage_law.png'], [('linkage_law.csv', data.columns)])
+
+
+def _series(rows, column, fmt, scale):
+    return [dict(r, series=fmt.format(scale * r[column])) for r in rows]
+
+
+def _table4_section(data: StudyData, folder: str) -> _Section:
+    rows = data.rows
+    figs.table4_figure(os.path.join(folder, 'table4.png'), rows)
+    lines = [[f'{1e3 * r["x_so [m]"]:g}', f'{r["threshold_ours [N*m]"]:.3f}',
+              f'{r["threshold_paper_theory [N*m]"]:g}',
+              f'{r["threshold_paper_measured [N*m]"]:g}',
+              _pct(r['threshold_ours [N*m]'], r['threshold_paper_measured [N*m]']),
+              f'{r["stiffness_ours [N*m/rad]"]:.2f}', f'{r["stiffness_paper_theory [N*m/rad]"]:g}',
+              f'{r["stiffness_measured_low [N*m/rad]"]:g}–'
+              f'{r["stiffness_measured_high [N*m/rad]"]:g}'] for r in rows]
+    theory_gap = max(abs(r['threshold_ours [N*m]'] - r['threshold_paper_theory [N*m]'])
+                     for r in rows)
+    measured = [100.0 * (r['threshold_ours [N*m]'] / r['threshold_paper_measured [N*m]'] - 1)
+                for r in rows]
+    k = rows[0]['stiffness_ours [N*m/rad]']
+    lo, hi = rows[0]['stiffness_measured_low [N*m/rad]'], rows[0][
+        'stiffness_measured_high [N*m/rad]']
+    body = _md_table(['x_so [mm]', 'T_i ours [N·m]', 'T_i paper theory', 'T_i measured',
+                      'ours vs measured', 'K ours [N·m/rad]', 'K paper theory',
+                      'K measured'], lines)
+    return _Section(
+        "Table 4: theory beside the prototype's measurements",
+        'Equations (1), (2) and (6) with the prototype spring give the threshold and the '
+        'stiffness after it, here beside the values measured on the prototype.',
+        f'Our theoretical values match the paper\'s theoretical columns to within '
+        f'{theory_gap:.3f} N·m (its rounding) and {abs(k - rows[0]["stiffness_paper_theory [N*m/rad]"]):.2f} '
+        f'N·m/rad; against the measurements the threshold differs by '
+        f'{min(measured):+.1f} % to {max(measured):+.1f} %, and the theoretical stiffness '
+        f'{k:.1f} N·m/rad lies {100 * (1 - k / lo):.0f}–{100 * (1 - k / hi):.0f} % below the '
+        f'measured {lo:g}–{hi:g} N·m/rad, as the paper\'s own theory does.',
+        body, ['table4.png'], [('table4.csv', data.columns)])
+
+
+def _history_sections(data: StudyData, folder: str) -> List[_Section]:
+    rows = data.rows
+    table: StudyData = data.facts['table']
+    covers = sorted({r['cover.thickness [m]'] for r in rows}, reverse=True)
+    names = [(c, f'{1e3 * c:g} mm foam cover' if c > 0 else 'no cover') for c in covers]
+    quantities = [('head_accel [m/s^2]', 'head acceleration [m/s²]'),
+                  ('contact_force [N]', 'contact force [N]')]
+    figs.histories_figure(os.path.join(folder, 'time_histories.png'), rows, 0.025, names,
+                          'Reference arm at 2 m/s: the first impact (first 25 ms)',
+                          quantities)
+    duration = max(r['t [s]'] for r in rows)
+    figs.histories_figure(os.path.join(folder, 'time_histories_full.png'), rows, duration,
+                          names, f'Reference arm at 2 m/s: the whole {1e3 * duration:.0f} ms '
+                          'run (the second impact as the distal link swings back)',
+                          quantities[1:])
+    t = table.rows
+    foam = [r for r in t if r['cover.thickness [m]'] == covers[0]]
+    bare = [r for r in t if r['cover.thickness [m]'] == 0.0]
+
+    def describe(part):
+        free = [r for r in part if not r['linkage.locked [-]']]
+        lock = [r for r in part if r['linkage.locked [-]']][0]
+        force = [r['first_peak_force [N]'] / lock['first_peak_force [N]'] for r in free]
+        hic = [r['hic36 [-]'] / lock['hic36 [-]'] for r in free]
+        second = [f'{1e3 * r["linkage.preload [m]"]:g}' for r in free
+                  if r['contact_phases [-]'] >= 2]
+        return free, lock, force, hic, second
+    free, lock, force, hic, second = describe(foam)
+    rise_f = _rising([r['first_peak_force [N]'] for r in free])
+    rise_h = _rising([r['hic36 [-]'] for r in free])
+    bfree, block, bforce, bhic, bsecond = describe(bare) if bare else (None,) * 5
+    compare = (
+        f'The paper reports the free linkage well below the locked case, rising with the '
+        f'preload, and a second impact as the distal link swings back. Ours, with the '
+        f'{1e3 * covers[0]:g} mm foam: the first-impact peak force is '
+        f'{_span([100 * f for f in force], ".0f")} % of the locked one and HIC36 '
+        f'{_span([100 * h for h in hic], ".0f")} %, '
+        + ('both rising with the preload' if rise_f and rise_h else
+           'not rising steadily with the preload') +
+        ('; a second contact follows for x_so = ' + ', '.join(second) + ' mm'
+         if second else '; no second contact within the run') + '.')
+    if bare:
+        compare += (f' With no cover the free linkage gives a first-impact peak force of '
+                    f'{_span([100 * f for f in bforce], ".0f")} % and HIC36 '
+                    f'{_span([100 * h for h in bhic], ".0f")} % of the locked arm.')
+    hist = _Section(
+        'Head acceleration and contact force against time',
+        'Freeing the linkage lowers and lengthens the first pulse of head acceleration and '
+        'contact force; the higher the preload, the closer it stays to the locked arm.',
+        compare, [_flags(t)],
+        ['time_histories.png', 'time_histories_full.png'],
+        [('time_histories.csv', data.columns)])
+    lines = [['locked (paper, Table 3 rigid)', f'{1e3 * covers[0]:g} mm',
+              f'{PAPER_LOCKED["peak_force_n"]:g}', f'{PAPER_LOCKED["peak_accel_mps2"]:g}',
+              f'{PAPER_LOCKED["hic36"]:g}', '', '']]
+    for r in t:
+        lines.append([f'{r["series"]} (ours)', f'{1e3 * r["cover.thickness [m]"]:g} mm'
+                      if r['cover.thickness [m]'] > 0 else 'none',
+                      f'{r["peak_force [N]"]:.1f}', f'{r["peak_accel [m/s^2]"]:.1f}',
+                      f'{r["hic36 [-]"]:.2f}', f'{r["first_peak_force [N]"]:.1f}',
+                      f'{r["contact_phases [-]"]}'])
+    body = _md_table(['linkage', 'cover', 'peak force [N]', 'peak accel [m/s²]', 'HIC36',
+                      'first-impact peak force [N]', 'contacts'], lines)
+    ours = lock
+    peak = _Section(
+        'Peak force, peak acceleration and HIC36, with the published locked row',
+        'The injury figures of the runs above in one table, the published locked (rigid) '
+        'row on top.',
+        f'Our locked arm with the {1e3 * covers[0]:g} mm foam gives '
+        f'{ours["peak_force [N]"]:.1f} N ({_pct(ours["peak_force [N]"], PAPER_LOCKED["peak_force_n"])} '
+        f'against the paper\'s {PAPER_LOCKED["peak_force_n"]:g} N), '
+        f'{ours["peak_accel [m/s^2]"]:.1f} m/s² '
+        f'({_pct(ours["peak_accel [m/s^2]"], PAPER_LOCKED["peak_accel_mps2"])} against '
+        f'{PAPER_LOCKED["peak_accel_mps2"]:g}) and HIC36 {ours["hic36 [-]"]:.2f} '
+        f'({_pct(ours["hic36 [-]"], PAPER_LOCKED["hic36"])} against '
+        f'{PAPER_LOCKED["hic36"]:g}); the free rows are the model\'s own figures.',
+        body, [], [('peak_table.csv', table.columns)])
+    return [hist, peak]
+
+
+def _best_cover_text(rows, metric='force_reduction [%]') -> str:
+    parts = []
+    for name, part in _free_groups(rows).items():
+        values = [r[metric] for r in part]
+        best = max(part, key=lambda r: r[metric])
+        parts.append(f'{name}: {_span(values, ".0f")} %, largest at '
+                     f'{1e3 * best["cover.thickness [m]"]:g} mm')
+    return '; '.join(parts)
+
+
+def _free_groups(rows):
+    out: Dict[str, List[Mapping[str, object]]] = {}
+    for r in rows:
+        if not r['linkage.locked [-]']:
+            out.setdefault(str(r['series']), []).append(r)
+    return out
+
+
+def _cover_section(data: StudyData, folder: str, title: str, what: str, fixed: str) -> _Section:
+    rows = data.rows
+    free = [r for r in rows if not r['linkage.locked [-]']]
+    figs.curves_figure(os.path.join(folder, f'{data.key}.png'),
+                       f'Peak-force reduction against cover thickness, for several {what} '
+                       f'({fixed})', [
+                           {'rows': free, 'x': 'cover.thickness [m]', 'xscale': 1e3,
+                            'y': 'force_reduction [%]', 'xlabel': 'cover thickness [mm]',
+                            'ylabel': 'peak-force reduction vs locked [%]',
+                            'title': 'Reduction by the free linkage'},
+                           {'rows': rows, 'x': 'cover.thickness [m]', 'xscale': 1e3,
+                            'y': 'peak_force [N]', 'xlabel': 'cover thickness [mm]',
+                            'ylabel': 'peak contact force [N]', 'logy': True,
+                            'title': 'Peak force (dashed: locked)'}])
+    return _Section(
+        f'Peak-force reduction against cover thickness, for several {what}',
+        f'How much freeing the linkage cuts the peak contact force (against the same arm '
+        f'locked) as the cover thickens from {_span([1e3 * r["cover.thickness [m]"] for r in rows], "g")} '
+        f'mm ({fixed}); reduction per curve: {_best_cover_text(rows)}.',
+        NO_PAPER, [_flags(rows)], [f'{data.key}.png'], [(f'{data.key}.csv', data.columns)])
+
+
+def _payload_section(data: StudyData, folder: str, title: str, fixed: str,
+                     logy: bool) -> _Section:
+    rows = data.rows
+    figs.curves_figure(os.path.join(folder, f'{data.key}.png'), f'{title} ({fixed})', [
+        {'rows': rows, 'x': 'arm.payload [kg]', 'y': 'hic36 [-]', 'xlabel': 'payload [kg]',
+         'ylabel': 'HIC36 [-]', 'hic': True, 'logy': logy, 'title': 'HIC36 (dashed: locked)'},
+        {'rows': rows, 'x': 'arm.payload [kg]', 'y': 'peak_force [N]',
+         'xlabel': 'payload [kg]', 'ylabel': 'peak contact force [N]', 'logy': logy,
+         'title': 'Peak contact force (dashed: locked)'}])
+    free = _free_groups(rows)
+    parts = []
+    for name, part in free.items():
+        hic = [r['hic36 [-]'] for r in part]
+        parts.append(f'{name}: HIC36 {_span(hic, ".1f")}')
+    locked = [r for r in rows if r['linkage.locked [-]']]
+    lock_txt = ''
+    if locked:
+        red = [r['hic36_reduction [%]'] for r in rows
+               if 'hic36_reduction [%]' in r and not r['linkage.locked [-]']]
+        lock_txt = (f'; locked, HIC36 {_span([r["hic36 [-]"] for r in locked], ".1f")}'
+                    + (f'; the free linkage cuts HIC36 by {_span(red, ".0f")} %' if red
+                       else ''))
+    return _Section(
+        title, f'HIC36 and peak force as the payload grows from '
+               f'{_span([r["arm.payload [kg]"] for r in rows], "g")} kg ({fixed}): '
+               + '; '.join(parts) + lock_txt + '.',
+        NO_PAPER, [_flags(rows)], [f'{data.key}.png'], [(f'{data.key}.csv', data.columns)])
+
+
+def _threshold_section(data: StudyData, folder: str) -> _Section:
+    rows = data.rows
+    free = [r for r in rows if not r['linkage.locked [-]']]
+    locked = [r for r in rows if r['linkage.locked [-]']][0]
+    figs.curves_figure(
+        os.path.join(folder, 'threshold_stiffness.png'),
+        'HIC36 against the torque threshold for several spring stiffnesses (reference arm, '
+        '10 mm foam, 2 m/s)', [
+            {'rows': free, 'x': 'threshold [N*m]', 'y': 'hic36 [-]',
+             'xlabel': 'torque threshold T_i [N·m]', 'ylabel': 'HIC36 [-]', 'hic': True,
+             'title': f'HIC36 (locked arm: {locked["hic36 [-]"]:.2f})'},
+            {'rows': free, 'x': 'threshold [N*m]', 'y': 'peak_force [N]',
+             'xlabel': 'torque threshold T_i [N·m]', 'ylabel': 'peak contact force [N]',
+             'title': f'Peak force (locked arm: {locked["peak_force [N]"]:.0f} N)'}])
+    groups = _free_groups(rows)
+    thresholds = sorted({r['threshold [N*m]'] for r in free})
+    t_hi = thresholds[-1]
+    at_hi = {name: [r for r in part if r['threshold [N*m]'] == t_hi][0]['hic36 [-]']
+             for name, part in groups.items()}
+    names = list(at_hi)
+    return _Section(
+        'HIC36 against threshold for several spring stiffnesses',
+        f'At an equal threshold a softer spring lets the linkage give way more easily after '
+        f'it: at T_i = {t_hi:g} N·m HIC36 goes from {at_hi[names[0]]:.2f} ({names[0]}) to '
+        f'{at_hi[names[-1]]:.2f} ({names[-1]}), against {locked["hic36 [-]"]:.2f} locked; '
+        f'over T_i = {thresholds[0]:g}–{t_hi:g} N·m every free case stays at '
+        f'{_span([r["hic36 [-]"] for r in free], ".2f")}. Each spring is given 60 mm of '
+        f'compression past its preload before it is solid, so the comparison is of '
+        f'stiffness, not of travel.',
+        NO_PAPER, [_flags(rows)], ['threshold_stiffness.png'],
+        [('threshold_stiffness.csv', data.columns)])
+
+
+def _pendulum_section(data: StudyData, folder: str) -> _Section:
+    rows = data.rows
+    speeds: Dict[float, float] = data.facts['speeds']
+    covers = []
+    for r in rows:
+        name = str(r['series']).split(', m_p')[0]
+        if name not in covers:
+            covers.append(name)
+    figs.pendulum_figure(os.path.join(folder, 'pendulum.png'), rows, covers, speeds)
+    lines = []
+    for cover in covers:
+        for m_p in sorted(speeds):
+            part = [r for r in rows if str(r['series']).startswith(cover)
+                    and r['arm.proximal_mass [kg]'] == m_p]
+            lock = [r for r in part if r['linkage.locked [-]']][0]
+            free = [r for r in part if not r['linkage.locked [-]']]
+            lines.append([cover, f'{m_p:g}', f'{speeds[m_p]:.3f}',
+                          f'{lock["first_peak_accel [m/s^2]"]:.1f}',
+                          _span([r['first_peak_accel [m/s^2]'] for r in free], '.1f'),
+                          _span([r['first_peak_accel_reduction [%]'] for r in free], '.0f')])
+    body = _md_table(['cover', 'm_p [kg]', 'impact speed [m/s]',
+                      'first peak, locked [m/s²]', f'first peak, free [m/s²] (x_so '
+                      f'{_span([1e3 * r["linkage.preload [m]"] for r in rows if not r["linkage.locked [-]"]], "g")} mm)',
+                      'reduction [%]'], lines)
+    ratio = data.facts['swing_ratio']
+    body.append('')
+    body.append(
+        f'The rubber cover is modelled as a solid elastomer layer, σ = E_r ε / (1 − ε) with '
+        f'E_r = {RUBBER_MODULUS / 1e6:g} MPa (the Avalle law with B = E_r, n = 1 and the foam '
+        f'term switched off: A = {RUBBER_COVER["cover.plateau_stress"] / 1e3:g} kPa), '
+        f'{1e3 * RUBBER_COVER["cover.thickness"]:g} mm thick, elastic on unloading. Why: '
+        f'rubber has no cell structure and so no stress plateau; it is linear at small '
+        f'strain and stiffens as the thin layer is squeezed, and it gives back nearly all of '
+        f'its energy. The modulus is a typical value for a 60 Shore A rubber, an assumption '
+        f'(the specification gives no rubber data), not fitted to any result.')
+    body.append('')
+    body.append(
+        f'The impact speed is the frictionless swing of the straight arm from 26°: the '
+        f'energy the weight gives up becomes kinetic energy of the arm about its base. The '
+        f'linkage stays closed on the way down: the largest bending moment it carries during '
+        f'the swing is {100 * ratio:.0f} % of its threshold at the smallest preload.')
+    lo = min(speeds.values())
+    hi = max(speeds.values())
+    red = {c: [r['first_peak_accel_reduction [%]'] for r in rows
+               if str(r['series']).startswith(c) and not r['linkage.locked [-]']]
+           for c in covers}
+    return _Section(
+        'Pendulum testbed: first-peak head acceleration, locked against free',
+        'Released from 26°, the testbed hits at a speed set by its extra mass; freeing the '
+        'linkage lowers the first peak of head acceleration by '
+        + '; '.join(f'{_span(v, ".0f")} % with the {c} cover' for c, v in red.items()) + '.',
+        f'The specification quotes about {1.4:g} m/s at impact; our frictionless swing gives '
+        f'{lo:.2f}–{hi:.2f} m/s ({_pct(lo, 1.4)} to {_pct(hi, 1.4)}), rising with the extra '
+        f'mass; friction in the rig and the release would account for a lower measured '
+        f'speed, and we do not lower ours to match. It quotes no first-peak accelerations to '
+        f'compare with.',
+        body + ['', _flags(rows)], ['pendulum.png'], [('pendulum.csv', data.columns)])
+
+
+# -- the run -------------------------------------------------------------------------------
+
+def _run_plans(study_plans, workers: Optional[int]) -> Tuple[Dict[str, StudyData], int]:
+    many = [c.scenario for p in study_plans if not p.keep_series for c in p.cases]
+    batch = iter(simulate_batch(many, workers=workers)) if many else iter(())
+    out = {}
+    cases = 0
+    for p in study_plans:
+        if p.keep_series:
+            results = [simulate(c.scenario) for c in p.cases]
+        else:
+            results = [next(batch) for _ in p.cases]
+        cases += len(results)
+        out[p.key] = p.finish(results)
+    return out, cases
+
+
+def write_paper_report(folder: str, grid: Grid = FULL, workers: Optional[int] = None,
+                       scenario: str = 'reference_arm',
+                       testbed: str = 'testbed') -> PaperReport:
+    """
+    Run every study and write ``report.md``, a CSV and a PNG per study into ``folder``.
+
+    Parameters
+    ----------
+    folder
+        The output folder (created if needed).
+    grid
+        The sampling of the studies (:data:`~safe_linkage.studies.paper_studies.FULL` for
+        the report, ``QUICK`` for a fast check).
+    workers
+        Processes for the batch of impacts; all cores by default.
+    scenario
+        The reference arm scenario (name or file).
+    testbed
+        The pendulum testbed scenario (name or file).
+
+    Returns
+    -------
+    PaperReport
+        The files written, the number of impacts and the run time.
+
+    """
+    start = time.perf_counter()
+    prepare_folder(folder)
+    ref = load_scenario(scenario)
+    rig = load_scenario(testbed)
+    study_plans = plans(ref, rig, grid)
+    results, cases = _run_plans(study_plans, workers)
+    data: List[StudyData] = [linkage_law_rows(ref, grid), table4_rows(ref)]
+    sections = [_law_section(data[0], folder), _table4_section(data[1], folder)]
+    hist = results['time_histories']
+    sections += _history_sections(hist, folder)
+    data += [hist, hist.facts['table']]
+    fixed_ref = 'reference arm, 2 m/s'
+    covers = [('cover_preload', 'preloads', f'{fixed_ref}, 6 kg arm, L1 = L2'),
+              ('cover_position', 'linkage positions L1/L',
+               f'{fixed_ref}, L = {ref.arm.l1 + ref.arm.l2:g} m, uniform '
+               f'{ref.arm.m1 + ref.arm.m2:g} kg arm, x_so = {1e3 * grid.study_preload:g} mm'),
+              ('cover_mass', 'arm masses',
+               f'{fixed_ref}, L1 = L2, x_so = {1e3 * grid.study_preload:g} mm')]
+    for key, what, fixed in covers:
+        sections.append(_cover_section(results[key], folder, key, what, fixed))
+        data.append(results[key])
+    arm = (f'{grid.payload_arm_mass:g} kg uniform arm, L1 = {grid.payload_position:g} L, '
+           f'L = {ref.arm.l1 + ref.arm.l2:g} m')
+    cover = f'{1e3 * grid.payload_cover:g} mm cover'
+    x_txt = f'x_so = {1e3 * grid.study_preload:g} mm'
+    payloads = [
+        ('payload_preload', 'HIC36 and peak force against payload, for several preloads',
+         f'{arm}, {cover}, 2 m/s', False),
+        ('payload_speed', 'HIC36 against payload, for several impact speeds',
+         f'{arm}, {cover}, {x_txt}', True),
+        ('payload_cover', 'HIC36 against payload, for several cover thicknesses',
+         f'{arm}, 2 m/s, {x_txt}', True)]
+    for key, title, fixed, logy in payloads:
+        sections.append(_payload_section(results[key], folder, title, fixed, logy))
+        data.append(results[key])
+    sections.append(_threshold_section(results['threshold_stiffness'], folder))
+    sections.append(_pendulum_section(results['pendulum'], folder))
+    data += [results['threshold_stiffness'], results['pendulum']]
+    tables = []
+    for d in data:
+        path = os.path.join(folder, f'{d.key}.csv')
+        write_csv(path, d.columns, d.rows)
+        tables.append(path)
+    elapsed = time.perf_counter() - start
+    report = os.path.join(folder, 'report.md')
+    _write_markdown(report, sections, ref, rig, grid, cases, elapsed, workers)
+    figures = tuple(os.path.join(folder, f) for s in sections for f in s.figures)
+    return PaperReport(folder, report, figures, tuple(tables), cases,
+                       time.perf_counter() - start)
+
+
+def _write_markdown(path, sections, ref, rig, grid, cases, elapsed, workers) -> None:
+    quick = grid != FULL
+    lines = [
+        '# The paper\'s theoretical studies, reproduced with this model',
+        '',
+        'López-Martínez, Blanco-Claraco, García-Vallejo and Giménez-Fernández, *Design and '
+        'analysis of a flexible linkage for robot safe operation in collaborative scenarios*, '
+        'Mechanism and Machine Theory, 2015. Scenarios: `reference_arm` (the paper\'s Table 2) '
+        'and `testbed` (Table 5), changed only as each study says. Every figure is this '
+        'model\'s own; published figures are those the specification quotes, set beside '
+        'ours; no parameter is tuned to meet them. Peak force and peak acceleration are '
+        'over the whole run (first and any later contact); "first peak" is the first contact '
+        'alone. A locked linkage is the rigid arm; reductions compare a free linkage with '
+        'the same arm locked.',
+        '',
+        f'{cases} impacts simulated{" (the reduced --quick grid: not the report)" if quick else ""}'
+        f', {elapsed:.0f} s of wall-clock time for the whole run '
+        f'({workers or os.cpu_count()} worker processes).',
+        '',
+        '## Contents',
+        '',
+    ]
+    lines += [f'{i}. {s.title}' for i, s in enumerate(sections, start=1)]
+    for i, s in enumerate(sections, start=1):
+        lines += ['', f'## {i}. {s.title}', '', f'**What it shows.** {s.shows}', '',
+                  f'**Against the paper.** {s.compare}', '']
+        for f in s.figures:
+            lines += [f'![{s.title}]({f})', '']
+        if s.body:
+            lines += list(s.body) + ['']
+        for name, columns in s.data:
+            lines.append(f'Data: [`{name}`]({name}); columns: '
+                         + ', '.join(f'`{c}`' for c in columns))
+    with open(path, 'w', encoding='utf-8') as stream:
+        stream.write('\n'.join(lines) + '\n')
