@@ -19,6 +19,7 @@ Every panel has its axes labelled with units and a legend; a locked linkage is a
 dashed (in black when one locked curve serves all, else in the colour of its free curve).
 """
 
+import textwrap
 from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 
 __all__ = ['curves_figure', 'table4_figure', 'histories_figure', 'pendulum_figure',
@@ -38,12 +39,30 @@ def _pyplot():
     return plt
 
 
+def _title(fig, text: str) -> None:
+    """Set the figure title, wrapped to the figure's width so that nothing is cut off."""
+    width = int(fig.get_size_inches()[0] * 10)
+    fig.suptitle(textwrap.fill(text, width=width))
+
+
 def _groups(rows: Sequence[Mapping[str, object]]) -> Dict[str, List[Mapping[str, object]]]:
     """Rows by their ``series`` label, in order of first appearance."""
     out: Dict[str, List[Mapping[str, object]]] = {}
     for row in rows:
         out.setdefault(str(row['series']), []).append(row)
-    return out
+    # Locked curves last in the legend, after the free ones they are compared with.
+    return dict(sorted(out.items(), key=lambda item: item[0].endswith('locked')))
+
+
+def _plain_log_labels(axis) -> None:
+    """Label a log axis with plain numbers (200, 500, 1000), not powers of ten."""
+    from matplotlib.ticker import FuncFormatter
+
+    def minor(value, _):
+        lead = f'{value:.0e}'[0]
+        return f'{value:g}' if lead in '25' else ''
+    axis.set_major_formatter(FuncFormatter(lambda value, _: f'{value:g}'))
+    axis.set_minor_formatter(FuncFormatter(minor))
 
 
 def _style(groups: Sequence[str]) -> Dict[str, Tuple[str, str]]:
@@ -90,8 +109,9 @@ def curves_figure(path: str, title: str, panels: Sequence[Mapping[str, object]])
 
     """
     plt = _pyplot()
-    fig, axes = plt.subplots(1, len(panels), figsize=(5.6 * len(panels), 4.4), dpi=_DPI,
-                             squeeze=False, layout='constrained')
+    many = max(len(_groups(p['rows'])) for p in panels) > 6
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.6 * len(panels), 5.3 if many else 4.4),
+                             dpi=_DPI, squeeze=False, layout='constrained')
     for ax, panel in zip(axes[0], panels):
         groups = _groups(panel['rows'])
         style = _style(list(groups))
@@ -102,18 +122,24 @@ def curves_figure(path: str, title: str, panels: Sequence[Mapping[str, object]])
             y = [ys * float(r[panel['y']]) for r in rows]
             values += y
             colour, line = style[name]
-            ax.plot(x, y, line, color=colour, marker='o', markersize=3.5, label=name)
+            ax.plot(x, y, line, color=colour, marker='o' if len(x) <= 30 else None,
+                    markersize=3.5, label=name)
         if panel.get('hic'):
             _hic_limits(ax, values)
         if panel.get('logy'):
             ax.set_yscale('log')
+            _plain_log_labels(ax.yaxis)
         ax.set_xlabel(str(panel['xlabel']))
         ax.set_ylabel(str(panel['ylabel']))
         if panel.get('title'):
             ax.set_title(str(panel['title']))
         ax.grid(True, alpha=0.3, which='both' if panel.get('logy') else 'major')
-        ax.legend(loc=panel.get('legend', 'best'), ncol=2 if len(groups) > 6 else 1)
-    fig.suptitle(title)
+        if len(groups) > 6:
+            # Many curves: the legend goes below the axes, where it hides none of them.
+            ax.legend(loc='upper center', bbox_to_anchor=(0.5, -0.14), ncol=3)
+        else:
+            ax.legend(loc=panel.get('legend', 'best'))
+    _title(fig, title)
     fig.savefig(path)
     plt.close(fig)
 
@@ -147,7 +173,7 @@ def table4_figure(path: str, rows: Sequence[Mapping[str, float]]) -> None:
     for ax in (ax_t, ax_k):
         ax.grid(True, alpha=0.3)
         ax.legend(loc='lower right')
-    fig.suptitle("Table 4: the linkage's threshold and stiffness, theory and prototype")
+    _title(fig, "Table 4: the linkage's threshold and stiffness, theory and prototype")
     fig.savefig(path)
     plt.close(fig)
 
@@ -197,7 +223,7 @@ def histories_figure(path: str, rows: Sequence[Mapping[str, object]], window_s: 
             if i == len(quantities) - 1:
                 ax.set_xlabel('time since first contact [ms]')
             ax.set_xlim(0.0, 1e3 * window_s)
-    fig.suptitle(title)
+    _title(fig, title)
     fig.savefig(path)
     plt.close(fig)
 
@@ -213,7 +239,7 @@ def pendulum_figure(path: str, rows: Sequence[Mapping[str, object]],
     The locked linkage is a dashed horizontal line in the colour of its extra mass.
     """
     plt = _pyplot()
-    fig, axes = plt.subplots(1, len(covers), figsize=(5.6 * len(covers), 4.6), dpi=_DPI,
+    fig, axes = plt.subplots(1, len(covers), figsize=(5.6 * len(covers), 5.4), dpi=_DPI,
                              layout='constrained', squeeze=False)
     colours = ['tab:blue', 'tab:orange', 'tab:green', 'tab:red', 'tab:purple']
     for ax, cover in zip(axes[0], covers):
@@ -236,8 +262,8 @@ def pendulum_figure(path: str, rows: Sequence[Mapping[str, object]],
         ax.set_title(cover)
         ax.set_ylim(bottom=0.0)
         ax.grid(True, alpha=0.3)
-        ax.legend(loc='lower right', ncol=2, fontsize=7.5)
-    fig.suptitle('Pendulum testbed released from 26°: locked against free' +
-                 (f' ({note})' if note else ''))
+        ax.legend(loc='upper center', bbox_to_anchor=(0.5, -0.16), ncol=2)
+    _title(fig, 'Pendulum testbed released from 26°: locked against free'
+           + (f' ({note})' if note else ''))
     fig.savefig(path)
     plt.close(fig)

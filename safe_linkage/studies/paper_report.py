@@ -136,18 +136,24 @@ def _rising(values: Sequence[float]) -> bool:
 def _flags(rows: Sequence[Mapping[str, object]]) -> str:
     """A sentence on runs whose figures need care: truncated contact or mechanical stop."""
     cut = sum(1 for r in rows if r.get('truncated [-]'))
+    open_ = sum(1 for r in rows if not r.get('figures_final [-]', True))
     stop = sum(1 for r in rows if r.get('stop_reached [-]'))
     parts = []
     if cut:
         parts.append(f'{cut} of {len(rows)} runs end while the tip still presses on the '
-                     f'head (their last contact is cut off: its figures are lower bounds)')
+                     f'head; ' + (f'in {open_} of them the peaks or HIC36 window fall in that '
+                                  f'cut-off contact, so their figures are lower bounds'
+                                  if open_ else
+                                  'in all of them the peaks and the HIC36 window come from '
+                                  'earlier, completed contacts, so the figures stand'))
     if stop:
         parts.append(f'{stop} of {len(rows)} runs reach the mechanical stop of the linkage '
                      f'(from there it is as stiff as a locked one)')
     if not parts:
         return (f'None of the {len(rows)} runs reaches the mechanical stop or ends with the '
                 f'contact still on.')
-    return '; '.join(parts).capitalize() + '.'
+    text = '; '.join(parts)
+    return text[0].upper() + text[1:] + '.'
 
 
 NO_PAPER = ('The specification quotes no published figure for this study, so there is '
@@ -368,23 +374,26 @@ def _payload_section(data: StudyData, folder: str, title: str, fixed: str,
         {'rows': rows, 'x': 'arm.payload [kg]', 'y': 'peak_force [N]',
          'xlabel': 'payload [kg]', 'ylabel': 'peak contact force [N]', 'logy': logy,
          'title': 'Peak contact force (dashed: locked)'}])
-    free = _free_groups(rows)
     parts = []
-    for name, part in free.items():
+    for name, part in _free_groups(rows).items():
         hic = [r['hic36 [-]'] for r in part]
-        parts.append(f'{name}: HIC36 {_span(hic, ".1f")}')
-    locked = [r for r in rows if r['linkage.locked [-]']]
-    lock_txt = ''
-    if locked:
-        red = [r['hic36_reduction [%]'] for r in rows
-               if 'hic36_reduction [%]' in r and not r['linkage.locked [-]']]
-        lock_txt = (f'; locked, HIC36 {_span([r["hic36 [-]"] for r in locked], ".1f")}'
-                    + (f'; the free linkage cuts HIC36 by {_span(red, ".0f")} %' if red
-                       else ''))
+        red = [r['hic36_reduction [%]'] for r in part]
+        parts.append(f'{name}: HIC36 {_span(hic, ".1f")}, {_span(red, ".0f")} % below locked')
+    locked = [r for r in rows if r['series'] == 'locked']
+    lock_txt = (f'; locked: HIC36 {_span([r["hic36 [-]"] for r in locked], ".1f")}'
+                if locked else '')
+    top = max(r['arm.payload [kg]'] for r in rows)
+    heavy = [r for r in rows if r['arm.payload [kg]'] == top
+             and r['hic36 [-]'] <= figs.HIC_LIMITS[0]]
+    free_under = [str(r['series']) for r in heavy if not r['linkage.locked [-]']]
+    lock_under = [str(r['series']) for r in heavy if r['linkage.locked [-]']]
+    under = (f'At {top:g} kg HIC36 stays at or below 10 for '
+             + (', '.join(free_under) + ' (free)' if free_under else 'no free curve')
+             + (' and ' + ', '.join(lock_under) if lock_under else '') + '.')
     return _Section(
         title, f'HIC36 and peak force as the payload grows from '
                f'{_span([r["arm.payload [kg]"] for r in rows], "g")} kg ({fixed}): '
-               + '; '.join(parts) + lock_txt + '.',
+               + '; '.join(parts) + lock_txt + '. ' + under,
         NO_PAPER, [_flags(rows)], [f'{data.key}.png'], [(f'{data.key}.csv', data.columns)])
 
 
@@ -399,24 +408,31 @@ def _threshold_section(data: StudyData, folder: str) -> _Section:
             {'rows': free, 'x': 'threshold [N*m]', 'y': 'hic36 [-]',
              'xlabel': 'torque threshold T_i [N·m]', 'ylabel': 'HIC36 [-]', 'hic': True,
              'title': f'HIC36 (locked arm: {locked["hic36 [-]"]:.2f})'},
-            {'rows': free, 'x': 'threshold [N*m]', 'y': 'peak_force [N]',
-             'xlabel': 'torque threshold T_i [N·m]', 'ylabel': 'peak contact force [N]',
-             'title': f'Peak force (locked arm: {locked["peak_force [N]"]:.0f} N)'}])
-    groups = _free_groups(rows)
-    thresholds = sorted({r['threshold [N*m]'] for r in free})
-    t_hi = thresholds[-1]
-    at_hi = {name: [r for r in part if r['threshold [N*m]'] == t_hi][0]['hic36 [-]']
-             for name, part in groups.items()}
-    names = list(at_hi)
+            {'rows': [r for r in free if r['hic36_vs_prototype_spring [%]'] is not None],
+             'x': 'threshold [N*m]', 'y': 'hic36_vs_prototype_spring [%]',
+             'xlabel': 'torque threshold T_i [N·m]',
+             'ylabel': 'HIC36 against the 44 kN/m spring [%]',
+             'title': 'The same, relative to the prototype spring'},
+            {'rows': free, 'x': 'threshold [N*m]', 'y': 'max_linkage_angle [rad]',
+             'yscale': 180.0 / math.pi, 'xlabel': 'torque threshold T_i [N·m]',
+             'ylabel': 'largest linkage rotation [°]', 'title': 'How far the linkage opens'}])
+    rel = [abs(r['hic36_vs_prototype_spring [%]']) for r in free
+           if r['hic36_vs_prototype_spring [%]'] is not None]
+    worst = max(free, key=lambda r: abs(r['hic36_vs_prototype_spring [%]'] or 0.0))
+    thresholds = sorted({round(r['threshold [N*m]'], 9) for r in free})
+    low = [r for r in free if round(r['threshold [N*m]'], 9) == thresholds[0]]
+    angles = [math.degrees(r['max_linkage_angle [rad]']) for r in low]
     return _Section(
         'HIC36 against threshold for several spring stiffnesses',
-        f'At an equal threshold a softer spring lets the linkage give way more easily after '
-        f'it: at T_i = {t_hi:g} N·m HIC36 goes from {at_hi[names[0]]:.2f} ({names[0]}) to '
-        f'{at_hi[names[-1]]:.2f} ({names[-1]}), against {locked["hic36 [-]"]:.2f} locked; '
-        f'over T_i = {thresholds[0]:g}–{t_hi:g} N·m every free case stays at '
-        f'{_span([r["hic36 [-]"] for r in free], ".2f")}. Each spring is given 60 mm of '
-        f'compression past its preload before it is solid, so the comparison is of '
-        f'stiffness, not of travel.',
+        f'At an equal threshold the spring stiffness changes HIC36 by at most '
+        f'{max(rel):.1f} % against the 44 kN/m spring over '
+        f'{_span([r["linkage.spring_stiffness [N/m]"] / 1e3 for r in free], "g")} kN/m '
+        f'(largest for {worst["series"]} at T_i = {worst["threshold [N*m]"]:.3g} N·m): the '
+        f'threshold sets HIC36 ({_span([r["hic36 [-]"] for r in free], ".2f")} over T_i = '
+        f'{thresholds[0]:g}–{thresholds[-1]:g} N·m, against {locked["hic36 [-]"]:.2f} locked), '
+        f'while the stiffness sets how far the linkage then opens ({_span(angles, ".0f")}° at '
+        f'{thresholds[0]:g} N·m). Each spring is given 60 mm of compression past its preload '
+        f'before it is solid, so the comparison is of stiffness, not of travel.',
         NO_PAPER, [_flags(rows)], ['threshold_stiffness.png'],
         [('threshold_stiffness.csv', data.columns)])
 

@@ -75,11 +75,15 @@ elastic, so the compression curve serves for unloading as for the foam."""
 COVER_KEYS = tuple(RUBBER_COVER)
 """The cover keys the pendulum study sets, for both covers."""
 
-SUMMARY_COLUMNS = ('peak_force [N]', 'peak_accel [m/s^2]', 'hic36 [-]',
-                   'first_peak_force [N]', 'first_peak_accel [m/s^2]', 'threshold [N*m]',
-                   'max_linkage_angle [rad]', 'contact_phases [-]', 'truncated [-]',
-                   'stop_reached [-]')
-"""Output columns of every simulated row, from the run's summary."""
+SUMMARY_COLUMNS = ('peak_force [N]', 'peak_accel [m/s^2]', 'hic36 [-]', 'hic36_t1 [s]',
+                   'hic36_t2 [s]', 'first_peak_force [N]', 'first_peak_accel [m/s^2]',
+                   'threshold [N*m]', 'max_linkage_angle [rad]', 'contact_phases [-]',
+                   'truncated [-]', 'figures_final [-]', 'stop_reached [-]')
+"""Output columns of every simulated row, from the run's summary.
+
+``truncated``: the run ends while the tip still presses on the head. ``figures_final``:
+peak force, peak acceleration and HIC36 all come from contacts that ended within the run
+(a later, cut-off contact cannot change them unless it grows past them)."""
 
 _UNITS = {key: unit for key, (unit, _) in field_catalogue().items()}
 
@@ -280,11 +284,24 @@ def swing_linkage_load_ratio(scenario: Scenario, release_angle: float = RELEASE_
     return worst
 
 
+def _figures_final(result: ImpactResult) -> bool:
+    """Whether peaks and HIC36 come from contacts that ended before the run did."""
+    s = result.summary
+    cut = [p.start_s for p in result.phases if p.truncated]
+    if not cut:
+        return True
+    done = [p for p in result.phases if not p.truncated]
+    return bool(done) and (s.hic36_t2_s <= min(cut)
+                           and max(p.peak_force_n for p in done) >= s.peak_force_n
+                           and max(p.peak_accel_mps2 for p in done) >= s.peak_accel_mps2)
+
+
 def _summary_row(result: ImpactResult) -> Dict[str, object]:
     s = result.summary
-    values = (s.peak_force_n, s.peak_accel_mps2, s.hic36, s.first_impact_peak_force_n,
-              s.first_impact_peak_accel_mps2, s.threshold_nm, s.max_linkage_angle_rad,
-              s.contact_phases, s.contact_truncated, s.stop_reached)
+    values = (s.peak_force_n, s.peak_accel_mps2, s.hic36, s.hic36_t1_s, s.hic36_t2_s,
+              s.first_impact_peak_force_n, s.first_impact_peak_accel_mps2, s.threshold_nm,
+              s.max_linkage_angle_rad, s.contact_phases, s.contact_truncated,
+              _figures_final(result), s.stop_reached)
     return dict(zip(SUMMARY_COLUMNS, values))
 
 
@@ -422,13 +439,14 @@ def _variant_cases(base: Scenario, variants: Sequence[Tuple[str, dict, float]],
     """Each variant free at its preload, and locked once per distinct set of overrides."""
     cases = []
     seen = set()
+    shared = all(v[1] == variants[0][1] for v in variants)
     for label, overrides, preload in variants:
         for value in values:
             cases.append(_case(label, base, {**overrides, axis: value, **_lock_keys(preload)}))
             key = (tuple(sorted(overrides.items())), value)
             if key not in seen:
                 seen.add(key)
-                name = f'{label}, locked' if overrides else 'locked'
+                name = 'locked' if shared else f'{label}, locked'
                 cases.append(_case(name, base, {**overrides, axis: value, **_lock_keys(None)}))
     return cases
 
@@ -470,9 +488,17 @@ def _threshold_plan(ref: Scenario, grid: Grid) -> Plan:
     def finish(results):
         rows = _rows(cases, results)
         ref_row = rows[-1]
+        # Thresholds equal to rounding: T_i = r K_s (T / (r K_s)).
+        proto = {round(r['threshold [N*m]'], 9): r for r in rows
+                 if r['linkage.spring_stiffness [N/m]'] == ref.linkage.spring_stiffness
+                 and not r['linkage.locked [-]']}
         for r in rows:
             r['hic36_reduction [%]'] = 100.0 * (1.0 - r['hic36 [-]'] / ref_row['hic36 [-]'])
-        return StudyData('threshold_stiffness', _columns(keys, ('hic36_reduction [%]',)), rows)
+            twin = proto.get(round(r['threshold [N*m]'] or math.nan, 9))
+            r['hic36_vs_prototype_spring [%]'] = (
+                None if twin is None else 100.0 * (r['hic36 [-]'] / twin['hic36 [-]'] - 1.0))
+        return StudyData('threshold_stiffness', _columns(
+            keys, ('hic36_reduction [%]', 'hic36_vs_prototype_spring [%]')), rows)
     return Plan('threshold_stiffness', cases, finish)
 
 
