@@ -17,8 +17,9 @@ The ``safe-linkage`` command line (also ``python -m safe_linkage``).
 
 Subcommands: ``simulate`` (one impact), ``hic`` (HIC of an accelerometer CSV),
 ``reproduce`` (the reference results side by side with the paper's; with OUTDIR, the
-paper's studies as a report), ``fields`` (every scenario key with its unit) and ``bag info|reindex`` (rosbag2 bags). A user's mistake
-prints ``error: ...`` and exits with status 2.
+paper's studies as a report), ``fields`` (every scenario key with its unit) and
+``bag info|reindex`` (rosbag2 bags). A user's mistake prints ``error: ...`` and exits
+with status 2.
 """
 
 import argparse

@@ -12,8 +12,16 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Studies built on the core: the paper's reference comparisons."""
+"""
+Studies built on the core: the paper's reference comparisons and its theoretical studies.
 
+``reproduce`` holds the reference table (locked and free reference arm beside the published
+figures); ``paper_studies`` defines the paper's studies as cases of the model,
+``paper_figures`` draws them and ``paper_report`` runs them all into a Markdown report.
+"""
+
+from safe_linkage.studies.paper_report import PaperReport, write_paper_report
 from safe_linkage.studies.reproduce import PAPER_LOCKED, reference_report, write_report
 
-__all__ = ['PAPER_LOCKED', 'reference_report', 'write_report']
+__all__ = ['PAPER_LOCKED', 'PaperReport', 'reference_report', 'write_paper_report',
+           'write_report']

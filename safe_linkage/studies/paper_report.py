@@ -28,7 +28,7 @@ import math
 import os
 import tempfile
 import time
-from typing import Callable, Dict, List, Mapping, Optional, Sequence, Tuple
+from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 
 from safe_linkage.core.errors import DataError
 from safe_linkage.core.impact import simulate, simulate_batch
@@ -109,15 +109,6 @@ def write_csv(path: str, columns: Sequence[str], rows: Sequence[Mapping[str, obj
 
 # -- helpers for the text ----------------------------------------------------------------
 
-def _by(rows, **match):
-    """Rows whose columns equal the given values (keys use ``__`` for ' ' and no units)."""
-    return [r for r in rows if all(r[k] == v for k, v in match.items())]
-
-
-def _col(name: str) -> Callable[[Mapping[str, object]], float]:
-    return lambda r: float(r[name])
-
-
 def _pct(a: float, b: float) -> str:
     return f'{100.0 * (a / b - 1.0):+.1f} %'
 
@@ -134,7 +125,7 @@ def _rising(values: Sequence[float]) -> bool:
 
 
 def _flags(rows: Sequence[Mapping[str, object]]) -> str:
-    """A sentence on runs whose figures need care: truncated contact or mechanical stop."""
+    """Say which runs' figures need care: a truncated contact or the mechanical stop."""
     cut = sum(1 for r in rows if r.get('truncated [-]'))
     open_ = sum(1 for r in rows if not r.get('figures_final [-]', True))
     stop = sum(1 for r in rows if r.get('stop_reached [-]'))
@@ -157,7 +148,7 @@ def _flags(rows: Sequence[Mapping[str, object]]) -> str:
 
 
 NO_PAPER = ('The specification quotes no published figure for this study, so there is '
-            'nothing of the paper\'s to set beside ours; these are the model\'s own results.')
+            "nothing of the paper's to set beside ours; these are the model's own results.")
 
 
 @dataclass
@@ -227,6 +218,8 @@ def _table4_section(data: StudyData, folder: str) -> _Section:
     measured = [100.0 * (r['threshold_ours [N*m]'] / r['threshold_paper_measured [N*m]'] - 1)
                 for r in rows]
     k = rows[0]['stiffness_ours [N*m/rad]']
+    k_gap = max(abs(r['stiffness_ours [N*m/rad]'] - r['stiffness_paper_theory [N*m/rad]'])
+                for r in rows)
     lo, hi = rows[0]['stiffness_measured_low [N*m/rad]'], rows[0][
         'stiffness_measured_high [N*m/rad]']
     body = _md_table(['x_so [mm]', 'T_i ours [N·m]', 'T_i paper theory', 'T_i measured',
@@ -236,12 +229,12 @@ def _table4_section(data: StudyData, folder: str) -> _Section:
         "Table 4: theory beside the prototype's measurements",
         'Equations (1), (2) and (6) with the prototype spring give the threshold and the '
         'stiffness after it, here beside the values measured on the prototype.',
-        f'Our theoretical values match the paper\'s theoretical columns to within '
-        f'{theory_gap:.3f} N·m (its rounding) and {abs(k - rows[0]["stiffness_paper_theory [N*m/rad]"]):.2f} '
+        f"Our theoretical values match the paper's theoretical columns to within "
+        f'{theory_gap:.3f} N·m (its rounding) and {k_gap:.2f} '
         f'N·m/rad; against the measurements the threshold differs by '
         f'{min(measured):+.1f} % to {max(measured):+.1f} %, and the theoretical stiffness '
         f'{k:.1f} N·m/rad lies {100 * (1 - k / lo):.0f}–{100 * (1 - k / hi):.0f} % below the '
-        f'measured {lo:g}–{hi:g} N·m/rad, as the paper\'s own theory does.',
+        f"measured {lo:g}–{hi:g} N·m/rad, as the paper's own theory does.",
         body, ['table4.png'], [('table4.csv', data.columns)])
 
 
@@ -314,7 +307,8 @@ def _history_sections(data: StudyData, folder: str) -> List[_Section]:
         'The injury figures of the runs above in one table, the published locked (rigid) '
         'row on top.',
         f'Our locked arm with the {1e3 * covers[0]:g} mm foam gives '
-        f'{ours["peak_force [N]"]:.1f} N ({_pct(ours["peak_force [N]"], PAPER_LOCKED["peak_force_n"])} '
+        f'{ours["peak_force [N]"]:.1f} N '
+        f'({_pct(ours["peak_force [N]"], PAPER_LOCKED["peak_force_n"])} '
         f'against the paper\'s {PAPER_LOCKED["peak_force_n"]:g} N), '
         f'{ours["peak_accel [m/s^2]"]:.1f} m/s² '
         f'({_pct(ours["peak_accel [m/s^2]"], PAPER_LOCKED["peak_accel_mps2"])} against '
@@ -360,7 +354,8 @@ def _cover_section(data: StudyData, folder: str, title: str, what: str, fixed: s
     return _Section(
         f'Peak-force reduction against cover thickness, for several {what}',
         f'How much freeing the linkage cuts the peak contact force (against the same arm '
-        f'locked) as the cover thickens from {_span([1e3 * r["cover.thickness [m]"] for r in rows], "g")} '
+        f'locked) as the cover thickens from '
+        f'{_span([1e3 * r["cover.thickness [m]"] for r in rows], "g")} '
         f'mm ({fixed}); reduction per curve: {_best_cover_text(rows)}.',
         NO_PAPER, [_flags(rows)], [f'{data.key}.png'], [(f'{data.key}.csv', data.columns)])
 
@@ -457,9 +452,10 @@ def _pendulum_section(data: StudyData, folder: str) -> _Section:
                           f'{lock["first_peak_accel [m/s^2]"]:.1f}',
                           _span([r['first_peak_accel [m/s^2]'] for r in free], '.1f'),
                           _span([r['first_peak_accel_reduction [%]'] for r in free], '.0f')])
+    preloads = [1e3 * r['linkage.preload [m]'] for r in rows if not r['linkage.locked [-]']]
     body = _md_table(['cover', 'm_p [kg]', 'impact speed [m/s]',
-                      'first peak, locked [m/s²]', f'first peak, free [m/s²] (x_so '
-                      f'{_span([1e3 * r["linkage.preload [m]"] for r in rows if not r["linkage.locked [-]"]], "g")} mm)',
+                      'first peak, locked [m/s²]',
+                      f'first peak, free [m/s²] (x_so {_span(preloads, "g")} mm)',
                       'reduction [%]'], lines)
     ratio = data.facts['swing_ratio']
     body.append('')
@@ -593,19 +589,20 @@ def write_paper_report(folder: str, grid: Grid = FULL, workers: Optional[int] = 
 def _write_markdown(path, sections, ref, rig, grid, cases, elapsed, workers) -> None:
     quick = grid != FULL
     lines = [
-        '# The paper\'s theoretical studies, reproduced with this model',
+        "# The paper's theoretical studies, reproduced with this model",
         '',
         'López-Martínez, Blanco-Claraco, García-Vallejo and Giménez-Fernández, *Design and '
         'analysis of a flexible linkage for robot safe operation in collaborative scenarios*, '
-        'Mechanism and Machine Theory, 2015. Scenarios: `reference_arm` (the paper\'s Table 2) '
+        "Mechanism and Machine Theory, 2015. Scenarios: `reference_arm` (the paper's Table 2) "
         'and `testbed` (Table 5), changed only as each study says. Every figure is this '
-        'model\'s own; published figures are those the specification quotes, set beside '
+        "model's own; published figures are those the specification quotes, set beside "
         'ours; no parameter is tuned to meet them. Peak force and peak acceleration are '
         'over the whole run (first and any later contact); "first peak" is the first contact '
         'alone. A locked linkage is the rigid arm; reductions compare a free linkage with '
         'the same arm locked.',
         '',
-        f'{cases} impacts simulated{" (the reduced --quick grid: not the report)" if quick else ""}'
+        f'{cases} impacts simulated'
+        f'{" (the reduced --quick grid: not the report)" if quick else ""}'
         f', {elapsed:.0f} s of wall-clock time for the whole run '
         f'({workers or os.cpu_count()} worker processes).',
         '',

@@ -1,0 +1,260 @@
+# Copyright 2026 The safe_linkage Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+``safe-linkage reproduce OUTDIR``: the paper's studies as a report, run as a user would.
+
+The suite runs the reduced grid (``--quick``, a few seconds: the same code paths with two
+or so points per axis); ``SAFE_LINKAGE_FULL_REPRODUCE=1`` runs the full report instead
+(about half a minute on two cores; the main job, ``scripts/demo``, runs it too). The
+expectations come from the published figures, closed-form equations written here and
+independent ``simulate()`` runs, never from the report code itself.
+"""
+
+import csv
+import json
+import math
+import os
+from pathlib import Path
+import re
+import subprocess
+import sys
+
+import pytest
+from safe_linkage import load_scenario, simulate
+
+EXE = str(Path(sys.executable).parent / 'safe-linkage')
+FULL = os.environ.get('SAFE_LINKAGE_FULL_REPRODUCE') == '1'
+PNG_SIGNATURE = b'\x89PNG\r\n\x1a\n'
+# Batch and single runs share the method, tolerances and contact sampling; they differ by
+# floating-point rounding only, which test_impact bounds at a tenth of rtol (1e-8). The
+# CSV keeps every digit (repr), so 1e-6 is a generous bound that no modelling difference
+# could pass unnoticed (a change of method or step limit moves these figures by >1e-4).
+BATCH_VS_SINGLE = 1e-6
+
+
+def run(*args, timeout=300):
+    return subprocess.run([EXE, *args], capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture(scope='module')
+def report(tmp_path_factory):
+    folder = tmp_path_factory.mktemp('paper') / 'out'
+    done = run('reproduce', str(folder), '--json', *(() if FULL else ('--quick',)))
+    assert done.returncode == 0, done.stderr
+    return folder, json.loads(done.stdout)
+
+
+def read_csv(path):
+    with open(path, newline='', encoding='utf-8') as stream:
+        rows = list(csv.reader(stream))
+    return rows[0], [dict(zip(rows[0], r)) for r in rows[1:]], rows
+
+
+def stated_tables(text):
+    """Return the CSV files report.md names, each with the columns it states."""
+    out = {}
+    for line in text.splitlines():
+        m = re.match(r'Data: \[`([^`]+\.csv)`\]\(([^)]+)\); columns: (.*)$', line)
+        if m:
+            assert m.group(1) == m.group(2)
+            out[m.group(1)] = re.findall(r'`([^`]+)`', m.group(3))
+    return out
+
+
+def value(text):
+    if text in ('True', 'False'):
+        return text == 'True'
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def scenario_of(row):
+    """Return the scenario of a row: its base scenario and ``section.field [unit]`` columns."""
+    overrides = {}
+    for column, text in row.items():
+        key = column.split(' [')[0]
+        if re.fullmatch(r'(arm|head|cover|linkage|motor|impact)\.\w+', key):
+            overrides[key] = value(text)
+    return load_scenario(row['scenario'], overrides)
+
+
+def test_the_report_names_every_figure_and_table_and_they_are_valid(report):
+    folder, written = report
+    text = (folder / 'report.md').read_text(encoding='utf-8')
+    figures = re.findall(r'!\[[^\]]*\]\(([^)]+\.png)\)', text)
+    tables = stated_tables(text)
+    # Every study of issue 7 is in the report, each with its one-sentence summary.
+    for title in ('torque and stiffness against rotation', 'Table 4', 'against time',
+                  'published locked row', 'several preloads', 'linkage positions',
+                  'arm masses', 'impact speeds', 'cover thicknesses', 'spring stiffnesses',
+                  'Pendulum testbed'):
+        assert title in text, title
+    assert text.count('**What it shows.**') == text.count('**Against the paper.**') == 12
+    assert len(figures) == 12 and len(tables) == 12
+    assert sorted(Path(p).name for p in written['figures']) == sorted(figures)
+    assert sorted(Path(p).name for p in written['tables']) == sorted(tables)
+    for name in figures:
+        data = (folder / name).read_bytes()
+        assert data[:8] == PNG_SIGNATURE and data[12:16] == b'IHDR', name
+        width, height = int.from_bytes(data[16:20], 'big'), int.from_bytes(data[20:24], 'big')
+        assert width >= 600 and height >= 300, (name, width, height)
+    for name, columns in tables.items():
+        header, rows, raw = read_csv(folder / name)
+        assert header == columns, name
+        assert rows, name
+        assert all(len(r) == len(header) for r in raw), name
+    assert (folder / 'report.md').stat().st_size > 5000
+
+
+def test_sampled_rows_match_independent_simulate_runs(report):
+    folder, _ = report
+    checks = 0
+    for name in ('cover_preload.csv', 'payload_speed.csv', 'threshold_stiffness.csv',
+                 'pendulum.csv'):
+        _, rows, _ = read_csv(folder / name)
+        for row in (rows[0], rows[-1]):
+            s = simulate(scenario_of(row)).summary
+            assert float(row['peak_force [N]']) == pytest.approx(s.peak_force_n,
+                                                                 rel=BATCH_VS_SINGLE)
+            assert float(row['hic36 [-]']) == pytest.approx(s.hic36, rel=BATCH_VS_SINGLE)
+            assert float(row['first_peak_accel [m/s^2]']) == pytest.approx(
+                s.first_impact_peak_accel_mps2, rel=BATCH_VS_SINGLE)
+            assert value(row['linkage.locked [-]']) is s.locked
+            checks += 1
+    assert checks == 8
+
+
+def test_time_histories_are_the_simulated_series(report):
+    folder, _ = report
+    _, rows, _ = read_csv(folder / 'time_histories.csv')
+    series = sorted({(r['series'], r['cover.thickness [m]']) for r in rows})
+    assert len(series) >= 4
+    name, cover = series[-1]
+    mine = [r for r in rows if (r['series'], r['cover.thickness [m]']) == (name, cover)]
+    result = simulate(scenario_of(mine[0]))
+    # The histories are simulate() runs themselves: the same numbers to the last digit
+    # (1e-12 relative leaves room only for the decimal round trip, which repr makes exact).
+    assert len(mine) == len(result.series.t)
+    assert max(float(r['contact_force [N]']) for r in mine) == pytest.approx(
+        result.summary.peak_force_n, rel=1e-12)
+    assert float(mine[-1]['t [s]']) == pytest.approx(result.series.t[-1], rel=1e-12)
+
+
+def test_peak_table_sets_the_published_locked_row_beside_ours(report):
+    folder, _ = report
+    text = (folder / 'report.md').read_text(encoding='utf-8')
+    assert '| locked (paper, Table 3 rigid) | 10 mm | 1404 | 427 | 20.81 |' in text
+    _, rows, _ = read_csv(folder / 'peak_table.csv')
+    locked = [r for r in rows
+              if r['series'] == 'locked' and float(r['cover.thickness [m]']) == 0.010][0]
+    # The specification: a faithful model lands within about 1 % of each published figure;
+    # 2 % leaves room for the difference in the paper's own rounding and integration.
+    assert float(locked['peak_force [N]']) == pytest.approx(1404.0, rel=0.02)
+    assert float(locked['peak_accel [m/s^2]']) == pytest.approx(427.0, rel=0.02)
+    assert float(locked['hic36 [-]']) == pytest.approx(20.81, rel=0.02)
+    free = [r for r in rows if r['linkage.locked [-]'] == 'False'
+            and float(r['cover.thickness [m]']) == 0.010]
+    for r in free:
+        reduction = 100.0 * (1.0 - float(r['peak_force [N]']) / float(locked['peak_force [N]']))
+        assert float(r['force_reduction [%]']) == pytest.approx(reduction, rel=1e-12)
+        assert float(r['first_peak_force [N]']) < float(locked['first_peak_force [N]'])
+
+
+def test_linkage_law_and_table4_follow_the_closed_form_equations(report):
+    folder, _ = report
+    k_s, r = 44.0e3, 0.028
+    _, rows, _ = read_csv(folder / 'linkage_law.csv')
+    for row in rows:
+        f_si = k_s * float(row['x_so [m]'])
+        b = math.radians(float(row['opening [deg]']))
+        torque = f_si * r * math.cos(b / 2) + k_s * r * r * math.sin(b)       # eq. (5)
+        stiffness = -0.5 * f_si * r * math.sin(b / 2) + k_s * r * r * math.cos(b)  # eq. (6)
+        # Rounding only: the model evaluates the same expressions (at beta_0 + b, which
+        # the torque law maps back to b).
+        assert float(row['torque [N*m]']) == pytest.approx(torque, rel=1e-9)
+        assert float(row['stiffness [N*m/rad]']) == pytest.approx(
+            stiffness, rel=1e-9, abs=1e-9)
+    _, rows, _ = read_csv(folder / 'table4.csv')
+    published = {1: (1.23, 1.32), 3: (3.70, 3.53), 5: (6.16, 6.30), 7: (8.62, 8.26)}
+    assert len(rows) == 4
+    for row in rows:
+        theory, measured = published[round(1e3 * float(row['x_so [m]']))]
+        # The paper prints two decimals: agreement within half a unit of the last one.
+        assert float(row['threshold_ours [N*m]']) == pytest.approx(theory, abs=0.005)
+        assert float(row['threshold_paper_measured [N*m]']) == measured
+        assert float(row['stiffness_ours [N*m/rad]']) == pytest.approx(34.5, abs=0.05)
+
+
+def test_pendulum_speed_follows_the_swing_from_26_degrees(report):
+    folder, _ = report
+    _, rows, _ = read_csv(folder / 'pendulum.csv')
+    m1, m2, l1, l2, l_p, g = 1.25, 0.75, 0.46, 0.26, 0.41, 9.80665
+    speeds = set()
+    for row in rows:
+        m_p = float(row['arm.proximal_mass [kg]'])
+        # Uniform rods and a point mass about the base joint; energy from 26° to the bottom.
+        inertia = m1 * l1 ** 2 / 3 + m_p * l_p ** 2 + m2 * (l1 ** 2 + l1 * l2 + l2 ** 2 / 3)
+        moment = m1 * l1 / 2 + m_p * l_p + m2 * (l1 + l2 / 2)
+        omega = math.sqrt(2 * g * (1 - math.cos(math.radians(26))) * moment / inertia)
+        assert float(row['impact.speed [m/s]']) == pytest.approx(omega * (l1 + l2), rel=1e-12)
+        speeds.add(float(row['impact.speed [m/s]']))
+    assert len(speeds) >= 2  # the speed changes with the extra mass
+    covers = {float(r['cover.thickness [m]']) for r in rows}
+    assert covers == {0.012, 0.002}
+    for r in rows:
+        if r['linkage.locked [-]'] == 'False':
+            assert float(r['first_peak_accel_reduction [%]']) > 0.0
+
+
+def test_no_outdir_still_prints_the_reference_table(tmp_path):
+    done = run('reproduce', '--out', str(tmp_path / 'table'))
+    assert done.returncode == 0, done.stderr
+    assert '| peak contact force [N] |' in done.stdout
+    assert (tmp_path / 'table' / 'report.json').is_file()
+
+
+def unwritable_folder(tmp_path):
+    if os.geteuid() != 0:
+        folder = tmp_path / 'read-only'
+        folder.mkdir()
+        folder.chmod(0o500)
+        return folder / 'out'
+    # Permissions do not stop root; sysfs refuses a new folder to anyone.
+    return Path('/sys/safe_linkage_reproduce_test')
+
+
+@pytest.mark.parametrize('case', ['file', 'unwritable', 'workers'])
+def test_bad_outdir_is_one_error_line_and_exit_2(tmp_path, case):
+    if case == 'file':
+        target = tmp_path / 'a_file'
+        target.write_text('not a folder\n', encoding='utf-8')
+        args = ['reproduce', str(target)]
+    elif case == 'unwritable':
+        target = unwritable_folder(tmp_path)
+        args = ['reproduce', str(target)]
+    else:
+        target = tmp_path / 'out'
+        args = ['reproduce', str(target), '--workers', '0']
+    done = run(*args, timeout=60)
+    assert done.returncode == 2
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith('error: '), done.stderr
+    assert 'Traceback' not in done.stderr and done.stdout == ''
+    if case != 'workers':
+        assert str(target) in lines[0]
+    if case == 'file':
+        assert target.read_text(encoding='utf-8') == 'not a folder\n'
