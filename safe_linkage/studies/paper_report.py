@@ -285,8 +285,9 @@ def _history_sections(data: StudyData, folder: str) -> List[_Section]:
                     f'{_span([100 * h for h in bhic], ".0f")} % of the locked arm.')
     hist = _Section(
         'Head acceleration and contact force against time',
-        'Freeing the linkage lowers and lengthens the first pulse of head acceleration and '
-        'contact force; the higher the preload, the closer it stays to the locked arm.',
+        'Freeing the linkage lowers the first pulse of head acceleration and contact force'
+        + ('; the higher the preload, the closer it stays to the locked arm.'
+           if rise_f and rise_h else ', though not steadily more with a lower preload.'),
         compare, [_flags(t)],
         ['time_histories.png', 'time_histories_full.png'],
         [('time_histories.csv', data.columns)])
@@ -381,10 +382,11 @@ def _payload_section(data: StudyData, folder: str, title: str, fixed: str,
     heavy = [r for r in rows if r['arm.payload [kg]'] == top
              and r['hic36 [-]'] <= figs.HIC_LIMITS[0]]
     free_under = [str(r['series']) for r in heavy if not r['linkage.locked [-]']]
-    lock_under = [str(r['series']) for r in heavy if r['linkage.locked [-]']]
+    lock_under = [str(r['series']).replace(', locked', '') for r in heavy
+                  if r['linkage.locked [-]']]
     under = (f'At {top:g} kg HIC36 stays at or below 10 for '
-             + (', '.join(free_under) + ' (free)' if free_under else 'no free curve')
-             + (' and ' + ', '.join(lock_under) if lock_under else '') + '.')
+             + (', '.join(free_under) + ' free' if free_under else 'no free curve')
+             + ('; locked, for ' + ', '.join(lock_under) if lock_under else '') + '.')
     return _Section(
         title, f'HIC36 and peak force as the payload grows from '
                f'{_span([r["arm.payload [kg]"] for r in rows], "g")} kg ({fixed}): '
@@ -486,9 +488,9 @@ def _pendulum_section(data: StudyData, folder: str) -> _Section:
         + '; '.join(f'{_span(v, ".0f")} % with the {c} cover' for c, v in red.items()) + '.',
         f'The specification quotes about {1.4:g} m/s at impact; our frictionless swing gives '
         f'{lo:.2f}–{hi:.2f} m/s ({_pct(lo, 1.4)} to {_pct(hi, 1.4)}), rising with the extra '
-        f'mass; friction in the rig and the release would account for a lower measured '
-        f'speed, and we do not lower ours to match. It quotes no first-peak accelerations to '
-        f'compare with.',
+        f'mass. The model has no friction or release losses, either of which would lower '
+        f'the speed; we do not lower ours to match. It quotes no first-peak accelerations '
+        f'to compare with.',
         body + ['', _flags(rows)], ['pendulum.png'], [('pendulum.csv', data.columns)])
 
 
