@@ -104,7 +104,7 @@ def test_the_report_names_every_figure_and_table_and_they_are_valid(report):
                   'Pendulum testbed'):
         assert title in text, title
     assert text.count('**What it shows.**') == text.count('**Against the paper.**') == 12
-    assert len(figures) == 12 and len(tables) == 12
+    assert len(figures) == 12 and len(tables) == 13
     assert sorted(Path(p).name for p in written['figures']) == sorted(figures)
     assert sorted(Path(p).name for p in written['tables']) == sorted(tables)
     for name in figures:
@@ -124,7 +124,7 @@ def test_sampled_rows_match_independent_simulate_runs(report):
     folder, _ = report
     checks = 0
     for name in ('cover_preload.csv', 'payload_speed.csv', 'threshold_stiffness.csv',
-                 'pendulum.csv'):
+                 'pendulum.csv', 'rubber_modulus.csv'):
         _, rows, _ = read_csv(folder / name)
         for row in (rows[0], rows[-1]):
             s = simulate(scenario_of(row)).summary
@@ -135,7 +135,7 @@ def test_sampled_rows_match_independent_simulate_runs(report):
                 s.first_impact_peak_accel_mps2, rel=BATCH_VS_SINGLE)
             assert value(row['linkage.locked [-]']) is s.locked
             checks += 1
-    assert checks == 8
+    assert checks == 10
 
 
 def test_time_histories_are_the_simulated_series(report):

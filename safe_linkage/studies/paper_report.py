@@ -434,7 +434,7 @@ def _threshold_section(data: StudyData, folder: str) -> _Section:
         [('threshold_stiffness.csv', data.columns)])
 
 
-def _pendulum_section(data: StudyData, folder: str) -> _Section:
+def _pendulum_section(data: StudyData, folder: str, rubber: StudyData) -> _Section:
     rows = data.rows
     speeds: Dict[float, float] = data.facts['speeds']
     covers = []
@@ -469,7 +469,8 @@ def _pendulum_section(data: StudyData, folder: str) -> _Section:
         f'rubber has no cell structure and so no stress plateau; it is linear at small '
         f'strain and stiffens as the thin layer is squeezed, and it gives back nearly all of '
         f'its energy. The modulus is a typical value for a 60 Shore A rubber, an assumption '
-        f'(the specification gives no rubber data), not fitted to any result.')
+        f'(the specification gives no rubber data), not fitted to any result. '
+        + _rubber_sensitivity(rubber.rows))
     body.append('')
     body.append(
         f'The impact speed is the frictionless swing of the straight arm from 26°: the '
@@ -491,7 +492,22 @@ def _pendulum_section(data: StudyData, folder: str) -> _Section:
         f'mass. The model has no friction or release losses, either of which would lower '
         f'the speed; we do not lower ours to match. It quotes no first-peak accelerations '
         f'to compare with.',
-        body + ['', _flags(rows)], ['pendulum.png'], [('pendulum.csv', data.columns)])
+        body + ['', _flags(rows + rubber.rows)], ['pendulum.png'],
+        [('pendulum.csv', data.columns), ('rubber_modulus.csv', rubber.columns)])
+
+
+def _rubber_sensitivity(rows) -> str:
+    free = [r for r in rows if not r['linkage.locked [-]']]
+    lock = [r for r in rows if r['linkage.locked [-]']]
+    first = free[0]
+    return (f'How much rests on it: at m_p = {first["arm.proximal_mass [kg]"]:g} kg and x_so = '
+            f'{1e3 * first["linkage.preload [m]"]:g} mm, moduli of '
+            f'{_span([r["cover.densification_stress [Pa]"] / 1e6 for r in free], "g")} MPa give '
+            f'a first peak of {_span([r["first_peak_accel [m/s^2]"] for r in free], ".0f")} '
+            f'm/s² free and {_span([r["first_peak_accel [m/s^2]"] for r in lock], ".0f")} '
+            f'm/s² locked, a reduction of '
+            f'{_span([r["first_peak_accel_reduction [%]"] for r in free], ".0f")} % '
+            f'(`rubber_modulus.csv`).')
 
 
 # -- the run -------------------------------------------------------------------------------
@@ -573,8 +589,8 @@ def write_paper_report(folder: str, grid: Grid = FULL, workers: Optional[int] = 
         sections.append(_payload_section(results[key], folder, title, fixed, logy))
         data.append(results[key])
     sections.append(_threshold_section(results['threshold_stiffness'], folder))
-    sections.append(_pendulum_section(results['pendulum'], folder))
-    data += [results['threshold_stiffness'], results['pendulum']]
+    sections.append(_pendulum_section(results['pendulum'], folder, results['rubber_modulus']))
+    data += [results['threshold_stiffness'], results['pendulum'], results['rubber_modulus']]
     tables = []
     for d in data:
         path = os.path.join(folder, f'{d.key}.csv')

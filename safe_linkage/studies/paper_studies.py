@@ -114,6 +114,7 @@ class Grid:
     thresholds: Tuple[float, ...] = (1.0, 2.0, 4.0, 6.0, 8.0, 10.0, 15.0, 20.0, 25.0)
     testbed_masses: Tuple[float, ...] = (0.0, 0.9, 2.7)
     testbed_preloads: Tuple[float, ...] = tuple(0.001 * i for i in range(1, 8))
+    rubber_moduli: Tuple[float, ...] = (1.5e6, 3.0e6, 6.0e6)
     history_preloads: Tuple[float, ...] = (0.010, 0.020, 0.030, 0.060)
     law_preloads: Tuple[float, ...] = (0.001, 0.003, 0.005, 0.007)
     law_angles_deg: Tuple[float, ...] = tuple(float(a) for a in range(0, 91))
@@ -130,6 +131,7 @@ QUICK = Grid(covers=(0.005, 0.030), preloads=(0.010, 0.060), positions=(0.4, 0.6
              arm_masses=(6.0,), payloads=(0.0, 2.0), payload_preloads=(0.020,),
              speeds=(1.0, 2.0), payload_covers=(0.020,), spring_stiffnesses=(10e3, 44e3),
              thresholds=(2.0, 10.0), testbed_masses=(0.0, 2.7), testbed_preloads=(0.003,),
+             rubber_moduli=(3.0e6, 6.0e6),
              history_preloads=(0.010,), law_preloads=(0.001, 0.007),
              law_angles_deg=(0.0, 30.0, 60.0, 90.0))
 """Two or so points per axis: the same code paths in a few seconds, for tests."""
@@ -532,6 +534,27 @@ def _pendulum_plan(testbed: Scenario, grid: Grid) -> Plan:
     return Plan('pendulum', cases, finish)
 
 
+def _rubber_plan(testbed: Scenario, grid: Grid) -> Plan:
+    # How much the testbed's rubber result rests on the assumed modulus: the middle extra
+    # mass and a middle preload, locked and free, at half, once and twice the modulus.
+    m_p = grid.testbed_masses[len(grid.testbed_masses) // 2]
+    x_so = grid.testbed_preloads[len(grid.testbed_preloads) // 2]
+    speed = pendulum_impact_speed(testbed.with_overrides({'arm.proximal_mass': m_p}))
+    keys = ('arm.proximal_mass', *COVER_KEYS, 'impact.speed', 'linkage.locked',
+            'linkage.preload')
+    cases = [_case(f'E_r = {e / 1e6:g} MPa', testbed,
+                   {'arm.proximal_mass': m_p, **RUBBER_COVER,
+                    'cover.densification_stress': e, 'impact.speed': speed, **_lock_keys(x)})
+             for e in grid.rubber_moduli for x in (None, x_so)]
+
+    def finish(results):
+        rows = _rows(cases, results)
+        _pair_reduction(rows, {'first_peak_accel [m/s^2]': 'first_peak_accel_reduction [%]'})
+        return StudyData('rubber_modulus', _columns(keys, ('first_peak_accel_reduction [%]',)),
+                         rows)
+    return Plan('rubber_modulus', cases, finish)
+
+
 def plans(ref: Scenario, testbed: Scenario, grid: Grid = FULL) -> List[Plan]:
     """
     Return every simulated study of the report, in report order.
@@ -549,8 +572,8 @@ def plans(ref: Scenario, testbed: Scenario, grid: Grid = FULL) -> List[Plan]:
     -------
     list of Plan
         Time histories (with the peak table), cover thickness for preloads, positions and
-        masses, payload for preloads, speeds and covers, threshold for stiffnesses, and the
-        pendulum testbed.
+        masses, payload for preloads, speeds and covers, threshold for stiffnesses, the
+        pendulum testbed and its rubber cover at other moduli.
 
     """
     length = ref.arm.l1 + ref.arm.l2
@@ -582,4 +605,5 @@ def plans(ref: Scenario, testbed: Scenario, grid: Grid = FULL) -> List[Plan]:
                     (*arm_keys, 'cover.thickness'), 'arm.payload', grid.payloads),
         _threshold_plan(ref, grid),
         _pendulum_plan(testbed, grid),
+        _rubber_plan(testbed, grid),
     ]
