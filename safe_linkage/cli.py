@@ -191,9 +191,9 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument('--workers', type=int, metavar='N',
                      help='with OUTDIR: processes for the batch of impacts (default: all '
                           'cores)')
-    rep.add_argument('--out', default='out', metavar='DIR',
+    rep.add_argument('--out', metavar='DIR',
                      help='without OUTDIR: folder for report.md and report.json of the '
-                          'table (default: %(default)s)')
+                          'table (default: out)')
     rep.add_argument('--json', action='store_true',
                      help='print the table (or, with OUTDIR, the files written) as JSON')
 
@@ -440,11 +440,17 @@ def _cmd_fields(args: argparse.Namespace) -> int:
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     if args.outdir is not None:
+        if args.out is not None:
+            raise DataError('reproduce: --out is the folder of the table without OUTDIR; '
+                            'with OUTDIR the report goes to OUTDIR')
         return _reproduce_studies(args)
+    if args.quick or args.workers is not None:
+        raise DataError('reproduce: --quick and --workers apply to the studies report; '
+                        'give its folder, OUTDIR')
     from safe_linkage.studies.reproduce import reference_report, write_report
 
     report = reference_report()
-    paths = write_report(report, args.out)
+    paths = write_report(report, args.out or 'out')
     if args.json:
         print(json.dumps(report))
     else:

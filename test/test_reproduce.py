@@ -237,7 +237,7 @@ def unwritable_folder(tmp_path):
     return Path('/sys/safe_linkage_reproduce_test')
 
 
-@pytest.mark.parametrize('case', ['file', 'unwritable', 'workers'])
+@pytest.mark.parametrize('case', ['file', 'unwritable', 'workers', 'quick-without-outdir'])
 def test_bad_outdir_is_one_error_line_and_exit_2(tmp_path, case):
     if case == 'file':
         target = tmp_path / 'a_file'
@@ -246,15 +246,20 @@ def test_bad_outdir_is_one_error_line_and_exit_2(tmp_path, case):
     elif case == 'unwritable':
         target = unwritable_folder(tmp_path)
         args = ['reproduce', str(target)]
-    else:
+    elif case == 'workers':
         target = tmp_path / 'out'
         args = ['reproduce', str(target), '--workers', '0']
+    else:
+        target = tmp_path / 'out'
+        args = ['reproduce', '--quick', '--out', str(target)]
     done = run(*args, timeout=60)
     assert done.returncode == 2
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith('error: '), done.stderr
     assert 'Traceback' not in done.stderr and done.stdout == ''
-    if case != 'workers':
+    if case in ('file', 'unwritable'):
         assert str(target) in lines[0]
+    else:
+        assert not target.exists()  # refused before anything was written
     if case == 'file':
         assert target.read_text(encoding='utf-8') == 'not a folder\n'
