@@ -131,15 +131,17 @@ def _flags(rows: Sequence[Mapping[str, object]]) -> str:
     stop = sum(1 for r in rows if r.get('stop_reached [-]'))
     parts = []
     if cut:
-        parts.append(f'{cut} of {len(rows)} runs end while the tip still presses on the '
-                     f'head; ' + (f'in {open_} of them the peaks or HIC36 window fall in that '
-                                  f'cut-off contact, so their figures are lower bounds'
-                                  if open_ else
-                                  'in all of them the peaks and the HIC36 window come from '
-                                  'earlier, completed contacts, so the figures stand'))
+        one = cut == 1
+        parts.append(f'{cut} of the {len(rows)} runs {"ends" if one else "end"} while the tip '
+                     f'still presses on the head; '
+                     + (f'in {open_} of them the peaks or HIC36 window fall in that cut-off '
+                        f'contact, so their figures are lower bounds' if open_ else
+                        f'in {"it" if one else "all of them"} the peaks and the HIC36 window '
+                        f'come from earlier, completed contacts, so the figures stand'))
     if stop:
-        parts.append(f'{stop} of {len(rows)} runs reach the mechanical stop of the linkage '
-                     f'(from there it is as stiff as a locked one)')
+        parts.append(f'{stop} of the {len(rows)} runs {"reaches" if stop == 1 else "reach"} '
+                     f'the mechanical stop of the linkage (from there it is as stiff as a '
+                     f'locked one)')
     if not parts:
         return (f'None of the {len(rows)} runs reaches the mechanical stop or ends with the '
                 f'contact still on.')
@@ -636,7 +638,7 @@ def _write_markdown(path, sections, ref, rig, grid, cases, elapsed, workers) -> 
         if s.body:
             lines += list(s.body) + ['']
         for name, columns in s.data:
-            lines.append(f'Data: [`{name}`]({name}); columns: '
-                         + ', '.join(f'`{c}`' for c in columns))
+            lines += [f'Data: [`{name}`]({name}); columns: '
+                      + ', '.join(f'`{c}`' for c in columns), '']
     with open(path, 'w', encoding='utf-8') as stream:
         stream.write('\n'.join(lines) + '\n')
