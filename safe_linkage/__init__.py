@@ -40,6 +40,9 @@ from safe_linkage.core import (
     simulate_batch,
     SolverOptions,
 )
+from safe_linkage.studies.min_preload import min_preload
+from safe_linkage.studies.safe_speed import safe_speed
+from safe_linkage.studies.sweep import sweep
 
 __version__ = '0.1.0'
 
@@ -57,6 +60,9 @@ __all__ = [
     'cfc_filter',
     'hic',
     'load_scenario',
+    'min_preload',
+    'safe_speed',
     'simulate',
     'simulate_batch',
+    'sweep',
 ]

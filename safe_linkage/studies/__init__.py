@@ -12,8 +12,13 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Studies built on the core: the paper's reference comparisons."""
+"""Studies built on the core: the paper's reference comparisons, sweeps, safe speed, preload."""
 
+from safe_linkage.studies.min_preload import min_preload, MinPreload
 from safe_linkage.studies.reproduce import PAPER_LOCKED, reference_report, write_report
+from safe_linkage.studies.safe_speed import safe_speed, SafeSpeed
+from safe_linkage.studies.sweep import parse_grid, sweep, SweepInterrupted
 
-__all__ = ['PAPER_LOCKED', 'reference_report', 'write_report']
+__all__ = ['PAPER_LOCKED', 'reference_report', 'write_report',
+           'MinPreload', 'SafeSpeed', 'SweepInterrupted', 'min_preload', 'parse_grid',
+           'safe_speed', 'sweep']
