@@ -17,7 +17,8 @@ The ``safe-linkage`` command line (also ``python -m safe_linkage``).
 
 Subcommands: ``simulate`` (one impact), ``hic`` (HIC of an accelerometer CSV),
 ``reproduce`` (the reference results side by side with the paper's), ``fields`` (every
-scenario key with its unit) and ``bag info|reindex`` (rosbag2 bags). A user's mistake
+scenario key with its unit) and ``bag info|reindex`` (rosbag2 bags); the studies ``sweep``
+(a grid of scenarios into a CSV), ``safe-speed`` and ``min-preload``. A user's mistake
 prints ``error: ...`` and exits with status 2.
 """
 
@@ -202,6 +203,9 @@ def build_parser() -> argparse.ArgumentParser:
                                                '`ros2 bag reindex`.')
     reindex_p.add_argument('bag', metavar='BAG', help='bag folder')
     _add_analyze(sub)
+    _add_sweep(sub)
+    _add_safe_speed(sub)
+    _add_min_preload(sub)
     return parser
 
 
@@ -494,8 +498,212 @@ def _warn(warnings: Sequence[str]) -> None:
         print(f'warning: {text}', file=sys.stderr)
 
 
+def _add_scenario_options(parser: argparse.ArgumentParser, speed: bool = True) -> None:
+    """Add the scenario options of ``simulate`` to a study's parser."""
+    parser.add_argument('--scenario', default='reference_arm', metavar='NAME|FILE',
+                        help='scenario name (reference_arm, testbed) or YAML file '
+                             '(default: %(default)s)')
+    parser.add_argument('--preload', type=float, metavar='M',
+                        help='spring compression x_so [m] (linkage.preload)')
+    parser.add_argument('--locked', action=argparse.BooleanOptionalAction, default=None,
+                        help='lock the linkage (rigid arm) or free it (linkage.locked)')
+    parser.add_argument('--cover-thickness', type=float, metavar='M',
+                        help='foam cover thickness [m], 0 for none (cover.thickness)')
+    if speed:
+        parser.add_argument('--impact-speed', type=float, metavar='M_PER_S',
+                            help='tip speed at first contact [m/s] (impact.speed)')
+    parser.add_argument('--payload', type=float, metavar='KG',
+                        help='payload at the distal tip [kg] (arm.payload)')
+    parser.add_argument('--duration', type=float, metavar='S',
+                        help='simulated time [s] (impact.duration)')
+    parser.add_argument('--set', action='append', default=[], metavar='KEY=VALUE',
+                        help='set any scenario field, e.g. --set head.mass=4.5 (repeatable; '
+                             'see `safe-linkage fields`)')
+    parser.add_argument('--rtol', type=float, default=SolverOptions.rtol,
+                        help='integrator relative tolerance (default: %(default)g)')
+
+
+def _study_overrides(args: argparse.Namespace) -> Dict[str, Any]:
+    if not hasattr(args, 'impact_speed'):
+        args.impact_speed = None
+    return _overrides(args)
+
+
+def _add_sweep(sub) -> None:
+    sw = sub.add_parser(
+        'sweep', help='simulate a grid of scenarios into a CSV, resumable, local or on Dask',
+        description='Simulate every case of a grid over scenario fields (the product of the '
+                    '--grid axes, the first outermost) and write one CSV row per case: its '
+                    'inputs and the `simulate --json` figures. Finished chunks are flushed '
+                    'as they come: rerun the same command after an interruption to resume '
+                    'without recomputing them.')
+    _add_scenario_options(sw)
+    sw.add_argument('--grid', action='append', default=[], required=True,
+                    metavar='KEY=V1,V2,...|KEY=START:STOP:COUNT',
+                    help='one axis of the grid: listed values, or COUNT evenly spaced values '
+                         'from START to STOP inclusive (repeatable)')
+    sw.add_argument('--out', required=True, metavar='FILE.csv', help='the result file')
+    sw.add_argument('--workers', type=int, metavar='N',
+                    help='local worker processes (default: all cores)')
+    sw.add_argument('--dask', metavar='SCHEDULER_ADDRESS',
+                    help='run the chunks on a Dask distributed cluster, e.g. '
+                         'tcp://10.0.0.5:8786')
+    sw.add_argument('--chunk', type=int, default=250, metavar='N',
+                    help='cases per lockstep batch and per flush (default: %(default)s)')
+    sw.add_argument('--progress', action=argparse.BooleanOptionalAction, default=None,
+                    help='progress bar on standard error (default: on a terminal)')
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from safe_linkage.studies.sweep import grid_size, parse_grid, sweep, SweepInterrupted
+
+    grid = parse_grid(args.grid)
+    overrides = _study_overrides(args)
+    both = sorted(set(grid) & set(overrides))
+    if both:
+        raise ScenarioError(f'{both[0]!r} is both swept (--grid) and fixed (--set or its '
+                            f'option); give it once')
+    check_range('--chunk', '', args.chunk, 1, 1e6)
+    if args.workers is not None:
+        check_range('--workers', '', args.workers, 1, 1024)
+    base = load_scenario(args.scenario, overrides)
+    progress = sys.stderr.isatty() if args.progress is None else args.progress
+    counts: Dict[str, int] = {}
+    try:
+        rows = sweep(base, grid, options=SolverOptions(rtol=args.rtol), workers=args.workers,
+                     out=args.out, dask=args.dask, chunk_size=args.chunk, progress=progress,
+                     counts=counts)
+    except SweepInterrupted as stop:
+        print(f'interrupted: {stop.done} of {stop.total} cases are in {stop.path}; run the '
+              f'same command again to resume', file=sys.stderr)
+        return 130
+    except KeyboardInterrupt:
+        print('interrupted', file=sys.stderr)
+        return 130
+    truncated = sum(1 for r in rows if r['contact_truncated'])
+    print(f'{len(rows)} cases ({" x ".join(str(len(v)) for v in grid.values())} = '
+          f'{grid_size(grid)}) in {args.out}: {counts["computed"]} computed, '
+          f'{counts["resumed"]} resumed from an earlier run')
+    if truncated:
+        print(f'warning: {truncated} cases end while the tip still presses on the head: their '
+              f'peaks and HIC are not final (sweep a longer impact.duration)', file=sys.stderr)
+    return 0
+
+
+def _add_safe_speed(sub) -> None:
+    sp = sub.add_parser(
+        'safe-speed', help='highest impact speed with HIC36 (or peak force) within a limit',
+        description='Find the highest impact speed at which HIC36 (or the peak contact '
+                    'force) of the run stays at or below a limit, by bracketing and '
+                    'bisection on the model.')
+    _add_scenario_options(sp, speed=False)
+    sp.add_argument('--metric', choices=('hic36', 'peak-force'), default='hic36',
+                    help='the measure to limit (default: %(default)s)')
+    sp.add_argument('--limit', type=float, metavar='VALUE',
+                    help='largest acceptable value: HIC36 [-] (default 10) or peak force [N] '
+                         '(required with --metric peak-force)')
+    sp.add_argument('--tolerance', type=float, default=0.01, metavar='M_PER_S',
+                    help='width of the final speed bracket [m/s] (default: %(default)s)')
+    sp.add_argument('--json', action='store_true', help='print the result as one JSON object')
+
+
+def _cmd_safe_speed(args: argparse.Namespace) -> int:
+    from safe_linkage.studies.safe_speed import safe_speed
+
+    if args.limit is None:
+        if args.metric != 'hic36':
+            raise ScenarioError('--metric peak-force needs --limit N (the largest acceptable '
+                                'peak contact force [N])')
+        args.limit = 10.0
+    scenario = load_scenario(args.scenario, _study_overrides(args))
+    found = safe_speed(scenario, args.limit, args.metric, args.tolerance,
+                       SolverOptions(rtol=args.rtol))
+    if args.json:
+        print(json.dumps(dict(found.to_dict(), scenario=scenario.name)))
+    else:
+        unit = ' N' if args.metric == 'peak-force' else ''
+        s = found.summary
+        print(f'scenario {scenario.name}: safe speed {found.speed_mps:.4f} m/s '
+              f'({args.metric} <= {found.limit:g}{unit}, to {found.tolerance_mps:g} m/s)')
+        print(f'  at {found.speed_mps:.4f} m/s: HIC36 {s.hic36:.3f}, peak force '
+              f'{s.peak_force_n:.1f} N, peak head acceleration {s.peak_accel_mps2:.1f} m/s²')
+        print(f'  at {found.upper_speed_mps:.4f} m/s: {args.metric} '
+              f'{found.upper_value:.4g}{unit} (above the limit)')
+        print(f'  {found.simulations} impacts simulated')
+    if found.summary.contact_truncated:
+        print('warning: the run ends while the tip still presses on the head; run longer '
+              'with --duration', file=sys.stderr)
+    return 0
+
+
+def _add_min_preload(sub) -> None:
+    from safe_linkage.core.motion import MotionSettings
+    from safe_linkage.core.preload import PreloadRule
+
+    mp = sub.add_parser(
+        'min-preload', help='lowest preload that holds a payload through a motion cycle',
+        description='The lowest preload x_so that keeps the linkage closed through a motion '
+                    "cycle with the preload controller's rule (threshold >= margin x load, "
+                    'at least --min-threshold, after the axial pull), planned offline; '
+                    'with its threshold and the HIC36 and peak force it allows at an impact '
+                    'speed, beside no preload and a locked linkage.')
+    _add_scenario_options(mp)
+    defaults, rule = MotionSettings(), PreloadRule()
+    for name, unit, doc in (('tip_speed', 'm/s', 'tip speed while cruising into the head'),
+                            ('rest_time', 's', 'rest before the approach'),
+                            ('accel_time', 's', 'time to reach the cruise speed'),
+                            ('cruise_time', 's', 'time at cruise speed before the head'),
+                            ('release_time', 's', 'time released after contact'),
+                            ('stop_time', 's', 'shortest time to stop after the release'),
+                            ('return_time', 's', 'shortest time to return to the start')):
+        mp.add_argument('--' + name.replace('_', '-'), type=float, dest=name,
+                        default=getattr(defaults, name), metavar=unit.upper().replace('/', '_'),
+                        help=f'{doc} [{unit}] (default: %(default)g)')
+    mp.add_argument('--margin', type=float, default=rule.margin,
+                    help='required threshold over the load [-] (default: %(default)g)')
+    mp.add_argument('--min-threshold', type=float, default=rule.min_threshold,
+                    metavar='N_M', help='floor of the threshold [N·m] (default: %(default)g)')
+    mp.add_argument('--resolution', type=float, default=1e-4, metavar='M',
+                    help='preload step of the answer [m] (default: %(default)g)')
+    mp.add_argument('--json', action='store_true', help='print the result as one JSON object')
+
+
+def _cmd_min_preload(args: argparse.Namespace) -> int:
+    from safe_linkage.core.motion import MotionSettings
+    from safe_linkage.core.preload import PreloadRule
+    from safe_linkage.studies.min_preload import min_preload
+
+    speed = args.impact_speed
+    args.impact_speed = None
+    scenario = load_scenario(args.scenario, _study_overrides(args))
+    motion = MotionSettings(**{name: getattr(args, name) for name in MotionSettings.RANGES})
+    rule = PreloadRule(args.margin, args.min_threshold)
+    found = min_preload(scenario, motion, rule, args.resolution, speed,
+                        SolverOptions(rtol=args.rtol))
+    if args.json:
+        print(json.dumps(dict(found.to_dict(), scenario=scenario.name)))
+        return 0
+    print(f'scenario {scenario.name}, payload {scenario.arm.payload:g} kg, cruise '
+          f'{motion.tip_speed:g} m/s: lowest preload x_so = {1e3 * found.preload_m:.4g} mm '
+          f'(step {1e3 * found.resolution_m:g} mm; the rule needs '
+          f'{1e3 * found.required_m:.4g} mm)')
+    print(f'  threshold T_i = {found.threshold_nm:.3f} N·m; worst load in the '
+          f'{found.binding_segment} segment at {found.binding_time_s:.3f} s: '
+          f'{found.load_torque_nm:.3f} N·m, axial pull {found.load_axial_n:.2f} N '
+          f'(margin {rule.margin:g}, floor {rule.min_threshold:g} N·m)')
+    print(f'  impact at {found.impact_speed_mps:g} m/s:     HIC36   peak force')
+    for label, s in (('this preload', found.impact), ('no preload', found.impact_free),
+                     ('locked', found.impact_locked)):
+        print(f'    {label:14s} {s.hic36:12.3f} {s.peak_force_n:10.1f} N')
+    print(f'  cost of the preload: HIC36 +{found.impact.hic36 - found.impact_free.hic36:.3f} '
+          f'over no preload')
+    return 0
+
+
 _COMMANDS = {'simulate': _cmd_simulate, 'hic': _cmd_hic, 'fields': _cmd_fields,
              'reproduce': _cmd_reproduce, 'bag': _cmd_bag, 'analyze': _cmd_analyze}
+_COMMANDS.update({'sweep': _cmd_sweep, 'safe-speed': _cmd_safe_speed,
+                  'min-preload': _cmd_min_preload})
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
