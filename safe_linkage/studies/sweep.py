@@ -127,7 +127,8 @@ def parse_grid_axis(text: str) -> Tuple[str, Tuple[Any, ...]]:
         if count == 1:
             values = (start,)
         else:
-            values = tuple(float(v) for v in np.linspace(start, stop, count))
+            # 15 significant digits: 0.02, not linspace's 0.019999999999999997.
+            values = tuple(float(f'{v:.15g}') for v in np.linspace(start, stop, count))
         return key, values
     values = tuple(_parse_value(v) for v in raw.split(','))
     if any(v == '' for v in values):
