@@ -40,11 +40,22 @@ from safe_linkage.core import (
     simulate_batch,
     SolverOptions,
 )
-from safe_linkage.studies.min_preload import min_preload
-from safe_linkage.studies.safe_speed import safe_speed
-from safe_linkage.studies.sweep import sweep
 
 __version__ = '0.1.0'
+
+# The studies load on first use: nodes import this package too, and should not pay for
+# scipy.optimize, the study modules and their imports at start-up.
+_STUDIES = {'min_preload': 'safe_linkage.studies.min_preload',
+            'safe_speed': 'safe_linkage.studies.safe_speed',
+            'sweep': 'safe_linkage.studies.sweep'}
+
+
+def __getattr__(name: str):
+    """Return a study function, importing its module on first use (PEP 562)."""
+    if name in _STUDIES:
+        import importlib
+        return getattr(importlib.import_module(_STUDIES[name]), name)
+    raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
 
 __all__ = [
     'DataError',
