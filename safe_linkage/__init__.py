@@ -57,6 +57,7 @@ def __getattr__(name: str):
         return getattr(importlib.import_module(_STUDIES[name]), name)
     raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
 
+
 __all__ = [
     'DataError',
     'HicResult',
