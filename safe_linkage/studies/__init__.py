@@ -13,15 +13,21 @@
 # limitations under the License.
 
 """
-Studies built on the core: the paper's reference comparisons and its theoretical studies.
+Studies built on the core: the paper's reference comparisons and theoretical studies,
+sweeps, the safe speed and the minimum preload.
 
 ``reproduce`` holds the reference table (locked and free reference arm beside the published
 figures); ``paper_studies`` defines the paper's studies as cases of the model,
-``paper_figures`` draws them and ``paper_report`` runs them all into a Markdown report.
+``paper_figures`` draws them and ``paper_report`` runs them all into a Markdown report;
+``sweep``, ``safe_speed`` and ``min_preload`` answer design questions.
 """
 
+from safe_linkage.studies.min_preload import min_preload, MinPreload
 from safe_linkage.studies.paper_report import PaperReport, write_paper_report
 from safe_linkage.studies.reproduce import PAPER_LOCKED, reference_report, write_report
+from safe_linkage.studies.safe_speed import safe_speed, SafeSpeed
+from safe_linkage.studies.sweep import parse_grid, sweep, SweepInterrupted
 
 __all__ = ['PAPER_LOCKED', 'PaperReport', 'reference_report', 'write_paper_report',
-           'write_report']
+           'write_report', 'MinPreload', 'SafeSpeed', 'SweepInterrupted', 'min_preload',
+           'parse_grid', 'safe_speed', 'sweep']
