@@ -13,8 +13,7 @@
 # limitations under the License.
 
 """
-Studies built on the core: the paper's reference comparisons and theoretical studies,
-sweeps, the safe speed and the minimum preload.
+Studies built on the core: the paper's, sweeps, the safe speed and the minimum preload.
 
 ``reproduce`` holds the reference table (locked and free reference arm beside the published
 figures); ``paper_studies`` defines the paper's studies as cases of the model,
