@@ -66,7 +66,6 @@ def main() -> None:
     from rclpy.qos import QoSProfile
     from rclpy.experimental import EventsExecutor
     from rosgraph_msgs.msg import Clock
-    from safe_linkage.nodes import topics
     from safe_linkage.nodes.convert import seconds
 
     rclpy.init()
