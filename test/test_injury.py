@@ -297,3 +297,105 @@ def test_values_beyond_floating_point_reach_are_refused(scale_t, scale_a, messag
     a = np.array([0.0, 100.0, -100.0, 0.0]) * scale_a
     with pytest.raises(DataError, match=message):
         hic(t, a, 0.036)
+
+
+def varied_pulse(seed):
+    """Return a random pulse: sparse or dense, signed single-axis or 3-axis."""
+    rng = np.random.default_rng(seed)
+    kind = seed % 4
+    n = int(rng.integers(4, 40)) if kind < 2 else int(rng.integers(100, 400))
+    t = np.sort(rng.uniform(0.0, rng.uniform(0.005, 0.08), n))
+    t = t[np.concatenate(([True], np.diff(t) > 1e-6))]
+    span = t[-1] - t[0] if t.size > 1 else 1.0
+    pulse = np.zeros(t.size)
+    for _ in range(int(rng.integers(1, 4))):
+        centre, width = rng.uniform(t[0], t[-1]), rng.uniform(0.02, 0.3) * span
+        pulse += rng.uniform(10.0, 100.0) * np.exp(-((t - centre) / width) ** 2)
+    if kind in (0, 2):
+        # Signed single axis: a ringing pulse with noise, crossing zero between samples.
+        ringing = np.cos(2 * np.pi * rng.uniform(1.0, 8.0) * (t - t[0]) / span)
+        return t, pulse * ringing + rng.normal(0.0, 3.0, t.size)
+    # Three axes: the resultant of a pulse shared out over the axes, plus noise.
+    share = rng.dirichlet(np.ones(3))
+    return t, np.sqrt(share)[None, :] * pulse[:, None] + rng.normal(0.0, 3.0, (t.size, 3))
+
+
+def interpolant_magnitude(t, accel):
+    """|a(t)| of the signal as HIC defines it: |interp| for one axis, interp of |a| for more."""
+    if accel.ndim == 2:
+        mag = np.sqrt(np.sum(accel * accel, axis=1))
+        return lambda lo, hi: window_area(t, mag, lo, hi)
+    return lambda lo, hi: abs_interp_integral(t, accel, lo, hi)
+
+
+def window_area(t, a, t1, t2):
+    nodes = np.concatenate(([t1], t[(t > t1) & (t < t2)], [t2]))
+    v = np.interp(nodes, t, a)
+    return float(np.sum(0.5 * (v[1:] + v[:-1]) * np.diff(nodes)))
+
+
+def reference_hic(t, accel, window, per_segment=8):
+    """
+    Return the definition evaluated by brute force, then refined: the reference.
+
+    Every pair of a grid (the samples and ``per_segment - 1`` points inside each segment),
+    its best pair then refined by Nelder-Mead over continuous ends, all with the test's own
+    integral of the interpolant. The result is the HIC of a real window of at most
+    ``window``, and at least the best of the grid.
+    """
+    from scipy.optimize import minimize
+
+    area_of = interpolant_magnitude(t, accel)
+    grid = np.unique(np.concatenate(
+        [np.linspace(t[i], t[i + 1], per_segment + 1) for i in range(len(t) - 1)]))
+    cum = np.concatenate(([0.0], np.cumsum([area_of(lo, hi)
+                                            for lo, hi in zip(grid[:-1], grid[1:])])))
+    best, pair = 0.0, (grid[0], grid[0])
+    for i in range(len(grid) - 1):
+        j = np.arange(i + 1, len(grid))
+        j = j[grid[j] - grid[i] <= window]
+        if j.size:
+            span = grid[j] - grid[i]
+            h = span * ((cum[j] - cum[i]) / span) ** 2.5
+            k = int(np.argmax(h))
+            if h[k] > best:
+                best, pair = float(h[k]), (grid[i], grid[j[k]])
+
+    def feasible(x):
+        t1 = min(max(x[0], t[0]), t[-1])
+        t2 = min(max(x[1], t1), t[-1], t1 + window)
+        return t1, t2
+
+    def negative_hic(x):
+        t1, t2 = feasible(x)
+        if t2 <= t1:
+            return 0.0
+        return -(t2 - t1) * (max(area_of(t1, t2), 0.0) / (t2 - t1)) ** 2.5
+
+    if best > 0.0:
+        step = float(np.min(np.diff(grid)))
+        start = np.array(pair) + np.array([[0, 0], [step, 0], [0, -step]]) * 0.5
+        found = minimize(negative_hic, pair, method='Nelder-Mead',
+                         options={'initial_simplex': start, 'xatol': 1e-13, 'fatol': 1e-15,
+                                  'maxiter': 2000})
+        best = max(best, -float(found.fun))
+    return best
+
+
+@settings(deadline=None, max_examples=max(10, settings().max_examples // 2))
+@given(signals, st.sampled_from([0.004, 0.015, 0.036]))
+def test_hic_equals_the_definition_by_brute_force_on_varied_pulses(seed, window):
+    t, accel = varied_pulse(seed)
+    if t.size < 2:
+        return
+    result = hic(t, accel, window, unit='g')
+    # From above: the value is that of the window it reports, integrated here on its own;
+    # 1e-9 is the rounding of two sums of a few hundred trapezoids.
+    span = result.t2 - result.t1
+    assert 0.0 <= span <= window * (1 + 1e-12)
+    if span > 0:
+        area = interpolant_magnitude(t, accel)(result.t1, result.t2)
+        assert result.value == pytest.approx(span * (area / span) ** 2.5, rel=1e-9)
+    # From below: never short of the reference, a real window found by brute force over a
+    # fine grid and refined; the same 1e-9 for rounding. Together: the maximum.
+    assert result.value >= reference_hic(t, accel, window) * (1 - 1e-9)

@@ -17,19 +17,19 @@ Injury measures: the Head Injury Criterion, SAE J211 CFC filtering and peak figu
 
 HIC is the maximum over ``t1 < t2 <= t1 + W`` of ``(t2 - t1) * mean(a)^2.5`` with ``a`` the
 resultant acceleration in units of standard gravity, linearly interpolated between samples.
-The maximum is taken over continuous ``t1`` and ``t2``, not only sample instants:
+The maximum is taken over continuous ``t1`` and ``t2``, not only sample instants. HIC is
+smooth in each end (``a`` is continuous), so an optimum is one of:
 
-1. The best window of full length ``W`` is found exactly (between breakpoints the
-   integral over a sliding window is quadratic in its start).
-2. Unless ``t1`` is the record's start, optimality needs ``a(t1) >= 0.6 * mean(a)`` (else
-   moving ``t1`` later would raise HIC) and ``mean(a) >= (H/W)^0.4``; the same holds for
-   ``t2``. So only segments reaching ``0.6 (H0/W)^0.4`` can hold either end.
-3. When few segments qualify (sparse or short pulses), every kind of optimum is listed in
-   closed form: both ends at samples, one end at a sample and the other stationary inside a
-   segment, or both stationary inside segments. That search is exhaustive.
-4. When many qualify (densely sampled pulses), the best pair on a regular grid of them
-   starts a coordinate ascent, each step exact over one end, finished by Newton's method on
-   the optimality conditions ``a(t1) = a(t2) = 0.6 * mean(a)``.
+1. A window of full length ``W``, found exactly (between breakpoints the integral over a
+   sliding window is quadratic in its start), or the whole record when it is shorter.
+2. An end at the record's start or end, the other stationary: ``a(t) = 0.6 mean(a)``.
+3. Both ends stationary, ``a(t1) = a(t2) = 0.6 mean(a)``, with ``a`` rising at ``t1`` and
+   falling at ``t2`` (the second-order condition), so on a rising and a falling segment
+   that share a level of ``a``, each at least ``0.6 (H0/W)^0.4`` for any lower bound
+   ``H0``. Each such pair of segments gives its roots in closed form.
+
+Listing every candidate of each kind is exhaustive, and costs about linear time in the
+number of samples for pulses (each level is crossed a few times only).
 """
 
 from dataclasses import dataclass
@@ -52,9 +52,6 @@ MIN_SAMPLE_SPACING = 1.0e-12
 
 MAX_ABS_TIME = 1.0e6
 """Largest magnitude of a sample time [s] (about 11 days)."""
-
-_PAIR_POINTS = 320
-_EXHAUSTIVE_SEGMENTS = 160
 
 
 @dataclass(frozen=True)
@@ -199,20 +196,12 @@ def _hic(t: np.ndarray, a: np.ndarray, w: float) -> HicResult:
     dt = np.diff(t)
     slope = np.diff(a) / dt
     cum = np.concatenate(([0.0], np.cumsum(0.5 * (a[:-1] + a[1:]) * dt)))
-    t0, t_end = t[0], t[-1]
+    t0, t_end = float(t[0]), float(t[-1])
+    # Each candidate kind appends arrays of window starts, ends and integrals.
+    starts, stops, areas = [], [], []
 
-    def cum_at(tq: np.ndarray) -> np.ndarray:
-        k = np.minimum(np.maximum(np.searchsorted(t, tq, side='right') - 1, 0), n - 2)
-        u = tq - t[k]
-        return cum[k] + a[k] * u + 0.5 * slope[k] * u * u
-
-    def value(t1, t2, i1, i2):
-        # Callers pass spans > 0 only.
-        span = t2 - t1
-        return span * (np.maximum(i2 - i1, 0.0) / span) ** 2.5
-
-    # 1. The best full-length window, exactly: between breakpoints (sample times and sample
-    #    times less W) both ends stay on one segment each, so I(t1 + W) - I(t1) is quadratic.
+    # 1. Windows of full length, exactly: between breakpoints (sample times and sample times
+    #    less W) both ends stay on one segment each, so I(t1 + W) - I(t1) is quadratic.
     if t_end - t0 > w:
         brk = np.sort(np.concatenate((t, t - w)))
         brk = brk[(brk >= t0) & (brk <= t_end - w)]
@@ -227,303 +216,147 @@ def _hic(t: np.ndarray, a: np.ndarray, w: float) -> HicResult:
             root = -num / (slope[q] - slope[p])
         inside = np.isfinite(root) & (root > brk[:-1]) & (root < brk[1:])
         # Each start lies on segment p (its end on segment q) of its interval.
-        starts = np.concatenate((brk[:-1], brk[-1:], root[inside]))
+        first = np.concatenate((brk[:-1], brk[-1:], root[inside]))
         ps = np.concatenate((p, p[-1:], p[inside]))
         qs = np.concatenate((q, q[-1:], q[inside]))
-        u1 = starts - t[ps]
-        u2 = starts + w - t[qs]
-        # At a fixed span HIC grows with the integral, so maximise that and raise once.
+        u1 = first - t[ps]
+        u2 = first + w - t[qs]
         area = (cum[qs] + a[qs] * u2 + 0.5 * slope[qs] * u2 * u2
                 - cum[ps] - a[ps] * u1 - 0.5 * slope[ps] * u1 * u1)
-        k_best = int(np.argmax(area))
-        t_best = float(starts[k_best])
-        t_stop = min(t_best + w, float(t_end))  # no rounding past the record
-        best = (float(value(t_best, t_best + w, 0.0, area[k_best])), t_best, t_stop)
+        k = int(np.argmax(area))
+        # At a fixed span HIC grows with the integral: the best of them is enough.
+        starts.append(first[k:k + 1])
+        stops.append(np.minimum(first[k:k + 1] + w, t_end))  # no rounding past the record
+        areas.append(area[k:k + 1])
     else:
-        best = (float(value(t0, t_end, cum[0], cum[-1])), float(t0), float(t_end))
-    lags = np.where(dt <= w, value(t[:-1], t[1:], cum[:-1], cum[1:]), 0.0)
-    k = int(np.argmax(lags))
-    if lags[k] > best[0]:
-        best = (float(lags[k]), float(t[k]), float(t[k + 1]))
+        starts.append(np.array([t0]))
+        stops.append(np.array([t_end]))
+        areas.append(cum[-1:])
+    # Single segments: cheap, and a lower bound that helps the pruning below.
+    short = np.flatnonzero(dt <= w)
+    starts.append(t[short])
+    stops.append(t[short + 1])
+    areas.append(cum[short + 1] - cum[short])
+    # t1 + W - t1 may exceed W by the rounding of the times.
+    limit = w + 4.0 * float(np.spacing(max(abs(t0), abs(t_end))))
+    best = _best(starts, stops, areas, limit)
     if best[0] <= 0.0:
-        return HicResult(0.0, float(t0), float(t0), w)
-    full_window = best
+        return HicResult(0.0, t0, t0, w)
 
-    # 2. Segments that can hold an end of the optimal window.
+    # 2. Any other optimum has an end inside the record with dHIC/dt = 0 there, which is
+    #    a(t) = 0.6 mean(a), and the second-order condition needs a rising at t1 and
+    #    falling at t2. With mean(a) >= (H/W)^0.4 >= (H0/W)^0.4 only segments reaching
+    #    0.6 (H0/W)^0.4 can hold such an end.
     threshold = 0.6 * (best[0] / w) ** 0.4
-    seg_ok = np.maximum(a[:-1], a[1:]) >= threshold
-    seg_ok[0] = True
-    seg_ok[-1] = True
-    segs = np.flatnonzero(seg_ok)
-    if segs.shape[0] <= _EXHAUSTIVE_SEGMENTS:
-        h, t1, t2 = _hic_exhaustive(t, a, dt, slope, cum, w, best, segs, value)
-        return HicResult(h, t1, t2, w)
-
-    # 3a. Starting points: the best full-length window, the best single segment, a window
-    #     ending at the peak sample, and the best pair of candidate samples (HIC² =
-    #     area⁵ / span³ ranks pairs without fractional powers).
-    k_peak = int(np.argmax(a))
-    starts_found = [full_window, best, (0.0, float(t[k_peak]), float(t[k_peak]))]
-    points = np.zeros(n, dtype=bool)
-    points[:-1] |= seg_ok
-    points[1:] |= seg_ok
-    cand = np.flatnonzero(points)
-    if cand.shape[0] > _PAIR_POINTS:
-        # Densely sampled: a regular subset of the samples is a fine enough grid.
-        cand = cand[np.linspace(0, cand.shape[0] - 1, _PAIR_POINTS).astype(int)]
-        tc, cc = t[cand], cum[cand]
-    else:
-        # Sparsely sampled: add points inside the segments, so that the grid of pairs
-        # also sees optima far from any pair of samples.
-        per = max(1, min(16, _PAIR_POINTS // max(segs.shape[0], 1)))
-        frac = np.arange(1, per) / per
-        u = dt[segs][:, None] * frac[None, :]
-        inner_t = (t[segs][:, None] + u).ravel()
-        inner_c = (cum[segs][:, None] + a[segs][:, None] * u
-                   + 0.5 * slope[segs][:, None] * u * u).ravel()
-        tc = np.concatenate((t[cand], inner_t))
-        cc = np.concatenate((cum[cand], inner_c))
-        order = np.argsort(tc, kind='stable')
-        tc, cc = tc[order], cc[order]
-    block = 256
-    pair = (-1.0, 0, 0)
-    for lo in range(0, cand.shape[0] - 1, block):
-        hi = min(lo + block, cand.shape[0])
-        col_hi = int(np.searchsorted(tc, tc[hi - 1] + w, side='right'))
-        span = tc[lo + 1:col_hi][None, :] - tc[lo:hi][:, None]
-        area = np.maximum(cc[lo + 1:col_hi][None, :] - cc[lo:hi][:, None], 0.0)
-        ok = (span > 0.0) & (span <= w)
-        span = np.where(ok, span, 1.0)
-        area2 = area * area
-        rank = np.where(ok, area2 * area2 * area / (span * span * span), -1.0)
-        k = int(np.argmax(rank))
-        if rank.flat[k] > pair[0]:
-            r, c = divmod(k, rank.shape[1])
-            pair = (float(rank.flat[k]), lo + r, lo + 1 + c)
-    if pair[0] > 0.0:
-        t1, t2 = float(tc[pair[1]]), float(tc[pair[2]])
-        starts_found.append((float(value(t1, t2, cc[pair[1]], cc[pair[2]])), t1, t2))
-
-    # 3b. Coordinate ascent, each step exact over one end.
-    seg_t, seg_a, seg_s, seg_c = t[segs], a[segs], slope[segs], cum[segs]
-    seg_end = t[segs + 1]
-
-    def best_t1(t2: float) -> Tuple[float, float]:
-        low = max(t0, t2 - w)
-        i2 = float(cum_at(np.array([t2]))[0])
-        mask = (seg_end > low) & (seg_t < t2)
-        tp, al, s, ip, te = seg_t[mask], seg_a[mask], seg_s[mask], seg_c[mask], seg_end[mask]
-        d0 = t2 - tp
-        roots = _quadratic_roots(-0.7 * s, s * d0 - 0.4 * al, al * d0 - 0.6 * (i2 - ip))
-        c = np.concatenate(([low], tp, te, tp + roots[0], tp + roots[1]))
-        c = np.minimum(np.maximum(c, low), t2)
-        c = c[c < t2]
-        if c.shape[0] == 0:
-            return 0.0, low
-        h = value(c, np.full_like(c, t2), cum_at(c), i2)
-        k = int(np.argmax(h))
-        return float(h[k]), float(c[k])
-
-    def best_t2(t1: float) -> Tuple[float, float]:
-        high = min(t_end, t1 + w)
-        i1 = float(cum_at(np.array([t1]))[0])
-        mask = (seg_end > t1) & (seg_t < high)
-        tq, al, s, iq, te = seg_t[mask], seg_a[mask], seg_s[mask], seg_c[mask], seg_end[mask]
-        e0 = tq - t1
-        roots = _quadratic_roots(0.7 * s, 0.4 * al + s * e0, al * e0 - 0.6 * (iq - i1))
-        c = np.concatenate(([high], tq, te, tq + roots[0], tq + roots[1]))
-        c = np.minimum(np.maximum(c, t1), high)
-        c = c[c > t1]
-        if c.shape[0] == 0:
-            return 0.0, high
-        h = value(np.full_like(c, t1), c, i1, cum_at(c))
-        k = int(np.argmax(h))
-        return float(h[k]), float(c[k])
-
-    def polish(t1: float, t2: float):
-        """Newton on the interior optimality conditions a(t1) = a(t2) = 0.6 mean(a)."""
-        p = min(max(int(np.searchsorted(t, t1, side='right')) - 1, 0), n - 2)
-        q = min(max(int(np.searchsorted(t, t2, side='right')) - 1, 0), n - 2)
-        if p == q:
-            return None
-        ap, sp, tp, ip = a[p], slope[p], t[p], cum[p]
-        aq, sq, tq, iq = a[q], slope[q], t[q], cum[q]
-        for _ in range(8):
-            u, v = t1 - tp, t2 - tq
-            a1, a2 = ap + sp * u, aq + sq * v
-            area = (iq + aq * v + 0.5 * sq * v * v) - (ip + ap * u + 0.5 * sp * u * u)
-            span = t2 - t1
-            g1 = a1 * span - 0.6 * area
-            g2 = a2 * span - 0.6 * area
-            j11, j12 = sp * span - 0.4 * a1, a1 - 0.6 * a2
-            j21, j22 = 0.6 * a1 - a2, sq * span + 0.4 * a2
-            det = j11 * j22 - j12 * j21
-            if det == 0.0:
-                return None
-            d1 = (g1 * j22 - g2 * j12) / det
-            d2 = (j11 * g2 - j21 * g1) / det
-            t1, t2 = t1 - d1, t2 - d2
-            if not (t[p] <= t1 <= t[p + 1] and t[q] <= t2 <= t[q + 1] and 0.0 < t2 - t1 <= w):
-                return None
-            if abs(d1) + abs(d2) <= 1e-15 * max(1.0, abs(t2)):
-                break
-        u, v = t1 - tp, t2 - tq
-        area = (iq + aq * v + 0.5 * sq * v * v) - (ip + ap * u + 0.5 * sp * u * u)
-        return float(value(t1, t2, 0.0, area)), float(t1), float(t2)
-
-    result = full_window
-    visited = set()
-    for h0, t1, t2 in sorted(starts_found, reverse=True):
-        current = (h0, t1, t2)
-        for _ in range(200):
-            # The ascent is deterministic in t2: a t2 seen before retraces an earlier path.
-            key = round(current[2], 13)
-            if key in visited:
-                break
-            visited.add(key)
-            h_a, t1 = best_t1(current[2])
-            h_b, t2 = best_t2(t1)
-            polished = polish(t1, t2)
-            if polished is not None and polished[0] > h_b:
-                h_b, t1, t2 = polished
-            if h_b <= current[0] * (1.0 + 1e-11):
-                break
-            current = (h_b, t1, t2)
-        if current[0] > result[0]:
-            result = current
-    return HicResult(result[0], result[1], result[2], w)
-
-
-def _hic_exhaustive(t, a, dt, slope, cum, w, best, segs, value):
-    """
-    Return the exact optimum when few segments qualify, by listing every kind of optimum.
-
-    Each is in closed form on the piecewise-linear signal: (a) both ends at samples; (b) t1
-    at a sample, t2 stationary inside a segment; (c) the mirror of (b); (d) both stationary
-    inside segments, a(t1) = a(t2) = 0.6 mean(a). With the full-length windows (``best``
-    already holds the best of those) this is exhaustive. Blocks of pairs whose upper bound
-    cannot beat the best so far are skipped.
-    """
-    n = t.shape[0]
-    threshold = 0.6 * (best[0] / w) ** 0.4
-    pts = np.unique(np.concatenate(([0], np.flatnonzero(a >= threshold), [n - 1])))
-    candidates = [best]
-    top = [best[0]]
-    seg_t, seg_h, seg_a, seg_s, seg_c = t[segs], dt[segs], a[segs], slope[segs], cum[segs]
-    pt_t, pt_c = t[pts], cum[pts]
-    range_max = _RangeMax(a)
-
-    def promising(r0, r1, c0, c1):
-        """Whether windows from [r0, r1] to [c0, c1] might beat the best so far."""
-        longest = min(c1 - r0, w)
-        i0 = max(int(np.searchsorted(t, r0, side='right')) - 1, 0)
-        i1 = min(int(np.searchsorted(t, c1, side='left')), n - 1)
-        a_max = range_max(i0, i1)
-        # h = span * mean^2.5 <= span * max(a)^2.5, and h <= area^2.5 / span^1.5.
-        bound = longest * a_max ** 2.5
-        shortest = c0 - r1
-        if shortest > 0.0:
-            area = cum[i1] - cum[i0]
-            bound = min(bound, area ** 2.5 / shortest ** 1.5)
-        return bound > top[0]
-
-    def keep_best(t1, t2, area):
-        ok = (t2 > t1) & (t2 - t1 <= w) & np.isfinite(t1) & np.isfinite(t2)
-        if not ok.any():
-            return
-        t1, t2, area = t1[ok], t2[ok], area[ok]
-        span = t2 - t1
-        area = np.maximum(area, 0.0)
-        rank = area * area * area * area * area / (span * span * span)  # HIC², no powers
-        k = int(np.argmax(rank))
-        candidates.append((float(value(t1[k], t2[k], 0.0, area[k])), float(t1[k]),
-                           float(t2[k])))
-        top[0] = max(top[0], candidates[-1][0])
-
-    def cum_on(k_seg, u):
-        return seg_c[k_seg] + seg_a[k_seg] * u + 0.5 * seg_s[k_seg] * u * u
-
-    # (a) sample pairs: first a sparse subset, for a strong bound early, then all.
-    sparse = np.unique(np.linspace(0, pt_t.shape[0] - 1, min(pt_t.shape[0], 200)).astype(int))
-    for rows, cols in _window_blocks(pt_t[sparse], pt_t[sparse], pt_t[sparse], w):
-        t1, t2 = pt_t[sparse][rows][:, None], pt_t[sparse][cols][None, :]
-        keep_best(*np.broadcast_arrays(t1, t2),
-                  pt_c[sparse][cols][None, :] - pt_c[sparse][rows][:, None])
-    for rows, cols in _window_blocks(pt_t, pt_t, pt_t, w, promising):
-        t1, t2 = pt_t[rows][:, None], pt_t[cols][None, :]
-        keep_best(*np.broadcast_arrays(t1, t2), pt_c[cols][None, :] - pt_c[rows][:, None])
+    high = np.maximum(a[:-1], a[1:]) >= threshold
+    rise = np.flatnonzero(high & (slope > 0.0))
+    fall = np.flatnonzero(high & (slope < 0.0))
     with np.errstate(divide='ignore', invalid='ignore'):
-        # (b) t1 = sample, t2 = t_q + u on segment q: 0.7 s u² + (0.4 al + s E) u
-        #     + (al E - 0.6 K) = 0 with E = t_q - t1 and K = I_q - I1.
-        for rows, cols in _window_blocks(pt_t, pt_t, seg_t, w, promising, seg_t + seg_h):
-            t1, i1 = pt_t[rows][:, None], pt_c[rows][:, None]
-            q = np.arange(cols.start, cols.stop)[None, :]
-            e0, k0 = seg_t[q] - t1, seg_c[q] - i1
-            for u in _quadratic_roots(0.7 * seg_s[q] + 0 * t1,
-                                      0.4 * seg_a[q] + seg_s[q] * e0,
-                                      seg_a[q] * e0 - 0.6 * k0):
-                u = np.where((u >= 0.0) & (u <= seg_h[q]), u, np.nan)
-                keep_best(np.broadcast_to(t1, u.shape), seg_t[q] + u, cum_on(q, u) - i1)
-        # (c) t2 = sample, t1 = t_p + u on segment p: -0.7 s u² + (s D - 0.4 al) u
-        #     + (al D - 0.6 J) = 0 with D = t2 - t_p and J = I2 - I_p.
-        for rows, cols in _window_blocks(seg_t, seg_t + seg_h, pt_t, w, promising):
-            p = np.arange(rows.start, rows.stop)[:, None]
-            t2, i2 = pt_t[cols][None, :], pt_c[cols][None, :]
-            d0, j0 = t2 - seg_t[p], i2 - seg_c[p]
-            for u in _quadratic_roots(-0.7 * seg_s[p] + 0 * t2,
-                                      seg_s[p] * d0 - 0.4 * seg_a[p],
-                                      seg_a[p] * d0 - 0.6 * j0):
-                u = np.where((u >= 0.0) & (u <= seg_h[p]), u, np.nan)
-                keep_best(seg_t[p] + u, np.broadcast_to(t2, u.shape), i2 - cum_on(p, u))
-        # (d) both inside segments p < q.
-        for rows, cols in _window_blocks(seg_t, seg_t + seg_h, seg_t, w, promising,
-                                         seg_t + seg_h):
-            p = np.arange(rows.start, rows.stop)[:, None]
-            q = np.arange(cols.start, cols.stop)[None, :]
-            for u, v in _interior_roots(seg_a[p], seg_s[p], seg_a[q], seg_s[q],
-                                        seg_t[q] - seg_t[p], seg_c[q] - seg_c[p]):
-                ok = (u >= 0.0) & (u <= seg_h[p]) & (v >= 0.0) & (v <= seg_h[q]) & (q > p)
-                u, v = np.where(ok, u, np.nan), np.where(ok, v, np.nan)
-                keep_best(seg_t[p] + u, seg_t[q] + v, cum_on(q, v) - cum_on(p, u))
-    return max(candidates)
+        # 2a. t1 at the record's start, t2 stationary on a falling segment q:
+        #     0.7 s v² + (0.4 a_q + s E) v + (a_q E - 0.6 K) = 0, E = t_q - t0, K = I_q.
+        if fall.shape[0]:
+            e0 = t[fall] - t0
+            for v in _quadratic_roots(0.7 * slope[fall], 0.4 * a[fall] + slope[fall] * e0,
+                                      a[fall] * e0 - 0.6 * cum[fall]):
+                v = _on_segment(v, dt[fall])
+                starts.append(np.full(v.shape, t0))
+                stops.append(t[fall] + v)
+                areas.append(_cum_on(cum, a, slope, fall, v))
+        # 2b. t2 at the record's end, t1 stationary on a rising segment p:
+        #     -0.7 s u² + (s D - 0.4 a_p) u + (a_p D - 0.6 J) = 0, D = t_end - t_p,
+        #     J = I_end - I_p.
+        if rise.shape[0]:
+            d0 = t_end - t[rise]
+            for u in _quadratic_roots(-0.7 * slope[rise], slope[rise] * d0 - 0.4 * a[rise],
+                                      a[rise] * d0 - 0.6 * (cum[-1] - cum[rise])):
+                u = _on_segment(u, dt[rise])
+                starts.append(t[rise] + u)
+                stops.append(np.full(u.shape, t_end))
+                areas.append(cum[-1] - _cum_on(cum, a, slope, rise, u))
+        # 2c. Both ends stationary: a(t1) = a(t2) = 0.6 mean(a) with t1 on a rising segment
+        #     p and t2 on a falling one q, so the two segments share a level of a.
+        p, q = _level_pairs(a, rise, fall)
+        keep = (q > p) & (t[q] - t[p + 1] <= w)
+        p, q = p[keep], q[keep]
+        if p.shape[0]:
+            for u, v in _interior_roots(a[p], slope[p], a[q], slope[q], t[q] - t[p],
+                                        cum[q] - cum[p]):
+                u, v = _on_segment(u, dt[p]), _on_segment(v, dt[q])
+                starts.append(t[p] + u)
+                stops.append(t[q] + v)
+                areas.append(_cum_on(cum, a, slope, q, v) - _cum_on(cum, a, slope, p, u))
+    h, t1, t2 = _best(starts, stops, areas, limit)
+    return HicResult(h, t1, t2, w)
 
 
-def _window_blocks(row_start: np.ndarray, row_end: np.ndarray, col_t: np.ndarray, w: float,
-                   promising=None, col_end: np.ndarray = None, block: int = 96):
+def _best(starts, stops, areas, w: float) -> Tuple[float, float, float]:
+    """Return ``(HIC, t1, t2)`` of the best window no longer than ``w`` [s]."""
+    t1 = np.concatenate(starts)
+    t2 = np.concatenate(stops)
+    area = np.maximum(np.concatenate(areas), 0.0)
+    span = t2 - t1
+    # NaN (no root) compares false, so it never counts.
+    ok = (span > 0.0) & (span <= w)
+    if not ok.any():
+        return 0.0, float(t1[0]), float(t1[0])
+    span = np.where(ok, span, 1.0)
+    # HIC² = area⁵ / span³ ranks the windows without fractional powers.
+    area2 = area * area
+    rank = np.where(ok, area2 * area2 * area / (span * span * span), -1.0)
+    k = int(np.argmax(rank))
+    value = float(span[k] * (area[k] / span[k]) ** 2.5)
+    return value, float(t1[k]), float(t2[k])
+
+
+def _on_segment(u: np.ndarray, length: np.ndarray) -> np.ndarray:
+    """Keep offsets inside their segment ``[0, length]`` (NaN elsewhere)."""
+    # A root on a segment's end may come out a rounding error outside it.
+    slack = 1e-9 * length
+    return np.where((u >= -slack) & (u <= length + slack), np.clip(u, 0.0, length), np.nan)
+
+
+def _cum_on(cum, a, slope, k, u):
+    """Integral of ``a`` from the record's start to offset ``u`` into segment ``k``."""
+    return cum[k] + a[k] * u + 0.5 * slope[k] * u * u
+
+
+def _level_pairs(a: np.ndarray, rise: np.ndarray,
+                 fall: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
     """
-    Yield ``(rows, cols)`` slices covering every row-column pair that can form a window.
+    Return every (rising segment, falling segment) pair whose ranges of ``a`` overlap.
 
-    Rows span ``[row_start, row_end]`` (a sample: both equal; a segment: its ends); a column
-    at ``col_t`` (ending at ``col_end``) qualifies when it is not before the row's start and
-    not beyond its end + w. ``promising(r0, r1, c0, c1)`` may veto a block of pairs.
+    Two ranges overlap when the lower end of one lies in the other: for each segment the
+    partners are a contiguous run of the other kind sorted by lower end, so the pairs come
+    out of two sorted searches without forming all pairs.
     """
-    col_end = col_t if col_end is None else col_end
-    for lo in range(0, row_start.shape[0], block):
-        hi = min(lo + block, row_start.shape[0])
-        start = int(np.searchsorted(col_t, row_start[lo], side='left'))
-        stop = int(np.searchsorted(col_t, row_end[hi - 1] + w, side='right'))
-        for c_lo in range(start, stop, block):
-            c_hi = min(c_lo + block, stop)
-            if promising is None or promising(row_start[lo], row_end[hi - 1], col_t[c_lo],
-                                              col_end[c_hi - 1]):
-                yield slice(lo, hi), slice(c_lo, c_hi)
+    empty = np.zeros(0, dtype=np.intp)
+    if rise.shape[0] == 0 or fall.shape[0] == 0:
+        return empty, empty
+    lo_r, hi_r = a[rise], a[rise + 1]
+    lo_f, hi_f = a[fall + 1], a[fall]
+    order_r = np.argsort(lo_r, kind='stable')
+    order_f = np.argsort(lo_f, kind='stable')
+    sorted_r, sorted_f = lo_r[order_r], lo_f[order_f]
+    # Rising segments whose lower end lies in [lo_f, hi_f] ...
+    r_lo = np.searchsorted(sorted_r, lo_f, side='left')
+    r_hi = np.searchsorted(sorted_r, hi_f, side='right')
+    # ... and falling segments whose lower end lies in (lo_r, hi_r].
+    f_lo = np.searchsorted(sorted_f, lo_r, side='right')
+    f_hi = np.searchsorted(sorted_f, hi_r, side='right')
+    i1, j1 = _expand(r_lo, r_hi)
+    i2, j2 = _expand(f_lo, f_hi)
+    p = np.concatenate((rise[order_r[j1]], rise[i2]))
+    q = np.concatenate((fall[i1], fall[order_f[j2]]))
+    return p, q
 
 
-class _RangeMax:
-    """Maximum of an array over index ranges, by a sparse table (O(1) per query)."""
-
-    def __init__(self, values: np.ndarray) -> None:
-        self.levels = [values]
-        span = 1
-        while 2 * span <= values.shape[0]:
-            prev = self.levels[-1]
-            self.levels.append(np.maximum(prev[:-span], prev[span:]))
-            span *= 2
-
-    def __call__(self, i0: int, i1: int) -> float:
-        k = (i1 - i0 + 1).bit_length() - 1
-        level = self.levels[k]
-        return float(max(level[i0], level[i1 - (1 << k) + 1]))
+def _expand(lo: np.ndarray, hi: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    """Return ``(i, j)`` for every ``j`` in ``range(lo[i], hi[i])``, over all ``i``."""
+    counts = np.maximum(hi - lo, 0)
+    total = int(counts.sum())
+    owner = np.repeat(np.arange(lo.shape[0]), counts)
+    offset = np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
+    return owner, lo[owner] + offset
 
 
 def _interior_roots(ap, sp, aq, sq, d, j):
