@@ -240,8 +240,16 @@ class BatchContact:
 
     def force(self, pen: np.ndarray, members: np.ndarray) -> np.ndarray:
         """Return the contact force [N] of each member at its penetration [m]."""
+        touching = pen > 0.0
+        out = np.zeros(pen.shape)
+        if not touching.any():
+            return out
+        # Only members in contact need the table search, the costly part.
+        pen = pen[touching]
+        members = members[touching]
         k = np.searchsorted(self.knots, pen + self.offset[members], side='right') - 1
         k = np.maximum(k, self.first[members])
         u = np.maximum(pen - self.local_knots[k], 0.0)
         c0, c1, c2, c3 = self.coeffs[0][k], self.coeffs[1][k], self.coeffs[2][k], self.coeffs[3][k]
-        return np.where(pen > 0.0, c0 + u * (c1 + u * (c2 + u * c3)), 0.0)
+        out[touching] = c0 + u * (c1 + u * (c2 + u * c3))
+        return out

@@ -21,7 +21,7 @@ at once on arrays, in chunks spread over worker processes.
 
 from concurrent.futures import ProcessPoolExecutor
 import csv
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass, field, fields
 import math
 import multiprocessing
 import os
@@ -174,7 +174,8 @@ class ImpactSummary:
 
     def to_dict(self) -> Dict[str, object]:
         """Return the summary as a plain dictionary (JSON-ready)."""
-        return asdict(self)
+        # Every field is a plain value: no deep copy (asdict's) is needed.
+        return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
 @dataclass(frozen=True)

@@ -203,7 +203,8 @@ def _hic(t: np.ndarray, a: np.ndarray, w: float) -> HicResult:
     # 1. Windows of full length, exactly: between breakpoints (sample times and sample times
     #    less W) both ends stay on one segment each, so I(t1 + W) - I(t1) is quadratic.
     if t_end - t0 > w:
-        brk = np.sort(np.concatenate((t, t - w)))
+        # Two sorted runs: a stable sort merges them in linear time.
+        brk = np.sort(np.concatenate((t, t - w)), kind='stable')
         brk = brk[(brk >= t0) & (brk <= t_end - w)]
         if brk.shape[0] < 2:
             brk = np.array([t0, t_end - w])
@@ -254,25 +255,24 @@ def _hic(t: np.ndarray, a: np.ndarray, w: float) -> HicResult:
     with np.errstate(divide='ignore', invalid='ignore'):
         # 2a. t1 at the record's start, t2 stationary on a falling segment q:
         #     0.7 s v² + (0.4 a_q + s E) v + (a_q E - 0.6 K) = 0, E = t_q - t0, K = I_q.
-        if fall.shape[0]:
-            e0 = t[fall] - t0
-            for v in _quadratic_roots(0.7 * slope[fall], 0.4 * a[fall] + slope[fall] * e0,
-                                      a[fall] * e0 - 0.6 * cum[fall]):
-                v = _on_segment(v, dt[fall])
-                starts.append(np.full(v.shape, t0))
-                stops.append(t[fall] + v)
-                areas.append(_cum_on(cum, a, slope, fall, v))
         # 2b. t2 at the record's end, t1 stationary on a rising segment p:
         #     -0.7 s u² + (s D - 0.4 a_p) u + (a_p D - 0.6 J) = 0, D = t_end - t_p,
         #     J = I_end - I_p.
-        if rise.shape[0]:
-            d0 = t_end - t[rise]
-            for u in _quadratic_roots(-0.7 * slope[rise], slope[rise] * d0 - 0.4 * a[rise],
-                                      a[rise] * d0 - 0.6 * (cum[-1] - cum[rise])):
-                u = _on_segment(u, dt[rise])
-                starts.append(t[rise] + u)
-                stops.append(np.full(u.shape, t_end))
-                areas.append(cum[-1] - _cum_on(cum, a, slope, rise, u))
+        # Both kinds in one solve: the falling segments first, then the rising ones.
+        seg = np.concatenate((fall, rise))
+        at_start = np.arange(seg.shape[0]) < fall.shape[0]
+        gap = np.where(at_start, t[seg] - t0, t_end - t[seg])
+        sign = np.where(at_start, 1.0, -1.0)
+        s_seg, a_seg = slope[seg], a[seg]
+        for x in _quadratic_roots(0.7 * sign * s_seg, sign * (0.4 * a_seg) + s_seg * gap,
+                                  a_seg * gap - 0.6 * np.where(at_start, cum[seg],
+                                                               cum[-1] - cum[seg])):
+            x = _on_segment(x, dt[seg])
+            inner = t[seg] + x
+            starts.append(np.where(at_start, t0, inner))
+            stops.append(np.where(at_start, inner, t_end))
+            level = _cum_on(cum, a, slope, seg, x)
+            areas.append(np.where(at_start, level, cum[-1] - level))
         # 2c. Both ends stationary: a(t1) = a(t2) = 0.6 mean(a) with t1 on a rising segment
         #     p and t2 on a falling one q, so the two segments share a level of a.
         p, q = _level_pairs(a, rise, fall)

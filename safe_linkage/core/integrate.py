@@ -399,20 +399,21 @@ def integrate_batch(make_rhs: Callable[[np.ndarray], RhsFunction], y0: Sequence[
 
     """
     n = len(y0)
-    attempt = _attempt_function(n)
     rtol, atol = options.rtol, options.atol
     count = int(np.asarray(y0[0]).shape[0])
     members = np.arange(count)
     t = np.zeros(count)
     end = np.asarray(t_end, dtype=float).copy()
-    y = tuple(np.asarray(c, dtype=float).copy() for c in y0)
+    # The state is one (n, members) array and the outputs one (outputs, members) array, so
+    # that each stage is a few whole-array operations whatever n is.
+    y = np.array([np.asarray(c, dtype=float) for c in y0])
     h = np.full(count, min(options.first_step, options.max_step))
     steps = np.zeros(count, dtype=np.int64)
     rejected = np.zeros(count, dtype=np.int64)
     evaluations = np.ones(count, dtype=np.int64)
-    f = make_rhs(members)
+    f = _stacked(make_rhs(members))
     k1 = f(t, y)
-    out_member, out_t, out_values = [members], [t.copy()], [np.array(y + k1).T]
+    out_member, out_t, out_values = [members], [t.copy()], [np.concatenate((y, k1))]
     while members.shape[0]:
         limit = options.max_step if step_limit is None else np.minimum(step_limit(k1),
                                                                        options.max_step)
@@ -420,7 +421,7 @@ def integrate_batch(make_rhs: Callable[[np.ndarray], RhsFunction], y0: Sequence[
         last = t + hh >= end
         hh = np.where(last, end - t, hh)
         t_new = np.where(last, end, t + hh)
-        y_new, k7, acc = attempt(f, t, y, k1, hh, t_new, rtol, atol)
+        y_new, k7, acc = _attempt_arrays(f, t, y, k1, hh, t_new, rtol, atol)
         evaluations[members] += 6
         err = np.sqrt(acc / n)
         ok = err <= 1.0
@@ -443,37 +444,83 @@ def integrate_batch(make_rhs: Callable[[np.ndarray], RhsFunction], y0: Sequence[
             inside = ok & dense(k1, k7)
             if inside.any():
                 sel = np.flatnonzero(inside)
-                ys0 = tuple(c[sel] for c in y)
-                f0 = tuple(c[sel] for c in k1[:n])
-                ys1 = tuple(c[sel] for c in y_new)
-                f1 = tuple(c[sel] for c in k7[:n])
+                ys0, f0 = y[:, sel], k1[:n, sel]
+                ys1, f1 = y_new[:, sel], k7[:n, sel]
                 hs = hh[sel]
-                f_sel = make_rhs(members[sel])
+                f_sel = _stacked(make_rhs(members[sel]))
                 for frac in fractions:
                     ts = t[sel] + frac * hs
-                    ys = _hermite(ys0, f0, ys1, f1, hs, frac)
+                    ys = _hermite_arrays(ys0, f0, ys1, f1, hs, frac)
                     ks = f_sel(ts, ys)
                     evaluations[members[sel]] += 1
                     out_member.append(members[sel])
                     out_t.append(ts)
-                    out_values.append(np.array(ys + tuple(ks)).T)
+                    out_values.append(np.concatenate((ys, ks)))
         sel = np.flatnonzero(ok)
         out_member.append(members[sel])
         out_t.append(t_new[sel])
-        out_values.append(np.array(tuple(c[sel] for c in y_new) + tuple(c[sel] for c in k7)).T)
+        out_values.append(np.concatenate((y_new[:, sel], k7[:, sel])))
         t = np.where(ok, t_new, t)
-        y = tuple(np.where(ok, a, b) for a, b in zip(y_new, y))
-        k1 = tuple(np.where(ok, a, b) for a, b in zip(k7, k1))
+        y = np.where(ok, y_new, y)
+        k1 = np.where(ok, k7, k1)
         done = ok & last
         if done.any():
             keep = ~done
             members, t, end, h = members[keep], t[keep], end[keep], h[keep]
-            y = tuple(c[keep] for c in y)
-            k1 = tuple(c[keep] for c in k1)
+            y, k1 = y[:, keep], k1[:, keep]
             if members.shape[0]:
-                f = make_rhs(members)
+                f = _stacked(make_rhs(members))
     return BatchIntegration(np.concatenate(out_member), np.concatenate(out_t),
-                            np.concatenate(out_values), steps, rejected, evaluations)
+                            # Rows contiguous: each member's rows are gathered later.
+                            np.concatenate([v.T for v in out_values]), steps, rejected,
+                            evaluations)
+
+
+def _stacked(rhs: RhsFunction) -> Callable:
+    """Wrap a derivative function on arrays to return its outputs as one 2-D array."""
+    def stacked(t, y):
+        return np.array(rhs(t, y))
+
+    return stacked
+
+
+def _attempt_arrays(f, t, y, k1, h, t_new, rtol, atol):
+    """
+    One Dormand-Prince trial step of a batch: ``(y_new, k7, sum_sq_err)``.
+
+    The arithmetic of :func:`_attempt_function`, term for term in the same order, on the
+    state as one ``(n, members)`` array instead of ``n`` separate components.
+    """
+    n = y.shape[0]
+    d1 = k1[:n]
+    k2 = f(t + _C2 * h, y + h * (_A21 * d1))
+    d2 = k2[:n]
+    k3 = f(t + _C3 * h, y + h * (_A31 * d1 + _A32 * d2))
+    d3 = k3[:n]
+    k4 = f(t + _C4 * h, y + h * (_A41 * d1 + _A42 * d2 + _A43 * d3))
+    d4 = k4[:n]
+    k5 = f(t + _C5 * h, y + h * (_A51 * d1 + _A52 * d2 + _A53 * d3 + _A54 * d4))
+    d5 = k5[:n]
+    k6 = f(t + h, y + h * (_A61 * d1 + _A62 * d2 + _A63 * d3 + _A64 * d4 + _A65 * d5))
+    d6 = k6[:n]
+    y_new = y + h * (_B1 * d1 + _B3 * d3 + _B4 * d4 + _B5 * d5 + _B6 * d6)
+    k7 = f(t_new, y_new)
+    e = h * (_E1 * d1 + _E3 * d3 + _E4 * d4 + _E5 * d5 + _E6 * d6 + _E7 * k7[:n])
+    a = np.abs(y)
+    b = np.abs(y_new)
+    e = e / (atol + rtol * 0.5 * (a + b + np.abs(a - b)))
+    return y_new, k7, np.add.reduce(e * e, axis=0)
+
+
+def _hermite_arrays(y0, f0, y1, f1, h, s):
+    """:func:`_hermite` on ``(n, members)`` arrays."""
+    s2 = s * s
+    s3 = s2 * s
+    h00 = 2.0 * s3 - 3.0 * s2 + 1.0
+    h10 = (s3 - 2.0 * s2 + s) * h
+    h01 = -2.0 * s3 + 3.0 * s2
+    h11 = (s3 - s2) * h
+    return h00 * y0 + h10 * f0 + h01 * y1 + h11 * f1
 
 
 def budget_message(max_steps: int, t: float, t_end: float, h: float) -> str:
