@@ -17,11 +17,12 @@
 Benchmark of a large sweep against simulate() one by one, measured in the same run.
 
 Run with ``.venv/bin/python bench/bench_sweep.py`` (100,000 cases of 50 ms impacts over
-preload, cover, speed and payload; ``--payloads 4`` runs a tenth of it). It prints the
-sweep's cases per second beside the rate of ``simulate()`` called one by one in one
-process on a sample of the same cases, their ratio, the sweep's time against the
-2-minute target, and the largest difference of the sample's figures between the two.
-Nothing here is a test: timings depend on the machine.
+preload, cover, speed and payload; ``--cases 10000`` runs a smaller grid of the same
+ranges). It prints the sweep's cases per second beside the rate of ``simulate()`` called
+one by one in one process on a sample of the same cases, their ratio, the time projected
+for 100,000 cases against the 2-minute target, the machine's load average, and the
+largest relative difference of the sample's summary figures between the two.
+Nothing here is a test: timings depend on the machine and on its load.
 """
 
 import argparse
@@ -31,29 +32,49 @@ import time
 
 import numpy as np
 from safe_linkage import load_scenario, simulate, sweep
+from safe_linkage.core.impact import ImpactSummary
 from safe_linkage.studies.sweep import grid_cases, grid_size
+
+FULL = 100_000
+
+
+def axis_counts(cases: int):
+    """Return (preloads, covers, speeds, payloads): 25 x 4 x 25 x 40 at 100,000 cases."""
+    if cases >= 2500:
+        return 25, 4, 25, max(1, round(cases / 2500))
+    if cases >= 100:
+        return 25, 4, max(1, round(cases / 100)), 1
+    return max(1, round(cases / 4)), 4, 1, 1
+
+
+def figures():
+    """Return the float fields of the summary, the figures compared."""
+    return [name for name, kind in ImpactSummary.__annotations__.items() if kind is float]
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
-    parser.add_argument('--payloads', type=int, default=40,
-                        help='payload values (100,000 cases at 40, the default)')
+    parser.add_argument('--cases', type=int, default=FULL,
+                        help='sweep size, rounded to a whole grid (default 100,000)')
     parser.add_argument('--sample', type=int, default=100,
-                        help='cases run one by one for the baseline')
+                        help='cases run one by one for the baseline and the comparison')
     parser.add_argument('--workers', type=int, default=os.cpu_count())
     args = parser.parse_args()
 
+    preloads, covers, speeds, payloads = axis_counts(args.cases)
     base = load_scenario('reference_arm', {'impact.duration': 0.05})
-    grid = {'linkage.preload': tuple(np.linspace(0.0, 0.06, 25)),
-            'cover.thickness': (0.0, 0.005, 0.01, 0.02),
-            'impact.speed': tuple(np.linspace(0.5, 2.5, 25)),
-            'arm.payload': tuple(np.linspace(0.0, 2.0, args.payloads))}
+    grid = {'linkage.preload': tuple(np.linspace(0.0, 0.06, preloads)),
+            'cover.thickness': (0.0, 0.005, 0.01, 0.02)[:covers],
+            'impact.speed': tuple(np.linspace(0.5, 2.5, speeds)),
+            'arm.payload': tuple(np.linspace(0.0, 2.0, payloads))}
     grid = {k: tuple(float(v) for v in values) for k, values in grid.items()}
     total = grid_size(grid)
-    print(f'== sweep of {total} 50 ms impacts (25 preloads x 4 covers x 25 speeds x '
-          f'{args.payloads} payloads) on {args.workers} worker processes')
+    load_before = os.getloadavg()
+    print(f'== sweep of {total} 50 ms impacts ({preloads} preloads x {covers} covers x '
+          f'{speeds} speeds x {payloads} payloads) on {args.workers} worker processes, '
+          f'{os.cpu_count()} cores, load average {load_before[0]:.2f}')
 
-    picks = np.linspace(0, total - 1, args.sample).astype(int)
+    picks = np.unique(np.linspace(0, total - 1, min(args.sample, total)).astype(int))
     cases = [grid_cases(grid, int(i), int(i) + 1)[0] for i in picks]
     scenarios = [base.with_overrides(dict(zip(grid, combo))) for combo in cases]
     start = time.perf_counter()
@@ -67,22 +88,30 @@ def main() -> None:
         rows = sweep(base, grid, workers=args.workers, out=out)
         sweep_t = time.perf_counter() - start
         size = os.path.getsize(out)
+    load_after = os.getloadavg()
     rate = total / sweep_t
-    worst_force = max(abs(rows[i]['peak_force_n'] / s.peak_force_n - 1)
-                      for i, s in zip(picks, singles))
-    worst_hic = max(abs(rows[i]['hic36'] / s.hic36 - 1) for i, s in zip(picks, singles)
-                    if s.hic36 > 0)
+    worst, where = 0.0, ''
+    for i, single in zip(picks, singles):
+        for name in figures():
+            ref, got = getattr(single, name), rows[i][name]
+            if ref is None or got is None:
+                continue
+            # Relative, with 1e-12 of absolute slack for figures that are zero.
+            diff = abs(got - ref) / max(abs(ref), 1e-12) if abs(got - ref) > 1e-12 else 0.0
+            if diff > worst:
+                worst, where = diff, f'{name} of case {i}'
+    projected = FULL / rate
     print(f'   baseline, simulate() one by one in one process: {len(scenarios)} cases in '
           f'{single_t:.2f} s = {single_rate:.1f} cases/s ({1e3 / single_rate:.2f} ms a case)')
     print(f'   sweep: {total} cases in {sweep_t:.1f} s = {rate:.1f} cases/s '
           f'({1e3 / rate:.3f} ms a case wall, {1e3 * args.workers / rate:.2f} ms of one '
           f'core), CSV {size / 1e6:.1f} MB')
     print(f'   ratio sweep / one by one: {rate / single_rate:.1f}x')
-    target = 120.0 * total / 100_000
-    print(f'   target {target:.0f} s for {total} cases (2 minutes for 100,000): '
-          f'{"met" if sweep_t <= target else "not met"}')
-    print(f'   largest difference sweep vs simulate() on the sample: peak force '
-          f'{worst_force:.2e}, HIC36 {worst_hic:.2e} (relative)')
+    print(f'   projected for {FULL} cases: {projected:.0f} s '
+          f'({"meets" if projected <= 120.0 else "misses"} the 2-minute target)')
+    print(f'   load average (1 min) before {load_before[0]:.2f}, after {load_after[0]:.2f}')
+    print(f'   worst relative difference sweep vs simulate() over {len(picks)} cases and '
+          f'{len(figures())} figures: {worst:.2e}' + (f' ({where})' if where else ''))
 
 
 if __name__ == '__main__':

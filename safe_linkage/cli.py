@@ -33,7 +33,7 @@ from typing import Any, Dict, Optional, Sequence
 import numpy as np
 
 from safe_linkage.core.errors import check_range, DataError, SafeLinkageError, ScenarioError
-from safe_linkage.core.impact import simulate
+from safe_linkage.core.impact import DEFAULT_BATCH_SIZE, simulate
 from safe_linkage.core.injury import cfc_filter, hic
 from safe_linkage.core.integrate import SolverOptions
 from safe_linkage.core.scenario import field_catalogue, load_scenario, scenario_search_path
@@ -548,7 +548,7 @@ def _add_sweep(sub) -> None:
     sw.add_argument('--dask', metavar='SCHEDULER_ADDRESS',
                     help='run the chunks on a Dask distributed cluster, e.g. '
                          'tcp://10.0.0.5:8786')
-    sw.add_argument('--chunk', type=int, default=250, metavar='N',
+    sw.add_argument('--chunk', type=int, default=DEFAULT_BATCH_SIZE, metavar='N',
                     help='cases per lockstep batch and per flush (default: %(default)s)')
     sw.add_argument('--progress', action=argparse.BooleanOptionalAction, default=None,
                     help='progress bar on standard error (default: on a terminal)')

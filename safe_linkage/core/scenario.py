@@ -278,7 +278,10 @@ class Scenario:
         """Return the scenario as a nested plain dictionary (YAML layout)."""
         out: Dict[str, Any] = {'name': self.name, 'description': self.description}
         for key in _SECTIONS:
-            out[key] = dataclasses.asdict(getattr(self, key))
+            # Sections hold plain values only: a shallow copy is a full one (asdict's deep
+            # copy was a tenth of a sweep case's time).
+            section = getattr(self, key)
+            out[key] = {f.name: getattr(section, f.name) for f in dataclasses.fields(section)}
         return out
 
 

@@ -40,14 +40,14 @@ import numpy as np
 
 from safe_linkage.core.errors import (DataError, ParameterError, SafeLinkageError,
                                       ScenarioError, SolverError)
-from safe_linkage.core.impact import ImpactSummary, simulate_batch
+from safe_linkage.core.impact import DEFAULT_BATCH_SIZE, ImpactSummary, simulate_batch
 from safe_linkage.core.integrate import SolverOptions
 from safe_linkage.core.scenario import field_catalogue, Scenario
 
 __all__ = ['parse_grid_axis', 'parse_grid', 'check_grid', 'grid_size', 'grid_cases',
            'result_columns', 'sweep', 'SweepInterrupted', 'DEFAULT_CHUNK']
 
-DEFAULT_CHUNK = 250
+DEFAULT_CHUNK = DEFAULT_BATCH_SIZE
 """Cases per chunk: one lockstep batch, and the unit of resumption."""
 
 _SUMMARY_FIELDS = tuple(f.name for f in fields(ImpactSummary))
@@ -216,7 +216,8 @@ def _run_chunk(job) -> List[Dict[str, Any]]:
             raise ScenarioError(f'case {first + offset} ({_describe(keys, combo)}): '
                                 f'{exc}') from None
     try:
-        results = simulate_batch(scenarios, workers=1, options=options)
+        results = simulate_batch(scenarios, workers=1, options=options,
+                                 batch_size=len(scenarios))
     except SolverError as exc:
         case = first + (exc.member or 0)
         raise ScenarioError(f'case {case} ({_describe(keys, combos[exc.member or 0])}): '
