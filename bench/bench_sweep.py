@@ -27,6 +27,7 @@ Nothing here is a test: timings depend on the machine and on its load.
 
 import argparse
 import os
+import resource
 import tempfile
 import time
 
@@ -50,6 +51,12 @@ def axis_counts(cases: int):
 def figures():
     """Return the float fields of the summary, the figures compared."""
     return [name for name, kind in ImpactSummary.__annotations__.items() if kind is float]
+
+
+def _cpu_seconds() -> float:
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
 
 
 def main() -> None:
@@ -84,9 +91,13 @@ def main() -> None:
 
     with tempfile.TemporaryDirectory() as folder:
         out = os.path.join(folder, 'sweep.csv')
+        cpu_start = _cpu_seconds()
         start = time.perf_counter()
         rows = sweep(base, grid, workers=args.workers, out=out)
         sweep_t = time.perf_counter() - start
+        # CPU time of this process and of the finished worker processes: what the sweep
+        # costs whatever share of the cores other jobs take.
+        sweep_cpu = _cpu_seconds() - cpu_start
         size = os.path.getsize(out)
     load_after = os.getloadavg()
     rate = total / sweep_t
@@ -106,6 +117,9 @@ def main() -> None:
     print(f'   sweep: {total} cases in {sweep_t:.1f} s = {rate:.1f} cases/s '
           f'({1e3 / rate:.3f} ms a case wall, {1e3 * args.workers / rate:.2f} ms of one '
           f'core), CSV {size / 1e6:.1f} MB')
+    print(f'   CPU time of the sweep (this process and its workers): {sweep_cpu:.1f} s = '
+          f'{1e3 * sweep_cpu / total:.2f} ms a case; {FULL} cases on {args.workers} idle '
+          f'cores would take about {FULL * sweep_cpu / total / args.workers:.0f} s')
     print(f'   ratio sweep / one by one: {rate / single_rate:.1f}x')
     print(f'   projected for {FULL} cases: {projected:.0f} s '
           f'({"meets" if projected <= 120.0 else "misses"} the 2-minute target)')
