@@ -634,10 +634,25 @@ def _context_series(data: Dict[str, List[Tuple[int, Any]]], context: Dict[str, s
         v = m.twist.linear
         return math.sqrt(v.x * v.x + v.y * v.y + v.z * v.z)
 
+    twist = data.get(context['tip/twist'], [])
+
+    def sampled(key: str):
+        # arm_sim publishes linkage/threshold, tensor_motor/position and tip/twist (stamped)
+        # together at every coarse sample: when the bag holds as many of each, the n-th
+        # unstamped value belongs to the n-th twist's stamp. Otherwise (another source, or
+        # a recording that began or ended mid-stream) fall back to the log times.
+        samples = data.get(context[key], [])
+        if samples and len(samples) == len(twist):
+            t = np.array([_stamp(m) for _, m in twist], dtype=float)
+            v = np.array([m.data for _, m in samples], dtype=float)
+            if np.all(np.diff(t) > 0):
+                return t, v
+        return get(key, lambda m: m.data, True)
+
     return {
         'speed': get('tip/twist', speed, False),
-        'threshold': get('linkage/threshold', lambda m: m.data, True),
-        'preload': get('tensor_motor/position', lambda m: m.data, True),
+        'threshold': sampled('linkage/threshold'),
+        'preload': sampled('tensor_motor/position'),
         'payload': get('arm/payload', lambda m: m.data, True),
         'locked': get('linkage/locked', lambda m: 1.0 if m.data else 0.0, True),
         'beta': get('joint_states', _joint_extractor('linkage_joint'), False),
