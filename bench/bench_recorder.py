@@ -21,8 +21,8 @@ AccelStamped, Float64) at ``--rate`` messages/s in total for ``--duration`` s; t
 ``bag_recorder`` runs in a process of its own. Baseline, in the same run and the same way:
 a process that makes the same raw subscriptions and only counts (no bag). Printed: messages
 published and recorded per topic (lost = published - recorded), the throughput reached, the
-CPU share of the recorder and of the baseline [% of one core] and their ratio, and the bag
-path (the hook for timing ``safe-linkage analyze`` on it).
+CPU share of the recorder and of the baseline [% of one core] and their ratio, the time
+``safe-linkage analyze`` takes on the bag (its own process), and the bag path.
 
 Run with ``.venv/bin/python bench/bench_recorder.py`` (``--duration 30 --rate 5500``).
 Nothing here is a test: timings depend on the machine.
@@ -223,6 +223,19 @@ def main():
           f'baseline (raw subscriptions, no bag) {base_share:.1f} %, ratio '
           f'{rec_share / base_share:.2f}')
     print(f'bag size: {reader.size_bytes / 2**20:.1f} MiB; warnings: {list(reader.warnings)}')
+    # How long the offline analysis takes on that bag, as a user runs it (its own process,
+    # start-up included; goal: under 10 s).
+    start = time.perf_counter()
+    done = subprocess.run([str(BIN / 'safe-linkage'), 'analyze', str(bag), '--json'],
+                          capture_output=True, text=True)
+    took = time.perf_counter() - start
+    if done.returncode == 0:
+        impacts = len(json.loads(done.stdout)['bags'][0]['impacts'])
+        print(f'safe-linkage analyze on this bag ({total_rec} messages): {took:.2f} s, '
+              f'{impacts} impacts found (goal: under 10 s)')
+    else:
+        print(f'safe-linkage analyze failed ({done.returncode}) after {took:.2f} s: '
+              f'{done.stdout.strip()} {done.stderr.strip()}')
     print(f'bag: {bag}')
     return 0
 
