@@ -140,10 +140,13 @@ class ArmSim(Node):
         self._publish_state()
         self._publish_plan()
         self.timer = self.create_timer(_TICK if self.rtf > 0 else 0.001, self._tick)
+        # Without auto_cycle the plan is a wait for ~/start_impact: no contact is planned.
+        contact = next((s.t1 for s in self.sim.plan.segments if s.kind == 'cruise'), None)
         self.get_logger().info(
             f'arm_sim: scenario {self.scenario.name}, linkage '
             f'{"locked" if self.sim.locked else "free"}, x_so {1e3 * self.sim.preload:.2f} mm, '
-            f'first contact at t = {self.sim.plan.segments[2].t1:.2f} s (sim time)')
+            + (f'first contact at t = {contact:.2f} s (sim time)' if contact is not None
+               else 'at rest until ~/start_impact'))
 
     # -- parameters -------------------------------------------------------------------
 
