@@ -364,6 +364,12 @@ def main(args: Optional[List[str]] = None) -> None:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # SIGINT and SIGTERM shut the context down at once; an rclpy call in flight (a wait,
+        # a take, a publish) then fails before spin raises KeyboardInterrupt or
+        # ExternalShutdownException: that is the shutdown, not a crash.
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()

@@ -171,6 +171,11 @@ def run(argv: Optional[List[str]] = None, prog: str = 'safe-linkage run') -> int
             pass
     except (KeyboardInterrupt, ExternalShutdownException):
         status = 130
+    except RuntimeError:
+        # SIGINT and SIGTERM shut the context down at once; an rclpy call in flight then
+        # fails before KeyboardInterrupt or ExternalShutdownException: that is the shutdown.
+        if rclpy.ok():
+            raise
     except SafeLinkageError as exc:
         print(f'error: {exc}')
         status = 2
