@@ -24,6 +24,7 @@ either way) and prints each impact's report.
 import argparse
 import json
 import os
+import signal
 import sys
 import threading
 import time
@@ -101,6 +102,10 @@ def run(argv: Optional[List[str]] = None, prog: str = 'safe-linkage run') -> int
     from safe_linkage.nodes.impact_monitor import ImpactMonitor
     from safe_linkage.nodes.preload_controller import PreloadController
 
+    # rclpy's handler (installed by init) shuts the context down on SIGINT, then calls this
+    # one: no KeyboardInterrupt lands inside a callback, which the events executor would
+    # log as FATAL; spin_once then raises ExternalShutdownException as for SIGTERM.
+    previous_sigint = signal.signal(signal.SIGINT, lambda signum, frame: None)
     rclpy.init(args=['bringup'] + argv)
     nodes = []
     recorder = None
@@ -134,7 +139,8 @@ def run(argv: Optional[List[str]] = None, prog: str = 'safe-linkage run') -> int
             # thread (the events executor does not take them).
             recorder_executor = SingleThreadedExecutor()
             recorder_executor.add_node(recorder)
-            recorder_thread = threading.Thread(target=recorder_executor.spin, daemon=True)
+            recorder_thread = threading.Thread(target=_spin_until_shutdown,
+                                               args=(recorder_executor,), daemon=True)
             recorder_thread.start()
             # Let the recorder see the publishers before the first sample is published.
             time.sleep(0.5)
@@ -188,6 +194,7 @@ def run(argv: Optional[List[str]] = None, prog: str = 'safe-linkage run') -> int
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
+        signal.signal(signal.SIGINT, previous_sigint)
     _print_reports(reports)
     if args.report:
         with open(args.report, 'w', encoding='utf-8') as stream:
@@ -201,6 +208,17 @@ def run(argv: Optional[List[str]] = None, prog: str = 'safe-linkage run') -> int
     if args.report:
         print(f'report: {args.report}')
     return status
+
+
+def _spin_until_shutdown(executor) -> None:
+    """Spin ``executor``; the shutdown that SIGINT or SIGTERM starts ends it quietly."""
+    try:
+        executor.spin()
+    except ExternalShutdownException:
+        pass
+    except RuntimeError:
+        if rclpy.ok():
+            raise
 
 
 def _seen(monitor) -> int:
