@@ -28,6 +28,7 @@ from geometry_msgs.msg import AccelStamped, Point, TwistStamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -252,6 +253,16 @@ class ArmSim(Node):
     # -- the loop ---------------------------------------------------------------------
 
     def _tick(self) -> None:
+        try:
+            self._advance()
+        except _rclpy.RCLError:
+            # SIGINT or SIGTERM shut the context down at any moment, also while a tick
+            # publishes its samples; spin ends right after. With the context valid it is an
+            # error.
+            if self.context.ok():
+                raise
+
+    def _advance(self) -> None:
         if self.rtf > 0:
             target = self._sim0 + (time.monotonic() - self._wall0) * self.rtf
             if target - self.sim.t > 0.25:
