@@ -36,7 +36,7 @@ from safe_linkage.core.dynamics import ArmDynamics
 from safe_linkage.core.errors import SafeLinkageError
 from safe_linkage.core.live import LiveSimulator, SAMPLE_FIELDS, SampleBlock, SamplingSettings
 from safe_linkage.core.motion import MotionSettings
-from safe_linkage.nodes import convert, topics
+from safe_linkage.nodes import convert, signals, topics
 from safe_linkage.nodes.params import (declare_float, declare_scenario, describe,
                                        scenario_overrides, values_of)
 from sensor_msgs.msg import JointState
@@ -357,6 +357,7 @@ class ArmSim(Node):
 
 def main(args=None) -> None:
     """Run the arm simulator (the Jazzy node pattern)."""
+    signals.sigint_as_shutdown()
     rclpy.init(args=args)
     node = None
     try:

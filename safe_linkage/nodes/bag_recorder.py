@@ -51,6 +51,7 @@ from rclpy.signals import SignalHandlerOptions
 from safe_linkage.bag.metadata import QosProfile
 from safe_linkage.bag.writer import BagWriter
 from safe_linkage.core.errors import BagError, ParameterError
+from safe_linkage.nodes.signals import sigint_as_shutdown
 from std_srvs.srv import Trigger
 
 __all__ = ['BagRecorder', 'DEFAULT_TOPICS', 'RecorderConfig', 'SUITE_TOPICS', 'main',
@@ -357,6 +358,7 @@ class BagRecorder(Node):
 def main(args: Optional[List[str]] = None) -> None:
     """Run the recorder until SIGINT or SIGTERM, then finalise the bag."""
     # Both signals shut rclpy down, so spin returns and the bag is finalised below.
+    sigint_as_shutdown()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.ALL)
     node = None
     try:

@@ -32,7 +32,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from safe_linkage.core.errors import SafeLinkageError
 from safe_linkage.core.events import DetectorSettings, EventDetector, ImpactEvent
-from safe_linkage.nodes import convert, topics
+from safe_linkage.nodes import convert, signals, topics
 from safe_linkage.nodes.params import declare_float, values_of
 from std_msgs.msg import Bool, Float64
 
@@ -236,6 +236,7 @@ class ImpactMonitor(Node):
 
 def main(args=None) -> None:
     """Run the impact monitor (the Jazzy node pattern)."""
+    signals.sigint_as_shutdown()
     rclpy.init(args=args)
     node = None
     try:

@@ -42,7 +42,7 @@ from safe_linkage.core.errors import SafeLinkageError
 from safe_linkage.core.linkage import TensorMotor
 from safe_linkage.core.preload import (impact_table, ImpactTable, linkage_load,
                                        preload_schedule, PreloadRule, required_preload)
-from safe_linkage.nodes import convert, topics
+from safe_linkage.nodes import convert, signals, topics
 from safe_linkage.nodes.params import (declare_float, declare_scenario, describe,
                                        scenario_overrides, values_of)
 from sensor_msgs.msg import JointState
@@ -328,6 +328,7 @@ class PreloadController(Node):
 
 def main(args=None) -> None:
     """Run the preload controller (the Jazzy node pattern)."""
+    signals.sigint_as_shutdown()
     rclpy.init(args=args)
     node = None
     try:
