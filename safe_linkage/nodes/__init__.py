@@ -20,7 +20,7 @@ The ROS 2 nodes: thin rclpy glue over the core.
 (HIC36 and peak force per impact, live), ``bag_recorder`` (rosbag2 MCAP bags) and
 ``bringup`` (all of them in one process). Names and QoS are in ``topics``; message
 conversions in ``convert``; parameter descriptors and the scenario as parameters in
-``params``.
+``params``; how Ctrl-C ends a node in ``signals``.
 """
 
 __all__ = []
