@@ -1,0 +1,615 @@
+# Copyright 2026 The safe_linkage Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The node suite as a ROS 2 user tries it: the real ``ros2`` command line, real processes.
+
+On the colcon-installed package (built once per session, ``ros2_user.py``): ``ros2 pkg
+executables``, every node under ``ros2 run`` stopped by Ctrl-C (SIGINT to its process group)
+and by SIGTERM, ``ros2 param describe / set / get``, ``ros2 service call`` of every service,
+``ros2 topic hz`` of the stated rates and ``ros2 launch`` of every launch file. Expectations
+come from the README, the scenario file and closed forms, never from the package's code.
+Everything skips, saying why, when there is no ``ros2`` (see ``ros2_user.find_ros2``).
+"""
+
+from concurrent.futures import ThreadPoolExecutor
+import json
+import math
+from pathlib import Path
+import re
+import signal
+import subprocess
+import time
+
+import pytest
+from ros2_user import (console_scripts, float_after, has_traceback, interpreter_of,
+                       last_rate, PACKAGE, ROOT, ros_user_session, stop_daemon)
+import yaml
+
+LAUNCH_FILES = sorted((ROOT / 'launch').glob('*.launch.py'))
+#: The reference arm's figures the expectations below use (config/reference_arm.yaml and the
+#: README: "a solid length of 10 mm of the 76 mm free length"; motion 0.5 + 0.5 + 0.6 s).
+REF = yaml.safe_load((ROOT / 'config' / 'reference_arm.yaml').read_text(encoding='utf-8'))
+REF = REF['/**']['ros__parameters']
+SPRING_FREE_LENGTH = 0.076
+FIRST_CONTACT_S = 0.5 + 0.5 + 0.6
+MCAP_MAGIC = b'\x89MCAP0\r\n'
+
+
+@pytest.fixture(scope='session')
+def user(tmp_path_factory):
+    session = ros_user_session(tmp_path_factory)
+    try:
+        yield session
+    finally:
+        stop_daemon(session)
+
+
+def parallel(function, items):
+    """Return ``[function(item) ...]``, the calls running concurrently (independent CLIs)."""
+    items = list(items)
+    with ThreadPoolExecutor(max_workers=max(1, len(items))) as pool:
+        return list(pool.map(function, items))
+
+
+def run_node(user, exe, *ros_args, logs, cwd=None, name=None):
+    argv = ['run', PACKAGE, exe] + (['--ros-args', *ros_args] if ros_args else [])
+    return user.start(name or exe, *argv, logs=logs, cwd=cwd)
+
+
+def describe(user, node, *names):
+    """Return ``ros2 param describe`` as ``{name: {field: text}}``."""
+    done = user.ros2('param', 'describe', node, *names)
+    assert done.returncode == 0, done.stderr
+    out, current = {}, None
+    for line in done.stdout.splitlines():
+        if line.startswith('Parameter name: '):
+            current = out.setdefault(line.split(': ', 1)[1].strip(), {})
+        elif current is not None and ': ' in line:
+            key, value = line.strip().split(': ', 1)
+            current[key] = value
+    assert set(out) == set(names), done.stdout
+    return out
+
+
+def refusal(done):
+    """Return the reason ``ros2 param set`` printed for a refused value, else fail."""
+    text = done.stdout + done.stderr
+    match = re.search(r'Setting parameter failed: (.+)', text)
+    assert match and 'Set parameter successful' not in text, f'not refused: {text!r}'
+    return match.group(1).strip()
+
+
+def assert_finalised_bag(path: Path, topics=()):
+    """Check a bag folder as rosbag2 leaves a closed one; return its message count."""
+    assert path.is_dir(), f'no bag folder {path}'
+    meta = yaml.safe_load((path / 'metadata.yaml').read_text(encoding='utf-8'))
+    info = meta['rosbag2_bagfile_information']
+    assert 'safe_linkage.provisional' not in (info.get('custom_data') or {}), \
+        'metadata.yaml is still the provisional one: the bag was not finalised'
+    files = [path / f for f in info['relative_file_paths']]
+    assert files and all(f.is_file() for f in files), info['relative_file_paths']
+    for f in files:
+        with open(f, 'rb') as stream:
+            stream.seek(-len(MCAP_MAGIC), 2)
+            assert stream.read() == MCAP_MAGIC, f'{f} has no MCAP footer: not closed'
+    counts = {t['topic_metadata']['name']: t['message_count']
+              for t in info['topics_with_message_count']}
+    assert sum(counts.values()) == info['message_count']
+    # An independent reader agrees with the metadata.
+    from rosbags.rosbag2 import Reader
+    with Reader(path) as reader:
+        read = sum(1 for _ in reader.messages())
+    assert read == info['message_count'] > 0
+    for topic in topics:
+        assert counts.get(topic, 0) > 0, f'{topic} not recorded: {sorted(counts)}'
+    return info['message_count']
+
+
+# -- 1. the executables ---------------------------------------------------------------------
+
+
+def test_pkg_executables_lists_every_console_script(user):
+    done = user.ros2('pkg', 'executables', PACKAGE)
+    assert done.returncode == 0, done.stderr
+    listed = sorted(line.split()[1] for line in done.stdout.splitlines() if line.strip())
+    declared = sorted(console_scripts())
+    assert {'arm_sim', 'preload_controller', 'impact_monitor', 'bag_recorder', 'bringup',
+            'safe-linkage'} <= set(declared)
+    assert listed == declared
+
+
+def test_the_command_line_runs_under_ros2_run(user, tmp_path):
+    done = user.ros2('run', PACKAGE, 'safe-linkage', 'simulate', '--scenario', 'reference_arm',
+                     '--locked', '--duration', '0.02', '--json', cwd=tmp_path, timeout=120)
+    assert done.returncode == 0, done.stderr
+    summary = json.loads(done.stdout)
+    assert summary['locked'] is True and summary['peak_force_n'] > 0.0
+    bad = user.ros2('run', PACKAGE, 'safe-linkage', 'simulate', '--set', 'arm.m1=-1',
+                    cwd=tmp_path, timeout=120)
+    assert bad.returncode == 2 and 'error:' in bad.stdout + bad.stderr
+    assert not has_traceback(bad.stdout + bad.stderr)
+
+
+# -- 2. start under ros2 run, stop on Ctrl-C and SIGTERM ------------------------------------
+
+
+def _suite_args(bag: Path):
+    return {
+        'arm_sim': [],
+        'preload_controller': ['-p', 'use_sim_time:=true'],
+        'impact_monitor': ['-p', 'use_sim_time:=true'],
+        'bag_recorder': ['-p', f'bag_path:={bag}', '-p', 'use_sim_time:=true'],
+    }
+
+
+@pytest.mark.parametrize('how', ['ctrl-c', 'sigterm'])
+def test_every_node_starts_under_ros2_run_and_stops_cleanly(user, tmp_path, how):
+    bag = tmp_path / 'bag'
+    procs = {exe: run_node(user, exe, *args, logs=tmp_path, cwd=tmp_path)
+             for exe, args in _suite_args(bag).items()}
+    try:
+        user.wait_for_nodes(['/' + exe for exe in procs])
+        for exe, proc in procs.items():
+            if how == 'ctrl-c':
+                # What a terminal does on Ctrl-C: SIGINT to the foreground process group,
+                # ros2 run and the node alike.
+                proc.signal_group(signal.SIGINT)
+            else:
+                # `kill PID` of the node (a supervisor stopping it); ros2 run passes its
+                # exit status on.
+                kids = proc.children()
+                assert len(kids) == 1, f'{exe}: ros2 run has children {kids}'
+                subprocess.run(['kill', '-TERM', str(kids[0])], check=True, timeout=10)
+        # Bounds a hang only.
+        status = {exe: proc.wait(30.0) for exe, proc in procs.items()}
+    finally:
+        for proc in procs.values():
+            proc.stop()
+    for exe, proc in procs.items():
+        text = proc.stdout() + proc.stderr()
+        assert status[exe] == 0, f'{exe}: exit status {status[exe]}\n{proc.output()}'
+        assert not has_traceback(text), proc.output()
+        assert not proc.group_alive(), f'{exe}: processes left in its group'
+    assert_finalised_bag(bag, topics=['/clock', '/tensor_motor/position'])
+
+
+@pytest.mark.parametrize('how', ['ctrl-c', 'sigterm'])
+def test_bringup_runs_the_suite_and_stops_cleanly(user, tmp_path, how):
+    bag = tmp_path / 'bag'
+    proc = user.start('bringup', 'run', PACKAGE, 'bringup', '--duration', '1000',
+                      '--real-time-factor', '1', '--bag', str(bag), logs=tmp_path, cwd=tmp_path)
+    try:
+        user.wait_for_nodes(['/arm_sim', '/preload_controller', '/impact_monitor',
+                             '/bag_recorder'])
+        if how == 'ctrl-c':
+            proc.signal_group(signal.SIGINT)
+        else:
+            kids = proc.children()
+            assert len(kids) == 1, f'ros2 run has children {kids}'
+            subprocess.run(['kill', '-TERM', str(kids[0])], check=True, timeout=10)
+        status = proc.wait(60.0)
+    finally:
+        proc.stop()
+    text = proc.stdout() + proc.stderr()
+    # bringup is a run with an end, not a node: cut short by either signal it returns 130
+    # (128 + SIGINT, as a shell reports an interrupted command); 0 is the Jazzy pattern's.
+    assert status in (0, 130), f'exit status {status}\n{proc.output()}'
+    assert not has_traceback(text), proc.output()
+    assert not proc.group_alive()
+    assert_finalised_bag(bag, topics=['/clock', '/contact/wrench'])
+
+
+# -- 3-6 with arm_sim alone -----------------------------------------------------------------
+
+
+@pytest.fixture(scope='class')
+def arm_alone(user, tmp_path_factory):
+    """Only arm_sim (no controller, so its own ``preload`` drives the motor), waiting."""
+    logs = tmp_path_factory.mktemp('arm_alone')
+    proc = run_node(user, 'arm_sim', '-p', 'auto_cycle:=false', logs=logs, cwd=logs)
+    try:
+        user.wait_for_nodes(['/arm_sim'])
+        yield proc
+    finally:
+        proc.stop()
+    assert not has_traceback(proc.stdout() + proc.stderr()), proc.output()
+
+
+@pytest.mark.usefixtures('arm_alone')
+class TestArmSimAlone:
+    """``ros2 param``, ``ros2 service`` and ``ros2 topic`` on one arm_sim."""
+
+    def test_param_describe_shows_units_and_ranges(self, user):
+        d = describe(user, '/arm_sim', 'preload', 'arm.m1', 'linkage.max_preload',
+                     'contact_rate', 'real_time_factor')
+        preload = d['preload']
+        assert preload['Type'] == 'double'
+        assert preload['Description'].endswith('[m]')
+        # Its physical range is the spring's free length; the travel is checked against
+        # linkage.max_preload (said in words, as a range cannot name another parameter).
+        assert float(preload['Min value']) == 0.0
+        assert float(preload['Max value']) == pytest.approx(SPRING_FREE_LENGTH, rel=1e-12)
+        assert 'linkage.max_preload' in preload['Additional constraints']
+        # README: link masses 0.05-100 kg.
+        assert d['arm.m1']['Description'].endswith('[kg]')
+        assert (float(d['arm.m1']['Min value']), float(d['arm.m1']['Max value'])) == \
+            (0.05, 100.0)
+        assert d['linkage.max_preload']['Description'].endswith('[m]')
+        assert d['contact_rate']['Description'].endswith('[Hz]')
+        assert d['contact_rate']['Read only'] == 'true'
+        assert float(d['real_time_factor']['Min value']) == 0.0
+
+    def test_bad_values_are_refused_with_the_reason_and_change_nothing(self, user):
+        before = parallel(lambda n: user.param_get('/arm_sim', n),
+                          ['preload', 'linkage.max_preload', 'contact_rate'])
+        assert float(before[0]) == REF['linkage']['preload']
+        assert float(before[1]) == REF['linkage']['max_preload']
+        cases = [
+            ('preload', '0.5', r'out of range'),           # beyond its FloatingPointRange
+            ('preload', '-0.01', r'out of range'),
+            ('preload', 'abc', r'[Ww]rong parameter type'),
+            ('preload', 'true', r'[Ww]rong parameter type'),
+            # Within its range but beyond the motor's travel, linkage.max_preload (60 mm).
+            ('preload', '0.07', r'linkage\.max_preload'),
+            # A travel shorter than the preload in force.
+            ('linkage.max_preload', '0.005', r'max_preload'),
+            ('contact_rate', '40000.0', r'read-only'),
+        ]
+        reasons = parallel(lambda c: refusal(user.param_set('/arm_sim', c[0], c[1])), cases)
+        for (name, value, pattern), reason in zip(cases, reasons):
+            assert re.search(pattern, reason), f'{name} := {value}: {reason!r}'
+        after = parallel(lambda n: user.param_get('/arm_sim', n),
+                         ['preload', 'linkage.max_preload', 'contact_rate'])
+        assert after == before
+
+    def test_a_good_preload_takes_effect_and_moves_the_motor(self, user):
+        old, new = REF['linkage']['preload'], 0.03
+        position = 'tensor_motor/position'
+        assert float_after(user.echo_once(position, 'std_msgs/msg/Float64'), 'data') == \
+            pytest.approx(old, abs=1e-12)
+        done = user.param_set('/arm_sim', 'preload', str(new))
+        assert 'Set parameter successful' in done.stdout, done.stdout + done.stderr
+        assert float(user.param_get('/arm_sim', 'preload')) == new
+        seen = []
+
+        def arrived():
+            seen.append(float_after(user.echo_once(position, 'std_msgs/msg/Float64'), 'data'))
+            return None if abs(seen[-1] - new) < 1e-12 else f'motor at {seen[-1]} m'
+
+        user.wait_for(arrived, timeout=30.0, period=0.0)
+        # On the way it never leaves the interval between the old and the new target.
+        assert all(old - 1e-12 <= x <= new + 1e-12 for x in seen), seen
+
+    def test_services_start_reset_and_lock(self, user):
+        def base_rate():
+            text = user.echo_once('joint_states', 'sensor_msgs/msg/JointState')
+            velocity = re.search(r'^velocity:\n((?:- .*\n)+)', text, re.MULTILINE)
+            assert velocity, text
+            return float(velocity.group(1).split('\n')[0][2:])
+
+        assert base_rate() == 0.0   # auto_cycle false: at rest until asked
+        trigger = 'std_srvs/srv/Trigger'
+        started = user.service_call('/arm_sim/start_impact', trigger)
+        assert 'success=True' in started, started
+        # A cycle lasts about 4 s of simulated time: a second request is refused meanwhile.
+        again = user.service_call('/arm_sim/start_impact', trigger)
+        assert 'success=False' in again and 'under way' in again, again
+        assert base_rate() != 0.0
+        reset = user.service_call('/arm_sim/reset', trigger)
+        assert 'success=True' in reset, reset
+        assert base_rate() == 0.0
+
+        lock = 'std_srvs/srv/SetBool'
+        for state in (True, False):
+            answer = user.service_call('/linkage/lock', lock, f'{{data: {str(state).lower()}}}')
+            assert 'success=True' in answer, answer
+            latched, param = parallel(lambda f: f(), [
+                lambda: user.echo_once('linkage/locked', 'std_msgs/msg/Bool',
+                                       '--qos-durability', 'transient_local',
+                                       '--qos-reliability', 'reliable'),
+                lambda: user.param_get('/arm_sim', 'linkage.locked')])
+            assert f'data: {str(state).lower()}' in latched, latched
+            assert param == str(state)
+
+    def test_topic_hz_sees_the_stated_rates(self, user, tmp_path):
+        # Stated rates (README): the coarse topics at sample_rate, 500 Hz of simulated time;
+        # visualization_markers about 30 Hz of simulated time; /clock once per loop tick,
+        # every 10 ms of wall clock.
+        runs = {
+            'position_sim': (['-s', 'tensor_motor/position'], 500.0),
+            'threshold_sim': (['-s', 'linkage/threshold'], 500.0),
+            'markers_sim': (['-s', 'visualization_markers'], 30.0),
+            'clock_wall': (['/clock'], 100.0),
+            'position_wall': (['tensor_motor/position'], 500.0),
+        }
+        procs = {k: user.start(f'hz_{k}', 'topic', 'hz', '--window', '1000000', *args,
+                               logs=tmp_path) for k, (args, _) in runs.items()}
+        # A lossless view of the same coarse grid: tip/twist is published with every
+        # tensor_motor/position sample and carries its stamp; reliable, deep queue.
+        twist = user.start('echo_twist', 'topic', 'echo', '--csv', '--qos-reliability',
+                           'reliable', '--qos-depth', '10000', 'tip/twist',
+                           'geometry_msgs/msg/TwistStamped', logs=tmp_path)
+        try:
+            time.sleep(10.0)   # the measuring window (wall clock), after discovery
+        finally:
+            for proc in [*procs.values(), twist]:
+                proc.stop()
+        rates = {k: last_rate(p.stdout()) for k, p in procs.items()}
+        stamps = [int(row.split(',')[0]) + 1e-9 * int(row.split(',')[1])
+                  for row in twist.stdout().splitlines()[:-1] if row.count(',') >= 8]
+        steps = [b - a for a, b in zip(stamps, stamps[1:])]
+        print('ros2 topic hz:', {k: f'{r:.2f} Hz over {n} intervals'
+                                 for k, (r, n) in rates.items()},
+              f'tip/twist: {len(stamps)} stamps, steps {min(steps):.6f}-{max(steps):.6f} s')
+        # Every sample of the grid arrives, 2 ms apart in simulated time (1 us: the stamp's
+        # rounding to nanoseconds).
+        assert len(steps) > 500
+        assert all(abs(step - 1 / 500.0) < 1e-6 for step in steps), \
+            sorted(set(round(x, 6) for x in steps))
+        ratio = {k: rates[k][0] / runs[k][1] for k in runs}
+        # ros2 topic hz subscribes best effort with a queue of 5, and arm_sim publishes each
+        # tick's samples in one burst: a starved hz process misses some (the count above
+        # shows the node loses none). Measured here: 0.2 % lost on an idle machine, 11 %
+        # with other test sessions running; 25 % is allowed. It cannot see more than is
+        # published: 2 % above stands for receipt times quantized to /clock steps (10 ms)
+        # at the ends of the window. The markers come on the 2 ms sample grid, every 34 ms
+        # (29.4 Hz): within that.
+        for k in ('position_sim', 'threshold_sim', 'markers_sim'):
+            assert 0.75 <= ratio[k] <= 1.02, (k, rates[k])
+        # Real time kept, with real_time_factor 1: hz of the same topic over the same window
+        # in wall and in simulated time lose alike, so their ratio is the achieved real-time
+        # factor (measured 1.00 idle and loaded); 10 % either way.
+        achieved = rates['position_wall'][0] / rates['position_sim'][0]
+        assert 0.90 <= achieved <= 1.10, achieved
+        # /clock: one message per tick, a 10 ms wall-clock timer that cannot tick faster (5 %
+        # for jitter at the ends). A tick advances at most 20 ms of simulated time, so below
+        # 50 Hz arm_sim would fall behind real time (measured 97-100 Hz idle, 83 Hz loaded).
+        assert 0.50 <= ratio['clock_wall'] <= 1.05, rates['clock_wall']
+
+
+# -- 3-6 with the controller, the monitor and the recorder ----------------------------------
+
+
+@pytest.fixture(scope='class')
+def suite(user, tmp_path_factory):
+    """arm_sim (waiting) with preload_controller, impact_monitor and bag_recorder."""
+    logs = tmp_path_factory.mktemp('suite')
+    args = {
+        'arm_sim': ['-p', 'auto_cycle:=false'],
+        'preload_controller': ['-p', 'use_sim_time:=true'],
+        'impact_monitor': ['-p', 'use_sim_time:=true'],
+        'bag_recorder': ['-p', 'autostart:=false', '-p', f'bag_path:={logs / "bag"}',
+                         '-p', 'use_sim_time:=true'],
+    }
+    procs = {exe: run_node(user, exe, *a, logs=logs, cwd=logs) for exe, a in args.items()}
+    try:
+        user.wait_for_nodes(['/' + exe for exe in procs])
+        yield logs
+    finally:
+        for proc in procs.values():
+            proc.stop()
+    for proc in procs.values():
+        assert not has_traceback(proc.stdout() + proc.stderr()), proc.output()
+
+
+class TestSuiteNodes:
+    """``ros2 param``, ``ros2 service`` and ``ros2 topic`` on the controller and the rest."""
+
+    def test_param_describe_shows_units_and_ranges(self, user, suite):
+        ctl = describe(user, '/preload_controller', 'margin', 'min_threshold', 'payload_mass',
+                       'rate')
+        assert ctl['margin']['Type'] == 'double'
+        assert (float(ctl['margin']['Min value']), float(ctl['margin']['Max value'])) == \
+            (1.0, 10.0)
+        assert ctl['min_threshold']['Description'].endswith('[N·m]')
+        assert ctl['payload_mass']['Description'].endswith('[kg]')
+        assert ctl['rate']['Description'].endswith('[Hz]')
+        mon = describe(user, '/impact_monitor', 'hic36_warn', 'force_on')
+        assert mon['hic36_warn']['Type'] == 'double'
+        assert float(mon['hic36_warn']['Min value']) == 0.0
+        assert math.isfinite(float(mon['hic36_warn']['Max value']))
+        assert mon['force_on']['Description'].endswith('[N]')
+        rec = describe(user, '/bag_recorder', 'queue_depth', 'autostart')
+        assert '[messages]' in rec['queue_depth']['Description']
+        assert rec['autostart']['Read only'] == 'true'
+
+    def test_bad_values_are_refused_with_the_reason_and_change_nothing(self, user, suite):
+        cases = [
+            ('/preload_controller', 'margin', '0.5', r'out of range'),
+            ('/preload_controller', 'margin', 'high', r'[Ww]rong parameter type'),
+            ('/preload_controller', 'mode', 'fast', r"'auto' or 'manual'"),
+            # Within its range but beyond the motor's travel.
+            ('/preload_controller', 'manual_preload', '0.07', r'linkage\.max_preload'),
+            ('/preload_controller', 'rate', '100.0', r'read-only'),
+            ('/impact_monitor', 'hic36_warn', '-1.0', r'out of range'),
+            # Above hic36_error (100): inconsistent.
+            ('/impact_monitor', 'hic36_warn', '150.0', r'hic36_error'),
+            # Above force_on (5 N): the reason gives the value and the range it must be in.
+            ('/impact_monitor', 'force_off', '10.0', r'10(\.0)? N is invalid.*\[0, 5\]'),
+            ('/bag_recorder', 'queue_depth', '0', r'queue_depth'),
+        ]
+        keys = sorted({(node, name) for node, name, _, _ in cases})
+        before = parallel(lambda k: user.param_get(*k), keys)
+        reasons = parallel(lambda c: refusal(user.param_set(c[0], c[1], c[2])), cases)
+        for (node, name, value, pattern), reason in zip(cases, reasons):
+            assert re.search(pattern, reason), f'{node} {name} := {value}: {reason!r}'
+        assert parallel(lambda k: user.param_get(*k), keys) == before
+
+    def test_good_values_take_effect(self, user, suite):
+        # At rest in the horizontal plane the linkage carries no load, so the controller
+        # asks for its floor, min_threshold; equations (1)-(2): T_i = r K_s x_so.
+        threshold = 2.0
+        done = user.param_set('/preload_controller', 'min_threshold', str(threshold))
+        assert 'Set parameter successful' in done.stdout, done.stdout + done.stderr
+        assert float(user.param_get('/preload_controller', 'min_threshold')) == threshold
+        r, k_s = REF['linkage']['radius'], REF['linkage']['spring_stiffness']
+        expected = threshold / (r * k_s)
+
+        def follows():
+            req = float_after(user.echo_once('preload_controller/required_threshold',
+                                             'std_msgs/msg/Float64'), 'data')
+            setpoint = float_after(user.echo_once('tensor_motor/setpoint',
+                                                  'std_msgs/msg/Float64'), 'data')
+            if req == pytest.approx(threshold, rel=1e-12) and \
+                    setpoint == pytest.approx(expected, rel=1e-9):
+                return None
+            return f'required {req} N·m, setpoint {setpoint} m (want {expected} m)'
+
+        user.wait_for(follows, timeout=30.0, period=0.0)
+        done = user.param_set('/impact_monitor', 'hic36_warn', '20.0')
+        assert 'Set parameter successful' in done.stdout, done.stdout + done.stderr
+        assert float(user.param_get('/impact_monitor', 'hic36_warn')) == 20.0
+
+    def test_controller_setpoint_rate(self, user, suite, tmp_path):
+        proc = user.start('hz_setpoint', 'topic', 'hz', '--window', '100000',
+                          'tensor_motor/setpoint', logs=tmp_path)
+        try:
+            time.sleep(8.0)   # the measuring window (wall clock), after discovery
+        finally:
+            proc.stop()
+        rate, window = last_rate(proc.stdout())
+        print(f'ros2 topic hz tensor_motor/setpoint: {rate:.2f} Hz over {window} intervals')
+        # `rate` (50 Hz) is a steady-clock timer: it cannot tick faster (5 % for jitter at
+        # the window's ends); 20 % below stands for ticks a loaded 2-core machine delays.
+        assert 0.80 <= rate / 50.0 <= 1.05, rate
+
+    def test_recorder_start_and_stop_services(self, user, suite):
+        bag = suite / 'bag'
+        trigger = 'std_srvs/srv/Trigger'
+        stopped = user.service_call('/bag_recorder/stop', trigger)
+        assert 'success=False' in stopped and 'not recording' in stopped, stopped
+        assert not bag.exists()
+        started = user.service_call('/bag_recorder/start', trigger)
+        assert 'success=True' in started and str(bag) in started, started
+        assert bag.is_dir()
+        time.sleep(2.0)   # record something
+        stopped = user.service_call('/bag_recorder/stop', trigger)
+        assert 'success=True' in stopped, stopped
+        count = assert_finalised_bag(bag, topics=['/clock', '/tensor_motor/position',
+                                                  '/tensor_motor/setpoint'])
+        assert f'{count} messages' in stopped
+        # A bag is never overwritten.
+        again = user.service_call('/bag_recorder/start', trigger)
+        assert 'success=False' in again and 'exist' in again, again
+
+
+# -- 7. ros2 launch -------------------------------------------------------------------------
+
+
+def launch_nodes(path: Path):
+    """Return the node names a launch file starts (``name=``, else ``executable=``)."""
+    import ast
+    names = []
+    for node in ast.walk(ast.parse(path.read_text(encoding='utf-8'))):
+        if isinstance(node, ast.Call) and getattr(node.func, 'id', '') == 'Node':
+            kw = {k.arg: k.value for k in node.keywords if isinstance(k.value, ast.Constant)}
+            names.append((kw.get('name') or kw['executable']).value)
+    return names
+
+
+@pytest.mark.parametrize('launch_file', LAUNCH_FILES, ids=[p.name for p in LAUNCH_FILES])
+def test_ros2_launch_brings_the_suite_up(user, tmp_path, launch_file):
+    shown = user.ros2('launch', '-s', PACKAGE, launch_file.name)
+    assert shown.returncode == 0, shown.stderr
+    bag = tmp_path / 'bag'
+    args = []
+    if "'record'" in shown.stdout:
+        args += ['record:=true', f'bag_path:={bag}']
+    proc = user.start('launch', 'launch', PACKAGE, launch_file.name, *args, logs=tmp_path,
+                      cwd=tmp_path, interrupt_leader=True)
+    expected = ['/' + n for n in launch_nodes(launch_file)]
+    try:
+        user.wait_for_nodes(expected)
+        if '/impact_monitor' in expected:
+            # The reports are latched (transient local, the last 100): the first one printed
+            # is the first impact's, or the wait for it.
+            report = user.echo_once('impact/report', 'diagnostic_msgs/msg/DiagnosticArray',
+                                    '--qos-durability', 'transient_local',
+                                    '--qos-reliability', 'reliable', '--qos-depth', '100',
+                                    timeout=60.0)
+            values = dict(re.findall(r"- key: (\S+)\n\s+value: '([^']*)'", report))
+            # The first contact comes 1.6 s after start; 10 ms allows for the force_on
+            # threshold (5 N) being crossed just after touching.
+            assert float(values['start_s']) == pytest.approx(FIRST_CONTACT_S, abs=0.01)
+            assert float(values['hic36']) > 0.0 and float(values['peak_force_n']) > 0.0
+            time.sleep(1.0)   # let the recorder take the report
+        # ros2 launch forwards SIGINT to its processes; signalling the whole group would
+        # make them see it twice.
+        proc.signal_leader(signal.SIGINT)
+        status = proc.wait(60.0)
+    finally:
+        proc.stop()
+    text = proc.stdout() + proc.stderr()
+    assert status == 0, proc.output()
+    assert not has_traceback(text), proc.output()
+    assert 'process has died' not in text, proc.output()
+    for name in expected:
+        assert re.search(rf'\[{re.escape(name[1:])}-\d+\]: process has finished cleanly',
+                         text), f'{name} did not finish cleanly:\n{proc.output()}'
+    if args:
+        assert_finalised_bag(bag, topics=['/impact/report', '/contact/wrench'])
+
+
+# -- 8. what the launch files name is installed (the launch API's view) ---------------------
+
+_LAUNCH_PROBE = r"""
+import json, pathlib, sys
+from launch import LaunchContext
+from launch.actions import DeclareLaunchArgument
+from launch.launch_description_sources import PythonLaunchDescriptionSource
+from launch.utilities import normalize_to_list_of_substitutions, perform_substitutions
+from launch_ros.actions import Node
+from launch_ros.utilities import evaluate_parameters
+
+context = LaunchContext()
+description = PythonLaunchDescriptionSource(sys.argv[1]).get_launch_description(context)
+found = []
+def text(value):
+    return perform_substitutions(context, normalize_to_list_of_substitutions(value))
+def walk(entities):
+    for entity in entities:
+        if isinstance(entity, DeclareLaunchArgument):
+            entity.visit(context)   # its default value, as ros2 launch without arguments
+        elif isinstance(entity, Node):
+            # Conditional nodes too: every node a user can ask for must be installed.
+            files = [str(p) for p in evaluate_parameters(context, entity._Node__parameters)
+                     if isinstance(p, pathlib.Path)]
+            found.append({'package': text(entity.node_package),
+                          'executable': text(entity.node_executable), 'param_files': files})
+        walk(entity.describe_sub_entities())
+walk(description.entities)
+print(json.dumps(found))
+"""
+
+
+@pytest.mark.parametrize('launch_file', LAUNCH_FILES, ids=[p.name for p in LAUNCH_FILES])
+def test_launch_api_finds_every_named_file_installed(user, launch_file):
+    installed = user.install / PACKAGE / 'share' / PACKAGE / 'launch' / launch_file.name
+    python = interpreter_of(user.install / PACKAGE / 'lib' / PACKAGE / 'arm_sim')
+    done = subprocess.run([python, '-c', _LAUNCH_PROBE, str(installed)], env=user.env,
+                          capture_output=True, text=True, timeout=120)
+    if done.returncode != 0 and 'No module named' in done.stderr:
+        pytest.skip(f'no launch API for {python}: {done.stderr.strip().splitlines()[-1]}')
+    assert done.returncode == 0, done.stderr
+    nodes = json.loads(done.stdout)
+    assert nodes, 'the launch file starts no node'
+    prefix = user.install / PACKAGE
+    for node in nodes:
+        assert node['package'] == PACKAGE
+        exe = prefix / 'lib' / PACKAGE / node['executable']
+        assert exe.is_file(), f'{launch_file.name} names {exe}, not installed'
+        for path in map(Path, node['param_files']):
+            assert path.is_file(), f'{launch_file.name} names {path}, not installed'
+            assert path.is_relative_to(prefix / 'share' / PACKAGE), path
