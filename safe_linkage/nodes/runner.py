@@ -31,6 +31,7 @@ from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedE
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from safe_linkage.core.errors import SafeLinkageError
+from safe_linkage.nodes.signals import sigint_as_shutdown
 
 __all__ = ['events_executor', 'run_node']
 
@@ -69,6 +70,7 @@ def run_node(factory: Callable[[], Node], args: Optional[List[str]] = None,
         With status 2 when the node refuses its start-up parameters.
 
     """
+    sigint_as_shutdown()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.ALL)
     node = None
     status = 0
