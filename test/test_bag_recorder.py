@@ -340,3 +340,23 @@ def test_embedded_in_a_multithreaded_process(tmp_path):
     warm_up = data.index(0.0)
     assert warm_up >= 1 and set(data[:warm_up]) == {-1.0}
     assert data[warm_up:] == [float(i) for i in range(30)]
+
+
+@pytest.mark.parametrize('delay', [0.2, 0.5, 0.8, 1.1, 1.4, 1.7])
+def test_sigint_at_any_moment_of_start_up_leaves_no_unfinalised_bag(tmp_path, delay):
+    """
+    Ctrl-C while the process builds the node or opens the bag: a clean exit, bag finalised.
+
+    Before the interpreter has imported the package, Python's own KeyboardInterrupt ends
+    the process (status 1): no bag exists yet then.
+    """
+    rec = Recorder(tmp_path, 'topics:=[motion/plan]')
+    time.sleep(delay)
+    status = rec.end(signal.SIGINT)
+    bags = list(tmp_path.glob('safe_linkage_*'))
+    if status != 0:
+        assert 'KeyboardInterrupt' in rec.output() and not bags, rec.output()
+        return
+    assert 'Traceback' not in rec.output()
+    for bag in bags:
+        assert open_bag(bag).finalised, rec.output()

@@ -76,6 +76,8 @@ def run_node(factory: Callable[[], Node], args: Optional[List[str]] = None,
     status = 0
     try:
         node = factory()
+        if not node.context.ok():
+            return  # SIGINT or SIGTERM while the node was being built
         spinner = executor() if executor is not None else SingleThreadedExecutor()
         spinner.add_node(node)
         try:
@@ -96,6 +98,11 @@ def run_node(factory: Callable[[], Node], args: Optional[List[str]] = None,
     except (SafeLinkageError, ParameterException) as exc:
         print(f'error: {exc}', file=sys.stderr)
         status = 2
+    except RuntimeError:
+        # SIGINT or SIGTERM shut the context down while the node was being built or an rclpy
+        # call was in flight; anything else is an error.
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()
