@@ -357,7 +357,7 @@ class TestArmSimAlone:
         # rounding to nanoseconds).
         assert len(steps) > 500
         assert all(abs(step - 1 / 500.0) < 1e-6 for step in steps), \
-            sorted(set(round(x, 6) for x in steps))
+            sorted({round(x, 6) for x in steps})
         ratio = {k: rates[k][0] / runs[k][1] for k in runs}
         # ros2 topic hz subscribes best effort with a queue of 5, and arm_sim publishes each
         # tick's samples in one burst: a starved hz process misses some (the count above
