@@ -17,7 +17,8 @@ Benchmark of the node suite: the simulator's real-time factor with everything at
 
 ``arm_sim`` (``real_time_factor`` 0: as fast as it can), ``preload_controller`` and
 ``impact_monitor`` run as their own processes, as ``ros2 run`` starts them; this process
-subscribes to every topic the suite publishes and counts. Over ``--cycles`` motion cycles
+subscribes to every topic the suite publishes and counts (raw, as a recorder does; it
+decodes ``/clock`` and ``contact/wrench``). Over ``--cycles`` motion cycles
 (rest, approach, impact, stop, return: 4.1 s of simulated time each) it measures simulated
 seconds per wall second from ``/clock`` (the goal: at least 2), and the contact sample rate
 the subscriber saw (``contact/wrench`` samples per simulated second inside the contact
@@ -58,6 +59,8 @@ def main() -> None:
     """Run the benchmark and print its figures."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--cycles', type=int, default=2, help='motion cycles to time')
+    parser.add_argument('--decode', action='store_true',
+                        help='decode every message in Python instead of counting raw bytes')
     args = parser.parse_args()
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     os.environ.setdefault('ROS_DOMAIN_ID', str(150 + os.getpid() % 50))
@@ -114,7 +117,10 @@ def main() -> None:
                     node.create_subscription(msg_type, name, lambda m: contact.append(
                         (seconds(m.header.stamp), m.wrench.force.y)), qos)
                 else:
-                    node.create_subscription(msg_type, name, counter(name), qos)
+                    # Raw (the serialized bytes, as a recorder takes them): it counts every
+                    # message without spending this process's share of the CPU decoding.
+                    node.create_subscription(msg_type, name, counter(name), qos,
+                                             raw=not args.decode)
                 wanted.add(name)
         time.sleep(1.0)
         for _ in range(20):
@@ -164,8 +170,9 @@ def main() -> None:
     span = sum(b - a for a, b in phases)
     core = core_rate(sim_s)
     print(f'simulated {sim_s:.2f} s ({args.cycles} cycles with impact) in {wall:.2f} s wall')
-    print(f'real-time factor with controller, monitor and a subscriber on every topic: '
-          f'{rtf:.2f} (goal: at least 2)')
+    how = 'decoding' if args.decode else 'raw'
+    print(f'real-time factor with controller, monitor and a subscriber on every topic '
+          f'({how}): {rtf:.2f} (goal: at least 2)')
     print(f'core LiveSimulator alone, same simulated time: {core:.2f} x real time; '
           f'suite / core = {rtf / core:.2f}')
     if span > 0:
