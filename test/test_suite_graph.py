@@ -359,3 +359,14 @@ def test_stale_joint_states_hold_the_setpoint_and_report_error(tmp_path, graph, 
     assert len(setpoints) > count + 10 and set(setpoints[count:]) == {held}
     sim.send(signal.SIGCONT)
     assert graph.spin_until(lambda: latest(diagnostics).level == ok)
+
+
+def test_monitor_refuses_inconsistent_force_thresholds_by_their_names(tmp_path, graph, procs):
+    """The reason names the parameter the user set, its unit and its valid range."""
+    start(procs, tmp_path, 'impact_monitor')
+    reason = refused(graph, 'impact_monitor', force_off=10.0)
+    assert reason.startswith('force_off = 10.0 N is invalid') and '[0, 5] N' in reason
+    reason = refused(graph, 'impact_monitor', force_on=1.0)
+    assert reason.startswith('force_on = 1.0 N is invalid') and '[2, 1e+06] N' in reason
+    assert graph.get_parameters('impact_monitor', 'force_on', 'force_off') == {
+        'force_on': 5.0, 'force_off': 2.0}

@@ -127,6 +127,17 @@ class ImpactMonitor(Node):
     def _validate(self, parameters: List[Parameter]) -> SetParametersResult:
         changes = values_of(parameters)
         try:
+            on = changes.get('force_on', self.get_parameter('force_on').value)
+            off = changes.get('force_off', self.get_parameter('force_off').value)
+            if off > on and 'force_off' not in changes:
+                raise SafeLinkageError(f'force_on = {on!r} N is invalid; valid range: '
+                                       f'[{off:g}, 1e+06] N (at least force_off)')
+            if off > on:
+                raise SafeLinkageError(f'force_off = {off!r} N is invalid; valid range: [0, '
+                                       f'{on:g}] N (at most force_on)')
+            if on <= 0.0:
+                raise SafeLinkageError(f'force_on = {on!r} N is invalid; valid range: '
+                                       '(0, 1e+06] N')
             self._settings(changes)
             limits = self.limits()
             limits.update({k: v for k, v in changes.items() if k in limits})
