@@ -65,6 +65,10 @@ class Graph:
         self.node.create_subscription(msg_type, topic, lambda m: out.append(convert(m)), qos)
         return out
 
+    def subscribed(self, topic, count=1):
+        """Return whether ``topic`` has at least ``count`` subscriptions in the graph."""
+        return len(self.node.get_subscriptions_info_by_topic(topic)) >= count
+
     def has_nodes(self, *names):
         """Return whether every named node is in the graph."""
         present = set(self.node.get_node_names())

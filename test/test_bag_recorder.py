@@ -33,7 +33,8 @@ from safe_linkage.bag import open_bag
 
 rclpy = pytest.importorskip('rclpy')
 from geometry_msgs.msg import WrenchStamped  # noqa: E402, I100
-from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor  # noqa: E402
+from graph_support import Graph  # noqa: E402
+from rclpy.executors import MultiThreadedExecutor  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rosbags.rosbag2 import Reader as RosbagsReader  # noqa: E402
 from rosbags.typesys import get_typestore, Stores  # noqa: E402
@@ -45,41 +46,6 @@ from std_srvs.srv import Trigger  # noqa: E402
 BIN = Path(sys.executable).parent
 STORE = get_typestore(Stores.ROS2_JAZZY)
 TIMEOUT = 30.0
-
-
-class Graph:
-    """A context, a node and an executor of the test's own, on the session's domain."""
-
-    def __init__(self, name):
-        self.context = rclpy.context.Context()
-        rclpy.init(context=self.context)
-        self.node = rclpy.create_node(name, context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-
-    def spin_until(self, predicate, timeout=TIMEOUT, step=0.05):
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if predicate():
-                return True
-            self.executor.spin_once(timeout_sec=step)
-        return predicate()
-
-    def subscribed(self, topic, count=1):
-        return len(self.node.get_subscriptions_info_by_topic(topic)) >= count
-
-    def call(self, service, timeout=TIMEOUT):
-        client = self.node.create_client(Trigger, service)
-        assert self.spin_until(lambda: client.service_is_ready(), timeout)
-        future = client.call_async(Trigger.Request())
-        assert self.spin_until(future.done, timeout)
-        self.node.destroy_client(client)
-        return future.result()
-
-    def close(self):
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
 
 
 @pytest.fixture
@@ -232,22 +198,22 @@ def test_start_stop_services_and_never_overwrite(tmp_path, graph):
                    name='svc_recorder')
     pub = graph.node.create_publisher(Float64, 'linkage/locked', 10)
     try:
-        stopped = graph.call('/svc_recorder/stop')
+        stopped = graph.call(Trigger, '/svc_recorder/stop', Trigger.Request())
         assert not stopped.success and 'not recording' in stopped.message
         assert not bag.exists()
-        started = graph.call('/svc_recorder/start')
+        started = graph.call(Trigger, '/svc_recorder/start', Trigger.Request())
         assert started.success and str(bag) in started.message
         assert graph.spin_until(lambda: graph.subscribed('/linkage/locked'))
         for i in range(5):
             pub.publish(Float64(data=float(i)))
         graph.spin_until(lambda: False, timeout=1.0)
-        again = graph.call('/svc_recorder/start')
+        again = graph.call(Trigger, '/svc_recorder/start', Trigger.Request())
         assert not again.success and 'already recording' in again.message
-        stopped = graph.call('/svc_recorder/stop')
+        stopped = graph.call(Trigger, '/svc_recorder/stop', Trigger.Request())
         assert stopped.success and '5 messages' in stopped.message
         assert open_bag(bag).finalised
         before = {p.name: p.read_bytes() for p in bag.iterdir()}
-        refused = graph.call('/svc_recorder/start')
+        refused = graph.call(Trigger, '/svc_recorder/start', Trigger.Request())
         assert not refused.success and 'already exists' in refused.message
         assert {p.name: p.read_bytes() for p in bag.iterdir()} == before
     finally:
