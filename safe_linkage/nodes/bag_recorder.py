@@ -49,20 +49,16 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityP
 from safe_linkage.bag.metadata import QosProfile
 from safe_linkage.bag.writer import BagWriter
 from safe_linkage.core.errors import BagError, ParameterError
+from safe_linkage.nodes import topics
+from safe_linkage.nodes.params import declare
 from safe_linkage.nodes.runner import run_node
 from std_srvs.srv import Trigger
 
 __all__ = ['BagRecorder', 'DEFAULT_TOPICS', 'RecorderConfig', 'SUITE_TOPICS', 'main',
            'offered_profile', 'subscription_qos']
 
-#: The suite's topics, relative names.
-SUITE_TOPICS = (
-    'joint_states', 'contact/wrench', 'head/accel', 'linkage/threshold', 'linkage/locked',
-    'tensor_motor/position', 'tensor_motor/setpoint', 'tip/twist', 'arm/payload',
-    'motion/plan', 'visualization_markers', 'impact/report',
-    'preload_controller/required_threshold', 'preload_controller/predicted_hic36',
-    'preload_controller/predicted_peak_force',
-)
+#: The suite's topics, relative names (one list, in ``topics``).
+SUITE_TOPICS = topics.SUITE_TOPICS
 DEFAULT_TOPICS = SUITE_TOPICS + ('/clock', '/diagnostics', '/parameter_events', '/rosout')
 GRAPH_POLL_PERIOD_S = 0.5
 
@@ -214,10 +210,11 @@ class BagRecorder(Node):
                         './safe_linkage_YYYY_MM_DD-HH_MM_SS; an existing folder is refused'))
         self.declare_parameter('autostart', True, ParameterDescriptor(
             description='start recording when the node starts', read_only=True))
-        self.declare_parameter('queue_depth', 10000, ParameterDescriptor(
+        declare(self, 'queue_depth', 10000, ParameterDescriptor(
             description='subscription history depth [messages], deep enough for bursts',
             type=ParameterType.PARAMETER_INTEGER,
-            integer_range=[IntegerRange(from_value=1, to_value=1_000_000, step=1)]))
+            integer_range=[IntegerRange(from_value=1, to_value=1_000_000, step=1)]),
+            'messages')
 
     def config(self, overrides: Sequence[Parameter] = ()) -> RecorderConfig:
         """Return the current parameters (with ``overrides`` applied) as a checked config."""

@@ -90,7 +90,7 @@ def declare(node: Node, name: str, default: Any, descriptor: ParameterDescriptor
     try:
         return node.declare_parameter(name, default, descriptor).value
     except InvalidParameterValueException as exc:
-        ranges = descriptor.floating_point_range
+        ranges = descriptor.floating_point_range or descriptor.integer_range
         valid = (f'[{ranges[0].from_value:g}, {ranges[0].to_value:g}]' if ranges
                  else 'see the parameter description')
         value = node._parameter_overrides.get(name)
