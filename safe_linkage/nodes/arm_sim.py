@@ -179,6 +179,13 @@ class ArmSim(Node):
                     f'preload = {preload!r} m is invalid; valid range: [0, '
                     f'{scenario.linkage.max_preload:g}] m (the usable compression of the spring, '
                     'linkage.max_preload)')
+            # The motor may still be on its way from a higher preload: the spring holds that.
+            held = self.sim.preload
+            if 'linkage.max_preload' in changes and scenario.linkage.max_preload < held:
+                raise SafeLinkageError(
+                    f'linkage.max_preload = {scenario.linkage.max_preload!r} m is invalid; '
+                    f'valid range: [{held:g}, {scenario.linkage.spring_free_length:g}) m '
+                    '(at least the preload the spring holds now)')
             self._motion(changes).start_angle(scenario.arm.l1 + scenario.arm.l2)
             if 'cycle_sequence' in changes:
                 self._parse_sequence(changes['cycle_sequence'])

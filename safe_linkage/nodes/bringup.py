@@ -37,6 +37,7 @@ from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
 from safe_linkage.core.errors import SafeLinkageError
 from safe_linkage.nodes import topics
+from safe_linkage.nodes.signals import interrupted, sigint_as_shutdown
 
 __all__ = ['build_parser', 'run', 'main']
 
@@ -105,8 +106,11 @@ def run(argv: Optional[List[str]] = None, prog: str = 'safe-linkage run') -> int
     # rclpy's handler (installed by init) shuts the context down on SIGINT, then calls this
     # one: no KeyboardInterrupt lands inside a callback, which the events executor would
     # log as FATAL; spin_once then raises ExternalShutdownException as for SIGTERM.
-    previous_sigint = signal.signal(signal.SIGINT, lambda signum, frame: None)
+    previous_sigint = signal.getsignal(signal.SIGINT)
+    sigint_as_shutdown()
     rclpy.init(args=['bringup'] + argv)
+    if interrupted():  # Ctrl-C before rclpy's handler was there
+        rclpy.try_shutdown()
     nodes = []
     recorder = None
     recorder_executor = None

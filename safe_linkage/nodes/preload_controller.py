@@ -217,18 +217,22 @@ class PreloadController(Node):
         n = int(round((t1 - t0) / _GRID)) + 1
         times = t0 + _GRID * np.arange(n)
         required = np.zeros(n)
+        planned = np.zeros(n, dtype=bool)
         for t, p, v, a in points:
             k = int(round((t - t0) / _GRID))
             if 0 <= k < n:
                 load = linkage_load(self.planning, p, v, a)
                 required[k] = required_preload(self.planning, load, self.rule)
+                planned[k] = True
         # Between plan points a requirement near its peak rises above both neighbours; a
         # parabola through three points overshoots them by at most |second difference|/8.
+        # Only where three neighbouring grid times all have plan points (not across a
+        # released stretch, which has none, nor a sparse plan's empty grid times).
         if n >= 3:
             bend = np.zeros(n)
-            bend[1:-1] = np.maximum(0.0, -(required[2:] - 2.0 * required[1:-1]
-                                           + required[:-2])) / 8.0
-            bend[0], bend[-1] = bend[1], bend[-2]
+            inner = planned[:-2] & planned[1:-1] & planned[2:]
+            second = required[2:] - 2.0 * required[1:-1] + required[:-2]
+            bend[1:-1] = np.where(inner, np.maximum(0.0, -second) / 8.0, 0.0)
             required = required + bend
         speed = 0.9 * self.motor.motor.max_speed * self.motor.metres_per_radian
         setpoints = preload_schedule(times, required, speed,

@@ -31,7 +31,7 @@ from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedE
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from safe_linkage.core.errors import SafeLinkageError
-from safe_linkage.nodes.signals import sigint_as_shutdown
+from safe_linkage.nodes.signals import interrupted, sigint_as_shutdown
 
 __all__ = ['events_executor', 'run_node']
 
@@ -74,8 +74,17 @@ def run_node(factory: Callable[[], Node], args: Optional[List[str]] = None,
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.ALL)
     node = None
     status = 0
+    if interrupted():  # Ctrl-C before rclpy's handler was there
+        rclpy.try_shutdown()
     try:
-        node = factory()
+        try:
+            node = factory()
+        except (SafeLinkageError, ParameterException) as exc:
+            # A start-up value the node refuses: one line, status 2. Later, such an error is
+            # a bug and ends the node with its traceback.
+            print(f'error: {exc}', file=sys.stderr)
+            status = 2
+            return
         if not node.context.ok():
             return  # SIGINT or SIGTERM while the node was being built
         spinner = executor() if executor is not None else SingleThreadedExecutor()
@@ -95,9 +104,6 @@ def run_node(factory: Callable[[], Node], args: Optional[List[str]] = None,
             spinner.shutdown()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (SafeLinkageError, ParameterException) as exc:
-        print(f'error: {exc}', file=sys.stderr)
-        status = 2
     except RuntimeError:
         # SIGINT or SIGTERM shut the context down while the node was being built or an rclpy
         # call was in flight; anything else is an error.
@@ -107,5 +113,5 @@ def run_node(factory: Callable[[], Node], args: Optional[List[str]] = None,
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-    if status:
-        raise SystemExit(status)
+        if status:
+            raise SystemExit(status)

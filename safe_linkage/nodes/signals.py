@@ -25,9 +25,26 @@ place, Ctrl-C ends the process as SIGTERM does.
 
 import signal
 
-__all__ = ['sigint_as_shutdown']
+__all__ = ['interrupted', 'sigint_as_shutdown']
+
+_received = []
+
+
+def _note(signum, frame) -> None:
+    _received.append(signum)
 
 
 def sigint_as_shutdown() -> None:
-    """Make SIGINT end the node by rclpy's shutdown alone; call before ``rclpy.init``."""
-    signal.signal(signal.SIGINT, lambda signum, frame: None)
+    """
+    Make SIGINT end the node by rclpy's shutdown alone; call before ``rclpy.init``.
+
+    A SIGINT that comes before ``rclpy.init`` has installed its handler is remembered:
+    :func:`interrupted` tells, so the caller can shut down at once instead of losing it.
+    """
+    _received.clear()
+    signal.signal(signal.SIGINT, _note)
+
+
+def interrupted() -> bool:
+    """Return whether SIGINT came since :func:`sigint_as_shutdown`."""
+    return bool(_received)

@@ -107,7 +107,7 @@ def write_csv(path: str, columns: Sequence[str], rows: Sequence[Mapping[str, obj
             writer.writerow([_cell(row.get(c)) for c in columns])
 
 
-# -- helpers for the text ----------------------------------------------------------------
+# -- text formatting ----------------------------------------------------------------
 
 def _pct(a: float, b: float) -> str:
     return f'{100.0 * (a / b - 1.0):+.1f} %'
