@@ -36,6 +36,7 @@ from safe_linkage.nodes import topics  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Bool, Float64  # noqa: E402
 from std_srvs.srv import SetBool, Trigger  # noqa: E402
+from test_preload import distal_loads  # noqa: E402
 from geometry_msgs.msg import TwistStamped, WrenchStamped  # noqa: E402, I100
 
 pytestmark = pytest.mark.slow
@@ -108,10 +109,10 @@ def test_controller_holds_the_payload_and_the_linkage_opens_at_impact(tmp_path, 
     """
     1 kg payload in the vertical plane, accelerating approach, free linkage, controller on.
 
-    Out of contact the threshold the simulator reports stays at or above margin times the
-    torque the closed linkage actually carries (its joint_states effort: gravity, payload
-    and inertia, as the simulator computes them); the linkage stays closed until the first
-    contact and opens in the impact.
+    Out of contact (at rest, in the approach, and in the stop and return after the impact
+    once the linkage has closed again) the threshold the simulator reports stays at or above
+    margin times the load the closed linkage must carry (gravity, payload and inertia, from
+    Newton's law); the linkage stays closed until the first contact and opens in the impact.
     """
     margin = 1.2
     q = topics.MEASUREMENT_QOS
@@ -143,7 +144,10 @@ def test_controller_holds_the_payload_and_the_linkage_opens_at_impact(tmp_path, 
     graph.spin_for(0.5)
     answer = graph.call(Trigger, '/arm_sim/start_impact', Trigger.Request())
     assert answer.success, answer.message
-    assert graph.spin_until(lambda: reports, timeout=120.0), procs[-1].output()
+    # Through the impact, the release (0.5 s), the stop (0.5 s) and the return (1.5 s).
+    assert graph.spin_until(lambda: reports and joints and any(f > 0 for _, f in forces)
+                            and joints[-1][0] > min(t for t, f in forces if f > 0)
+                            + 2_600_000_000, timeout=120.0), procs[-1].output()
     # Freeze the simulator and let this process take everything already published, so the
     # last threshold and the last coarse joint state are of the same sample (or of
     # neighbouring ones, if the freeze fell between the two publications).
@@ -161,27 +165,40 @@ def test_controller_holds_the_payload_and_the_linkage_opens_at_impact(tmp_path, 
                       thresholds[len(thresholds) - n:]))
     approach_start = first_contact - 1_100_000_000   # accel_time 0.5 s + cruise 0.6 s
     assert paired[0][0][0] < approach_start - 900_000_000
-    # The load the rule covers: the torque a closed linkage must carry for this motion
-    # (core.preload.linkage_load, checked against Newton's law in test_preload.py) at the
-    # measured base angle and rate, with the base acceleration from a five-point central
-    # difference of the measured rate (the base follows a C2 plan: error O(h^4), h = 2 ms).
-    planning = load_scenario('reference_arm').with_overrides(
-        {'arm.payload': 1.0, 'arm.plane': 'vertical'})
-    before = []
+    # The load the rule covers: the torque the closed linkage must carry for this motion,
+    # from Newton's law on the distal link's mass elements and the payload (test_preload's
+    # distal_loads, written independently of the code under test) with the linkage closed,
+    # as the rule defines it, at the measured base angle and rate, with the base
+    # acceleration from a five-point central difference of the measured rate (the base
+    # follows a C2 plan: error O(h^4), h = 2 ms; where it and the three-point difference
+    # disagree by 1e-3 rad/s², at the plan's joints, the sample is left out).
+    arm = load_scenario('reference_arm').with_overrides({'arm.payload': 1.0}).arm
+    g = load_scenario('reference_arm').impact.gravity
+    k = load_scenario('reference_arm').linkage.structural_stiffness
+    force_at = dict(forces)
+    release_end = first_contact + 500_000_000   # motion.release_time: the base is free
+    before, after = [], []
     for w in zip(paired, paired[1:], paired[2:], paired[3:], paired[4:]):
         j, th = w[2]
-        if j[0] >= first_contact or w[4][0][0] - w[0][0][0] != 8_000_000:
-            continue
+        if w[4][0][0] - w[0][0][0] != 8_000_000 or force_at.get(j[0], 1.0) != 0.0:
+            continue   # not five neighbouring samples, or in contact
+        if first_contact <= j[0] < release_end or (j[0] >= release_end
+                                                   and abs(j[1]) >= th / k):
+            continue   # released, or the linkage still open after the impact
         v = [x[0][4] for x in w]
         accel = (-v[4] + 8.0 * v[3] - 8.0 * v[1] + v[0]) / (12.0 * 2e-3)
-        before.append((j, linkage_load(planning, j[3], j[4], accel).torque_nm, th))
+        if abs(accel - (v[3] - v[1]) / 4e-3) > 1e-3:
+            continue   # the stencil spans a joint of the plan's segments (a jerk step)
+        load = abs(distal_loads(arm, j[3], j[4], accel, 0.0, g, elements=400)[0])
+        (before if j[0] < first_contact else after).append((j, load, th))
     assert len(before) > 1000   # the 1.1 s approach and the 1 s rest before it, at 500 Hz
-    ratios = [(th / (margin * load), j[0] * 1e-9, th, load) for j, load, th in before
+    assert len(after) > 500     # the stop and the return, linkage closed again, at 500 Hz
+    ratios = [(th / (margin * load), j[0] * 1e-9, th, load) for j, load, th in before + after
               if load > 1e-6]
     worst = min(ratios)
-    # 1e-4: the simulator takes the axial weight at the flexed angle theta + beta (beta is
-    # the structural flex, ~1e-4 rad) where linkage_load takes the closed angle; the
-    # schedule itself is tight to the requirement at its peaks.
+    # 1e-4: the simulator takes the axial weight at the flexed angle theta + beta (the
+    # structural flex, ~1e-4 rad), the rule at the closed one (1e-5); the midpoint rule on
+    # 400 elements adds 2e-6; the schedule itself is tight to the requirement at its peaks.
     assert worst[0] >= 1.0 - 1e-4, (
         f'threshold fell to {worst[0]:.5f} x margin x load at t = {worst[1]:.3f} s: '
         f'{worst[2]:.4f} N m over {worst[3]:.4f} N m')
@@ -190,7 +207,6 @@ def test_controller_holds_the_payload_and_the_linkage_opens_at_impact(tmp_path, 
     assert max(abs(j[2]) / th for j, _, th in before) < 1.0
     # Closed until the first contact: the rotation is the structural spring's, below the
     # threshold's kink beta_0 = T_i / k (7.4e4 N m/rad), so far under a milliradian.
-    k = load_scenario('reference_arm').linkage.structural_stiffness
     assert all(abs(j[1]) < th / k for j, _, th in before)
     # The controller did its work: while the arm rested it brought the threshold down from
     # the simulator's own preload's (x_so = 10 mm) to margin x the static load (within

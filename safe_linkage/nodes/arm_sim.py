@@ -328,7 +328,14 @@ class ArmSim(Node):
         self._plan_version = self.sim.plan_version
         plan = self.sim.plan
         end = min(plan.end, self.sim.t + 60.0)
-        self.pub_plan.publish(convert.plan_message(self.sim.t, plan.points(self.sim.t, end, 0.01)))
+        points = plan.points(self.sim.t, end, 0.01)
+        last = plan.segments[-1]
+        if end == plan.end and last.coefficients is not None and (
+                not points or points[-1][0] < end - 1e-9):
+            # The plan's own end (the arm at rest in the start pose) is a point too: the
+            # grid stops up to 10 ms short of it, where the load is still changing.
+            points.append((end,) + tuple(last.evaluate(end)))
+        self.pub_plan.publish(convert.plan_message(self.sim.t, points))
         self._publish_state()
 
     def _markers(self, t: float, c: dict, i: int) -> MarkerArray:
