@@ -308,21 +308,27 @@ def test_embedded_in_a_multithreaded_process(tmp_path):
     assert data[warm_up:] == [float(i) for i in range(30)]
 
 
-@pytest.mark.parametrize('delay', [0.2, 0.5, 0.8, 1.1, 1.4, 1.7])
-def test_sigint_at_any_moment_of_start_up_leaves_no_unfinalised_bag(tmp_path, delay):
+def test_sigint_at_any_moment_of_start_up_leaves_no_unfinalised_bag(tmp_path):
     """
     Ctrl-C while the process builds the node or opens the bag: a clean exit, bag finalised.
 
     Before the interpreter has imported the package, Python's own KeyboardInterrupt ends
-    the process (status 1): no bag exists yet then.
+    the process (status 1): no bag exists yet then. At least one of the moments must fall
+    after the bag was opened, or the test has not tried what it is for.
     """
-    rec = Recorder(tmp_path, 'topics:=[motion/plan]')
-    time.sleep(delay)
-    status = rec.end(signal.SIGINT)
-    bags = list(tmp_path.glob('safe_linkage_*'))
-    if status != 0:
-        assert 'KeyboardInterrupt' in rec.output() and not bags, rec.output()
-        return
-    assert 'Traceback' not in rec.output()
-    for bag in bags:
-        assert open_bag(bag).finalised, rec.output()
+    finalised = 0
+    for delay in (0.2, 0.5, 0.8, 1.1, 1.4, 1.7, 2.0, 2.5):
+        run = tmp_path / f'delay_{delay}'
+        run.mkdir()
+        rec = Recorder(run, 'topics:=[motion/plan]')
+        time.sleep(delay)
+        status = rec.end(signal.SIGINT)
+        bags = list(run.glob('safe_linkage_*'))
+        if status != 0:
+            assert 'KeyboardInterrupt' in rec.output() and not bags, rec.output()
+            continue
+        assert 'Traceback' not in rec.output()
+        for bag in bags:
+            assert open_bag(bag).finalised, rec.output()
+            finalised += 1
+    assert finalised >= 1

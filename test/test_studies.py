@@ -102,6 +102,8 @@ def test_min_preload_holds_its_payload_and_one_step_less_does_not(payload):
     assert held <= 0.0
     # Open: well past the structural flex (about 1e-4 rad at these loads).
     assert less > 1e-4
+    # Equations (1)-(2), T_i = r K_s x_so, with the reference values; 1e-12 is float
+    # round-off of the one product.
     assert found.threshold_nm == pytest.approx(0.028 * 44.0e3 * found.preload_m, rel=1e-12)
 
 

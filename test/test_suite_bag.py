@@ -75,11 +75,15 @@ def test_bag_analysis_equals_the_monitor_and_the_core(suite_bag):
                           ('peak_accel_mps2', impact.peak_accel_mps2),
                           ('hic15', impact.hic15)):
             assert ours == pytest.approx(float(live[key]), rel=0.01), key
+            # The printed report and the recorded message carry the same number, the
+            # message as text (repr, 17 digits): 1e-9 is text round-off, nothing more.
             assert float(printed[key]) == pytest.approx(float(live[key]), rel=1e-9)
         assert impact.impact_speed_mps == pytest.approx(float(live['impact_speed_mps']),
                                                         rel=0.01)
         assert impact.preload_m == pytest.approx(float(live['preload_m']), rel=0.01)
         threshold = float(live['threshold_nm'])
+        # 1 %, the bound; 1e-3 N m absolute for a threshold at or near zero, where a
+        # relative bound means nothing (the floor is 0.5 N m).
         assert impact.threshold_nm == pytest.approx(threshold, rel=0.01, abs=1e-3)
     # Against the offline core: the locked impact is the scenario's own (the arm reaches the
     # head at the impact speed, linkage closed); the free one at the preload and speed the

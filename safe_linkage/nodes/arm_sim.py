@@ -210,8 +210,13 @@ class ArmSim(Node):
         if any(k.startswith('motion.') for k in changes) or 'impact.speed' in changes:
             self.sim.set_motion(self._motion())
         if 'real_time_factor' in changes:
+            paced = self.rtf > 0
             self.rtf = changes['real_time_factor']
             self._wall0, self._sim0 = time.monotonic(), self.sim.t
+            if paced != (self.rtf > 0):
+                # Paced runs tick every 10 ms; "as fast as possible" every millisecond.
+                self.destroy_timer(self.timer)
+                self.timer = self.create_timer(_TICK if self.rtf > 0 else 0.001, self._tick)
         if 'auto_cycle' in changes:
             self.sim.auto_cycle = changes['auto_cycle']
         if 'cycle_sequence' in changes:
