@@ -32,9 +32,10 @@ os.environ['ROS_PYTHON_CHECK_FIELDS'] = '1'
 # Plots render off screen.
 os.environ.setdefault('MPLBACKEND', 'Agg')
 
-# Property tests: the same 50 fixed examples on every machine, with or without CI, so a
+# Property tests: the same 50 fixed examples on every machine, with or without CI (and no
+# example database, whose saved examples would change the sequence), so a
 # result never depends on where the suite runs; SAFE_LINKAGE_HYPOTHESIS=thorough draws 1000
 # fresh random examples each for a deeper search.
-settings.register_profile('default', max_examples=50, derandomize=True)
+settings.register_profile('default', max_examples=50, derandomize=True, database=None)
 settings.register_profile('thorough', max_examples=1000)
 settings.load_profile(os.environ.get('SAFE_LINKAGE_HYPOTHESIS', 'default'))

@@ -87,12 +87,22 @@ def test_the_plan_is_c2_at_every_joint_and_segment_evaluate_agrees(settings, t_s
         assert left.t1 == pytest.approx(right.t0, abs=1e-12)  # back to back
         if left.coefficients is None or right.coefficients is None:
             continue  # the base is free: nothing to match
-        shortest = min(left.t1 - left.t0, right.t1 - right.t0) or 1.0
+        shortest = min(span(left), span(right))
         assert_pva(value_rate_accel(left, left.t1), value_rate_accel(right, right.t0),
                    shortest)
     for seg in driven(plan):
         for t in np.linspace(seg.t0, seg.t1, 7):
-            assert_pva(seg.evaluate(t), value_rate_accel(seg, t), (seg.t1 - seg.t0) or 1.0)
+            assert_pva(seg.evaluate(t), value_rate_accel(seg, t), span(seg))
+
+
+def span(segment):
+    """
+    Return a piece's length for the rounding bound, at least 1 µs.
+
+    A rest of 1e-260 s (a valid setting) would make the bound overflow; a piece that
+    short holds still, so its values are exact and any finite bound serves.
+    """
+    return max(segment.t1 - segment.t0, 1e-6)
 
 
 @given(settings_strategy)
