@@ -138,26 +138,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sim = sub.add_parser('simulate', help='simulate one impact and summarise it',
                          description='Simulate one impact of the arm on the head dummy.')
-    sim.add_argument('--scenario', default='reference_arm', metavar='NAME|FILE',
-                     help='scenario name (reference_arm, testbed) or YAML file '
-                          '(default: %(default)s)')
-    sim.add_argument('--preload', type=float, metavar='M',
-                     help='spring compression x_so [m] (linkage.preload)')
-    sim.add_argument('--locked', action=argparse.BooleanOptionalAction, default=None,
-                     help='lock the linkage (rigid arm) or free it (linkage.locked)')
-    sim.add_argument('--cover-thickness', type=float, metavar='M',
-                     help='foam cover thickness [m], 0 for none (cover.thickness)')
-    sim.add_argument('--impact-speed', type=float, metavar='M_PER_S',
-                     help='tip speed at first contact [m/s] (impact.speed)')
-    sim.add_argument('--payload', type=float, metavar='KG',
-                     help='payload at the distal tip [kg] (arm.payload)')
-    sim.add_argument('--duration', type=float, metavar='S',
-                     help='simulated time [s] (impact.duration)')
-    sim.add_argument('--set', action='append', default=[], metavar='KEY=VALUE',
-                     help='set any scenario field, e.g. --set head.mass=4.5 (repeatable; '
-                          'see `safe-linkage fields`)')
-    sim.add_argument('--rtol', type=float, default=SolverOptions.rtol,
-                     help='integrator relative tolerance (default: %(default)g)')
+    _add_scenario_options(sim)
     sim.add_argument('--json', action='store_true', help='print the summary as one JSON object')
     sim.add_argument('--json-file', metavar='FILE',
                      help='also write the --json summary to a file')
@@ -538,7 +519,7 @@ def _warn(warnings: Sequence[str]) -> None:
 
 
 def _add_scenario_options(parser: argparse.ArgumentParser, speed: bool = True) -> None:
-    """Add the scenario options of ``simulate`` to a study's parser."""
+    """Add the scenario options of ``simulate`` (and the studies) to a parser."""
     parser.add_argument('--scenario', default='reference_arm', metavar='NAME|FILE',
                         help='scenario name (reference_arm, testbed) or YAML file '
                              '(default: %(default)s)')

@@ -21,7 +21,6 @@ are read back with rosbags and compared with what was published here. One case e
 ``BagRecorder`` with a publisher node in one process on a MultiThreadedExecutor.
 """
 
-import os
 from pathlib import Path
 import signal
 import subprocess
@@ -33,7 +32,7 @@ from safe_linkage.bag import open_bag
 
 rclpy = pytest.importorskip('rclpy')
 from geometry_msgs.msg import WrenchStamped  # noqa: E402, I100
-from graph_support import Graph  # noqa: E402
+from graph_support import Graph, NodeProcess  # noqa: E402
 from rclpy.executors import MultiThreadedExecutor  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rosbags.rosbag2 import Reader as RosbagsReader  # noqa: E402
@@ -55,32 +54,15 @@ def graph():
     g.close()
 
 
-class Recorder:
+class Recorder(NodeProcess):
     """A ``bag_recorder`` process, ended by its pid."""
 
     def __init__(self, tmp_path, *params, name='bag_recorder'):
-        self.log = open(tmp_path / f'{name}.log', 'w')
-        args = [str(BIN / 'bag_recorder'), '--ros-args', '-r', f'__node:={name}']
-        for p in params:
-            args += ['-p', p]
-        self.proc = subprocess.Popen(args, cwd=tmp_path, stdout=self.log,
-                                     stderr=subprocess.STDOUT)
-        self.name = name
-        self.tmp_path = tmp_path
+        super().__init__(tmp_path, 'bag_recorder', *params, name=name)
 
     def end(self, sig=signal.SIGINT):
-        if self.proc.poll() is None:
-            os.kill(self.proc.pid, sig)
-        try:
-            return self.proc.wait(timeout=TIMEOUT)
-        finally:
-            if self.proc.poll() is None:
-                os.kill(self.proc.pid, signal.SIGKILL)
-                self.proc.wait(timeout=TIMEOUT)
-            self.log.close()
-
-    def output(self):
-        return (self.tmp_path / f'{self.name}.log').read_text()
+        """End the process with ``sig``; return its exit status."""
+        return self.stop(sig)
 
 
 def wrench(i):
