@@ -29,6 +29,7 @@ import subprocess
 import sys
 
 import pytest
+from ros2_user import copy_source
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = 'safe_linkage'
@@ -67,18 +68,6 @@ def layout_problems(prefix: Path):
         if not (prefix / 'share' / rel).is_file():
             problems.append(f'missing share/{rel}')
     return problems
-
-
-def copy_source(dest: Path):
-    """Copy the tracked package sources (no .venv, no build output) to ``dest``."""
-    listed = subprocess.run(['git', 'ls-files', '--cached', '--others', '--exclude-standard'],
-                            cwd=ROOT, capture_output=True, text=True, check=True, timeout=60)
-    for rel in listed.stdout.splitlines():
-        src = ROOT / rel
-        if src.is_file():
-            target = dest / rel
-            target.parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(src, target)
 
 
 @pytest.fixture(scope='module')
