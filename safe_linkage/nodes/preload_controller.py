@@ -32,6 +32,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -242,6 +243,15 @@ class PreloadController(Node):
     # -- the loop -----------------------------------------------------------------------
 
     def _tick(self) -> None:
+        try:
+            self._control()
+        except _rclpy.RCLError:
+            # SIGINT or SIGTERM shut the context down while this tick published; spin ends
+            # right after. With the context valid it is an error.
+            if self.context.ok():
+                raise
+
+    def _control(self) -> None:
         now = time.monotonic()
         timeout = self.get_parameter('input_timeout').value
         if self._joints is None or now - self._joints_wall > timeout:
