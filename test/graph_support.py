@@ -29,7 +29,7 @@ import time
 
 from rcl_interfaces.srv import GetParameters, SetParameters
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter, parameter_value_to_python
 
 BIN = Path(sys.executable).parent
@@ -37,23 +37,37 @@ TIMEOUT = 60.0
 
 
 class Graph:
-    """A context, a node and an executor of the test's own."""
+    """
+    A context, a node and an executor of the test's own.
+
+    The executor is rclpy's C++ events executor: the suite's measurement topics carry
+    thousands of samples a second (tens of thousands in contact), more than rclpy's Python
+    executors take on a slow machine, and a test subscriber that falls behind by more than
+    its queue depth loses samples. Predicates are checked every ``step`` seconds of
+    spinning, not after every message, so a predicate over a long list costs nothing per
+    sample.
+    """
 
     def __init__(self, name):
         self.context = rclpy.context.Context()
         rclpy.init(context=self.context)
         self.node = rclpy.create_node(name, context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor = EventsExecutor(context=self.context)
         self.executor.add_node(self.node)
 
     def spin_until(self, predicate, timeout=TIMEOUT, step=0.02):
         """Spin until ``predicate()`` is true or ``timeout`` [s] passes; return it."""
         deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
+        while True:
             if predicate():
                 return True
-            self.executor.spin_once(timeout_sec=step)
-        return predicate()
+            now = time.monotonic()
+            if now >= deadline:
+                return False
+            slice_end = min(now + step, deadline)
+            while now < slice_end:
+                self.executor.spin_once(timeout_sec=slice_end - now)
+                now = time.monotonic()
 
     def spin_for(self, seconds):
         """Spin for ``seconds`` of wall time."""
@@ -102,6 +116,73 @@ class Graph:
         self.executor.shutdown()
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
+
+
+def grid_gaps(stamps, period_ns):
+    """
+    Return ``(after, before, missing)`` for every hole in a stream sampled every ``period_ns``.
+
+    ``stamps`` [ns] are what a subscriber received of a stream that is published on a grid
+    (arm_sim's coarse samples); a hole is a run of grid points with no sample, ``missing``
+    of them, between the received stamps ``after`` and ``before``.
+    """
+    ordered = sorted(set(stamps))
+    out = []
+    for a, b in zip(ordered, ordered[1:]):
+        steps = round((b - a) / period_ns)
+        if steps > 1:
+            out.append((a, b, steps - 1))
+    return out
+
+
+def stream_holes(stamps, fine_ns=50_000, coarse_ns=2_000_000):
+    """
+    Return the holes, as :func:`grid_gaps` does, of a stream on arm_sim's two grids.
+
+    Near contact arm_sim samples every ``fine_ns``, elsewhere every ``coarse_ns`` (a
+    multiple of it). A step between two received stamps is whole when it is one fine step,
+    or at most one coarse step from or to a coarse grid point (where the fine stretch
+    begins or ends); anything else lost samples: the count is the fine steps it spans where
+    either end is off the coarse grid, else the coarse ones. Fine samples lost right next
+    to a coarse point are not seen.
+    """
+    ordered = sorted(set(stamps))
+    out = []
+    for a, b in zip(ordered, ordered[1:]):
+        step = b - a
+        on_grid = a % coarse_ns == 0 or b % coarse_ns == 0
+        if step == fine_ns or (step <= coarse_ns and on_grid):
+            continue
+        if a % coarse_ns == 0 and b % coarse_ns == 0:
+            out.append((a, b, round(step / coarse_ns) - 1))
+        else:
+            out.append((a, b, round(step / fine_ns) - 1))
+    return out
+
+
+def describe_gaps(topic, gaps, limit=5):
+    """Return a line that names a topic's holes: how many samples, between which stamps."""
+    lost = sum(n for _, _, n in gaps)
+    shown = ', '.join(f'{n} after t = {a * 1e-9:.4f} s' for a, _, n in gaps[:limit])
+    return f'{topic}: {lost} samples missing in {len(gaps)} holes ({shown})'
+
+
+def pair_by_stamp(first, second, names):
+    """
+    Pair two stamped streams, ``[(stamp_ns, ...)]``, on their common stamps.
+
+    Returns the pairs in stamp order; raises AssertionError naming the topic, the count
+    and the first stamps of the samples of either stream that have no partner.
+    """
+    a = {x[0]: x for x in first}
+    b = {x[0]: x for x in second}
+    for mine, other, name, other_name in ((a, b, names[0], names[1]),
+                                          (b, a, names[1], names[0])):
+        lonely = sorted(t for t in mine if t not in other)
+        assert not lonely, (
+            f'{len(lonely)} of {len(mine)} {name} samples have no {other_name} sample of '
+            f'the same stamp (first at t = {[round(t * 1e-9, 4) for t in lonely[:5]]} s)')
+    return [(a[t], b[t]) for t in sorted(a)]
 
 
 class NodeProcess:

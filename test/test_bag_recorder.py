@@ -65,6 +65,29 @@ class Recorder(NodeProcess):
         return self.stop(sig)
 
 
+def recorded(bag, topic):
+    """Return how many messages of ``topic`` have reached the bag's file so far."""
+    try:
+        return sum(1 for _ in open_bag(bag).messages([topic]))
+    except Exception:  # not written yet, or a chunk half-flushed: nothing countable yet
+        return 0
+
+
+def recorded_data(bag, topic):
+    """Return the ``data`` of every message of ``topic`` in the bag's file so far."""
+    try:
+        reader = open_bag(bag)
+        return [reader.decode(m).data for m in reader.messages([topic])]
+    except Exception:  # not written yet, or a chunk half-flushed
+        return []
+
+
+def wait_recorded(graph, bag, counts):
+    """Spin until the bag holds at least ``counts[topic]`` messages of every topic."""
+    return graph.spin_until(lambda: all(recorded(bag, t) >= n for t, n in counts.items()),
+                            timeout=TIMEOUT, step=0.25)
+
+
 def wrench(i):
     msg = WrenchStamped()
     msg.header.frame_id = 'tip'
@@ -102,8 +125,9 @@ def test_records_best_effort_latched_and_late_topics_then_sigint(tmp_path, graph
         assert graph.spin_until(lambda: graph.subscribed('/impact/report'))
         for i in range(20):
             late.publish(String(data=f'impact {i}'))
-        # let the last messages arrive before stopping
-        graph.spin_until(lambda: False, timeout=1.0)
+        # Stop once the recorder has written what was published (it flushes every second);
+        # if it never does, the comparisons below say what is missing.
+        wait_recorded(graph, bag, {'/contact/wrench': 200, '/impact/report': 20})
     finally:
         code = rec.end(signal.SIGINT)
     assert code == 0, rec.output()
@@ -166,7 +190,7 @@ def test_sigterm_finalises_like_sigint(tmp_path, graph):
         assert graph.spin_until(lambda: graph.subscribed('/arm/payload'))
         for i in range(10):
             pub.publish(Float64(data=0.5 * i))
-        graph.spin_until(lambda: False, timeout=1.0)
+        wait_recorded(graph, bag, {'/arm/payload': 10})
     finally:
         code = rec.end(signal.SIGTERM)
     assert code == 0, rec.output()
@@ -188,7 +212,7 @@ def test_start_stop_services_and_never_overwrite(tmp_path, graph):
         assert graph.spin_until(lambda: graph.subscribed('/linkage/locked'))
         for i in range(5):
             pub.publish(Float64(data=float(i)))
-        graph.spin_until(lambda: False, timeout=1.0)
+        wait_recorded(graph, bag, {'/linkage/locked': 5})
         again = graph.call(Trigger, '/svc_recorder/start', Trigger.Request())
         assert not again.success and 'already recording' in again.message
         stopped = graph.call(Trigger, '/svc_recorder/stop', Trigger.Request())
@@ -232,19 +256,33 @@ def test_use_sim_time_takes_log_times_from_clock(tmp_path, graph):
     try:
         assert graph.spin_until(lambda: graph.subscribed('/tip/twist_speed')
                                 and graph.subscribed('/clock', 2))
-        for _ in range(20):  # the recorder's clock follows /clock
+        # Warm up until a probe (-1) is in the bag at the simulated time: then the
+        # recorder's clock follows /clock and its subscription has matched this publisher.
+        deadline = time.monotonic() + TIMEOUT
+
+        def warm():
+            try:
+                return any(m.log_time_ns == sim_s * 1_000_000_000
+                           for m in open_bag(bag).messages(['/tip/twist_speed']))
+            except Exception:  # not written yet, or a chunk half-flushed
+                return False
+
+        while time.monotonic() < deadline and not warm():
             tick()
-            graph.spin_until(lambda: False, timeout=0.05)
+            pub.publish(Float64(data=-1.0))
+            graph.spin_until(lambda: False, timeout=0.1)
         for i in range(5):
             pub.publish(Float64(data=float(i)))
             tick()
-            graph.spin_until(lambda: False, timeout=0.05)
-        graph.spin_until(lambda: False, timeout=0.5)
+        assert graph.spin_until(lambda: 4.0 in recorded_data(bag, '/tip/twist_speed'),
+                                timeout=TIMEOUT, step=0.25)
     finally:
         assert rec.end(signal.SIGINT) == 0
     reader = open_bag(bag)
-    stamps = [m.log_time_ns for m in reader.messages(['/tip/twist_speed'])]
-    assert stamps == [sim_s * 1_000_000_000] * 5
+    messages = [(reader.decode(m).data, m.log_time_ns)
+                for m in reader.messages(['/tip/twist_speed'])]
+    warm_up = [v for v, _ in messages].index(0.0)
+    assert messages[warm_up:] == [(float(i), sim_s * 1_000_000_000) for i in range(5)]
 
 
 def test_embedded_in_a_multithreaded_process(tmp_path):
@@ -274,9 +312,12 @@ def test_embedded_in_a_multithreaded_process(tmp_path):
         for i in range(30):
             pub.publish(Float64(data=float(i)))
             executor.spin_once(timeout_sec=0.01)
-        end = time.monotonic() + 1.0
-        while time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.05)
+        # Until the last value is in the bag (it flushes every second), bounded.
+        deadline = time.monotonic() + TIMEOUT
+        while (29.0 not in recorded_data(bag, '/visualization_markers_count')
+               and time.monotonic() < deadline):
+            for _ in range(5):
+                executor.spin_once(timeout_sec=0.05)
         recorder.close()
         executor.shutdown()
         source.destroy_node()

@@ -91,6 +91,28 @@ def refusal(done):
     return match.group(1).strip()
 
 
+def recorded_topics(path: Path) -> dict:
+    """Return ``{topic: count}`` of what a bag being recorded holds on disk so far."""
+    from safe_linkage.bag import open_bag
+    counts = {}
+    try:
+        for message in open_bag(path).messages():
+            counts[message.topic] = counts.get(message.topic, 0) + 1
+    except Exception:  # not written yet, or a chunk half-flushed: nothing countable yet
+        return {}
+    return counts
+
+
+def wait_recorded(user, path: Path, topics, timeout: float = 60.0) -> None:
+    """Wait until a bag being recorded holds a message of every one of ``topics``."""
+    def check():
+        counts = recorded_topics(path)
+        missing = [t for t in topics if not counts.get(t)]
+        return f'{path}: nothing yet of {missing} (has {counts})' if missing else None
+
+    user.wait_for(check, timeout=timeout, period=0.25)
+
+
 def assert_finalised_bag(path: Path, topics=()):
     """Check a bag folder as rosbag2 leaves a closed one; return its message count."""
     assert path.is_dir(), f'no bag folder {path}'
@@ -341,14 +363,22 @@ class TestArmSimAlone:
         twist = user.start('echo_twist', 'topic', 'echo', '--csv', '--qos-reliability',
                            'reliable', '--qos-depth', '10000', 'tip/twist',
                            'geometry_msgs/msg/TwistStamped', logs=tmp_path)
+        def rows():
+            return [row for row in twist.stdout().splitlines() if row.count(',') >= 8]
+
         try:
-            time.sleep(10.0)   # the measuring window (wall clock), after discovery
+            # The measuring window: at least 10 s of wall clock after discovery, and until
+            # the lossless echo holds 600 samples (1.2 s of simulated time), however slowly
+            # a busy machine runs the simulation.
+            time.sleep(10.0)
+            user.wait_for(lambda: None if len(rows()) > 600 else f'{len(rows())} twists',
+                          timeout=120.0, period=0.5)
         finally:
             for proc in [*procs.values(), twist]:
                 proc.stop()
         rates = {k: last_rate(p.stdout()) for k, p in procs.items()}
         stamps = [int(row.split(',')[0]) + 1e-9 * int(row.split(',')[1])
-                  for row in twist.stdout().splitlines()[:-1] if row.count(',') >= 8]
+                  for row in rows()[:-1]]
         steps = [b - a for a, b in zip(stamps, stamps[1:])]
         print('ros2 topic hz:', {k: f'{r:.2f} Hz over {n} intervals'
                                  for k, (r, n) in rates.items()},
@@ -360,14 +390,16 @@ class TestArmSimAlone:
             sorted({round(x, 6) for x in steps})
         ratio = {k: rates[k][0] / runs[k][1] for k in runs}
         # ros2 topic hz subscribes best effort with a queue of 5, and arm_sim publishes each
-        # tick's samples in one burst: a starved hz process misses some (the count above
-        # shows the node loses none). Measured here: 0.2 % lost on an idle machine, 11 %
-        # at a load average of 5; 25 % is allowed. It cannot see more than is
-        # published: 2 % above stands for receipt times quantized to /clock steps (10 ms)
-        # at the ends of the window. The markers come on the 2 ms sample grid, every 34 ms
-        # (29.4 Hz): within that.
+        # tick's samples in one burst: a starved hz process drops what its queue cannot
+        # hold, so how much of a 500 Hz topic it sees depends on how busy the machine is
+        # (the lossless echo above is the check that every sample is published). It cannot
+        # see more than is published: 2 % above stands for receipt times quantized to
+        # /clock steps (10 ms) at the ends of the window. The markers, one every 34 ms of
+        # simulated time (the 30 Hz period rounded up to the 2 ms grid, 29.4 Hz), never
+        # fill a queue of 5: at least 75 % of them.
         for k in ('position_sim', 'threshold_sim', 'markers_sim'):
-            assert 0.75 <= ratio[k] <= 1.02, (k, rates[k])
+            assert 0.0 < ratio[k] <= 1.02, (k, rates[k])
+        assert ratio['markers_sim'] >= 0.75, rates['markers_sim']
         # The real-time factor achieved (hz of the same topic over the same window in wall
         # and in simulated time) and the /clock rate depend on how busy the machine is:
         # printed, not asserted (bench/bench_suite.py measures the speed). /clock comes from
@@ -495,7 +527,7 @@ class TestSuiteNodes:
         started = user.service_call('/bag_recorder/start', trigger)
         assert 'success=True' in started and str(bag) in started, started
         assert bag.is_dir()
-        time.sleep(2.0)   # record something
+        wait_recorded(user, bag, ['/clock', '/tensor_motor/position', '/tensor_motor/setpoint'])
         stopped = user.service_call('/bag_recorder/stop', trigger)
         assert 'success=True' in stopped, stopped
         count = assert_finalised_bag(bag, topics=['/clock', '/tensor_motor/position',
@@ -545,7 +577,8 @@ def test_ros2_launch_brings_the_suite_up(user, tmp_path, launch_file):
             # threshold (5 N) being crossed just after touching.
             assert float(values['start_s']) == pytest.approx(FIRST_CONTACT_S, abs=0.01)
             assert float(values['hic36']) > 0.0 and float(values['peak_force_n']) > 0.0
-            time.sleep(1.0)   # let the recorder take the report
+            if args:
+                wait_recorded(user, bag, ['/impact/report', '/contact/wrench'])
         # ros2 launch forwards SIGINT to its processes; signalling the whole group would
         # make them see it twice.
         proc.signal_leader(signal.SIGINT)

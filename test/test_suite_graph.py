@@ -27,7 +27,8 @@ import pytest
 
 rclpy = pytest.importorskip('rclpy')
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402, I100
-from graph_support import Graph, NodeProcess  # noqa: E402
+from graph_support import (describe_gaps, Graph, grid_gaps, NodeProcess,  # noqa: E402
+                           pair_by_stamp, stream_holes)
 from safe_linkage.core.impact import simulate  # noqa: E402
 from safe_linkage.core.motion import MotionSettings  # noqa: E402
 from safe_linkage.core.preload import linkage_load  # noqa: E402
@@ -37,7 +38,7 @@ from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Bool, Float64  # noqa: E402
 from std_srvs.srv import SetBool, Trigger  # noqa: E402
 from test_preload import distal_loads  # noqa: E402
-from geometry_msgs.msg import TwistStamped, WrenchStamped  # noqa: E402, I100
+from geometry_msgs.msg import WrenchStamped  # noqa: E402, I100
 
 pytestmark = pytest.mark.slow
 
@@ -109,6 +110,9 @@ def test_controller_holds_the_payload_and_the_linkage_opens_at_impact(tmp_path, 
     """
     1 kg payload in the vertical plane, accelerating approach, free linkage, controller on.
 
+    Every sample is paired by its stamp (``joint_states`` with ``tensor_motor/joint_states``,
+    published from the same sample), never by counting messages across topics.
+
     Out of contact (at rest, in the approach, and in the stop and return after the impact
     once the linkage has closed again) the threshold the simulator reports stays at or above
     margin times the load the closed linkage must carry (gravity, payload and inertia, from
@@ -118,8 +122,8 @@ def test_controller_holds_the_payload_and_the_linkage_opens_at_impact(tmp_path, 
     q = topics.MEASUREMENT_QOS
     joints = graph.collect(JointState, topics.JOINT_STATES, q, lambda m: (
         stamp_ns(m.header), m.position[1], m.effort[1], m.position[0], m.velocity[0]))
-    thresholds = graph.collect(Float64, topics.LINKAGE_THRESHOLD, q, lambda m: m.data)
-    twists = graph.collect(TwistStamped, topics.TIP_TWIST, q, lambda m: stamp_ns(m.header))
+    motor = graph.collect(JointState, topics.MOTOR_STATE, q, lambda m: (
+        stamp_ns(m.header), m.position[0]))
     forces = graph.collect(WrenchStamped, topics.CONTACT_WRENCH, q, lambda m: (
         stamp_ns(m.header), m.wrench.force.y))
     reports = graph.collect(DiagnosticArray, topics.IMPACT_REPORT, topics.REPORT_QOS,
@@ -132,8 +136,8 @@ def test_controller_holds_the_payload_and_the_linkage_opens_at_impact(tmp_path, 
     # The arm waits at rest until every subscription here has matched the simulator's
     # publishers (discovery takes seconds on a busy machine); then ~/start_impact starts a
     # cycle, which begins with its rest so the controller sees the approach coming.
-    sim = start(procs, tmp_path, 'arm_sim', 'linkage.locked:=false', 'auto_cycle:=false',
-                'motion.rest_time:=1.0', *scenario)
+    start(procs, tmp_path, 'arm_sim', 'linkage.locked:=false', 'auto_cycle:=false',
+          'motion.rest_time:=1.0', *scenario)
     subscriptions = list(graph.node.subscriptions)
     diagnostics = graph.collect(DiagnosticArray, topics.DIAGNOSTICS, topics.COMMAND_QOS,
                                 lambda m: m.status[0])
@@ -144,25 +148,45 @@ def test_controller_holds_the_payload_and_the_linkage_opens_at_impact(tmp_path, 
     graph.spin_for(0.5)
     answer = graph.call(Trigger, '/arm_sim/start_impact', Trigger.Request())
     assert answer.success, answer.message
-    # Through the impact, the release (0.5 s), the stop (0.5 s) and the return (1.5 s).
-    assert graph.spin_until(lambda: reports and joints and any(f > 0 for _, f in forces)
-                            and joints[-1][0] > min(t for t, f in forces if f > 0)
-                            + 2_600_000_000, timeout=120.0), procs[-1].output()
-    # Freeze the simulator and let this process take everything already published, so the
-    # last threshold and the last coarse joint state are of the same sample (or of
-    # neighbouring ones, if the freeze fell between the two publications).
-    sim.send(signal.SIGSTOP)
-    graph.spin_for(1.0)
-    first_contact = min(t for t, f in forces if f > 0.0)
-    # linkage/threshold is unstamped. Each coarse sample (500 Hz) is published in one order:
-    # joint_states, linkage/threshold, tensor_motor/position, tip/twist (stamped); so after
-    # the freeze the thresholds end with the last twist's sample, or one after it.
-    if len(thresholds) == len(twists) + 1:
-        thresholds.pop()
-    n = min(len(thresholds), len(twists))
-    by_stamp = {j[0]: j for j in joints}
-    paired = list(zip((by_stamp[t] for t in twists[len(twists) - n:]),
-                      thresholds[len(thresholds) - n:]))
+
+    def contact():
+        return next((t for t, f in forces if f > 0.0), None)
+
+    def through(stream, t):
+        return stream and stream[-1][0] >= t
+
+    # Through the impact, the release (0.5 s), the stop (0.5 s) and the return (1.5 s): every
+    # stamped stream this test pairs has reached that instant (the simulator goes on).
+    assert graph.spin_until(lambda: reports and contact() is not None and all(
+        through(s, contact() + 2_600_000_000) for s in (joints, motor, forces)),
+        timeout=120.0), (
+        f'received: {len(joints)} joint_states, {len(motor)} tensor motor states, '
+        f'{len(forces)} contact forces, {len(reports)} reports; '
+        f'contact at {contact()}', procs[-1].output())
+    first_contact = contact()
+    end = first_contact + 2_600_000_000
+    # Nothing lost on the way: the coarse samples (2 ms) form an unbroken grid, and every one
+    # has its joint state (arm_sim stamps both from the same sample).
+    window = [m for m in motor if m[0] <= end]
+    gaps = grid_gaps([m[0] for m in window], 2_000_000)
+    assert not gaps, describe_gaps(topics.MOTOR_STATE, gaps)
+    for name, stream in ((topics.JOINT_STATES, joints), (topics.CONTACT_WRENCH, forces)):
+        gaps = stream_holes([x[0] for x in stream if window[0][0] <= x[0] <= end])
+        assert not gaps, describe_gaps(name, gaps)
+    paired = pair_by_stamp([j for j in joints if window[0][0] <= j[0] <= end
+                            and j[0] % 2_000_000 == 0],
+                           window, (topics.JOINT_STATES, topics.MOTOR_STATE))
+    # The threshold of each sample from the spring's compression x_so it reports, by
+    # equations (1) and (2) with the axial pull on the distal side taken off the preload
+    # (the model's centrifugal correction, and the weight along the distal link): the pull
+    # is Newton's law on the distal link's mass elements (test_preload's distal_loads,
+    # written independently of the code under test), floored at no pressing force.
+    link = load_scenario('reference_arm').linkage
+
+    def threshold(j, compression, accel):
+        axial = distal_loads(arm, j[3], j[4], accel, 0.0, g, elements=400)[1]
+        return link.radius * max(link.spring_stiffness * compression - axial, 0.0)
+
     approach_start = first_contact - 1_100_000_000   # accel_time 0.5 s + cruise 0.6 s
     assert paired[0][0][0] < approach_start - 900_000_000
     # The load the rule covers: the torque the closed linkage must carry for this motion,
@@ -174,19 +198,20 @@ def test_controller_holds_the_payload_and_the_linkage_opens_at_impact(tmp_path, 
     # disagree by 1e-3 rad/s², at the plan's joints, the sample is left out).
     arm = load_scenario('reference_arm').with_overrides({'arm.payload': 1.0}).arm
     g = load_scenario('reference_arm').impact.gravity
-    k = load_scenario('reference_arm').linkage.structural_stiffness
+    k = link.structural_stiffness
     force_at = dict(forces)
     release_end = first_contact + 500_000_000   # motion.release_time: the base is free
     before, after = [], []
     for w in zip(paired, paired[1:], paired[2:], paired[3:], paired[4:]):
-        j, th = w[2]
+        j, (_, compression) = w[2]
         if w[4][0][0] - w[0][0][0] != 8_000_000 or force_at.get(j[0], 1.0) != 0.0:
             continue   # not five neighbouring samples, or in contact
+        v = [x[0][4] for x in w]
+        accel = (-v[4] + 8.0 * v[3] - 8.0 * v[1] + v[0]) / (12.0 * 2e-3)
+        th = threshold(j, compression, accel)
         if first_contact <= j[0] < release_end or (j[0] >= release_end
                                                    and abs(j[1]) >= th / k):
             continue   # released, or the linkage still open after the impact
-        v = [x[0][4] for x in w]
-        accel = (-v[4] + 8.0 * v[3] - 8.0 * v[1] + v[0]) / (12.0 * 2e-3)
         if abs(accel - (v[3] - v[1]) / 4e-3) > 1e-3:
             continue   # the stencil spans a joint of the plan's segments (a jerk step)
         load = abs(distal_loads(arm, j[3], j[4], accel, 0.0, g, elements=400)[0])
@@ -213,7 +238,6 @@ def test_controller_holds_the_payload_and_the_linkage_opens_at_impact(tmp_path, 
     # 1e-3: the flexed-angle detail above), before raising it ahead of the approach.
     rest = [(th, load) for j, load, th in before if j[0] < approach_start]
     assert any(th == pytest.approx(margin * load, rel=1e-3) for th, load in rest)
-    link = load_scenario('reference_arm').linkage
     assert min(th for th, _ in rest) < 0.7 * link.radius * link.spring_stiffness * link.preload
     # It opens at the impact: well past its kink within the first contact.
     during = [abs(j[1]) for j in joints if first_contact <= j[0] < first_contact + 50_000_000]

@@ -114,6 +114,7 @@ class ArmSim(Node):
         self.pub_accel = self.create_publisher(AccelStamped, topics.HEAD_ACCEL, q)
         self.pub_threshold = self.create_publisher(Float64, topics.LINKAGE_THRESHOLD, q)
         self.pub_motor = self.create_publisher(Float64, topics.MOTOR_POSITION, q)
+        self.pub_motor_state = self.create_publisher(JointState, topics.MOTOR_STATE, q)
         self.pub_twist = self.create_publisher(TwistStamped, topics.TIP_TWIST, q)
         self.pub_payload = self.create_publisher(Float64, topics.ARM_PAYLOAD, topics.STATE_QOS)
         self.pub_locked = self.create_publisher(Bool, topics.LINKAGE_LOCKED, topics.STATE_QOS)
@@ -130,7 +131,8 @@ class ArmSim(Node):
         self.add_post_set_parameters_callback(self._apply)
         self._apply_sequence()
 
-        self._msgs = (JointState(), WrenchStamped(), AccelStamped(), TwistStamped())
+        self._msgs = (JointState(), WrenchStamped(), AccelStamped(), TwistStamped(),
+                      JointState())
         self._plan_version = -1
         self._cycle = self.sim.cycle
         self._next_marker = 0.0
@@ -302,7 +304,8 @@ class ArmSim(Node):
     def _publish_block(self, block: SampleBlock) -> None:
         if not len(block):
             return
-        joints, wrench, accel, twist = self._msgs
+        joints, wrench, accel, twist, motor = self._msgs
+        spring = self.scenario.linkage.spring_stiffness
         cols = block.values
         c = {name: cols[:, i].tolist() for i, name in enumerate(SAMPLE_FIELDS)}
         coarse = block.coarse.tolist()
@@ -319,6 +322,8 @@ class ArmSim(Node):
                 self.pub_threshold.publish(Float64(
                     data=float(threshold) if math.isfinite(threshold) else math.inf))
                 self.pub_motor.publish(Float64(data=c['preload'][i]))
+                self.pub_motor_state.publish(convert.motor_state(
+                    motor, t, c['preload'][i], spring * c['preload'][i]))
                 y = (c['theta'][i], c['beta'][i], 0.0, c['theta_dot'][i], c['beta_dot'][i], 0.0)
                 self.pub_twist.publish(convert.twist(twist, t, *self._dyn.tip_velocity(y), FRAME))
             if t >= self._next_marker:

@@ -26,7 +26,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 __all__ = [
     'CLOCK', 'JOINT_STATES', 'CONTACT_WRENCH', 'HEAD_ACCEL', 'LINKAGE_THRESHOLD',
-    'LINKAGE_LOCKED', 'LINKAGE_LOCK_SERVICE', 'MOTOR_POSITION', 'MOTOR_SETPOINT', 'TIP_TWIST',
+    'LINKAGE_LOCKED', 'LINKAGE_LOCK_SERVICE', 'MOTOR_POSITION', 'MOTOR_STATE', 'MOTOR_SETPOINT',
+    'TIP_TWIST',
     'ARM_PAYLOAD', 'MOTION_PLAN', 'MARKERS', 'IMPACT_REPORT', 'DIAGNOSTICS',
     'REQUIRED_THRESHOLD', 'PREDICTED_HIC36', 'PREDICTED_PEAK_FORCE', 'START_IMPACT', 'RESET',
     'MEASUREMENT_QOS', 'STATE_QOS', 'COMMAND_QOS', 'REPORT_QOS', 'CLOCK_QOS', 'SUITE_TOPICS',
@@ -40,6 +41,7 @@ LINKAGE_THRESHOLD = 'linkage/threshold'
 LINKAGE_LOCKED = 'linkage/locked'
 LINKAGE_LOCK_SERVICE = 'linkage/lock'
 MOTOR_POSITION = 'tensor_motor/position'
+MOTOR_STATE = 'tensor_motor/joint_states'
 MOTOR_SETPOINT = 'tensor_motor/setpoint'
 TIP_TWIST = 'tip/twist'
 ARM_PAYLOAD = 'arm/payload'
@@ -79,7 +81,7 @@ CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
 """Simulated time; rclpy's time source subscribes best-effort, which matches."""
 
 SUITE_TOPICS = (JOINT_STATES, CONTACT_WRENCH, HEAD_ACCEL, LINKAGE_THRESHOLD, LINKAGE_LOCKED,
-                MOTOR_POSITION, MOTOR_SETPOINT, TIP_TWIST, ARM_PAYLOAD, MOTION_PLAN, MARKERS,
+                MOTOR_POSITION, MOTOR_STATE, MOTOR_SETPOINT, TIP_TWIST, ARM_PAYLOAD, MOTION_PLAN, MARKERS,
                 IMPACT_REPORT, 'preload_controller/required_threshold',
                 'preload_controller/predicted_hic36', 'preload_controller/predicted_peak_force')
 """The suite's own topics, relative, as a recorder subscribes to them by default."""
