@@ -363,6 +363,7 @@ class TestArmSimAlone:
         twist = user.start('echo_twist', 'topic', 'echo', '--csv', '--qos-reliability',
                            'reliable', '--qos-depth', '10000', 'tip/twist',
                            'geometry_msgs/msg/TwistStamped', logs=tmp_path)
+
         def rows():
             return [row for row in twist.stdout().splitlines() if row.count(',') >= 8]
 

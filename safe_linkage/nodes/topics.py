@@ -81,7 +81,8 @@ CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
 """Simulated time; rclpy's time source subscribes best-effort, which matches."""
 
 SUITE_TOPICS = (JOINT_STATES, CONTACT_WRENCH, HEAD_ACCEL, LINKAGE_THRESHOLD, LINKAGE_LOCKED,
-                MOTOR_POSITION, MOTOR_STATE, MOTOR_SETPOINT, TIP_TWIST, ARM_PAYLOAD, MOTION_PLAN, MARKERS,
+                MOTOR_POSITION, MOTOR_STATE, MOTOR_SETPOINT, TIP_TWIST, ARM_PAYLOAD, MOTION_PLAN,
+                MARKERS,
                 IMPACT_REPORT, 'preload_controller/required_threshold',
                 'preload_controller/predicted_hic36', 'preload_controller/predicted_peak_force')
 """The suite's own topics, relative, as a recorder subscribes to them by default."""
