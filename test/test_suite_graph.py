@@ -155,16 +155,17 @@ def test_controller_holds_the_payload_and_the_linkage_opens_at_impact(tmp_path, 
     def through(stream, t):
         return stream and stream[-1][0] >= t
 
-    # Through the impact, the release (0.5 s), the stop (0.5 s) and the return (1.5 s): every
-    # stamped stream this test pairs has reached that instant (the simulator goes on).
+    # Through the impact, the release (0.5 s), the stop (0.5 s), the return (1.5 s) and 0.7 s
+    # at rest (auto_cycle is off): every stamped stream this test pairs has reached that
+    # instant (the simulator goes on).
     assert graph.spin_until(lambda: reports and contact() is not None and all(
-        through(s, contact() + 2_600_000_000) for s in (joints, motor, forces)),
+        through(s, contact() + 3_200_000_000) for s in (joints, motor, forces)),
         timeout=120.0), (
         f'received: {len(joints)} joint_states, {len(motor)} tensor motor states, '
         f'{len(forces)} contact forces, {len(reports)} reports; '
         f'contact at {contact()}', procs[-1].output())
     first_contact = contact()
-    end = first_contact + 2_600_000_000
+    end = first_contact + 3_200_000_000
     # Nothing lost on the way: the coarse samples (2 ms) form an unbroken grid, and every one
     # has its joint state (arm_sim stamps both from the same sample).
     window = [m for m in motor if m[0] <= end]
@@ -217,7 +218,7 @@ def test_controller_holds_the_payload_and_the_linkage_opens_at_impact(tmp_path, 
         load = abs(distal_loads(arm, j[3], j[4], accel, 0.0, g, elements=400)[0])
         (before if j[0] < first_contact else after).append((j, load, th))
     assert len(before) > 1000   # the 1.1 s approach and the 1 s rest before it, at 500 Hz
-    assert len(after) > 500     # the stop and the return, linkage closed again, at 500 Hz
+    assert len(after) > 500     # the stop, the return and the rest, linkage closed, at 500 Hz
     ratios = [(th / (margin * load), j[0] * 1e-9, th, load) for j, load, th in before + after
               if load > 1e-6]
     worst = min(ratios)
@@ -310,10 +311,11 @@ def test_arm_sim_parameters_and_services(tmp_path, graph, procs):
     # At rest in the start pose (to rounding: the base is held by its drive's equation).
     assert graph.spin_until(lambda: abs(joints[-1][0][0] - theta0) < 1e-12
                             and joints[-1][1][0] == 0.0)
+    # And it stays there: the next 0.2 s of simulated time (100 samples), however long a
+    # busy machine takes to run them.
     count = len(joints)
-    graph.spin_for(0.3)
-    assert len(joints) > count and all(j[1][0] == 0.0 and abs(j[0][0] - theta0) < 1e-12
-                                       for j in joints[count:])
+    assert graph.spin_until(lambda: len(joints) > count + 100), len(joints) - count
+    assert all(j[1][0] == 0.0 and abs(j[0][0] - theta0) < 1e-12 for j in joints[count:])
     assert procs[0].stop(signal.SIGINT) == 0 and 'Traceback' not in procs[0].output()
 
 
@@ -395,8 +397,10 @@ def test_stale_joint_states_hold_the_setpoint_and_report_error(tmp_path, graph, 
     count = len(setpoints)
     assert graph.spin_until(lambda: latest(diagnostics).level == DiagnosticStatus.ERROR)
     assert 'stale' in latest(diagnostics).message
-    graph.spin_for(1.0)
-    assert len(setpoints) > count + 10 and set(setpoints[count:]) == {held}
+    # Ten more setpoints (0.2 s of its 50 Hz loop, however long a busy machine takes): all
+    # the held one.
+    assert graph.spin_until(lambda: len(setpoints) > count + 10), len(setpoints) - count
+    assert set(setpoints[count:]) == {held}
     sim.send(signal.SIGCONT)
     assert graph.spin_until(lambda: latest(diagnostics).level == ok)
 

@@ -106,12 +106,17 @@ class ArmDynamics:
                 arm.l1 * math.sin(theta) + arm.l2 * math.sin(theta + beta))
 
     def tip_velocity(self, y: Sequence[float]) -> Tuple[float, float]:
-        """Return the distal tip velocity (x, y) [m/s] in state ``y``; y is the head axis."""
+        """
+        Return the distal tip velocity (x, y) [m/s] in state ``y``; y is the head axis.
+
+        The entries of ``y`` may be numpy arrays (one state per element): then so are the
+        two components.
+        """
         arm = self.scenario.arm
         theta, beta, _, w, bd, _ = y[:6]
         w2 = w + bd
-        return (-arm.l1 * math.sin(theta) * w - arm.l2 * math.sin(theta + beta) * w2,
-                arm.l1 * math.cos(theta) * w + arm.l2 * math.cos(theta + beta) * w2)
+        return (-arm.l1 * np.sin(theta) * w - arm.l2 * np.sin(theta + beta) * w2,
+                arm.l1 * np.cos(theta) * w + arm.l2 * np.cos(theta + beta) * w2)
 
     def initial_state(self) -> Tuple[float, ...]:
         """Return the state at first contact: arm straight, tip at impact speed, head at rest."""

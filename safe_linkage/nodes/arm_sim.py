@@ -25,14 +25,16 @@ import time
 from typing import List
 
 from geometry_msgs.msg import AccelStamped, Point, TwistStamped, WrenchStamped
+import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
+from safe_linkage import cdr
 from safe_linkage.core.dynamics import ArmDynamics
 from safe_linkage.core.errors import SafeLinkageError
-from safe_linkage.core.live import LiveSimulator, SAMPLE_FIELDS, SampleBlock, SamplingSettings
+from safe_linkage.core.live import LiveSimulator, SampleBlock, SamplingSettings
 from safe_linkage.core.motion import MotionSettings
 from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.params import (declare_float, declare_scenario, describe,
@@ -131,8 +133,11 @@ class ArmSim(Node):
         self.add_post_set_parameters_callback(self._apply)
         self._apply_sequence()
 
-        self._msgs = (JointState(), WrenchStamped(), AccelStamped(), TwistStamped(),
-                      JointState())
+        self._cdr = {'accel': cdr.StampedDoubles(FRAME), 'wrench': cdr.StampedDoubles(FRAME),
+                     'twist': cdr.StampedDoubles(FRAME),
+                     'joints': cdr.JointStates(convert.JOINT_NAMES),
+                     'motor': cdr.JointStates(convert.MOTOR_JOINT,
+                                              fields=('position', 'effort'))}
         self._plan_version = -1
         self._cycle = self.sim.cycle
         self._next_marker = 0.0
@@ -302,33 +307,69 @@ class ArmSim(Node):
             self._apply_sequence()
 
     def _publish_block(self, block: SampleBlock) -> None:
-        if not len(block):
+        """
+        Publish a block of samples, each sample's messages in one order.
+
+        The messages are encoded for the whole block at once (:mod:`safe_linkage.cdr`) and
+        published as bytes: rclpy's own conversion of a Python message costs several times
+        more than the publishing itself, and in contact there are 20,000 samples a second.
+        """
+        n = len(block)
+        if not n:
             return
-        joints, wrench, accel, twist, motor = self._msgs
-        spring = self.scenario.linkage.spring_stiffness
-        cols = block.values
-        c = {name: cols[:, i].tolist() for i, name in enumerate(SAMPLE_FIELDS)}
+        self.published += n
+        encoded = self._encode(block)
         coarse = block.coarse.tolist()
-        self.published += len(block)
-        for i, t in enumerate(block.t.tolist()):
-            self.pub_accel.publish(convert.accel(accel, t, c['head_accel'][i], FRAME))
-            self.pub_wrench.publish(convert.wrench(wrench, t, c['contact_force'][i], FRAME))
-            self.pub_joints.publish(convert.joint_state(
-                joints, t, (c['theta'][i], c['beta'][i], c['x_h'][i]),
-                (c['theta_dot'][i], c['beta_dot'][i], c['x_h_dot'][i]),
-                (c['base_torque'][i], c['linkage_torque'][i], c['neck_force'][i])))
+        rows = {name: list(rows) for name, rows in encoded.items()}
+        fine_pubs = ((self.pub_accel, rows['accel']), (self.pub_wrench, rows['wrench']),
+                     (self.pub_joints, rows['joints']))
+        coarse_pubs = ((self.pub_threshold, rows['threshold']),
+                       (self.pub_motor, rows['motor']),
+                       (self.pub_motor_state, rows['motor_state']),
+                       (self.pub_twist, rows['twist']))
+        times = block.t.tolist()
+        k = 0
+        for i in range(n):
+            for pub, data in fine_pubs:
+                pub.publish(data[i].tobytes())
             if coarse[i]:
-                threshold = c['threshold'][i]
-                self.pub_threshold.publish(Float64(
-                    data=float(threshold) if math.isfinite(threshold) else math.inf))
-                self.pub_motor.publish(Float64(data=c['preload'][i]))
-                self.pub_motor_state.publish(convert.motor_state(
-                    motor, t, c['preload'][i], spring * c['preload'][i]))
-                y = (c['theta'][i], c['beta'][i], 0.0, c['theta_dot'][i], c['beta_dot'][i], 0.0)
-                self.pub_twist.publish(convert.twist(twist, t, *self._dyn.tip_velocity(y), FRAME))
-            if t >= self._next_marker:
-                self._next_marker = t + 1.0 / self.marker_rate
-                self.pub_markers.publish(self._markers(t, c, i))
+                for pub, data in coarse_pubs:
+                    pub.publish(data[k].tobytes())
+                k += 1
+            if times[i] >= self._next_marker:
+                self._next_marker = times[i] + 1.0 / self.marker_rate
+                self.pub_markers.publish(self._markers(block, i))
+
+    def _encode(self, block: SampleBlock) -> dict:
+        """Return the block's messages as CDR rows, per topic (coarse ones for coarse samples)."""
+        col = block.column
+        t = block.t
+        zeros = np.zeros(len(t))
+        accel = np.column_stack((zeros, col('head_accel'), zeros, zeros, zeros, zeros))
+        wrench = np.column_stack((zeros, col('contact_force'), zeros, zeros, zeros, zeros))
+        joints = [np.column_stack([col(name) for name in names]) for names in (
+            ('theta', 'beta', 'x_h'), ('theta_dot', 'beta_dot', 'x_h_dot'),
+            ('base_torque', 'linkage_torque', 'neck_force'))]
+        c = block.coarse
+        tc = t[c]
+        threshold = col('threshold')[c]
+        preload = col('preload')[c]
+        state = [col(name)[c] for name in ('theta', 'beta', 'x_h', 'theta_dot', 'beta_dot',
+                                           'x_h_dot')]
+        vx, vy = self._dyn.tip_velocity(state)
+        zc = np.zeros(len(tc))
+        spring = self.scenario.linkage.spring_stiffness
+        return {
+            'accel': self._cdr['accel'].encode(t, accel),
+            'wrench': self._cdr['wrench'].encode(t, wrench),
+            'joints': self._cdr['joints'].encode(t, *joints),
+            'threshold': cdr.float64(np.where(np.isfinite(threshold), threshold, np.inf)),
+            'motor': cdr.float64(preload),
+            'motor_state': self._cdr['motor'].encode(tc, position=preload[:, None],
+                                                     effort=spring * preload[:, None]),
+            'twist': self._cdr['twist'].encode(
+                tc, np.column_stack((vx, vy, zc, zc, zc, zc))),
+        }
 
     def _publish_state(self) -> None:
         self.pub_payload.publish(Float64(data=float(self.scenario.arm.payload)))
@@ -348,9 +389,11 @@ class ArmSim(Node):
         self.pub_plan.publish(convert.plan_message(self.sim.t, points))
         self._publish_state()
 
-    def _markers(self, t: float, c: dict, i: int) -> MarkerArray:
+    def _markers(self, block: SampleBlock, i: int) -> MarkerArray:
         arm = self.scenario.arm
-        theta, beta, x_h = c['theta'][i], c['beta'][i], c['x_h'][i]
+        t = float(block.t[i])
+        theta, beta, x_h, force = (float(block.column(name)[i]) for name in (
+            'theta', 'beta', 'x_h', 'contact_force'))
         joint = Point(x=arm.l1 * math.cos(theta), y=arm.l1 * math.sin(theta))
         tip = Point(x=joint.x + arm.l2 * math.cos(theta + beta),
                     y=joint.y + arm.l2 * math.sin(theta + beta))
@@ -378,7 +421,7 @@ class ArmSim(Node):
         head.pose.position = Point(x=arm.l1 + arm.l2, y=x_h + 0.08)
         arrow = marker(3, Marker.ARROW, 0.01, (0.9, 0.1, 0.1))
         arrow.scale.y = arrow.scale.z = 0.02
-        length = 1e-4 * c['contact_force'][i]
+        length = 1e-4 * force
         arrow.points = [tip, Point(x=tip.x, y=tip.y + length)]
         return MarkerArray(markers=[links, hinge, head, arrow])
 

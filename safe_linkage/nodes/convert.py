@@ -23,8 +23,8 @@ from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-__all__ = ['JOINT_NAMES', 'MOTOR_JOINT', 'stamp', 'seconds', 'joint_state', 'motor_state',
-           'wrench', 'accel', 'twist',
+__all__ = ['JOINT_NAMES', 'MOTOR_JOINT', 'stamp', 'seconds', 'joint_state', 'wrench', 'accel',
+           'twist',
            'plan_message', 'plan_points', 'key_values', 'status']
 
 JOINT_NAMES = ['base_joint', 'linkage_joint', 'head_joint']
@@ -56,21 +56,6 @@ def joint_state(msg: JointState, t: float, position: Sequence[float],
     msg.position = [float(v) for v in position]
     msg.velocity = [float(v) for v in velocity]
     msg.effort = [float(v) for v in effort]
-    return msg
-
-
-def motor_state(msg: JointState, t: float, compression: float,
-                spring_force: float) -> JointState:
-    """
-    Fill the tensor motor's JointState (reused between calls).
-
-    Position is the spring's initial compression x_so [m], effort the preload force it makes,
-    ``K_s x_so`` [N]; stamped, so a subscriber pairs it with ``joint_states`` by stamp.
-    """
-    msg.header.stamp = stamp(t)
-    msg.name = MOTOR_JOINT
-    msg.position = [float(compression)]
-    msg.effort = [float(spring_force)]
     return msg
 
 
