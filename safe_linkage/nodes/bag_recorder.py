@@ -51,7 +51,7 @@ from safe_linkage.bag.writer import BagWriter
 from safe_linkage.core.errors import BagError, ParameterError
 from safe_linkage.nodes import topics
 from safe_linkage.nodes.params import declare
-from safe_linkage.nodes.runner import run_node
+from safe_linkage.nodes.runner import events_executor, run_node
 from std_srvs.srv import Trigger
 
 __all__ = ['BagRecorder', 'DEFAULT_TOPICS', 'RecorderConfig', 'SUITE_TOPICS', 'main',
@@ -345,10 +345,11 @@ class BagRecorder(Node):
             return
         clock = self.get_clock()
 
-        def on_message(data: bytes, info: Dict[str, int]) -> None:
+        def on_message(data: bytes) -> None:
+            # rclpy's events executor hands over the message alone (no message info), so
+            # the publish time is the receive time, as the log time is.
             try:
-                writer.write(name, data, clock.now().nanoseconds,
-                             info.get('source_timestamp') or None)
+                writer.write(name, data, clock.now().nanoseconds, None)
             except BagError:
                 pass  # arrived after stop closed this bag
 
@@ -359,8 +360,13 @@ class BagRecorder(Node):
 
 
 def main(args=None) -> None:
-    """Run the recorder until SIGINT or SIGTERM, then finalise the bag."""
-    run_node(BagRecorder, args)
+    """
+    Run the recorder until SIGINT or SIGTERM, then finalise the bag.
+
+    On rclpy's events executor: a Python executor takes a few hundred to a few thousand
+    messages a second, less than the suite publishes in contact.
+    """
+    run_node(BagRecorder, args, executor=events_executor)
 
 
 if __name__ == '__main__':

@@ -13,26 +13,29 @@
 # limitations under the License.
 
 """
-``bringup`` / ``safe-linkage run``: the whole suite in one process, for users without launch.
+``bringup`` / ``safe-linkage run``: the whole suite from one command, for users without launch.
 
-``arm_sim``, ``preload_controller``, ``impact_monitor`` and (with ``--bag``) ``bag_recorder``
-run on one multi-threaded executor, the last three on simulated time. The run ends by itself
-after ``--duration`` seconds of simulated time (or on Ctrl-C / SIGTERM, the bag finalised
-either way) and prints each impact's report.
+``arm_sim``, ``preload_controller`` and ``impact_monitor`` run in this process on rclpy's
+events executor, the last two on simulated time. With ``--bag`` the ``bag_recorder`` runs as
+a process of its own (the ``bag_recorder`` node, on simulated time), so that recording does
+not share this interpreter's lock with the simulation; the simulation waits until it has
+subscribed to every topic the simulator publishes, and at the end until the bag holds every
+contact sample published. The run ends by itself after ``--duration`` seconds of simulated
+time (or on Ctrl-C / SIGTERM, the bag finalised either way) and prints each impact's report.
 """
 
 import argparse
+import ctypes
 import json
 import os
 import signal
+import subprocess
 import sys
-import threading
 import time
 from typing import List, Optional
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, \
-    SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
 from safe_linkage.core.errors import SafeLinkageError
@@ -90,14 +93,16 @@ def run(argv: Optional[List[str]] = None, prog: str = 'safe-linkage run') -> int
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser(prog).parse_args(remove_ros_args(['x'] + argv)[1:])
     if args.bag and os.path.exists(args.bag):
-        print(f'error: bag folder {args.bag!r} exists already; a bag is never overwritten')
+        print(f'error: bag folder {args.bag!r} exists already; a bag is never overwritten',
+              file=sys.stderr)
         return 2
     if args.duration <= 0 or args.duration > 1e6:
-        print(f'error: --duration = {args.duration!r} s is invalid; valid range: (0, 1e6] s')
+        print(f'error: --duration = {args.duration!r} s is invalid; valid range: (0, 1e6] s',
+              file=sys.stderr)
         return 2
     if not 0 <= args.real_time_factor <= 100:
         print(f'error: --real-time-factor = {args.real_time_factor!r} is invalid; valid range:'
-              ' [0, 100]')
+              ' [0, 100]', file=sys.stderr)
         return 2
     from safe_linkage.nodes.arm_sim import ArmSim
     from safe_linkage.nodes.impact_monitor import ImpactMonitor
@@ -113,7 +118,6 @@ def run(argv: Optional[List[str]] = None, prog: str = 'safe-linkage run') -> int
         rclpy.try_shutdown()
     nodes = []
     recorder = None
-    recorder_executor = None
     monitor = None
     status = 0
     try:
@@ -126,28 +130,14 @@ def run(argv: Optional[List[str]] = None, prog: str = 'safe-linkage run') -> int
             ctl_params.append(Parameter('payload_mass', value=float(args.payload)))
             ctl_params.append(Parameter('arm.payload', value=float(args.payload)))
         if args.bag:
-            from safe_linkage.nodes.bag_recorder import BagRecorder
-            recorder = BagRecorder(parameter_overrides=[
-                Parameter('bag_path', value=args.bag), Parameter('use_sim_time', value=True)])
-            nodes.append(recorder)
+            recorder = _start_recorder(args.bag, argv)
         monitor = ImpactMonitor(parameter_overrides=[Parameter('use_sim_time', value=True)])
         nodes.append(monitor)
         if not args.no_controller:
             nodes.append(PreloadController(parameter_overrides=ctl_params))
         executor = _executor()
         for node in nodes:
-            if node is not recorder:
-                executor.add_node(node)
-        if recorder is not None:
-            # The recorder's raw subscriptions run on a Python executor of their own, in a
-            # thread (the events executor does not take them).
-            recorder_executor = SingleThreadedExecutor()
-            recorder_executor.add_node(recorder)
-            recorder_thread = threading.Thread(target=_spin_until_shutdown,
-                                               args=(recorder_executor,), daemon=True)
-            recorder_thread.start()
-            # Let the recorder see the publishers before the first sample is published.
-            time.sleep(0.5)
+            executor.add_node(node)
         sim = ArmSim(parameter_overrides=sim_params)
         nodes.append(sim)
         executor.add_node(sim)
@@ -155,11 +145,7 @@ def run(argv: Optional[List[str]] = None, prog: str = 'safe-linkage run') -> int
             # Hold the simulation until the recorder has subscribed to every topic the
             # simulator publishes, so the bag starts with the first sample.
             sim.timer.cancel()
-            deadline = time.monotonic() + 10.0
-            while time.monotonic() < deadline and not all(
-                    p.get_subscription_count() > 0 for p in sim.publishers
-                    if p.topic_name != '/rosout'):
-                executor.spin_once(timeout_sec=0.05)
+            _wait_for_recorder(executor, sim, recorder)
             sim.timer.reset()
         while rclpy.ok() and sim.sim.t < args.duration:
             executor.spin_once(timeout_sec=0.1)
@@ -169,11 +155,9 @@ def run(argv: Optional[List[str]] = None, prog: str = 'safe-linkage run') -> int
         deadline = time.monotonic() + 60.0
         while rclpy.ok() and time.monotonic() < deadline and _seen(monitor) < sim.published:
             executor.spin_once(timeout_sec=0.05)
-        deadline = time.monotonic() + 30.0
-        wrench = sim.resolve_topic_name(topics.CONTACT_WRENCH)
-        while (rclpy.ok() and recorder is not None and time.monotonic() < deadline
-               and recorder.recorded(wrench) < sim.published):
-            executor.spin_once(timeout_sec=0.05)
+        if recorder is not None:
+            _wait_for_bag(executor, args.bag, sim.resolve_topic_name(topics.CONTACT_WRENCH),
+                          sim.published, recorder)
         deadline = time.monotonic() + 0.5
         while rclpy.ok() and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
@@ -187,13 +171,13 @@ def run(argv: Optional[List[str]] = None, prog: str = 'safe-linkage run') -> int
         if rclpy.ok():
             raise
     except SafeLinkageError as exc:
-        print(f'error: {exc}')
+        print(f'error: {exc}', file=sys.stderr)
         status = 2
     finally:
-        if recorder is not None:
-            if recorder_executor is not None:
-                recorder_executor.shutdown(timeout_sec=5.0)
-            recorder.close()
+        if recorder is not None and _stop_recorder(recorder) != 0 and not status:
+            print(f'error: the recorder ended with status {recorder.returncode}; see its '
+                  'log above', file=sys.stderr)
+            status = 1
         reports = list(monitor.recent_reports) if monitor is not None else []
         for node in nodes:
             node.destroy_node()
@@ -214,15 +198,91 @@ def run(argv: Optional[List[str]] = None, prog: str = 'safe-linkage run') -> int
     return status
 
 
-def _spin_until_shutdown(executor) -> None:
-    """Spin ``executor``; the shutdown that SIGINT or SIGTERM starts ends it quietly."""
+def _start_recorder(bag: str, argv: List[str]) -> subprocess.Popen:
+    """Start the ``bag_recorder`` node as a process of its own, with the run's ROS arguments."""
+    ros_args = argv[argv.index('--ros-args') + 1:] if '--ros-args' in argv else []
+    # A session of its own, so a terminal's Ctrl-C reaches this process alone, which then
+    # ends the recorder once; should this process die, the kernel sends the recorder SIGINT.
+    return subprocess.Popen([sys.executable, '-m', 'safe_linkage.nodes.bag_recorder',
+                             '--ros-args', '-p', f'bag_path:={bag}', '-p', 'use_sim_time:=true',
+                             *ros_args], start_new_session=True, preexec_fn=_end_with_parent)
+
+
+def _libc_prctl():
     try:
-        executor.spin()
-    except ExternalShutdownException:
-        pass
-    except RuntimeError:
-        if rclpy.ok():
-            raise
+        return ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):  # not Linux: the parent still ends it in any exit path
+        return None
+
+
+_PRCTL = _libc_prctl()
+_PR_SET_PDEATHSIG = 1
+
+
+def _end_with_parent() -> None:
+    """In the child before exec: SIGINT when the parent dies (Linux prctl PR_SET_PDEATHSIG)."""
+    # Runs between fork and exec beside the parent's DDS threads: no import, no allocation
+    # beyond the call itself.
+    if _PRCTL is not None:
+        _PRCTL(_PR_SET_PDEATHSIG, signal.SIGINT)
+
+
+def _recorder_subscribed(sim) -> bool:
+    """Return whether a ``bag_recorder`` node subscribes to every topic ``sim`` publishes."""
+    for pub in sim.publishers:
+        if pub.topic_name == '/rosout':
+            continue
+        names = {info.node_name for info in sim.get_subscriptions_info_by_topic(pub.topic_name)}
+        if 'bag_recorder' not in names:
+            return False
+    return True
+
+
+def _wait_for_recorder(executor, sim, recorder: subprocess.Popen,
+                       timeout: float = 60.0) -> None:
+    """Spin until the recorder has subscribed (discovery takes seconds on a busy machine)."""
+    deadline = time.monotonic() + timeout
+    while not _recorder_subscribed(sim):
+        if recorder.poll() is not None:
+            raise SafeLinkageError(f'the recorder ended at start with status '
+                                   f'{recorder.returncode}; see its log above')
+        if time.monotonic() > deadline:
+            raise SafeLinkageError(f"the recorder did not subscribe to the simulator's "
+                                   f'topics within {timeout:g} s')
+        executor.spin_once(timeout_sec=0.05)
+
+
+def _recorded(bag: str, topic: str) -> int:
+    """Return how many messages of ``topic`` the bag being recorded holds on disk so far."""
+    from safe_linkage.bag import open_bag
+    try:
+        return sum(1 for _ in open_bag(bag).messages([topic]))
+    except Exception:  # noqa: B902 - not written yet, or a chunk half-flushed: nothing yet
+        return 0
+
+
+def _wait_for_bag(executor, bag: str, topic: str, count: int, recorder: subprocess.Popen,
+                  timeout: float = 60.0) -> None:
+    """Spin until the bag holds ``count`` messages of ``topic`` (it flushes every second)."""
+    deadline = time.monotonic() + timeout
+    next_look = 0.0
+    while rclpy.ok() and recorder.poll() is None and time.monotonic() < deadline:
+        if time.monotonic() >= next_look:
+            if _recorded(bag, topic) >= count:
+                return
+            next_look = time.monotonic() + 0.5
+        executor.spin_once(timeout_sec=0.05)
+
+
+def _stop_recorder(recorder: subprocess.Popen, timeout: float = 60.0) -> int:
+    """End the recorder with SIGINT (it finalises the bag); return its exit status."""
+    if recorder.poll() is None:
+        recorder.send_signal(signal.SIGINT)
+    try:
+        return recorder.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        recorder.kill()
+        return recorder.wait()
 
 
 def _seen(monitor) -> int:
