@@ -21,6 +21,7 @@ integrator) and publishes ``/clock`` and every measurement stamped in simulated 
 """
 
 import math
+import sys
 import time
 from typing import List
 
@@ -145,6 +146,8 @@ class ArmSim(Node):
         self._sim0 = self.sim.t
         self.setpoints_refused = 0
         self.published = 0
+        # Messages published per topic (absolute names): what a subscriber should have.
+        self.counts = {}
         self._publish_state()
         self._publish_plan()
         self.timer = self.create_timer(_TICK if self.rtf > 0 else 0.001, self._tick)
@@ -320,6 +323,7 @@ class ArmSim(Node):
         self.published += n
         encoded = self._encode(block)
         coarse = block.coarse.tolist()
+        n_coarse = int(block.coarse.sum())
         rows = {name: list(rows) for name, rows in encoded.items()}
         fine_pubs = ((self.pub_accel, rows['accel']), (self.pub_wrench, rows['wrench']),
                      (self.pub_joints, rows['joints']))
@@ -339,6 +343,26 @@ class ArmSim(Node):
             if times[i] >= self._next_marker:
                 self._next_marker = times[i] + 1.0 / self.marker_rate
                 self.pub_markers.publish(self._markers(block, i))
+                self._count(self.pub_markers, 1)
+        for pub, _ in fine_pubs:
+            self._count(pub, n)
+        for pub, _ in coarse_pubs:
+            self._count(pub, n_coarse)
+        self.counts['contact_samples'] = self.counts.get('contact_samples', 0) + int(
+            np.count_nonzero(block.column('contact_force') > 0.0))
+
+    def _count(self, pub, n: int) -> None:
+        self.counts[pub.topic_name] = self.counts.get(pub.topic_name, 0) + n
+
+    def destroy_node(self) -> None:
+        """Say how many messages went out on each measurement topic, then destroy the node."""
+        line = 'arm_sim: published ' + ', '.join(
+            f'{topic} {count}' for topic, count in sorted(self.counts.items()))
+        if self.context.ok():
+            self.get_logger().info(line)
+        else:  # after SIGINT/SIGTERM rclpy is shut down and /rosout is gone
+            print(f'[arm_sim] {line}', file=sys.stderr, flush=True)
+        super().destroy_node()
 
     def _encode(self, block: SampleBlock) -> dict:
         """Return the block's messages as CDR rows, per topic (coarse ones for coarse samples)."""
