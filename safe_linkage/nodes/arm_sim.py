@@ -91,8 +91,9 @@ class ArmSim(Node):
             'it to linkage.locked and linkage/lock', kind=str,
             constraints="comma-separated 'locked' or 'free'"))
         fine = declare_float(self, 'contact_rate', 20000.0,
-                             'sample rate of head/accel, contact/wrench and joint_states in '
-                             'and near contact', 'Hz', 10000.0, 1e6, read_only=True,
+                             'sample rate of head/accel and contact/wrench in and near '
+                             'contact (the other measurement topics keep sample_rate)', 'Hz',
+                             10000.0, 1e6, read_only=True,
                              constraints='a multiple of sample_rate')
         coarse = declare_float(self, 'sample_rate', 500.0, 'sample rate away from contact',
                                'Hz', 1.0, 20000.0, read_only=True)
@@ -325,9 +326,9 @@ class ArmSim(Node):
         coarse = block.coarse.tolist()
         n_coarse = int(block.coarse.sum())
         rows = {name: list(rows) for name, rows in encoded.items()}
-        fine_pubs = ((self.pub_accel, rows['accel']), (self.pub_wrench, rows['wrench']),
-                     (self.pub_joints, rows['joints']))
-        coarse_pubs = ((self.pub_threshold, rows['threshold']),
+        fine_pubs = ((self.pub_accel, rows['accel']), (self.pub_wrench, rows['wrench']))
+        coarse_pubs = ((self.pub_joints, rows['joints']),
+                       (self.pub_threshold, rows['threshold']),
                        (self.pub_motor, rows['motor']),
                        (self.pub_motor_state, rows['motor_state']),
                        (self.pub_twist, rows['twist']))
@@ -371,10 +372,10 @@ class ArmSim(Node):
         zeros = np.zeros(len(t))
         accel = np.column_stack((zeros, col('head_accel'), zeros, zeros, zeros, zeros))
         wrench = np.column_stack((zeros, col('contact_force'), zeros, zeros, zeros, zeros))
-        joints = [np.column_stack([col(name) for name in names]) for names in (
+        c = block.coarse
+        joints = [np.column_stack([col(name)[c] for name in names]) for names in (
             ('theta', 'beta', 'x_h'), ('theta_dot', 'beta_dot', 'x_h_dot'),
             ('base_torque', 'linkage_torque', 'neck_force'))]
-        c = block.coarse
         tc = t[c]
         threshold = col('threshold')[c]
         preload = col('preload')[c]
@@ -386,7 +387,7 @@ class ArmSim(Node):
         return {
             'accel': self._cdr['accel'].encode(t, accel),
             'wrench': self._cdr['wrench'].encode(t, wrench),
-            'joints': self._cdr['joints'].encode(t, *joints),
+            'joints': self._cdr['joints'].encode(tc, *joints),
             'threshold': cdr.float64(np.where(np.isfinite(threshold), threshold, np.inf)),
             'motor': cdr.float64(preload),
             'motor_state': self._cdr['motor'].encode(tc, position=preload[:, None],
