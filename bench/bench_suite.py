@@ -26,6 +26,11 @@ stretches; the node's ``contact_rate`` is 20 kHz). Baseline in the same run: the
 ``LiveSimulator`` alone (no ROS) over the same simulated time, so the printed ratio is the
 share of the simulator's speed left once it publishes to a live graph.
 
+Then the main job's figure: ``safe-linkage run --bag`` (the suite in one process, the
+recorder in its own) over ``--run-duration`` seconds of simulated time and over 0.5 s, each
+timed from start to exit; the steady speed is the difference of the simulated times over the
+difference of the wall times, so start-up and shut-down cancel out (the goal: at least 3).
+
 Run with ``.venv/bin/python bench/bench_suite.py`` (``--cycles 2``). Nothing here is a
 test: timings depend on the machine.
 """
@@ -55,12 +60,37 @@ def core_rate(sim_seconds: float) -> float:
     return sim.t / (time.perf_counter() - start)
 
 
+def timed_run(duration: float, bag: Path) -> float:
+    """Return the wall seconds ``safe-linkage run --bag`` takes for ``duration`` [s]."""
+    start = time.perf_counter()
+    done = subprocess.run([str(BIN / 'safe-linkage'), 'run', '--payload', '1.0', '--duration',
+                           str(duration), '--bag', str(bag)], capture_output=True, text=True,
+                          timeout=1800)
+    wall = time.perf_counter() - start
+    if done.returncode != 0:
+        raise SystemExit(f'error: safe-linkage run failed:\n{done.stdout}{done.stderr}')
+    return wall
+
+
+def run_rate(duration: float) -> None:
+    """Print the steady real-time factor of ``safe-linkage run --bag``."""
+    import tempfile
+    with tempfile.TemporaryDirectory() as tmp:
+        short = timed_run(0.5, Path(tmp) / 'short')
+        long = timed_run(duration, Path(tmp) / 'long')
+    rate = (duration - 0.5) / (long - short)
+    print(f'safe-linkage run --bag: {duration:g} s simulated in {long:.2f} s wall, 0.5 s in '
+          f'{short:.2f} s; steady real-time factor {rate:.2f} (goal: at least 3)')
+
+
 def main() -> None:
     """Run the benchmark and print its figures."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--cycles', type=int, default=2, help='motion cycles to time')
     parser.add_argument('--decode', action='store_true',
                         help='decode every message in Python instead of counting raw bytes')
+    parser.add_argument('--run-duration', type=float, default=13.0, metavar='S',
+                        help='simulated time of the timed safe-linkage run [s] (0: skip)')
     args = parser.parse_args()
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     os.environ.setdefault('ROS_DOMAIN_ID', str(150 + os.getpid() % 50))
@@ -181,6 +211,8 @@ def main() -> None:
     print('messages seen per topic: ' + ', '.join(
         f'{k} {v}' for k, v in sorted(counts.items())) + f', /clock {len(clock)}, '
         f'contact/wrench {len(contact)}')
+    if args.run_duration > 0:
+        run_rate(args.run_duration)
 
 
 if __name__ == '__main__':
