@@ -355,3 +355,40 @@ def test_sigint_at_any_moment_of_start_up_leaves_no_unfinalised_bag(tmp_path):
             assert open_bag(bag).finalised, rec.output()
             finalised += 1
     assert finalised >= 1
+
+
+def test_messages_a_writer_dropped_are_said_lost_never_silently_missing(tmp_path, graph):
+    """
+    A writer keeping only 10 messages bursts 20,000: the recorder cannot take them as fast.
+
+    Whatever the machine, either every message is in the bag, or the recorder said that
+    messages of that topic were lost (the middleware's message-lost event), in its log and in
+    its closing line.
+    """
+    from rclpy.qos import HistoryPolicy
+    from rclpy.serialization import serialize_message
+    pub = graph.node.create_publisher(Float64, 'arm/payload', QoSProfile(
+        depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE))
+    bag = tmp_path / 'burst'
+    rec = Recorder(tmp_path, f'bag_path:={bag}', 'topics:=[arm/payload]')
+    published = 20000
+    try:
+        assert graph.spin_until(lambda: graph.subscribed('/arm/payload')
+                                and pub.get_subscription_count() > 0)
+        graph.spin_for(1.0)   # both sides matched (discovery is asymmetric)
+        for i in range(published):
+            pub.publish(serialize_message(Float64(data=float(i))))
+        # Until the last one is in the bag or the writer has long given up resending.
+        graph.spin_until(lambda: float(published - 1) in recorded_data(bag, '/arm/payload'),
+                         timeout=15.0, step=0.5)
+    finally:
+        code = rec.end(signal.SIGINT)
+    assert code == 0, rec.output()
+    got = [m.data for m in rosbags_values(bag)[0].get('/arm/payload', [])]
+    # What arrived came in order, once each.
+    assert got == sorted(set(got))
+    if len(got) < published:
+        assert 'LOST before recording: /arm/payload' in rec.output(), (
+            f'{published - len(got)} messages missing from the bag, none said lost:\n'
+            + rec.output())
+    print(f'recorded {len(got)} of {published}')

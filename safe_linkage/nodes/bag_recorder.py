@@ -43,6 +43,7 @@ from rcl_interfaces.msg import (IntegerRange, ParameterDescriptor, ParameterType
                                 SetParametersResult)
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
@@ -180,6 +181,7 @@ class BagRecorder(Node):
         self._writer: Optional[BagWriter] = None
         self._recording: Dict[str, Any] = {}
         self._failed: Dict[str, str] = {}
+        self._lost: Dict[str, int] = {}
         self._control = MutuallyExclusiveCallbackGroup()
         self._data = ReentrantCallbackGroup()
         self.create_service(Trigger, '~/start', self._on_start, callback_group=self._control)
@@ -283,6 +285,11 @@ class BagRecorder(Node):
             self._recording.clear()
         metadata = writer.close()
         message = f'closed {writer.path}: {metadata.message_count} messages'
+        lost = {topic: n for topic, n in self._lost.items() if n}
+        if lost:
+            message += '; LOST before recording: ' + ', '.join(
+                f'{topic} {n}' for topic, n in sorted(lost.items()))
+        self._lost.clear()
         if self.context.ok():
             self.get_logger().info(message)
         else:  # after SIGINT/SIGTERM rclpy is shut down and /rosout is gone
@@ -353,9 +360,17 @@ class BagRecorder(Node):
             except BagError:
                 pass  # arrived after stop closed this bag
 
+        def on_lost(info: Any) -> None:
+            # The middleware says samples of this topic will never arrive (a writer dropped
+            # them before this reader took them): a hole in the bag, said at once.
+            self._lost[name] = info.total_count
+            self.get_logger().warn(f'{name}: {info.total_count} messages lost before they '
+                                   'could be recorded', throttle_duration_sec=1.0)
+
         self._recording[name] = self.create_subscription(
             msg_class, name, on_message, subscription_qos(profiles, depth), raw=True,
-            callback_group=self._data)
+            callback_group=self._data,
+            event_callbacks=SubscriptionEventCallbacks(message_lost=on_lost))
         self.get_logger().info(f'recording {name} ({msg_type})')
 
 
