@@ -26,7 +26,7 @@ from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
 from launch.conditions import IfCondition
-from launch.substitutions import LaunchConfiguration
+from launch.substitutions import LaunchConfiguration, PythonExpression
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
 
@@ -50,11 +50,17 @@ def generate_launch_description() -> LaunchDescription:
                               description='record a rosbag2 MCAP bag'),
         DeclareLaunchArgument('bag_path', default_value='',
                               description='bag folder (default: timestamped)'),
+        # The simulation starts once the monitor (and the recorder) subscribe: they miss no
+        # sample of the first impact.
         Node(package='safe_linkage', executable='arm_sim', name='arm_sim', output='screen',
              parameters=[params, {'arm.payload': payload,
                                   'real_time_factor': ParameterValue(
                                       LaunchConfiguration('real_time_factor'), value_type=float),
-                                  'cycle_sequence': LaunchConfiguration('cycle_sequence')}]),
+                                  'cycle_sequence': LaunchConfiguration('cycle_sequence'),
+                                  'start_after_subscribers': PythonExpression([
+                                      "'impact_monitor,bag_recorder' if '",
+                                      LaunchConfiguration('record'),
+                                      "'.lower() == 'true' else 'impact_monitor'"])}]),
         Node(package='safe_linkage', executable='preload_controller',
              name='preload_controller', output='screen',
              parameters=[params, sim_time, {'arm.payload': payload, 'payload_mass': payload}]),

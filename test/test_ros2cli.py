@@ -26,6 +26,7 @@ Everything skips, saying why, when there is no ``ros2`` (see ``ros2_user.find_ro
 from concurrent.futures import ThreadPoolExecutor
 import json
 import math
+import os
 from pathlib import Path
 import re
 import signal
@@ -89,6 +90,31 @@ def refusal(done):
     match = re.search(r'Setting parameter failed: (.+)', text)
     assert match and 'Set parameter successful' not in text, f'not refused: {text!r}'
     return match.group(1).strip()
+
+
+def stop_arm_sim_and_count(user, launch) -> dict:
+    """
+    End the launch's arm_sim alone with SIGINT; return what it says it published per topic.
+
+    The other nodes go on, so they can take what is still queued.
+    """
+    def cmdline(pid):
+        try:
+            return Path(f'/proc/{pid}/cmdline').read_bytes().split(b'\0')
+        except OSError:
+            return []
+
+    (sim,) = [pid for pid in launch.children()
+              if any(part.endswith(b'/arm_sim') for part in cmdline(pid))]
+    os.kill(sim, signal.SIGINT)
+
+    def said():
+        text = launch.stdout() + launch.stderr()
+        return None if re.search(r'arm_sim: published .*\n', text) else 'not yet'
+
+    user.wait_for(said, timeout=60.0, period=0.2)
+    line = re.search(r'arm_sim: published (.*)\n', launch.stdout() + launch.stderr()).group(1)
+    return {k: int(v) for k, v in re.findall(r'(\S+) (\d+)', line)}
 
 
 def recorded_topics(path: Path) -> dict:
@@ -580,6 +606,19 @@ def test_ros2_launch_brings_the_suite_up(user, tmp_path, launch_file):
             assert float(values['hic36']) > 0.0 and float(values['peak_force_n']) > 0.0
             if args:
                 wait_recorded(user, bag, ['/impact/report', '/contact/wrench'])
+                published = stop_arm_sim_and_count(user, proc)
+                # Every contact-stream message arm_sim published reaches the bag (the
+                # simulation started once the recorder had subscribed to them), however long
+                # a busy machine takes.
+                measured = ['/head/accel', '/contact/wrench']
+
+                def complete():
+                    counts = recorded_topics(bag)
+                    short = {t: (counts.get(t, 0), published[t]) for t in measured
+                             if counts.get(t, 0) < published[t]}
+                    return f'bag has (got, published) {short}' if short else None
+
+                user.wait_for(complete, timeout=120.0, period=0.5)
         # ros2 launch forwards SIGINT to its processes; signalling the whole group would
         # make them see it twice.
         proc.signal_leader(signal.SIGINT)
@@ -595,6 +634,9 @@ def test_ros2_launch_brings_the_suite_up(user, tmp_path, launch_file):
                          text), f'{name} did not finish cleanly:\n{proc.output()}'
     if args:
         assert_finalised_bag(bag, topics=['/impact/report', '/contact/wrench'])
+        # Nothing lost, nothing twice: the finalised bag holds exactly what was published.
+        counts = recorded_topics(bag)
+        assert {t: counts.get(t, 0) for t in measured} == {t: published[t] for t in measured}
 
 
 # -- 8. what the launch files name is installed (the launch API's view) ---------------------

@@ -103,6 +103,13 @@ class ArmSim(Node):
         self.marker_rate = declare_float(self, 'marker_rate', 30.0,
                                          'visualization_markers rate in simulated time', 'Hz',
                                          1.0, 1000.0, read_only=True)
+        self.declare_parameter('start_after_subscribers', '', describe(
+            'comma-separated node names (e.g. "impact_monitor,bag_recorder"): the simulation '
+            'starts once each of them subscribes to head/accel and contact/wrench, so they '
+            'miss no contact sample; empty starts at once', kind=str, read_only=True))
+        self._awaited = [n.strip() for n in
+                         self.get_parameter('start_after_subscribers').value.split(',')
+                         if n.strip()]
         self.sim = LiveSimulator(self.scenario, self._motion(),
                                  SamplingSettings(fine_rate=fine, coarse_rate=coarse,
                                                   contact_margin=margin),
@@ -281,6 +288,8 @@ class ArmSim(Node):
 
     def _tick(self) -> None:
         try:
+            if self._awaited and not self._subscribed():
+                return
             self._advance()
         except _rclpy.RCLError:
             # SIGINT or SIGTERM shut the context down at any moment, also while a tick
@@ -288,6 +297,18 @@ class ArmSim(Node):
             # error.
             if self.context.ok():
                 raise
+
+    def _subscribed(self) -> bool:
+        """Return whether every awaited node subscribes to both contact streams."""
+        for pub in (self.pub_accel, self.pub_wrench):
+            names = {i.node_name for i in self.get_subscriptions_info_by_topic(pub.topic_name)}
+            if not all(n in names for n in self._awaited):
+                return False
+        self.get_logger().info(f'{", ".join(self._awaited)} subscribed: starting at t = '
+                               f'{self.sim.t:.3f} s')
+        self._awaited = []
+        self._wall0, self._sim0 = time.monotonic(), self.sim.t
+        return True
 
     def _advance(self) -> None:
         if self.rtf > 0:
