@@ -37,8 +37,8 @@ timings depend on the machine. Output under ``out/bench_launch/`` (ignored by gi
 
 import argparse
 import os
-import re
 from pathlib import Path
+import re
 import signal
 import subprocess
 import sys
