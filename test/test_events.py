@@ -173,7 +173,7 @@ def test_memory_stays_bounded_over_a_long_stream():
     assert max(max(s) for s in sizes) <= bound
     assert detector.force_counts.accepted == detector.accel_counts.accepted == 500_000
     # One stream stalled (a dead accelerometer topic, then a dead force topic): neither
-    # buffer grows beyond the margin (and a merge window for acceleration running ahead).
+    # buffer grows beyond the margin (and the delay bound for acceleration running ahead).
     stalled = EventDetector()
     for i in range(100_000):
         stalled.add_force(i / RATE, 0.5)
@@ -181,7 +181,7 @@ def test_memory_stays_bounded_over_a_long_stream():
     ahead = EventDetector()
     for i in range(100_000):
         ahead.add_accel(i / RATE, 0.1)
-    assert len(ahead._accel.t) <= int((settings.margin + settings.merge_window) * RATE) + 2
+    assert len(ahead._accel.t) <= int((settings.margin + settings.max_delay) * RATE) + 2
 
 
 def test_bad_samples_are_counted_and_skipped_not_fatal():
@@ -205,3 +205,132 @@ def test_bad_samples_are_counted_and_skipped_not_fatal():
     f, a = detector.force_counts, detector.accel_counts
     assert (f.accepted, f.duplicated, f.out_of_order, f.not_finite) == (len(t), 1, 1, 2)
     assert (a.accepted, a.duplicated, a.out_of_order, a.not_finite) == (len(t), 1, 1, 1)
+
+
+# -- order-free pairing, what is missing, data quality --------------------------------------
+
+def merged(t, force, accel, keys_f, keys_a):
+    """Feed both streams merged by publication keys (each stream stays in its order)."""
+    detector = EventDetector()
+    order = np.argsort(np.concatenate((keys_f, keys_a)), kind='stable')
+    n = len(t)
+    events = []
+    for i in order:
+        if i < n:
+            events += detector.add_force(t[i], force[i])
+        else:
+            events += detector.add_accel(t[i - n], accel[i - n])
+    return events + detector.flush(), detector
+
+
+def test_arrival_order_and_delay_within_the_bound_do_not_change_the_events():
+    t, force, accel = pulse_train(PULSES)
+    want = summary(detect_events(t, force, t, accel))
+    bound = DetectorSettings().max_delay
+    rng = np.random.default_rng(16)
+    for delay in (0.0, 0.06, bound - 1e-3):
+        for late in ('force', 'accel'):
+            kf = t + (delay if late == 'force' else 0.0)
+            ka = t + (delay if late == 'accel' else 0.0)
+            events, _ = merged(t, force, accel, kf, ka)
+            assert summary(events) == want, (late, delay)
+    for _ in range(5):
+        # A random merge of the two in-order streams: a random walk of the lag.
+        pick = rng.permutation(np.r_[np.zeros(len(t)), np.ones(len(t))])
+        keys = np.arange(2 * len(t), dtype=float)
+        events, _ = merged(t, force, accel, keys[pick == 0], keys[pick == 1])
+        assert summary(events) == want
+
+
+def test_acceleration_later_than_the_bound_gives_hic_nan_and_says_why():
+    t, force, accel = pulse_train(PULSES[:1], length=0.6)
+    bound = DetectorSettings().max_delay
+    events, _ = merged(t, force, accel, t, t + bound + 0.05)
+    assert len(events) == 1
+    e = events[0]
+    assert np.isnan(e.hic36) and not e.measured
+    assert e.peak_force_n == pytest.approx(900.0, rel=1e-3)
+    assert any('HIC not measured' in p for p in e.problems)
+
+
+def test_no_acceleration_reports_the_impact_with_hic_nan():
+    t, force, _ = pulse_train(PULSES[:1], length=0.1)
+    events = detect_events(t, force, [], np.zeros((0, 3)))
+    assert len(events) == 1
+    assert np.isnan(events[0].hic36) and events[0].peak_force_n == pytest.approx(900, rel=1e-3)
+    assert 'no head acceleration' in events[0].problems[0]
+
+
+def test_acceleration_stopping_mid_contact_gives_hic_nan():
+    t, force, accel = pulse_train(PULSES[:1], length=0.3)
+    stop = t < 0.012
+    events = detect_events(t, force, t[stop], accel[stop])
+    assert len(events) == 1 and np.isnan(events[0].hic36)
+    assert 'covers only' in ' '.join(events[0].problems)
+
+
+def test_force_stopping_mid_contact_closes_a_truncated_event():
+    t, force, accel = pulse_train(PULSES[:1], length=0.5)
+    stop = t < 0.012
+    detector = EventDetector()
+    events = []
+    for i in range(len(t)):
+        if stop[i]:
+            events += detector.add_force(t[i], force[i])
+        events += detector.add_accel(t[i], accel[i])
+    assert len(events) == 1 and events[0].truncated
+    assert 'contact force stopped' in ' '.join(events[0].problems)
+
+
+def test_a_gap_inside_the_pulse_is_counted_and_flagged():
+    t, force, accel = pulse_train([(0.01, 0.010, 1000.0)], length=0.1, rate=10000.0)
+    keep = ~((t >= 0.0125) & (t < 0.0175))   # 5 ms, 50 samples
+    e, = detect_events(t, force, t[keep], accel[keep])
+    assert e.accel.missing == 50 and e.accel.rate_hz == pytest.approx(10000.0, rel=1e-6)
+    assert e.force.missing == 0
+    assert e.hic36_gap_s == pytest.approx(0.0051, rel=1e-6)
+    assert np.isfinite(e.hic36)
+    assert any('gap' in p for p in e.problems)
+
+
+def test_a_slow_acceleration_stream_is_flagged_and_nan_samples_are_counted():
+    t, force, accel = pulse_train([(0.01, 0.010, 1000.0)], length=0.1, rate=10000.0)
+    slow = np.arange(len(t)) % 10 == 0   # 1 kHz
+    e, = detect_events(t, force, t[slow], accel[slow])
+    assert e.accel.rate_hz == pytest.approx(1000.0, rel=1e-6) and e.accel.missing == 0
+    assert any('below min_accel_rate' in p for p in e.problems)
+    bad = accel.copy()
+    bad[[140, 141, 150]] = np.nan
+    e, = detect_events(t, force, t, bad)
+    assert e.accel.not_finite == 3 and e.accel.missing == 3
+    assert np.isfinite(e.hic36) and e.problems
+
+
+def test_cfc_in_the_detector_equals_filtering_the_whole_record():
+    from safe_linkage.core.injury import cfc_filter
+    t, force, accel = pulse_train([(0.05, 0.010, 1000.0)], length=0.2)
+    rng = np.random.default_rng(3)
+    noisy = accel + 20.0 * rng.standard_normal(len(t))
+    whole = cfc_filter(t, noisy, 1000.0)
+    want, = detect_events(t, force, t, whole)
+    got, = detect_events(t, force, t, noisy, DetectorSettings(cfc=1000.0))
+    # The filter's memory (time constant about 0.1 ms) has died out over the 20 ms of
+    # context, so only rounding separates the two: 1e-9 relative.
+    assert got.hic36 == pytest.approx(want.hic36, rel=1e-9)
+    assert got.peak_accel_mps2 == pytest.approx(want.peak_accel_mps2, rel=1e-9)
+    raw, = detect_events(t, force, t, noisy)
+    assert abs(raw.peak_accel_mps2 - got.peak_accel_mps2) > 1.0  # the filter did something
+
+
+def test_an_endless_contact_is_cut_and_memory_stays_bounded():
+    settings = DetectorSettings(max_event=0.5)
+    detector = EventDetector(settings)
+    events = []
+    sizes = []
+    for i in range(int(2.2 * RATE)):
+        ti = i / RATE
+        events += detector.add_force(ti, 100.0)
+        events += detector.add_accel(ti, 10.0)
+        sizes.append(max(detector.buffered))
+    assert len(events) == 4 and all(e.truncated for e in events)
+    assert max(sizes) <= int((settings.max_event + settings.max_delay + 0.01) * RATE)

@@ -17,19 +17,24 @@ Contact events: the phases during which the tip presses on the head, and impact 
 
 ``contact_phases`` splits a whole simulated series into runs of contact. ``EventDetector``
 finds impact events in live streams (force with hysteresis; rebounds within the HIC window
-belong to the same event) with bounded memory, for the monitor node; ``detect_events`` runs
-the same detector over whole recordings, for the bag analysis, so both report alike.
+belong to the same event) with bounded memory, for the monitor node. It pairs the force and
+the acceleration by their stamps whatever order they arrive in (up to a stated delay bound),
+reports the data quality of every event and says what is missing instead of reporting a
+HIC it could not measure. ``detect_events`` runs the same detector over whole recordings,
+for the bag analysis, so both report alike.
 """
 
 import bisect
-from dataclasses import dataclass
+from collections import deque
+from dataclasses import dataclass, field
 import math
-from typing import List, Tuple
+from typing import Deque, List, Optional, Tuple
 
 import numpy as np
 
 __all__ = ['ContactPhase', 'contact_phases', 'ImpactEvent', 'DetectorSettings', 'SampleCounts',
-           'EventDetector', 'detect_events']
+           'StreamQuality', 'EventDetector', 'detect_events', 'ACCEL_FIELDS', 'FORCE_FIELDS',
+           'GAP_FACTOR']
 
 
 @dataclass(frozen=True)
@@ -100,6 +105,62 @@ def contact_phases(time: np.ndarray, force: np.ndarray, accel: np.ndarray,
     return phases
 
 
+ACCEL_FIELDS = {
+    'geometry_msgs/msg/AccelStamped': ('accel', 'linear'),
+    'sensor_msgs/msg/Imu': ('linear_acceleration',),
+    'geometry_msgs/msg/Vector3Stamped': ('vector',),
+}
+"""Acceleration message types and the path to their three-axis vector."""
+
+FORCE_FIELDS = {
+    'geometry_msgs/msg/WrenchStamped': ('wrench', 'force'),
+    'geometry_msgs/msg/Vector3Stamped': ('vector',),
+}
+"""Force message types and the path to their three-axis vector (the magnitude is used)."""
+
+GAP_FACTOR = 1.5
+"""A step between samples longer than this many times the stream's own step is a gap."""
+
+REJECTED_KEPT = 10_000
+"""Rejected samples remembered per stream (by stamp) to count them per event."""
+
+
+@dataclass(frozen=True)
+class StreamQuality:
+    """
+    What one stream held over an event.
+
+    Attributes
+    ----------
+    samples
+        Samples used, margins included.
+    rate_hz
+        Sample rate seen over the contacts: one over the median step between samples
+        [Hz]; NaN with fewer than two samples.
+    missing
+        Samples missing over the contacts: for every step longer than
+        :data:`GAP_FACTOR` times the median step, the samples that step skips.
+    max_gap_s
+        Longest step between samples over the contacts [s] (0 with fewer than two).
+    out_of_order, duplicated, not_finite
+        Samples set aside whose stamps fall in the event (an earlier stamp than one
+        already received, a repeated stamp, a NaN or infinite value).
+    first_s, last_s
+        First and last sample time in the event's span [s]; NaN when there is none.
+
+    """
+
+    samples: int
+    rate_hz: float
+    missing: int
+    max_gap_s: float
+    out_of_order: int
+    duplicated: int
+    not_finite: int
+    first_s: float
+    last_s: float
+
+
 @dataclass(frozen=True)
 class ImpactEvent:
     """
@@ -112,7 +173,8 @@ class ImpactEvent:
     start_s, end_s
         First and last force sample above the on-threshold [s].
     hic36, hic36_t1_s, hic36_t2_s
-        HIC with a 36 ms window over the event's acceleration, and its window [-, s, s].
+        HIC with a 36 ms window over the event's acceleration, and its window [-, s, s];
+        NaN when the acceleration does not cover the contacts (see ``problems``).
     hic15, hic15_t1_s, hic15_t2_s
         The same with a 15 ms window.
     peak_force_n
@@ -120,12 +182,21 @@ class ImpactEvent:
     peak_force_time_s
         When it occurred [s].
     peak_accel_mps2
-        Largest head acceleration magnitude [m/s²].
+        Largest head acceleration magnitude [m/s²] (NaN without acceleration).
     contacts
         Number of separate contacts merged into the event (rebounds inside the window).
     truncated
-        True when the data ended while the force was still above the off-threshold, so the
-        figures may not be final.
+        True when the data ended (or the monitor stopped, or a stream stopped) while the
+        force was still above the off-threshold, so the figures may not be final.
+    force, accel
+        Data quality of each stream over the event (None in events built by hand).
+    hic36_gap_s
+        Longest step between acceleration samples inside the HIC36 window [s].
+    problems
+        What makes the figures doubtful, in words; empty when none. ``measured`` tells
+        whether HIC could be computed at all.
+    contact_spans
+        ``(start, end)`` of each contact [s].
 
     """
 
@@ -143,11 +214,21 @@ class ImpactEvent:
     peak_accel_mps2: float
     contacts: int
     truncated: bool = False
+    force: Optional[StreamQuality] = None
+    accel: Optional[StreamQuality] = None
+    hic36_gap_s: float = 0.0
+    problems: Tuple[str, ...] = ()
+    contact_spans: Tuple[Tuple[float, float], ...] = ()
 
     @property
     def duration_s(self) -> float:
         """Return the time from the first to the last sample above the on-threshold [s]."""
         return self.end_s - self.start_s
+
+    @property
+    def measured(self) -> bool:
+        """Whether HIC was computed (the acceleration covered every contact)."""
+        return math.isfinite(self.hic36)
 
 
 @dataclass(frozen=True)
@@ -166,6 +247,22 @@ class DetectorSettings:
         [s] (the HIC36 window: its rebounds count in its HIC).
     margin
         Acceleration kept before the start and after the end of an event [s].
+    max_delay
+        How far one stream may run behind the other in stamp time and still be paired
+        [s]: an event waits for the later stream until the earlier one is this far past
+        what it needs, then closes with what arrived (and says what is missing).
+    min_accel_rate
+        Acceleration sample rate below which an event's HIC is doubtful [Hz] (SAE J211
+        asks 10 kHz for CFC 1000).
+    cfc
+        SAE J211 channel frequency class to filter the acceleration with [Hz], or None.
+        Each event's acceleration is filtered (zero phase) when it closes, with
+        ``cfc_context`` of samples either side; the event waits for them.
+    cfc_context
+        Acceleration filtered beyond each end of an event and then cut off [s].
+    max_event
+        An event longer than this is closed (truncated) and a new one starts, so memory
+        stays bounded during a contact that never ends [s].
 
     """
 
@@ -173,6 +270,11 @@ class DetectorSettings:
     off_threshold: float = 2.0
     merge_window: float = 0.036
     margin: float = 0.005
+    max_delay: float = 0.2
+    min_accel_rate: float = 10000.0
+    cfc: Optional[float] = None
+    cfc_context: float = 0.02
+    max_event: float = 5.0
 
     def __post_init__(self) -> None:
         from safe_linkage.core.errors import check_range
@@ -180,6 +282,17 @@ class DetectorSettings:
         check_range('off_threshold', 'N', self.off_threshold, 0.0, self.on_threshold)
         check_range('merge_window', 's', self.merge_window, 0.0, 10.0)
         check_range('margin', 's', self.margin, 0.0, 1.0)
+        check_range('max_delay', 's', self.max_delay, 0.0, 10.0)
+        check_range('min_accel_rate', 'Hz', self.min_accel_rate, 0.0, 1e7)
+        if self.cfc is not None:
+            check_range('cfc', 'Hz', self.cfc, 0.0, 1e6, low_open=True)
+        check_range('cfc_context', 's', self.cfc_context, 0.010, 1.0)
+        check_range('max_event', 's', self.max_event, 0.0, 600.0, low_open=True)
+
+    @property
+    def accel_context(self) -> float:
+        """Return the acceleration an event needs beyond its ends [s]."""
+        return self.margin + (self.cfc_context if self.cfc is not None else 0.0)
 
 
 @dataclass
@@ -201,16 +314,24 @@ class _Stream:
         self.width = width
         self.counts = SampleCounts()
         self.last = -np.inf
+        # (stamp, reason) of rejected samples with a finite stamp, newest last.
+        self.rejected: Deque[Tuple[float, str]] = deque(maxlen=REJECTED_KEPT)
 
     def add(self, t: float, values: tuple) -> bool:
-        if not (math.isfinite(t) and all(math.isfinite(x) for x in values)):
+        if not math.isfinite(t):
             self.counts.not_finite += 1
+            return False
+        if not all(math.isfinite(x) for x in values):
+            self.counts.not_finite += 1
+            self.rejected.append((t, 'not_finite'))
             return False
         if t == self.last:
             self.counts.duplicated += 1
+            self.rejected.append((t, 'duplicated'))
             return False
         if t < self.last:
             self.counts.out_of_order += 1
+            self.rejected.append((t, 'out_of_order'))
             return False
         self.last = t
         self.t.append(t)
@@ -230,20 +351,44 @@ class _Stream:
         return (np.array(self.t[lo:hi], dtype=float),
                 np.array(self.v[lo:hi], dtype=float).reshape(hi - lo, self.width))
 
+    def rejected_in(self, t0: float, t1: float) -> dict:
+        out = {'out_of_order': 0, 'duplicated': 0, 'not_finite': 0}
+        for t, reason in self.rejected:
+            if t0 <= t <= t1:
+                out[reason] += 1
+        return out
+
+
+@dataclass
+class _Pending:
+    """An event the force has finished (or that was cut off), waiting for acceleration."""
+
+    start: float
+    end: float
+    spans: List[List[float]]
+    truncated: bool = False
+    problems: List[str] = field(default_factory=list)
+
 
 class EventDetector:
     """
     Find impact events in streams of contact force and head acceleration, sample by sample.
 
-    Feed force and acceleration samples as they come (each stream in time order; bad,
-    duplicated and out-of-order samples are counted in :attr:`force_counts` and
-    :attr:`accel_counts` and skipped); :meth:`add_force` and :meth:`add_accel` return the
-    events that closed. Memory is bounded: only the open event and a margin are kept.
+    Feed force and acceleration samples as they come: each stream in its own time order
+    (bad, duplicated and out-of-order samples are counted in :attr:`force_counts` and
+    :attr:`accel_counts` and skipped), the two streams in any order relative to each other
+    as long as neither runs more than ``settings.max_delay`` behind the other in stamp time.
+    The force finds the contacts; an event closes when the force has passed its merge
+    window and the acceleration has passed its end (plus the margin and any filter
+    context), or, when one stream lags beyond the bound, with what arrived and its
+    ``problems`` saying what is missing. :meth:`add_force` and :meth:`add_accel` return the
+    events that closed. Memory is bounded: only open events, a margin and the delay bound
+    of samples are kept, and an event is cut at ``max_event``.
 
     Parameters
     ----------
     settings
-        Thresholds, merge window and margin.
+        Thresholds, merge window, margin, delay bound and filter.
 
     """
 
@@ -252,10 +397,9 @@ class EventDetector:
         self._force = _Stream(1)
         self._accel = _Stream(3)
         self._count = 0
-        self._start = None
-        self._last_on = None
+        self._open: Optional[_Pending] = None
         self._in_contact = False
-        self._contacts = 0
+        self._pending: List[_Pending] = []
 
     @property
     def force_counts(self) -> SampleCounts:
@@ -269,92 +413,212 @@ class EventDetector:
 
     @property
     def in_event(self) -> bool:
-        """Whether an event is under way."""
-        return self._start is not None
+        """Whether an event is under way or waiting for its acceleration."""
+        return self._open is not None or bool(self._pending)
+
+    @property
+    def buffered(self) -> Tuple[int, int]:
+        """Return the samples held: (force, acceleration)."""
+        return len(self._force.t), len(self._accel.t)
+
+    @property
+    def newest(self) -> Tuple[float, float]:
+        """Return the newest stamp accepted on each stream [s]: (force, acceleration)."""
+        return self._force.last, self._accel.last
 
     def add_force(self, t: float, force: float) -> List[ImpactEvent]:
         """Add a contact-force sample [s, N]; return the events that closed."""
         t = float(t)
         force = float(force)
         if not self._force.add(t, (force,)):
-            return []
+            return self._collect()
         s = self.settings
-        closed = []
+        ev = self._open
+        if ev is not None and not self._in_contact and t - ev.end > s.merge_window:
+            self._finish()
+            ev = None
+        if ev is not None and t - ev.start > s.max_event:
+            ev.problems.append(f'contact longer than max_event = {s.max_event:g} s: cut at '
+                               f'{ev.end:.6f} s')
+            self._finish(truncated=self._in_contact)
+            ev = None
+            if self._in_contact:
+                self._open = ev = _Pending(t, t, [[t, t]])
         if self._in_contact:
             if force < s.off_threshold:
                 self._in_contact = False
             else:
-                self._last_on = t
+                ev.end = t
+                ev.spans[-1][1] = t
         elif force > s.on_threshold:
-            if self._start is not None and t - self._last_on > s.merge_window:
-                # Past the merge window: the open event (held open only while the
-                # acceleration margin comes in) ends before this contact starts one.
-                closed.append(self._close(truncated=False))
             self._in_contact = True
-            self._contacts += 1
-            self._last_on = t
-            if self._start is None:
-                self._start = t
-        return closed + self._close_if_due()
+            if ev is None:
+                self._open = _Pending(t, t, [[t, t]])
+            else:
+                ev.end = t
+                ev.spans.append([t, t])
+        return self._collect()
 
     def add_accel(self, t: float, accel) -> List[ImpactEvent]:
         """Add a head-acceleration sample [s, m/s²] (a scalar or up to three axes)."""
         values = np.atleast_1d(np.asarray(accel, dtype=float))
         row = tuple(values.tolist()) + (0.0,) * (3 - values.size)
         self._accel.add(float(t), row[:3])
-        return self._close_if_due()
+        return self._collect()
 
-    def flush(self) -> List[ImpactEvent]:
-        """Close an open event at the end of the data (truncated if still in contact)."""
-        if self._start is None:
-            return []
-        return [self._close(truncated=self._in_contact)]
+    def flush(self, reason: str = '') -> List[ImpactEvent]:
+        """
+        Close every open event with what arrived (the end of the data, or a stop).
 
-    def _close_if_due(self) -> List[ImpactEvent]:
+        Parameters
+        ----------
+        reason
+            Why, for the events' ``problems`` (e.g. the monitor was stopped); empty at
+            the end of a recording.
+
+        Returns
+        -------
+        list of ImpactEvent
+            The events, an event still in contact marked truncated.
+
+        """
+        if self._open is not None:
+            if reason:
+                self._open.problems.append(reason)
+            self._finish(truncated=self._in_contact)
+            self._in_contact = False
+        events = [self._close(p) for p in self._pending]
+        self._pending = []
+        return events
+
+    def _finish(self, truncated: bool = False) -> None:
+        ev = self._open
+        ev.truncated = ev.truncated or truncated
+        self._pending.append(ev)
+        self._open = None
+
+    def _collect(self) -> List[ImpactEvent]:
         s = self.settings
-        if self._start is None:
-            # Keep only what a future event's margin needs: an event starts at a force
-            # sample after the last one. Acceleration that runs more than a merge window
-            # ahead of a stalled force stream goes too, so neither buffer grows without it.
-            horizon = self._force.last - s.margin
-            self._force.drop_before(horizon)
-            self._accel.drop_before(max(horizon, self._accel.last - s.merge_window - s.margin))
-            return []
-        if self._in_contact:
-            return []
-        due = self._last_on + s.merge_window
-        if self._force.last >= due and self._accel.last >= self._last_on + s.margin:
-            return [self._close(truncated=False)]
-        return []
-
-    def _close(self, truncated: bool) -> ImpactEvent:
-        from safe_linkage.core.injury import hic
-
-        s = self.settings
-        t0, t1 = self._start, self._last_on
-        tf, f = self._force.window(t0 - s.margin, t1 + s.margin)
-        ta, a = self._accel.window(t0 - s.margin, t1 + s.margin)
-        self._count += 1
-        k = int(np.argmax(f[:, 0])) if len(f) else 0
-        mag = np.sqrt(np.sum(a * a, axis=1)) if len(a) else np.zeros(0)
-        if len(ta) >= 2:
-            h36 = hic(ta, a, 0.036)
-            h15 = h36 if h36.t2 - h36.t1 <= 0.015 else hic(ta, a, 0.015)
-            figures = (h36.value, h36.t1, h36.t2, h15.value, h15.t1, h15.t2)
+        ctx = s.accel_context
+        f_last, a_last = self._force.last, self._accel.last
+        newest = max(f_last, a_last)
+        if self._open is not None and a_last - f_last > s.max_delay:
+            # The force stream is behind the acceleration beyond the bound: it stopped
+            # or is too late to pair; what it gave is reported, not held for ever.
+            self._open.problems.append(
+                f'contact force stopped: its last sample ({f_last:.6f} s) is '
+                f'{a_last - f_last:.3g} s behind the acceleration (max_delay = '
+                f'{s.max_delay:g} s)')
+            self._finish(truncated=self._in_contact)
+            self._in_contact = False
+        closed = []
+        while self._pending:
+            p = self._pending[0]
+            need = p.end + ctx
+            if a_last >= need or newest - need > s.max_delay:
+                closed.append(self._close(self._pending.pop(0)))
+            else:
+                break
+        # Keep only what an open or future event can need.
+        first = self._open if not self._pending else self._pending[0]
+        if first is not None:
+            self._force.drop_before(first.start - s.margin)
+            self._accel.drop_before(first.start - ctx)
         else:
-            figures = (0.0, t0, t0, 0.0, t0, t0)
+            # A future event starts at a force sample after the last one; acceleration
+            # more than the delay bound ahead of a stalled force stream is dropped too.
+            self._force.drop_before(f_last - s.margin)
+            self._accel.drop_before(max(f_last, a_last - s.max_delay) - ctx)
+        return closed
+
+    def _quality(self, stream: _Stream, t: np.ndarray, spans, lo: float,
+                 hi: float) -> StreamQuality:
+        steps = []
+        for a, b in spans:
+            # Steps between samples that overlap the contact [a, b].
+            k0 = max(int(np.searchsorted(t, a, side='right')) - 1, 0)
+            k1 = min(int(np.searchsorted(t, b, side='left')), len(t) - 1)
+            if k1 > k0:
+                steps.append(np.diff(t[k0:k1 + 1]))
+        steps = np.concatenate(steps) if steps else np.zeros(0)
+        if len(steps):
+            step = float(np.median(steps))
+            rate = 1.0 / step if step > 0 else math.inf
+            long = steps[steps > GAP_FACTOR * step]
+            missing = int(np.sum(np.round(long / step) - 1))
+            max_gap = float(np.max(steps))
+        else:
+            rate, missing, max_gap = math.nan, 0, 0.0
+        bad = stream.rejected_in(lo, hi)
+        return StreamQuality(len(t), rate, missing, max_gap, bad['out_of_order'],
+                             bad['duplicated'], bad['not_finite'],
+                             float(t[0]) if len(t) else math.nan,
+                             float(t[-1]) if len(t) else math.nan)
+
+    def _close(self, p: _Pending) -> ImpactEvent:
+        from safe_linkage.core.errors import SafeLinkageError
+        from safe_linkage.core.injury import cfc_filter, hic
+
+        s = self.settings
+        t0, t1 = p.start, p.end
+        lo, hi = t0 - s.margin, t1 + s.margin
+        problems = list(p.problems)
+        tf, f = self._force.window(lo, hi)
+        ta, a = self._accel.window(t0 - s.accel_context, t1 + s.accel_context)
+        self._count += 1
+        nan = math.nan
+        figures = (nan, nan, nan, nan, nan, nan)
+        hic36_gap = 0.0
+        if s.cfc is not None and len(ta) >= 3:
+            try:
+                a = cfc_filter(ta, a, s.cfc)
+            except SafeLinkageError as exc:
+                problems.append(f'head acceleration: CFC {s.cfc:g} not applicable: {exc}')
+                ta, a = ta[:0], a[:0]
+        keep = (ta >= lo) & (ta <= hi)
+        ta, a = ta[keep], a[keep]
+        fq = self._quality(self._force, tf, p.spans, lo, hi)
+        aq = self._quality(self._accel, ta, p.spans, lo, hi)
+        mag = np.sqrt(np.sum(a * a, axis=1))
+        step = 1.0 / aq.rate_hz if aq.rate_hz > 0 else 0.0
+        slack = GAP_FACTOR * step
+        if len(ta) < 2:
+            problems.append('no head acceleration over the impact: HIC not measured')
+        elif ta[0] > t0 + slack or ta[-1] < t1 - slack:
+            problems.append(f'head acceleration covers only {ta[0]:.6f}-{ta[-1]:.6f} s of '
+                            f'the contact {t0:.6f}-{t1:.6f} s: HIC not measured')
+        else:
+            try:
+                h36 = hic(ta, a, 0.036)
+                h15 = h36 if h36.t2 - h36.t1 <= 0.015 else hic(ta, a, 0.015)
+                figures = (h36.value, h36.t1, h36.t2, h15.value, h15.t1, h15.t2)
+                inside = (ta[1:] > h36.t1) & (ta[:-1] < h36.t2)
+                if np.any(inside):
+                    hic36_gap = float(np.max(np.diff(ta)[inside]))
+            except SafeLinkageError as exc:
+                problems.append(f'head acceleration: HIC not computed: {exc}')
+        if figures[0] == figures[0]:
+            if aq.rate_hz < s.min_accel_rate:
+                problems.append(f'head acceleration at {aq.rate_hz:.6g} Hz, below '
+                                f'min_accel_rate = {s.min_accel_rate:g} Hz')
+            if step and hic36_gap > slack:
+                problems.append(f'head acceleration: a gap of {hic36_gap:.3g} s inside the '
+                                f'HIC36 window ({step:.3g} s between samples)')
+        for name, q in (('contact force', fq), ('head acceleration', aq)):
+            bad = q.missing + q.out_of_order + q.duplicated + q.not_finite
+            if bad:
+                problems.append(f'{name}: {q.missing} samples missing, {q.out_of_order} out '
+                                f'of order, {q.duplicated} duplicated, {q.not_finite} not '
+                                f'finite in the impact')
+        k = int(np.argmax(f[:, 0])) if len(f) else 0
         event = ImpactEvent(
             self._count, t0, t1, *figures,
-            peak_force_n=float(f[k, 0]) if len(f) else 0.0,
+            peak_force_n=float(f[k, 0]) if len(f) else nan,
             peak_force_time_s=float(tf[k]) if len(tf) else t0,
-            peak_accel_mps2=float(np.max(mag)) if len(mag) else 0.0,
-            contacts=self._contacts, truncated=truncated)
-        self._start = None
-        self._last_on = None
-        self._contacts = 0
-        horizon = t1 + s.margin
-        self._force.drop_before(horizon)
-        self._accel.drop_before(horizon)
+            peak_accel_mps2=float(np.max(mag)) if len(mag) else nan,
+            contacts=len(p.spans), truncated=p.truncated, force=fq, accel=aq,
+            hic36_gap_s=hic36_gap, problems=tuple(problems),
+            contact_spans=tuple((float(x), float(y)) for x, y in p.spans))
         return event
 
 
@@ -385,7 +649,8 @@ def detect_events(force_t: np.ndarray, force: np.ndarray, accel_t: np.ndarray,
     fv = np.asarray(force, dtype=float)
     at = np.asarray(accel_t, dtype=float)
     av = np.asarray(accel, dtype=float)
-    # Interleave both streams in time order, as they would arrive live.
+    # Interleave both streams in time order (any order within the delay bound gives the
+    # same events).
     order = np.argsort(np.concatenate((ft, at)), kind='stable')
     n = len(ft)
     for i in order:
