@@ -45,7 +45,8 @@ import numpy as np
 
 from safe_linkage.bag.reader import BagReader, open_bag
 from safe_linkage.core.errors import BagError, check_range, DataError, ParameterError
-from safe_linkage.core.events import detect_events, DetectorSettings, ImpactEvent
+from safe_linkage.core.events import (ACCEL_FIELDS, detect_events, DetectorSettings,
+                                      FORCE_FIELDS, ImpactEvent)
 from safe_linkage.core.injury import cfc_filter
 from safe_linkage.core.scenario import GRAVITY
 
@@ -53,17 +54,10 @@ __all__ = ['ACCEL_TYPES', 'FORCE_TYPES', 'AnalyzeSettings', 'ImpactSeries', 'Imp
            'BagAnalysis', 'ComparisonRow', 'Comparison', 'analyze_bag', 'analyze_bags',
            'compare', 'parse_report', 'PROGRESS_MIN_MESSAGES']
 
-ACCEL_TYPES = {
-    'geometry_msgs/msg/AccelStamped': ('accel', 'linear'),
-    'sensor_msgs/msg/Imu': ('linear_acceleration',),
-    'geometry_msgs/msg/Vector3Stamped': ('vector',),
-}
-"""Acceleration message types and the path to their three-axis vector."""
+ACCEL_TYPES = ACCEL_FIELDS
+"""Acceleration message types and the path to their three-axis vector (as the monitor)."""
 
-FORCE_TYPES = {
-    'geometry_msgs/msg/WrenchStamped': ('wrench', 'force'),
-    'geometry_msgs/msg/Vector3Stamped': ('vector',),
-}
+FORCE_TYPES = FORCE_FIELDS
 """Force message types and the path to their three-axis vector (the magnitude is used)."""
 
 PROGRESS_MIN_MESSAGES = 200_000

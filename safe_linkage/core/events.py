@@ -121,6 +121,10 @@ FORCE_FIELDS = {
 GAP_FACTOR = 1.5
 """A step between samples longer than this many times the stream's own step is a gap."""
 
+RATE_TOLERANCE = 1e-3
+"""A rate this close below ``min_accel_rate`` counts as at it: stamps carry nanoseconds and
+floating-point rounding (a 10 kHz stream measures 9999.99 Hz)."""
+
 REJECTED_KEPT = 10_000
 """Rejected samples remembered per stream (by stamp) to count them per event."""
 
@@ -583,7 +587,8 @@ class EventDetector:
         step = 1.0 / aq.rate_hz if aq.rate_hz > 0 else 0.0
         slack = GAP_FACTOR * step
         if len(ta) < 2:
-            problems.append('no head acceleration over the impact: HIC not measured')
+            problems.append(f'no head acceleration over the impact (none within max_delay = '
+                            f'{s.max_delay:g} s of it): HIC not measured')
         elif ta[0] > t0 + slack or ta[-1] < t1 - slack:
             problems.append(f'head acceleration covers only {ta[0]:.6f}-{ta[-1]:.6f} s of '
                             f'the contact {t0:.6f}-{t1:.6f} s: HIC not measured')
@@ -598,7 +603,7 @@ class EventDetector:
             except SafeLinkageError as exc:
                 problems.append(f'head acceleration: HIC not computed: {exc}')
         if figures[0] == figures[0]:
-            if aq.rate_hz < s.min_accel_rate:
+            if aq.rate_hz < s.min_accel_rate * (1.0 - RATE_TOLERANCE):
                 problems.append(f'head acceleration at {aq.rate_hz:.6g} Hz, below '
                                 f'min_accel_rate = {s.min_accel_rate:g} Hz')
             if step and hic36_gap > slack:

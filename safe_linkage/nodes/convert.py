@@ -19,15 +19,38 @@ from typing import Sequence
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped
-from sensor_msgs.msg import JointState
+from geometry_msgs.msg import AccelStamped, TwistStamped, Vector3Stamped, WrenchStamped
+from safe_linkage.core.events import ACCEL_FIELDS, FORCE_FIELDS
+from sensor_msgs.msg import Imu, JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-__all__ = ['JOINT_NAMES', 'stamp', 'seconds', 'joint_state', 'wrench', 'accel', 'twist',
-           'plan_message', 'plan_points', 'key_values', 'status']
+__all__ = ['JOINT_NAMES', 'ACCEL_MESSAGES', 'FORCE_MESSAGES', 'vector', 'stamp', 'seconds',
+           'joint_state', 'wrench', 'accel', 'twist', 'plan_message', 'plan_points',
+           'key_values', 'status']
 
 JOINT_NAMES = ['base_joint', 'linkage_joint', 'head_joint']
 """Joint names of ``joint_states``: theta [rad], beta [rad], x_h [m]."""
+
+ACCEL_MESSAGES = {
+    'AccelStamped': (AccelStamped, ACCEL_FIELDS['geometry_msgs/msg/AccelStamped']),
+    'Imu': (Imu, ACCEL_FIELDS['sensor_msgs/msg/Imu']),
+    'Vector3Stamped': (Vector3Stamped, ACCEL_FIELDS['geometry_msgs/msg/Vector3Stamped']),
+}
+"""Acceleration message types a monitor takes: class and the path to the vector."""
+
+FORCE_MESSAGES = {
+    'WrenchStamped': (WrenchStamped, FORCE_FIELDS['geometry_msgs/msg/WrenchStamped']),
+    'Vector3Stamped': (Vector3Stamped, FORCE_FIELDS['geometry_msgs/msg/Vector3Stamped']),
+}
+"""Force message types a monitor takes: class and the path to the vector."""
+
+
+def vector(msg, path: Sequence[str]) -> tuple:
+    """Return ``(x, y, z)`` of the Vector3 at ``path`` in ``msg`` (e.g. accel.linear)."""
+    v = msg
+    for name in path:
+        v = getattr(v, name)
+    return (v.x, v.y, v.z)
 
 
 def stamp(t: float) -> Time:

@@ -11,27 +11,38 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
-
 """
 ``impact_monitor``: HIC36, HIC15 and peak contact force of every impact, live from the topics.
 
-It feeds ``head/accel`` and ``contact/wrench`` to the core's event detector (the same one
-``safe-linkage analyze`` runs over bags) and publishes one ``impact/report`` per event.
+It feeds the head acceleration and the contact force to the core's event detector (the same
+one ``safe-linkage analyze`` runs over bags), which pairs them by their stamps whatever
+order they arrive in, up to ``max_delay``; it publishes one ``impact/report`` per event,
+with the data quality of both streams and what is missing, and its own status on
+``/diagnostics`` about once a second and at once when the level changes: a stream absent,
+stalled or behind the other beyond the bound is WARN, naming the topic and its age. The
+acceleration may be ``AccelStamped``, ``Imu`` or ``Vector3Stamped`` in m/s² or g, the force
+``WrenchStamped`` or ``Vector3Stamped``, with an optional SAE J211 CFC filter: the options
+of ``safe-linkage analyze``. Stopped by SIGINT or SIGTERM during a contact, it reports the
+open event as truncated before it goes.
 """
 
 from collections import deque
 import math
-from typing import Deque, List, Tuple
+import time
+from typing import Deque, List, Optional, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped
+from geometry_msgs.msg import TwistStamped
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from safe_linkage.core.errors import SafeLinkageError
+from safe_linkage.core.errors import ParameterError, SafeLinkageError
 from safe_linkage.core.events import DetectorSettings, EventDetector, ImpactEvent
+from safe_linkage.core.scenario import GRAVITY
 from safe_linkage.nodes import convert, topics
-from safe_linkage.nodes.params import declare_float, values_of
+from safe_linkage.nodes.params import declare, declare_float, describe, values_of
 from safe_linkage.nodes.runner import events_executor, run_node
 from std_msgs.msg import Bool, Float64
 
@@ -39,13 +50,25 @@ __all__ = ['ImpactMonitor', 'main', 'event_level', 'event_values']
 
 _LEVELS = {DiagnosticStatus.OK: 'OK', DiagnosticStatus.WARN: 'WARN',
            DiagnosticStatus.ERROR: 'ERROR'}
+_UNITS = {'mps2': 1.0, 'g': GRAVITY}
+_DIAGNOSTICS_PERIOD = 1.0  # s of wall time between /diagnostics statuses at a steady level
+_CHECK_PERIOD = 0.1  # s of wall time between checks of the streams
+_RESTART_KEYS = ('force_on', 'force_off', 'merge_window', 'max_delay', 'min_accel_rate')
 
 
 def event_level(event: ImpactEvent, limits: dict) -> bytes:
-    """Return OK, WARN or ERROR for an event against HIC36 and peak-force limits."""
+    """
+    Return OK, WARN or ERROR for an event against HIC36 and peak-force limits.
+
+    An impact whose HIC could not be measured is ERROR (its injury figure is unknown); one
+    with doubtful data (``event.problems``) is at least WARN.
+    """
+    if not event.measured:
+        return DiagnosticStatus.ERROR
     if event.hic36 > limits['hic36_error'] or event.peak_force_n > limits['peak_force_error']:
         return DiagnosticStatus.ERROR
-    if event.hic36 > limits['hic36_warn'] or event.peak_force_n > limits['peak_force_warn']:
+    if (event.hic36 > limits['hic36_warn'] or event.peak_force_n > limits['peak_force_warn']
+            or event.problems or event.truncated):
         return DiagnosticStatus.WARN
     return DiagnosticStatus.OK
 
@@ -59,14 +82,51 @@ def event_values(event: ImpactEvent, context: dict) -> dict:
         'hic15': event.hic15, 'hic15_t1': event.hic15_t1_s, 'hic15_t2': event.hic15_t2_s,
         'peak_force_n': event.peak_force_n, 'peak_accel_mps2': event.peak_accel_mps2,
         'duration_s': event.duration_s, 'contacts': event.contacts,
-        'truncated': event.truncated,
+        'truncated': event.truncated, 'measured': event.measured,
+        'hic36_gap_s': event.hic36_gap_s,
     }
+    for name, q in (('force', event.force), ('accel', event.accel)):
+        if q is None:
+            continue
+        values.update({f'{name}_samples': q.samples, f'{name}_rate_hz': q.rate_hz,
+                       f'{name}_missing': q.missing, f'{name}_max_gap_s': q.max_gap_s,
+                       f'{name}_out_of_order_in_event': q.out_of_order,
+                       f'{name}_duplicated_in_event': q.duplicated,
+                       f'{name}_not_finite_in_event': q.not_finite})
+    values['problems'] = '; '.join(event.problems)
     values.update(context)
     return values
 
 
+class _StreamWatch:
+    """Arrivals of one input stream, for its status on /diagnostics."""
+
+    def __init__(self, topic: str, kind: str) -> None:
+        self.topic = topic
+        self.kind = kind
+        self.messages = 0
+        self.arrived = None  # monotonic time of the last message
+        self.stamp = -math.inf  # newest stamp
+        self.window: Deque[float] = deque(maxlen=100_000)  # stamps since the last status
+
+    def seen(self, stamp: float) -> None:
+        self.messages += 1
+        self.arrived = time.monotonic()
+        self.window.append(stamp)
+        if stamp > self.stamp:
+            self.stamp = stamp
+
+    def rate(self) -> float:
+        """Return the rate of the stamps seen since the last call [Hz], NaN if too few."""
+        stamps = list(self.window)
+        self.window.clear()
+        if len(stamps) < 2 or max(stamps) <= min(stamps):
+            return math.nan
+        return (len(stamps) - 1) / (max(stamps) - min(stamps))
+
+
 class ImpactMonitor(Node):
-    """Detects impacts and reports their injury figures."""
+    """Detects impacts and reports their injury figures, and what keeps it from them."""
 
     def __init__(self, **kwargs) -> None:
         super().__init__('impact_monitor', **kwargs)
@@ -87,6 +147,31 @@ class ImpactMonitor(Node):
         declare_float(self, 'peak_force_error', 1000.0,
                       'peak contact force above which an impact is ERROR (site-specific)', 'N',
                       0.0, 1e7)
+        declare_float(self, 'max_delay', 0.2,
+                      'how far (in stamp time) one stream may lag the other and still be '
+                      'paired; an impact waits this long for the later stream', 's', 0.0, 10.0)
+        declare_float(self, 'stream_timeout', 0.5,
+                      'wall-clock time without a message after which a stream is stalled '
+                      '(WARN)', 's', 0.01, 60.0, constraints='wall clock')
+        declare_float(self, 'event_timeout', 5.0,
+                      'wall-clock time without a message on either stream after which an open '
+                      'impact is closed with what arrived', 's', 0.1, 600.0,
+                      constraints='wall clock')
+        declare_float(self, 'min_accel_rate', 10000.0,
+                      'head acceleration sample rate below which an impact is WARN (SAE J211: '
+                      '10 kHz for CFC 1000)', 'Hz', 0.0, 1e7)
+        declare_float(self, 'cfc', 0.0,
+                      'SAE J211 channel frequency class the head acceleration is filtered '
+                      'with, zero phase, per impact; 0: no filter', 'Hz', 0.0, 1e5,
+                      read_only=True, constraints='0 or the class, e.g. 1000')
+        self._accel_kind = self._choice('accel_type', 'AccelStamped', convert.ACCEL_MESSAGES,
+                                        'message type of head/accel')
+        self._force_kind = self._choice('force_type', 'WrenchStamped', convert.FORCE_MESSAGES,
+                                        'message type of contact/wrench (its force '
+                                        'magnitude is used)')
+        units = self._choice('units', 'mps2', _UNITS, 'unit of the head acceleration: mps2 '
+                             '(m/s²) or g')
+        self._scale = _UNITS[units]
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
         self.detector = EventDetector(self._settings())
@@ -99,16 +184,38 @@ class ImpactMonitor(Node):
         # Unstamped values, with the latest stamp seen on any topic when they arrived.
         self._history: Deque[Tuple[float, str, float]] = deque(maxlen=2000)
         self._now = -math.inf
+        self._started = time.monotonic()
+        self._last_impact: Optional[Tuple[bytes, str]] = None
+        self._level: Optional[bytes] = None
+        self._published_at = -math.inf
         self.pub_report = self.create_publisher(DiagnosticArray, topics.IMPACT_REPORT,
                                                 topics.REPORT_QOS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
+                                              topics.COMMAND_QOS)
         q = topics.MEASUREMENT_QOS
-        self.create_subscription(AccelStamped, topics.HEAD_ACCEL, self._on_accel, q)
-        self.create_subscription(WrenchStamped, topics.CONTACT_WRENCH, self._on_wrench, q)
+        accel_cls, self._accel_path = convert.ACCEL_MESSAGES[self._accel_kind]
+        force_cls, self._force_path = convert.FORCE_MESSAGES[self._force_kind]
+        accel_sub = self.create_subscription(accel_cls, topics.HEAD_ACCEL, self._on_accel, q)
+        force_sub = self.create_subscription(force_cls, topics.CONTACT_WRENCH, self._on_wrench,
+                                             q)
+        self._watch = {'force': _StreamWatch(force_sub.topic_name, self._force_kind),
+                       'accel': _StreamWatch(accel_sub.topic_name, self._accel_kind)}
         self.create_subscription(TwistStamped, topics.TIP_TWIST, self._on_twist, q)
         self.create_subscription(Float64, topics.LINKAGE_THRESHOLD, self._on_threshold, q)
         self.create_subscription(Float64, topics.MOTOR_POSITION, self._on_motor, q)
         self.create_subscription(Float64, topics.ARM_PAYLOAD, self._on_payload, topics.STATE_QOS)
         self.create_subscription(Bool, topics.LINKAGE_LOCKED, self._on_locked, topics.STATE_QOS)
+        # Wall-clock checks: a stalled stream must be seen even when /clock stalls too.
+        self.create_timer(_CHECK_PERIOD, self._check,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _choice(self, name: str, default: str, choices, description: str) -> str:
+        names = ', '.join(repr(c) for c in choices)
+        value = declare(self, name, default, describe(
+            description, kind=str, read_only=True, constraints=f'one of {names}'))
+        if value not in choices:
+            raise ParameterError(name, '', value, f'one of {names}')
+        return value
 
     def _settings(self, changes: dict = None) -> DetectorSettings:
         changes = changes or {}
@@ -116,8 +223,11 @@ class ImpactMonitor(Node):
         def get(name):
             return changes.get(name, self.get_parameter(name).value)
 
+        cfc = self.get_parameter('cfc').value
         return DetectorSettings(on_threshold=get('force_on'), off_threshold=get('force_off'),
-                                merge_window=get('merge_window'))
+                                merge_window=get('merge_window'), max_delay=get('max_delay'),
+                                min_accel_rate=get('min_accel_rate'),
+                                cfc=cfc if cfc > 0.0 else None)
 
     def limits(self) -> dict:
         """Return the HIC36 and peak-force limits in force."""
@@ -151,29 +261,53 @@ class ImpactMonitor(Node):
         return SetParametersResult(successful=True)
 
     def _apply(self, parameters: List[Parameter]) -> None:
-        if {'force_on', 'force_off', 'merge_window'} & set(values_of(parameters)):
+        if set(_RESTART_KEYS) & set(values_of(parameters)):
             # The detector's thresholds hold from the next event on.
             self.detector.settings = self._settings()
 
-    def close(self) -> List[ImpactEvent]:
-        """Report an event still open at the end of the data (truncated if in contact)."""
-        events = self.detector.flush()
+    def close(self, reason: str = '') -> List[ImpactEvent]:
+        """
+        Report the events still open (the end of the data or a stop; truncated if in contact).
+
+        Parameters
+        ----------
+        reason
+            Why they are closed now, for the reports' problems.
+
+        Returns
+        -------
+        list of ImpactEvent
+            The events reported.
+
+        """
+        events = self.detector.flush(reason)
         self._report(events)
         return events
 
+    def stop(self) -> None:
+        """Report what is open as truncated and wait for the reports to be delivered."""
+        events = self.close('monitor stopped during the impact')
+        self._publish_status(force=True)
+        if events:
+            self.pub_report.wait_for_all_acked(Duration(seconds=2.0))
+
     # -- inputs -------------------------------------------------------------------------
 
-    def _on_accel(self, msg: AccelStamped) -> None:
-        a = msg.accel.linear
-        self._now = max(self._now, convert.seconds(msg.header.stamp))
-        self._report(self.detector.add_accel(convert.seconds(msg.header.stamp),
-                                             (a.x, a.y, a.z)))
-
-    def _on_wrench(self, msg: WrenchStamped) -> None:
-        f = msg.wrench.force
+    def _on_accel(self, msg) -> None:
+        v = convert.vector(msg, self._accel_path)
         t = convert.seconds(msg.header.stamp)
+        self._watch['accel'].seen(t)
         self._now = max(self._now, t)
-        self._report(self.detector.add_force(t, math.sqrt(f.x * f.x + f.y * f.y + f.z * f.z)))
+        s = self._scale
+        self._report(self.detector.add_accel(t, (v[0] * s, v[1] * s, v[2] * s)))
+
+    def _on_wrench(self, msg) -> None:
+        f = convert.vector(msg, self._force_path)
+        t = convert.seconds(msg.header.stamp)
+        self._watch['force'].seen(t)
+        self._now = max(self._now, t)
+        self._report(self.detector.add_force(t, math.sqrt(f[0] * f[0] + f[1] * f[1]
+                                                          + f[2] * f[2])))
 
     def _on_twist(self, msg: TwistStamped) -> None:
         v = msg.twist.linear
@@ -196,6 +330,78 @@ class ImpactMonitor(Node):
     def _on_locked(self, msg: Bool) -> None:
         self._latest['locked'] = bool(msg.data)
         self._history.append((self._now, 'locked', bool(msg.data)))
+
+    # -- the streams' status --------------------------------------------------------------
+
+    def stream_problems(self) -> List[str]:
+        """Return what is wrong with the input streams now, naming topic and age."""
+        out = []
+        now = time.monotonic()
+        timeout = self.get_parameter('stream_timeout').value
+        bound = self.get_parameter('max_delay').value
+        watches = self._watch
+        for name, other in (('force', 'accel'), ('accel', 'force')):
+            w, o = watches[name], watches[other]
+            if w.arrived is None:
+                if now - self._started > timeout:
+                    out.append(f'{w.topic}: no message in {now - self._started:.1f} s since '
+                               f'the start (absent)')
+                continue
+            silent = now - w.arrived
+            if silent > timeout:
+                out.append(f'{w.topic}: stalled, last message {silent:.1f} s ago (stamp '
+                           f'{w.stamp:.6f} s)')
+            lag = o.stamp - w.stamp
+            if o.arrived is not None and lag > bound:
+                out.append(f'{w.topic}: {lag:.3f} s behind {o.topic} in stamp time '
+                           f'(max_delay = {bound:g} s)')
+        return out
+
+    def _check(self) -> None:
+        timeout = self.get_parameter('event_timeout').value
+        now = time.monotonic()
+        if self.detector.in_event and all(
+                w.arrived is None or now - w.arrived > timeout for w in self._watch.values()):
+            self.close(f'no message on either stream for {timeout:g} s (event_timeout): '
+                       f'closed with what arrived')
+        self._publish_status()
+
+    def _publish_status(self, force: bool = False) -> None:
+        problems = self.stream_problems()
+        level = DiagnosticStatus.WARN if problems else DiagnosticStatus.OK
+        now = time.monotonic()
+        if not force and level == self._level and now - self._published_at < \
+                _DIAGNOSTICS_PERIOD:
+            return
+        self._level = level
+        self._published_at = now
+        clock_now = self.get_clock().now().nanoseconds * 1e-9
+        values = {}
+        buffered = dict(zip(('force', 'accel'), self.detector.buffered))
+        counts = {'force': self.detector.force_counts, 'accel': self.detector.accel_counts}
+        for name, w in self._watch.items():
+            c = counts[name]
+            values.update({
+                f'{name}_topic': w.topic, f'{name}_type': w.kind,
+                f'{name}_messages': w.messages, f'{name}_rate_hz': w.rate(),
+                f'{name}_last_stamp_s': w.stamp,
+                f'{name}_age_s': clock_now - w.stamp,
+                f'{name}_silent_s': math.nan if w.arrived is None else now - w.arrived,
+                f'{name}_buffered': buffered[name],
+                f'{name}_out_of_order': c.out_of_order, f'{name}_duplicated': c.duplicated,
+                f'{name}_not_finite': c.not_finite})
+        values['event_open'] = self.detector.in_event
+        values['reports'] = self.reports
+        msg = DiagnosticArray()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        streams = convert.status('impact_monitor: streams', level,
+                                 '; '.join(problems) or 'both streams arriving', values)
+        impact_level, line = self._last_impact or (DiagnosticStatus.OK, 'no impact yet')
+        impact = convert.status('impact_monitor: last impact', impact_level, line, {})
+        msg.status = [streams, impact]
+        self.pub_diag.publish(msg)
+
+    # -- reports --------------------------------------------------------------------------
 
     def _snapshot(self, t: float) -> dict:
         """Return the context at the start of an event: speed, threshold, preload, ..."""
@@ -227,13 +433,16 @@ class ImpactMonitor(Node):
             values = event_values(event, context)
             values.update(counts)
             level = event_level(event, self.limits())
-            line = (f'impact {event.index}: HIC36 {event.hic36:.2f} '
-                    f'({1e3 * event.hic36_t1_s:.1f}-{1e3 * event.hic36_t2_s:.1f} ms), HIC15 '
+            hic36 = (f'{event.hic36:.2f} ({1e3 * event.hic36_t1_s:.1f}-'
+                     f'{1e3 * event.hic36_t2_s:.1f} ms)' if event.measured
+                     else 'not measured')
+            line = (f'impact {event.index}: HIC36 {hic36}, HIC15 '
                     f'{event.hic15:.2f}, peak force {event.peak_force_n:.1f} N, peak accel '
                     f'{event.peak_accel_mps2:.1f} m/s², at {context["impact_speed_mps"]:.3f} '
                     f'm/s, {"locked" if context["locked"] else "free"}, threshold '
                     f'{context["threshold_nm"]:.3g} N·m: {_LEVELS[level]}'
-                    + (' (truncated)' if event.truncated else ''))
+                    + (' (truncated)' if event.truncated else '')
+                    + (f' [{"; ".join(event.problems)}]' if event.problems else ''))
             msg = DiagnosticArray()
             msg.header.stamp = convert.stamp(event.start_s)
             msg.status = [convert.status(f'impact_monitor: impact {event.index}', level, line,
@@ -241,12 +450,18 @@ class ImpactMonitor(Node):
             self.pub_report.publish(msg)
             self.recent_reports.append({'level': _LEVELS[level], 'line': line,
                                         'values': values})
-            self.get_logger().info(line)
+            if level == DiagnosticStatus.OK:
+                self.get_logger().info(line)
+            else:
+                self.get_logger().warning(line)
+            self._last_impact = (level, line)
+        if events:
+            self._publish_status(force=True)
 
 
 def main(args=None) -> None:
-    """Run the impact monitor (the Jazzy node pattern)."""
-    run_node(ImpactMonitor, args, executor=events_executor)
+    """Run the impact monitor (the Jazzy node pattern; a stop reports the open impact)."""
+    run_node(ImpactMonitor, args, executor=events_executor, before_destroy=ImpactMonitor.stop)
 
 
 if __name__ == '__main__':

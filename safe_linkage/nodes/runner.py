@@ -31,7 +31,7 @@ from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedE
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from safe_linkage.core.errors import SafeLinkageError
-from safe_linkage.nodes.signals import interrupted, sigint_as_shutdown
+from safe_linkage.nodes.signals import interrupted, sigint_as_shutdown, stop_signals_noted
 
 __all__ = ['events_executor', 'run_node']
 
@@ -51,7 +51,8 @@ def events_executor() -> Executor:
 
 
 def run_node(factory: Callable[[], Node], args: Optional[List[str]] = None,
-             executor: Optional[Callable[[], Executor]] = None) -> None:
+             executor: Optional[Callable[[], Executor]] = None,
+             before_destroy: Optional[Callable[[Node], None]] = None) -> None:
     """
     Build a node with ``factory`` and spin it until Ctrl-C, SIGTERM or shutdown.
 
@@ -63,6 +64,10 @@ def run_node(factory: Callable[[], Node], args: Optional[List[str]] = None,
         Command-line arguments for rclpy (``--ros-args ...``); ``None`` takes ``sys.argv``.
     executor
         Builds the executor to spin on (default: rclpy's single-threaded one).
+    before_destroy
+        Called with the node after a stop (SIGINT, SIGTERM) and before it is destroyed,
+        while it can still publish: SIGINT and SIGTERM are then only noted and end the
+        spin loop, instead of shutting rclpy down at once.
 
     Raises
     ------
@@ -70,8 +75,12 @@ def run_node(factory: Callable[[], Node], args: Optional[List[str]] = None,
         With status 2 when the node refuses its start-up parameters.
 
     """
-    sigint_as_shutdown()
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.ALL)
+    if before_destroy is None:
+        sigint_as_shutdown()
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.ALL)
+    else:
+        stop_signals_noted()
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     status = 0
     if interrupted():  # Ctrl-C before rclpy's handler was there
@@ -92,7 +101,7 @@ def run_node(factory: Callable[[], Node], args: Optional[List[str]] = None,
         try:
             # Back in Python every 0.1 s: a C++ spin() never returns to the interpreter,
             # so rclpy's shutdown and Python's signal handlers would not be seen.
-            while node.context.ok():
+            while node.context.ok() and not (before_destroy and interrupted()):
                 try:
                     spinner.spin_once(timeout_sec=0.1)
                 except RuntimeError:
@@ -111,7 +120,11 @@ def run_node(factory: Callable[[], Node], args: Optional[List[str]] = None,
             raise
     finally:
         if node is not None:
-            node.destroy_node()
+            try:
+                if before_destroy is not None and node.context.ok():
+                    before_destroy(node)
+            finally:
+                node.destroy_node()
         rclpy.try_shutdown()
         if status:
             raise SystemExit(status)

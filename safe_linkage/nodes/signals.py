@@ -25,7 +25,7 @@ place, Ctrl-C ends the process as SIGTERM does.
 
 import signal
 
-__all__ = ['interrupted', 'sigint_as_shutdown']
+__all__ = ['interrupted', 'sigint_as_shutdown', 'stop_signals_noted']
 
 _received = []
 
@@ -48,3 +48,16 @@ def sigint_as_shutdown() -> None:
 def interrupted() -> bool:
     """Return whether SIGINT came since :func:`sigint_as_shutdown`."""
     return bool(_received)
+
+
+def stop_signals_noted() -> None:
+    """
+    Make SIGINT and SIGTERM only be noted (see :func:`interrupted`); call before ``rclpy.init``.
+
+    For a node that must still publish after a stop was asked for (rclpy's own handler
+    would shut the context down first): it is then initialised without rclpy's handlers
+    and its spin loop ends when :func:`interrupted` turns true.
+    """
+    _received.clear()
+    signal.signal(signal.SIGINT, _note)
+    signal.signal(signal.SIGTERM, _note)
