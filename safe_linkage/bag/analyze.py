@@ -179,6 +179,9 @@ class ImpactAnalysis:
         impact starts, at most 0.5 s after its last contact [rad], or None.
     monitor
         The live monitor's ``impact/report`` values for this impact, or None.
+    problems
+        What makes the figures doubtful (the detector's words, as the monitor reports
+        them): acceleration missing (HIC NaN), gaps, a low sample rate, bad samples.
     series
         The impact's samples.
 
@@ -206,6 +209,7 @@ class ImpactAnalysis:
     locked: Optional[bool]
     max_linkage_angle_rad: Optional[float]
     monitor: Optional[Dict[str, Any]] = None
+    problems: Tuple[str, ...] = ()
     series: Optional[ImpactSeries] = field(default=None, repr=False, compare=False)
 
     @property
@@ -219,7 +223,8 @@ class ImpactAnalysis:
         for f in fields(self):
             if f.name == 'series':
                 continue
-            out[f.name] = _jsonable(getattr(self, f.name))
+            value = getattr(self, f.name)
+            out[f.name] = list(value) if f.name == 'problems' else _jsonable(value)
         out['peak_accel_g'] = _jsonable(self.peak_accel_g)
         return out
 
@@ -685,7 +690,7 @@ def _impact(event: ImpactEvent, detection: str, ctx: Dict[str, Tuple[np.ndarray,
         preload_m=_at(*ctx['preload'], event.start_s),
         payload_kg=_at(*ctx['payload'], event.start_s),
         locked=None if locked is None else bool(locked),
-        max_linkage_angle_rad=beta, monitor=monitor, series=series)
+        max_linkage_angle_rad=beta, monitor=monitor, problems=event.problems, series=series)
 
 
 def analyze_bags(paths: Iterable[os.PathLike], settings: AnalyzeSettings = AnalyzeSettings(),
