@@ -334,3 +334,15 @@ def test_an_endless_contact_is_cut_and_memory_stays_bounded():
         sizes.append(max(detector.buffered))
     assert len(events) == 4 and all(e.truncated for e in events)
     assert max(sizes) <= int((settings.max_event + settings.max_delay + 0.01) * RATE)
+
+
+def test_a_later_long_contact_gets_the_acceleration_of_its_whole_duration():
+    # A short first impact, then a 100 ms second contact 0.2 s later, the acceleration
+    # arriving 0.15 s behind the force: the second event's HIC is that of all its samples.
+    t, force, accel = pulse_train([(0.01, 0.004, 900.0), (0.2, 0.1, 80.0)], length=0.6)
+    events, _ = merged(t, force, accel, t, t + 0.15)
+    assert len(events) == 2 and not events[1].problems
+    second = events[1]
+    w = (t >= second.start_s - 0.005) & (t <= second.end_s + 0.005)
+    assert second.duration_s > 0.09
+    assert second.hic36 == pytest.approx(hic(t[w], accel[w], 0.036).value, rel=1e-12)
