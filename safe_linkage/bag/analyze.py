@@ -45,7 +45,8 @@ import numpy as np
 
 from safe_linkage.bag.reader import BagReader, open_bag
 from safe_linkage.core.errors import BagError, check_range, DataError, ParameterError
-from safe_linkage.core.events import detect_events, DetectorSettings, ImpactEvent
+from safe_linkage.core.events import (ACCEL_FIELDS, detect_events, DetectorSettings,
+                                      FORCE_FIELDS, ImpactEvent)
 from safe_linkage.core.injury import cfc_filter
 from safe_linkage.core.scenario import GRAVITY
 
@@ -53,17 +54,10 @@ __all__ = ['ACCEL_TYPES', 'FORCE_TYPES', 'AnalyzeSettings', 'ImpactSeries', 'Imp
            'BagAnalysis', 'ComparisonRow', 'Comparison', 'analyze_bag', 'analyze_bags',
            'compare', 'parse_report', 'PROGRESS_MIN_MESSAGES']
 
-ACCEL_TYPES = {
-    'geometry_msgs/msg/AccelStamped': ('accel', 'linear'),
-    'sensor_msgs/msg/Imu': ('linear_acceleration',),
-    'geometry_msgs/msg/Vector3Stamped': ('vector',),
-}
-"""Acceleration message types and the path to their three-axis vector."""
+ACCEL_TYPES = ACCEL_FIELDS
+"""Acceleration message types and the path to their three-axis vector (as the monitor)."""
 
-FORCE_TYPES = {
-    'geometry_msgs/msg/WrenchStamped': ('wrench', 'force'),
-    'geometry_msgs/msg/Vector3Stamped': ('vector',),
-}
+FORCE_TYPES = FORCE_FIELDS
 """Force message types and the path to their three-axis vector (the magnitude is used)."""
 
 PROGRESS_MIN_MESSAGES = 200_000
@@ -185,6 +179,9 @@ class ImpactAnalysis:
         impact starts, at most 0.5 s after its last contact [rad], or None.
     monitor
         The live monitor's ``impact/report`` values for this impact, or None.
+    problems
+        What makes the figures doubtful (the detector's words, as the monitor reports
+        them): acceleration missing (HIC NaN), gaps, a low sample rate, bad samples.
     series
         The impact's samples.
 
@@ -212,6 +209,7 @@ class ImpactAnalysis:
     locked: Optional[bool]
     max_linkage_angle_rad: Optional[float]
     monitor: Optional[Dict[str, Any]] = None
+    problems: Tuple[str, ...] = ()
     series: Optional[ImpactSeries] = field(default=None, repr=False, compare=False)
 
     @property
@@ -225,7 +223,8 @@ class ImpactAnalysis:
         for f in fields(self):
             if f.name == 'series':
                 continue
-            out[f.name] = _jsonable(getattr(self, f.name))
+            value = getattr(self, f.name)
+            out[f.name] = list(value) if f.name == 'problems' else _jsonable(value)
         out['peak_accel_g'] = _jsonable(self.peak_accel_g)
         return out
 
@@ -691,7 +690,7 @@ def _impact(event: ImpactEvent, detection: str, ctx: Dict[str, Tuple[np.ndarray,
         preload_m=_at(*ctx['preload'], event.start_s),
         payload_kg=_at(*ctx['payload'], event.start_s),
         locked=None if locked is None else bool(locked),
-        max_linkage_angle_rad=beta, monitor=monitor, series=series)
+        max_linkage_angle_rad=beta, monitor=monitor, problems=event.problems, series=series)
 
 
 def analyze_bags(paths: Iterable[os.PathLike], settings: AnalyzeSettings = AnalyzeSettings(),
