@@ -634,9 +634,14 @@ def test_ros2_launch_brings_the_suite_up(user, tmp_path, launch_file):
                          text), f'{name} did not finish cleanly:\n{proc.output()}'
     if args:
         assert_finalised_bag(bag, topics=['/impact/report', '/contact/wrench'])
-        # Nothing lost, nothing twice: the finalised bag holds exactly what was published.
+        # Nothing lost, nothing twice: the finalised bag holds exactly what was published,
+        # and the monitor took exactly that too (its count at shutdown).
         counts = recorded_topics(bag)
         assert {t: counts.get(t, 0) for t in measured} == {t: published[t] for t in measured}
+        took = re.search(r'impact_monitor: took (.*)\n', text)
+        assert took, proc.output()
+        took = {k: int(v) for k, v in re.findall(r'(\S+) (\d+)', took.group(1))}
+        assert {t: took.get(t) for t in measured} == {t: published[t] for t in measured}
 
 
 # -- 8. what the launch files name is installed (the launch API's view) ---------------------

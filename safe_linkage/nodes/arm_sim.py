@@ -20,6 +20,7 @@ integrator) and publishes ``/clock`` and every measurement stamped in simulated 
 ``ros2 run safe_linkage arm_sim --ros-args --params-file config/reference_arm.yaml``.
 """
 
+import collections
 import math
 import sys
 import time
@@ -28,6 +29,7 @@ from typing import List
 from geometry_msgs.msg import AccelStamped, Point, TwistStamped, WrenchStamped
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.duration import Duration
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -127,6 +129,10 @@ class ArmSim(Node):
         self.pub_motor = self.create_publisher(Float64, topics.MOTOR_POSITION, q)
         self.pub_motor_state = self.create_publisher(JointState, topics.MOTOR_STATE, q)
         self.pub_twist = self.create_publisher(TwistStamped, topics.TIP_TWIST, q)
+        self._pubs = {key: (pub, pub.topic_name) for key, pub in (
+            ('accel', self.pub_accel), ('wrench', self.pub_wrench), ('joints', self.pub_joints),
+            ('threshold', self.pub_threshold), ('motor', self.pub_motor),
+            ('motor_state', self.pub_motor_state), ('twist', self.pub_twist))}
         self.pub_payload = self.create_publisher(Float64, topics.ARM_PAYLOAD, topics.STATE_QOS)
         self.pub_locked = self.create_publisher(Bool, topics.LINKAGE_LOCKED, topics.STATE_QOS)
         self.pub_plan = self.create_publisher(JointTrajectory, topics.MOTION_PLAN,
@@ -155,7 +161,7 @@ class ArmSim(Node):
         self.setpoints_refused = 0
         self.published = 0
         # Messages published per topic (absolute names): what a subscriber should have.
-        self.counts = {}
+        self.counts = collections.Counter()
         self._publish_state()
         self._publish_plan()
         self.timer = self.create_timer(_TICK if self.rtf > 0 else 0.001, self._tick)
@@ -345,36 +351,28 @@ class ArmSim(Node):
         self.published += n
         encoded = self._encode(block)
         coarse = block.coarse.tolist()
-        n_coarse = int(block.coarse.sum())
         rows = {name: list(rows) for name, rows in encoded.items()}
-        fine_pubs = ((self.pub_accel, rows['accel']), (self.pub_wrench, rows['wrench']))
-        coarse_pubs = ((self.pub_joints, rows['joints']),
-                       (self.pub_threshold, rows['threshold']),
-                       (self.pub_motor, rows['motor']),
-                       (self.pub_motor_state, rows['motor_state']),
-                       (self.pub_twist, rows['twist']))
+        pubs = self._pubs
+        fine_pubs = tuple((pubs[k][0], rows[k], pubs[k][1]) for k in ('accel', 'wrench'))
+        coarse_pubs = tuple((pubs[k][0], rows[k], pubs[k][1]) for k in (
+            'joints', 'threshold', 'motor', 'motor_state', 'twist'))
         times = block.t.tolist()
+        counts = self.counts
         k = 0
         for i in range(n):
-            for pub, data in fine_pubs:
+            for pub, data, name in fine_pubs:
                 pub.publish(data[i].tobytes())
+                counts[name] += 1
             if coarse[i]:
-                for pub, data in coarse_pubs:
+                for pub, data, name in coarse_pubs:
                     pub.publish(data[k].tobytes())
+                    counts[name] += 1
                 k += 1
             if times[i] >= self._next_marker:
                 self._next_marker = times[i] + 1.0 / self.marker_rate
                 self.pub_markers.publish(self._markers(block, i))
-                self._count(self.pub_markers, 1)
-        for pub, _ in fine_pubs:
-            self._count(pub, n)
-        for pub, _ in coarse_pubs:
-            self._count(pub, n_coarse)
-        self.counts['contact_samples'] = self.counts.get('contact_samples', 0) + int(
-            np.count_nonzero(block.column('contact_force') > 0.0))
-
-    def _count(self, pub, n: int) -> None:
-        self.counts[pub.topic_name] = self.counts.get(pub.topic_name, 0) + n
+                counts[self.pub_markers.topic_name] += 1
+        counts['contact_samples'] += int(np.count_nonzero(block.column('contact_force') > 0.0))
 
     def destroy_node(self) -> None:
         """Say how many messages went out on each measurement topic, then destroy the node."""
@@ -384,6 +382,15 @@ class ArmSim(Node):
             self.get_logger().info(line)
         else:  # after SIGINT/SIGTERM rclpy is shut down and /rosout is gone
             print(f'[arm_sim] {line}', file=sys.stderr, flush=True)
+        # What was published but not yet acknowledged by a reliable reader would go with the
+        # publishers: give the readers up to 10 s in all to take it.
+        deadline = time.monotonic() + 10.0
+        for pub in (self.pub_accel, self.pub_wrench, self.pub_joints, self.pub_threshold,
+                    self.pub_motor, self.pub_motor_state, self.pub_twist):
+            try:
+                pub.wait_for_all_acked(Duration(seconds=max(deadline - time.monotonic(), 0.0)))
+            except (RuntimeError, _rclpy.RCLError):  # the middleware is gone already
+                break
         super().destroy_node()
 
     def _encode(self, block: SampleBlock) -> dict:

@@ -28,6 +28,7 @@ open event as truncated before it goes.
 
 from collections import deque
 import math
+import sys
 import time
 from typing import Deque, List, Optional, Tuple
 
@@ -36,6 +37,7 @@ from geometry_msgs.msg import TwistStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from safe_linkage.core.errors import ParameterError, SafeLinkageError
@@ -105,6 +107,7 @@ class _StreamWatch:
         self.topic = topic
         self.kind = kind
         self.messages = 0
+        self.lost = 0  # messages the middleware says will never arrive
         self.arrived = None  # monotonic time of the last message
         self.stamp = -math.inf  # newest stamp
         self.window: Deque[float] = deque(maxlen=100_000)  # stamps since the last status
@@ -195,9 +198,12 @@ class ImpactMonitor(Node):
         q = topics.MEASUREMENT_QOS
         accel_cls, self._accel_path = convert.ACCEL_MESSAGES[self._accel_kind]
         force_cls, self._force_path = convert.FORCE_MESSAGES[self._force_kind]
-        accel_sub = self.create_subscription(accel_cls, topics.HEAD_ACCEL, self._on_accel, q)
-        force_sub = self.create_subscription(force_cls, topics.CONTACT_WRENCH, self._on_wrench,
-                                             q)
+        accel_sub = self.create_subscription(
+            accel_cls, topics.HEAD_ACCEL, self._on_accel, q,
+            event_callbacks=SubscriptionEventCallbacks(message_lost=self._lost('accel')))
+        force_sub = self.create_subscription(
+            force_cls, topics.CONTACT_WRENCH, self._on_wrench, q,
+            event_callbacks=SubscriptionEventCallbacks(message_lost=self._lost('force')))
         self._watch = {'force': _StreamWatch(force_sub.topic_name, self._force_kind),
                        'accel': _StreamWatch(accel_sub.topic_name, self._accel_kind)}
         self.create_subscription(TwistStamped, topics.TIP_TWIST, self._on_twist, q)
@@ -208,6 +214,14 @@ class ImpactMonitor(Node):
         # Wall-clock checks: a stalled stream must be seen even when /clock stalls too.
         self.create_timer(_CHECK_PERIOD, self._check,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _lost(self, name: str):
+        def on_lost(info) -> None:
+            # Samples a writer dropped before this reader took them: the figures of an
+            # impact they belonged to are not whole. Said at once, and for the rest of the run.
+            self._watch[name].lost = info.total_count
+            self._publish_status(force=True)
+        return on_lost
 
     def _choice(self, name: str, default: str, choices, description: str) -> str:
         names = ', '.join(repr(c) for c in choices)
@@ -288,6 +302,9 @@ class ImpactMonitor(Node):
         """Report what is open as truncated and wait for the reports to be delivered."""
         events = self.close('monitor stopped during the impact')
         self._publish_status(force=True)
+        line = 'impact_monitor: took ' + ', '.join(
+            f'{w.topic} {w.messages}' for w in self._watch.values())
+        print(f'[impact_monitor] {line}', file=sys.stderr, flush=True)
         if events:
             self.pub_report.wait_for_all_acked(Duration(seconds=2.0))
 
@@ -342,6 +359,8 @@ class ImpactMonitor(Node):
         watches = self._watch
         for name, other in (('force', 'accel'), ('accel', 'force')):
             w, o = watches[name], watches[other]
+            if w.lost:
+                out.append(f'{w.topic}: {w.lost} messages lost on the way (never arrived)')
             if w.arrived is None:
                 if now - self._started > timeout:
                     out.append(f'{w.topic}: no message in {now - self._started:.1f} s since '
@@ -383,7 +402,8 @@ class ImpactMonitor(Node):
             c = counts[name]
             values.update({
                 f'{name}_topic': w.topic, f'{name}_type': w.kind,
-                f'{name}_messages': w.messages, f'{name}_rate_hz': w.rate(),
+                f'{name}_messages': w.messages, f'{name}_lost': w.lost,
+                f'{name}_rate_hz': w.rate(),
                 f'{name}_last_stamp_s': w.stamp,
                 f'{name}_age_s': clock_now - w.stamp,
                 f'{name}_silent_s': math.nan if w.arrived is None else now - w.arrived,
