@@ -42,13 +42,16 @@ from safe_linkage.core.motion import (after_release_plan, approach_plan, MotionP
                                       MotionSettings, Segment)
 from safe_linkage.core.scenario import Scenario
 
-__all__ = ['SamplingSettings', 'SampleBlock', 'LiveSimulator', 'SAMPLE_FIELDS']
+__all__ = ['SamplingSettings', 'SampleBlock', 'LiveSimulator', 'SAMPLE_FIELDS', 'HOLD_REST']
 
 SAMPLE_FIELDS = ('theta', 'beta', 'x_h', 'theta_dot', 'beta_dot', 'x_h_dot', 'head_accel',
                  'contact_force', 'linkage_torque', 'threshold', 'penetration', 'base_torque',
                  'preload', 'neck_force')
 """Columns of a :class:`SampleBlock` [rad, rad, m, rad/s, rad/s, m/s, m/s², N, N·m, N·m, m,
 N·m, m, N]."""
+
+HOLD_REST = 0.25
+"""Shortest rest [s] a held approach waits before it asks again."""
 
 # The base follows its plan through inverse dynamics; this feedback only removes the drift
 # that integration error would leave (natural frequency 50 rad/s, critically damped).
@@ -159,6 +162,9 @@ class LiveSimulator:
         self.preload = scenario.linkage.preload
         self.target = scenario.linkage.preload
         self.locked = scenario.linkage.locked
+        self.lock_pending: Optional[bool] = None
+        self.hold_at_rest = False
+        self.holds = 0
         self.cycle = 0
         self.contacts = 0
         self.plan_version = 0
@@ -196,6 +202,43 @@ class LiveSimulator:
         """Lock or free the linkage from now on."""
         self.locked = bool(locked)
         self._stepper.set_rhs(self._rhs())
+
+    @property
+    def closed(self) -> bool:
+        """
+        Whether the linkage is within its structural flex now: ``|beta| <= T_i / k``.
+
+        A locked linkage counts as closed (the bolts hold it); a free one with the faces
+        apart does not.
+        """
+        if self.locked:
+            return True
+        row = self.current()
+        threshold = row[SAMPLE_FIELDS.index('threshold')]
+        flex = threshold / self.scenario.linkage.structural_stiffness
+        return abs(row[SAMPLE_FIELDS.index('beta')]) <= flex * (1.0 + 1e-9)
+
+    def request_lock(self, locked: bool) -> bool:
+        """
+        Lock or free the linkage; a lock while it is open waits until it has closed.
+
+        A bolt cannot go in while the faces are apart: locking an open linkage would snap
+        it onto the structural spring from its rotation. The lock is deferred to the first
+        integration step that ends with the linkage within its structural flex (checked
+        after every step of :meth:`advance`). Freeing it is immediate.
+
+        Returns
+        -------
+        bool
+            Whether the request took effect now (False: deferred).
+
+        """
+        if not locked or self.closed:
+            self.lock_pending = None
+            self.set_locked(locked)
+            return True
+        self.lock_pending = True
+        return False
 
     def set_scenario(self, scenario: Scenario) -> None:
         """
@@ -305,6 +348,9 @@ class LiveSimulator:
             else:
                 self._move_motor(stepper.previous[0], self.t)
                 self._after_step()
+            if self.lock_pending and self.closed:
+                self.lock_pending = None
+                self.set_locked(True)
         values = np.array(rows, dtype=float).reshape(len(rows), len(SAMPLE_FIELDS))
         return SampleBlock(np.array(times, dtype=float), np.array(near_flags, dtype=bool),
                            np.array(coarse_flags, dtype=bool), values)
@@ -328,11 +374,15 @@ class LiveSimulator:
         """(Re)start the integration at the current time from state ``y``."""
         self._stepper = Integrator(self._rhs(), self.t, y, self.options)
 
-    def _begin_cycle(self, skip_rest: bool) -> None:
+    def _begin_cycle(self, skip_rest: bool, count: bool = True) -> None:
         settings = replace(self.motion, rest_time=0.0) if skip_rest else self.motion
+        if not count:
+            # A held rest: at least HOLD_REST long, so a short (or zero) rest_time does not
+            # start over at every step.
+            settings = replace(settings, rest_time=max(settings.rest_time, HOLD_REST))
         self.plan = approach_plan(settings, self.reach, self.t)
         self.plan_version += 1
-        self.cycle += 1
+        self.cycle += 1 if count else 0
         self._segment = self.plan.segments[0] if not skip_rest else self.plan.segments[1]
         self._start(self._y_reset if self._stepper is None else self._stepper.y)
 
@@ -380,6 +430,12 @@ class LiveSimulator:
     def _after_step(self) -> None:
         seg = self._segment
         if seg.kind in ('cruise', 'wait') or self.t < seg.t1:
+            return
+        if seg.kind == 'rest' and self.hold_at_rest:
+            # Held (the preload is not in place, or no controller answers): the rest starts
+            # over from now, with a new plan, instead of the approach.
+            self.holds += 1
+            self._begin_cycle(skip_rest=False, count=False)
             return
         if seg.kind == 'release':
             y = self._stepper.y

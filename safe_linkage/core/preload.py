@@ -24,24 +24,39 @@ vertical plane, the component of its weight along the link). The rule: required 
 (1)-(2). Since the tensor motor is speed-limited, a schedule over the known motion ahead
 raises the preload early enough for the motor to be there before the load is.
 
+The controller's own checks live here too, as plain functions and data: a frozen
+:class:`PreloadSchedule` over a motion plan (setpoint and plan acceleration at any time,
+whether the motor is ready for it, and what it lacks when not), the payload it plans for
+from every source it has (:func:`fuse_payload`, with :class:`PayloadEstimator`'s least
+squares over closed-linkage samples of the measured linkage torque), and the check that the
+linkage really is closed out of contact (:func:`check_linkage`).
+
 Also here: a table of predicted impact figures against tip speed and preload, computed once
 with the core model and interpolated, so a controller can say what a head impact would do
 now at no cost per message.
 """
 
-from dataclasses import dataclass
+from collections import deque
+from dataclasses import dataclass, field
 import math
-from typing import Optional, Sequence, Tuple
+from typing import Deque, Dict, Optional, Sequence, Tuple
 
 import numpy as np
 
 from safe_linkage.core.dynamics import ArmDynamics
 from safe_linkage.core.errors import check_range
 from safe_linkage.core.linkage import axial_separating_force
-from safe_linkage.core.scenario import Scenario
+from safe_linkage.core.scenario import Linkage, Scenario
 
-__all__ = ['PreloadRule', 'LinkageLoad', 'linkage_load', 'required_preload',
-           'preload_schedule', 'ImpactTable', 'impact_table']
+__all__ = ['PreloadRule', 'LinkageLoad', 'linkage_load', 'closed_linkage_torque',
+           'threshold_for_preload', 'preload_for_threshold', 'required_preload',
+           'preload_schedule', 'PreloadSchedule', 'plan_schedule', 'Readiness',
+           'PayloadEstimate', 'PayloadEstimator', 'PayloadFusion', 'fuse_payload',
+           'LinkageCheck', 'check_linkage', 'check_manual', 'OK', 'WARN', 'ERROR',
+           'ImpactTable', 'impact_table']
+
+OK, WARN, ERROR = 0, 1, 2
+"""Levels of a check, as ``diagnostic_msgs/DiagnosticStatus`` numbers them."""
 
 
 @dataclass(frozen=True)
@@ -118,15 +133,56 @@ def linkage_load(scenario: Scenario, theta: float, rate: float, accel: float,
         Torque [N·m] and axial force [N].
 
     """
-    p = ArmDynamics(scenario).rhs_parameters()
-    cb = math.cos(beta)
-    torque = ((p['m22'] + p['l1a'] * cb) * accel + p['l1a'] * math.sin(beta) * rate * rate
-              + p['ga'] * math.sin(theta + beta))
+    return _load(ArmDynamics(scenario).rhs_parameters(), theta, rate, accel, beta)
+
+
+def _load(p: Dict[str, float], theta: float, rate: float, accel: float,
+          beta: float) -> LinkageLoad:
+    torque = _closed_torque(p, theta, rate, accel, beta)
     # As the dynamics reduce the threshold: the pull and the weight only where the scenario
     # has them (linkage.centrifugal, linkage.axial_weight, the vertical plane).
-    axial = axial_separating_force(p['m_dist'], rate, math.sqrt(p['rc_a'] + p['rc_b'] * cb),
+    axial = axial_separating_force(p['m_dist'], rate,
+                                   math.sqrt(p['rc_a'] + p['rc_b'] * math.cos(beta)),
                                    p['w_dist'], math.cos(theta + beta))
     return LinkageLoad(abs(torque), axial)
+
+
+def _closed_torque(p: Dict[str, float], theta: float, rate: float, accel: float,
+                   beta: float) -> float:
+    return ((p['m22'] + p['l1a'] * math.cos(beta)) * accel
+            + p['l1a'] * math.sin(beta) * rate * rate + p['ga'] * math.sin(theta + beta))
+
+
+def closed_linkage_torque(scenario: Scenario, theta: float, rate: float, accel: float,
+                          beta: float = 0.0) -> float:
+    """
+    Return the signed torque the closed linkage must carry [N·m].
+
+    The magnitude is :func:`linkage_load`'s; the sign is the dynamics': the linkage's
+    restoring torque (``joint_states`` effort of the linkage joint) of a closed linkage is
+    minus this, up to its damping and the ringing of the structural spring.
+    """
+    return _closed_torque(ArmDynamics(scenario).rhs_parameters(), theta, rate, accel, beta)
+
+
+def threshold_for_preload(linkage: Linkage, preload: float, axial_n: float = 0.0) -> float:
+    """
+    Return the threshold [N·m] of a spring compression ``x_so`` [m] under an axial pull [N].
+
+    Equations (1)-(2) with the preload force reduced by the pull:
+    ``T_i = r max(K_s x_so - F_axial, 0)``. The one conversion from preload to threshold.
+    """
+    return linkage.radius * max(linkage.spring_stiffness * preload - axial_n, 0.0)
+
+
+def preload_for_threshold(linkage: Linkage, threshold_nm: float, axial_n: float = 0.0) -> float:
+    """
+    Return the spring compression ``x_so`` [m] that gives a threshold [N·m] under a pull [N].
+
+    The inverse of :func:`threshold_for_preload`: ``x_so = max(T / r + F_axial, 0) / K_s``.
+    Not clipped to the spring's travel: compare with ``linkage.max_preload``.
+    """
+    return max(threshold_nm / linkage.radius + axial_n, 0.0) / linkage.spring_stiffness
 
 
 def required_preload(scenario: Scenario, load: LinkageLoad, rule: PreloadRule) -> float:
@@ -136,9 +192,7 @@ def required_preload(scenario: Scenario, load: LinkageLoad, rule: PreloadRule) -
     Not clipped to the motor's travel: compare with ``linkage.max_preload`` to know whether
     the spring can hold it.
     """
-    link = scenario.linkage
-    force = rule.threshold(load.torque_nm) / link.radius + load.axial_n
-    return max(force, 0.0) / link.spring_stiffness
+    return preload_for_threshold(scenario.linkage, rule.threshold(load.torque_nm), load.axial_n)
 
 
 def preload_schedule(times: Sequence[float], required: Sequence[float], speed: float,
@@ -183,6 +237,445 @@ def preload_schedule(times: Sequence[float], required: Sequence[float], speed: f
     for i in range(len(out) - 2, -1, -1):
         out[i] = max(out[i], out[i + 1] - drop)
     return out
+
+
+@dataclass(frozen=True)
+class Readiness:
+    """
+    Whether the tensor motor is where a schedule needs it, and what it lacks when not.
+
+    Attributes
+    ----------
+    level
+        :data:`OK` (ready), :data:`WARN` (the motor is on its way: the motion must wait) or
+        :data:`ERROR` (the spring cannot hold what the motion needs: refused).
+    message
+        The reason, with the required x_so and the time the motor needs.
+    required_m
+        The largest preload the plan needs from now on [m].
+    time_needed_s
+        Time the motor needs from its position to the binding requirement [s].
+    time_left_s
+        Time the plan leaves until that requirement [s].
+
+    """
+
+    level: int
+    message: str
+    required_m: float
+    time_needed_s: float
+    time_left_s: float
+
+    @property
+    def ready(self) -> bool:
+        """Whether the planned motion may go ahead."""
+        return self.level == OK
+
+
+@dataclass(frozen=True)
+class PreloadSchedule:
+    """
+    The preload setpoints over a motion plan, and the plan's acceleration.
+
+    Attributes
+    ----------
+    times
+        Uniform grid [s].
+    setpoints
+        The lowest setpoints a motor at ``speed`` follows in time [m], one per grid time.
+    required
+        The rule's requirement at each grid time [m] (zero where the plan has no point).
+    plan_times, plan_accels
+        The plan's own points: time [s] and base acceleration [rad/s²].
+    speed
+        The preload speed the schedule assumes [m/s].
+    lead
+        How early the schedule is [s].
+    stamp
+        Time the plan was made [s] (its message stamp), to tell plans apart.
+
+    """
+
+    times: np.ndarray
+    setpoints: np.ndarray
+    required: np.ndarray
+    plan_times: np.ndarray
+    plan_accels: np.ndarray
+    speed: float
+    lead: float
+    stamp: float = 0.0
+
+    def setpoint_at(self, t: float) -> float:
+        """Return the setpoint [m] at ``t`` [s] (the first before, the last after)."""
+        return float(np.interp(t, self.times, self.setpoints))
+
+    def required_at(self, t: float) -> float:
+        """Return the requirement [m] at ``t`` [s], the larger of the neighbouring grid times."""
+        k = int(np.searchsorted(self.times, t))
+        lo, hi = max(k - 1, 0), min(k, len(self.times) - 1)
+        return float(max(self.required[lo], self.required[hi]))
+
+    def accel_at(self, t: float, gap: float = 0.015) -> Optional[float]:
+        """
+        Return the plan's base acceleration [rad/s²] at ``t`` [s], or None.
+
+        None where the plan says nothing: outside it, or between points more than ``gap``
+        [s] apart (a released stretch, e.g. the contact). Between points, linear.
+        """
+        pt = self.plan_times
+        k = int(np.searchsorted(pt, t))
+        if k < len(pt) and abs(pt[k] - t) <= 1e-9:
+            return float(self.plan_accels[k])
+        if k <= 0 or k >= len(pt) or pt[k] - pt[k - 1] > gap:
+            return None
+        u = (t - pt[k - 1]) / (pt[k] - pt[k - 1])
+        return float((1.0 - u) * self.plan_accels[k - 1] + u * self.plan_accels[k])
+
+    @property
+    def peak_required(self) -> float:
+        """Return the largest requirement of the plan [m]."""
+        return float(np.max(self.required)) if len(self.required) else 0.0
+
+    def readiness(self, t: float, position: float, max_preload: float,
+                  motor_speed: float, tolerance: float = 1e-6) -> Readiness:
+        """
+        Return whether a motor at ``position`` [m] at ``t`` [s] is ready for the plan.
+
+        Ready when, moving from there at ``motor_speed`` [m/s], it meets every later
+        requirement in time (to ``tolerance`` [m]). The schedule itself assumes a slower
+        motor, so a motor that follows it a little late is still ready. Refused
+        (:data:`ERROR`) when a requirement from now on exceeds ``max_preload`` [m], the
+        spring's usable compression.
+        """
+        ahead = self.times >= t - 1e-9
+        req = self.required[ahead] if np.any(ahead) else self.required[-1:]
+        when = self.times[ahead] if np.any(ahead) else self.times[-1:]
+        peak = float(np.max(req)) if len(req) else 0.0
+        # The binding requirement: the one the motor, from here at full speed, misses most.
+        late = (req - position) / motor_speed - (when - t)
+        k = int(np.argmax(late))
+        needed = max(float(req[k] - position), 0.0) / motor_speed
+        left = max(float(when[k] - t), 0.0)
+        if peak > max_preload:
+            j = int(np.argmax(req))
+            return Readiness(ERROR, (
+                f'refused: the planned motion needs x_so = {1e3 * peak:.2f} mm at t = '
+                f'{when[j]:.3f} s, beyond the usable {1e3 * max_preload:.2f} mm of the '
+                f'spring (the motor would need {max(peak - position, 0.0) / motor_speed:.2f} '
+                's to get there from {1e3 * position:.2f} mm and could not hold it)'),
+                peak, max(peak - position, 0.0) / motor_speed, float(when[j] - t))
+        if float(late[k]) * motor_speed <= tolerance:
+            return Readiness(OK, f'ready: x_so {1e3 * position:.2f} mm covers the plan (peak '
+                             f'{1e3 * peak:.2f} mm)', peak, needed, left)
+        return Readiness(WARN, (
+            f'waiting: the motion needs x_so = {1e3 * float(req[k]):.2f} mm at t = '
+            f'{float(when[k]):.3f} s; the motor needs {needed:.2f} s from '
+            f'{1e3 * position:.2f} mm and the plan leaves {left:.2f} s'),
+            peak, needed, left)
+
+
+def plan_schedule(scenario: Scenario, rule: PreloadRule, points: Sequence[tuple],
+                  speed: float, lead: float, grid: float = 0.01,
+                  stamp: float = 0.0) -> Optional[PreloadSchedule]:
+    """
+    Return the preload schedule over a motion plan's points, or None for an empty plan.
+
+    Parameters
+    ----------
+    scenario
+        The planning scenario (the payload planned for).
+    rule
+        Margin and floor.
+    points
+        ``(t, theta, theta', theta'')`` of the plan [s, rad, rad/s, rad/s²].
+    speed
+        Preload speed the motor can follow [m/s].
+    lead
+        How early to be [s].
+    grid
+        The schedule's time step [s].
+    stamp
+        The plan's stamp [s].
+
+    Returns
+    -------
+    PreloadSchedule or None
+        The schedule.
+
+    """
+    if not points:
+        return None
+    t0, t1 = points[0][0], points[-1][0]
+    n = int(round((t1 - t0) / grid)) + 1
+    times = t0 + grid * np.arange(n)
+    required = np.zeros(n)
+    planned = np.zeros(n, dtype=bool)
+    params = ArmDynamics(scenario).rhs_parameters()
+    for t, p, v, a in points:
+        k = int(round((t - t0) / grid))
+        if 0 <= k < n:
+            load = _load(params, p, v, a, 0.0)
+            required[k] = max(required[k], required_preload(scenario, load, rule))
+            planned[k] = True
+    # Between plan points a requirement near its peak rises above both neighbours; a
+    # parabola through three points overshoots them by at most |second difference|/8.
+    # Only where three neighbouring grid times all have plan points (not across a released
+    # stretch, which has none, nor a sparse plan's empty grid times).
+    if n >= 3:
+        bend = np.zeros(n)
+        inner = planned[:-2] & planned[1:-1] & planned[2:]
+        second = required[2:] - 2.0 * required[1:-1] + required[:-2]
+        bend[1:-1] = np.where(inner, np.maximum(0.0, -second) / 8.0, 0.0)
+        required = required + bend
+    setpoints = preload_schedule(times, required, speed, lead)
+    pts = np.asarray(points, dtype=float)
+    return PreloadSchedule(times, setpoints, required, pts[:, 0].copy(), pts[:, 3].copy(),
+                           float(speed), float(lead), float(stamp))
+
+
+@dataclass(frozen=True)
+class PayloadEstimate:
+    """
+    The least-squares payload from the measured linkage torque.
+
+    Attributes
+    ----------
+    mass_kg
+        Estimated payload [kg] (nan before any informative sample).
+    stderr_kg
+        Its standard error from the residuals [kg] (inf with fewer than three samples).
+    samples
+        Informative closed-linkage samples in the window.
+    settled
+        Whether ``stderr_kg`` is within the estimator's tolerance with enough samples.
+
+    """
+
+    mass_kg: float
+    stderr_kg: float
+    samples: int
+    settled: bool
+
+
+class PayloadEstimator:
+    """
+    Least squares for the payload over a window of closed-linkage samples.
+
+    With the linkage closed, its torque is linear in the payload ``m`` for a known motion:
+    ``S(theta, theta', theta'', beta; m) = S0 + m S1`` (:func:`closed_linkage_torque` at
+    payload 0 and the difference to payload 1, exact since ``m22`` and the first moment are
+    linear in ``m``), and the measured restoring torque is ``-S``. So
+    ``m = sum(S1 y) / sum(S1²)`` with ``y = -effort - S0``. Samples whose ``|S1|`` is below
+    ``min_sensitivity`` (no motion and no gravity: nothing to learn) are left out.
+
+    Parameters
+    ----------
+    scenario
+        Arm and plane (its payload is not used).
+    window
+        Most recent informative samples kept.
+    min_samples
+        Samples needed before the estimate counts as settled.
+    tolerance
+        Standard error below which it is settled [kg].
+    min_sensitivity
+        Smallest ``|S1|`` that counts [N·m/kg].
+
+    """
+
+    def __init__(self, scenario: Scenario, window: int = 2000, min_samples: int = 50,
+                 tolerance: float = 0.02, min_sensitivity: float = 0.05) -> None:
+        check_range('estimator window', 'samples', window, 3, 1e7)
+        check_range('estimator tolerance', 'kg', tolerance, 0.0, 1e3, low_open=True)
+        self._p0 = ArmDynamics(scenario.with_overrides({'arm.payload': 0.0})).rhs_parameters()
+        self._p1 = ArmDynamics(scenario.with_overrides({'arm.payload': 1.0})).rhs_parameters()
+        self.min_samples = int(min_samples)
+        self.tolerance = float(tolerance)
+        self.min_sensitivity = float(min_sensitivity)
+        self._xy: Deque[Tuple[float, float]] = deque(maxlen=int(window))
+
+    def add(self, theta: float, rate: float, accel: float, beta: float,
+            effort: float) -> bool:
+        """Add one closed-linkage sample [rad, rad/s, rad/s², rad, N·m]; return if it counted."""
+        s0 = _closed_torque(self._p0, theta, rate, accel, beta)
+        s1 = _closed_torque(self._p1, theta, rate, accel, beta) - s0
+        if not (abs(s1) >= self.min_sensitivity and math.isfinite(effort)):
+            return False
+        self._xy.append((s1, -effort - s0))
+        return True
+
+    def clear(self) -> None:
+        """Forget every sample (e.g. after the arm changed)."""
+        self._xy.clear()
+
+    def estimate(self) -> PayloadEstimate:
+        """Return the estimate over the window."""
+        n = len(self._xy)
+        if n == 0:
+            return PayloadEstimate(math.nan, math.inf, 0, False)
+        xy = np.array(self._xy)
+        x, y = xy[:, 0], xy[:, 1]
+        sxx = float(np.dot(x, x))
+        m = float(np.dot(x, y)) / sxx
+        if n < 3:
+            return PayloadEstimate(m, math.inf, n, False)
+        resid = y - m * x
+        stderr = math.sqrt(float(np.dot(resid, resid)) / (n - 1) / sxx)
+        return PayloadEstimate(m, stderr, n, n >= self.min_samples
+                               and stderr <= self.tolerance)
+
+
+@dataclass(frozen=True)
+class PayloadFusion:
+    """
+    The payload planned for, and what every source said.
+
+    Attributes
+    ----------
+    planned_kg
+        The largest of the sources that have a value [kg].
+    sources
+        ``{name: value [kg]}`` of the sources with a value (declared, arm/payload, estimate).
+    level
+        :data:`OK` when they agree within the tolerance, else :data:`WARN`.
+    message
+        What disagrees, naming both values; empty when they agree.
+
+    """
+
+    planned_kg: float
+    sources: Dict[str, float] = field(default_factory=dict)
+    level: int = OK
+    message: str = ''
+
+
+def fuse_payload(declared: float, latched: Optional[float], estimate: Optional[float],
+                 tolerance: float) -> PayloadFusion:
+    """
+    Return the payload to plan for: the largest source; WARN where two disagree.
+
+    Two sources disagree when they differ by more than ``tolerance``. The plan takes the
+    largest of the declared and the latched values; the estimate raises it only when it
+    exceeds them by more than the tolerance (within it, it agrees, and its noise does not
+    move the plan).
+
+    Parameters
+    ----------
+    declared
+        The controller's ``payload_mass`` [kg].
+    latched
+        The simulator's ``arm/payload`` [kg], None when not received.
+    estimate
+        The settled online estimate [kg], None before it settles.
+    tolerance
+        Largest difference two sources may have and still agree [kg].
+
+    Returns
+    -------
+    PayloadFusion
+        The planned payload and the verdict.
+
+    """
+    check_range('payload_tolerance', 'kg', tolerance, 0.0, math.inf)
+    sources = {'declared': float(declared)}
+    if latched is not None:
+        sources['arm/payload'] = float(latched)
+    planned = max(sources.values())
+    if estimate is not None and math.isfinite(estimate):
+        sources['estimate'] = float(estimate)
+        if estimate > planned + tolerance:
+            planned = float(estimate)
+    names = list(sources)
+    worst = None
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            gap = abs(sources[a] - sources[b])
+            if gap > tolerance and (worst is None or gap > worst[0]):
+                worst = (gap, a, b)
+    planned = max(planned, 0.0)
+    if worst is None:
+        return PayloadFusion(planned, sources)
+    _, a, b = worst
+    return PayloadFusion(planned, sources, WARN, (
+        f'payload sources disagree: {a} {sources[a]:.3f} kg, {b} {sources[b]:.3f} kg '
+        f'(tolerance {tolerance:g} kg); planning for {planned:.3f} kg'))
+
+
+@dataclass(frozen=True)
+class LinkageCheck:
+    """
+    The verdict on one measured sample of a linkage that must be closed.
+
+    Attributes
+    ----------
+    level
+        :data:`OK`, :data:`WARN` (the torque is past threshold / margin: the margin is used
+        up) or :data:`ERROR` (the linkage is open).
+    message
+        What was measured, against what; empty when OK.
+    required_nm
+        Threshold that covers the measured torque with the margin [N·m].
+
+    """
+
+    level: int
+    message: str
+    required_nm: float
+
+
+def check_linkage(effort: float, beta: float, threshold: float, margin: float,
+                  structural_stiffness: float, flex_tolerance: float) -> LinkageCheck:
+    """
+    Check a sample of a linkage that is out of contact and so must be closed.
+
+    Parameters
+    ----------
+    effort
+        Measured linkage torque [N·m] (``joint_states`` effort).
+    beta
+        Measured linkage rotation [rad].
+    threshold
+        The linkage's threshold at that time [N·m].
+    margin
+        The rule's margin [-].
+    structural_stiffness
+        Stiffness below the threshold [N·m/rad]: the closed linkage flexes at most
+        ``threshold / structural_stiffness``.
+    flex_tolerance
+        How far past that flex ``|beta|`` may be and still count as closed [rad].
+
+    Returns
+    -------
+    LinkageCheck
+        The verdict.
+
+    """
+    flex = threshold / structural_stiffness
+    torque = abs(effort)
+    need = margin * torque
+    if abs(beta) > flex + flex_tolerance:
+        return LinkageCheck(ERROR, (
+            f'linkage open out of contact: |beta| = {abs(beta):.3g} rad beyond the structural '
+            f'flex {flex:.3g} rad (+ {flex_tolerance:g}); torque {torque:.3f} N·m, threshold '
+            f'{threshold:.3f} N·m, margin {margin:g}'), need)
+    if torque * margin > threshold:
+        return LinkageCheck(WARN, (
+            f'linkage torque {torque:.3f} N·m above threshold / margin = {threshold:.3f} N·m '
+            f'/ {margin:g}: raising the preload'), need)
+    return LinkageCheck(OK, '', need)
+
+
+def check_manual(held_threshold: float, load_nm: float, margin: float) -> Tuple[int, str]:
+    """
+    Return ``(level, message)`` for a manually held threshold [N·m] against a load [N·m].
+
+    WARN when the threshold is below ``margin`` times the load: the linkage may open in work.
+    """
+    need = margin * abs(load_nm)
+    if held_threshold < need:
+        return WARN, (f'manual threshold {held_threshold:.3f} N·m below margin x load = '
+                      f'{margin:g} x {abs(load_nm):.3f} N·m = {need:.3f} N·m')
+    return OK, 'manual'
 
 
 @dataclass(frozen=True)

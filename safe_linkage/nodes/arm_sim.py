@@ -16,16 +16,25 @@
 ``arm_sim``: the simulated arm with the linkage, its tensor motor and the head dummy.
 
 It owns time: it steps :class:`~safe_linkage.core.live.LiveSimulator` (the core's one
-integrator) and publishes ``/clock`` and every measurement stamped in simulated time. Run:
+integrator) and publishes ``/clock`` and every measurement stamped in simulated time. Its
+own timers run on the steady clock, so ``use_sim_time:=true`` (set for every node of a
+launch) does not make it wait for the ``/clock`` only it publishes. Run:
 ``ros2 run safe_linkage arm_sim --ros-args --params-file config/reference_arm.yaml``.
+
+With a preload controller on the graph it waits at rest before each approach until the
+controller says the preload is in place (``preload_controller/ready``, the interlock), and
+holds the arm at rest at the end of the cycle when the controller's setpoints stop (the
+watchdog). ``linkage/lock`` on an open linkage is deferred until it has closed.
 """
 
 import math
 import time
 from typing import List
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import AccelStamped, Point, TwistStamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock as WallClock, ClockType
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -57,6 +66,7 @@ _MOTION_DOC = {
     'stop_time': 'shortest time to bring the arm to rest after the release',
     'return_time': 'shortest time to return to the start pose',
 }
+_OK, _WARN, _ERROR = 0, 1, 2   # diagnostic levels, as numbers
 _TICK = 0.01          # wall-clock period of the simulation loop [s]
 _MAX_CHUNK = 0.02     # most simulated time per tick [s], so the executor stays responsive
 
@@ -83,6 +93,14 @@ class ArmSim(Node):
                           low, high)
         self.declare_parameter('auto_cycle', True, describe(
             'repeat the motion cycle; false waits at rest for ~/start_impact', kind=bool))
+        self.declare_parameter('interlock', True, describe(
+            'while a preload controller is on the graph, wait at rest before each approach '
+            'until preload_controller/ready says the preload is in place; false for '
+            'experiments', kind=bool))
+        declare_float(self, 'setpoint_timeout', 1.0,
+                      'after setpoints have come, none for this long (wall clock) holds the '
+                      'arm at rest at the end of the cycle and reports ERROR', 's', 0.05,
+                      60.0)
         self.declare_parameter('cycle_sequence', '', describe(
             'linkage state for successive cycles, e.g. "locked,free" (then kept); empty leaves '
             'it to linkage.locked and linkage/lock', kind=str,
@@ -126,6 +144,17 @@ class ArmSim(Node):
         self.create_service(Trigger, topics.START_IMPACT, self._on_start_impact)
         self.create_service(Trigger, topics.RESET, self._on_reset)
         self.create_service(SetBool, topics.LINKAGE_LOCK_SERVICE, self._on_lock)
+        self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
+                                              topics.COMMAND_QOS)
+        self.create_subscription(DiagnosticStatus, topics.CONTROLLER_READY, self._on_ready,
+                                 topics.STATE_QOS)
+        self._steady = WallClock(clock_type=ClockType.STEADY_TIME)
+        self._setpoint_wall = None
+        self._ready = None            # (level, message, plan stamp [s])
+        self._plan_stamp = math.nan
+        self._guard = (_OK, 'running', False)
+        self._guard_sent = None
+        self._lock_deferred = False
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
         self._apply_sequence()
@@ -140,7 +169,9 @@ class ArmSim(Node):
         self.published = 0
         self._publish_state()
         self._publish_plan()
-        self.timer = self.create_timer(_TICK if self.rtf > 0 else 0.001, self._tick)
+        self.timer = self.create_timer(_TICK if self.rtf > 0 else 0.001, self._tick,
+                                       clock=self._steady)
+        self.guard_timer = self.create_timer(1.0, self._guard_tick, clock=self._steady)
         segments = self.sim.plan.segments
         when = (f'first contact at t = {segments[2].t1:.2f} s (sim time)' if len(segments) > 2
                 else 'waiting at rest for ~/start_impact')
@@ -189,6 +220,11 @@ class ArmSim(Node):
             self._motion(changes).start_angle(scenario.arm.l1 + scenario.arm.l2)
             if 'cycle_sequence' in changes:
                 self._parse_sequence(changes['cycle_sequence'])
+            if changes.get('linkage.locked') is True and not self.sim.locked \
+                    and not self.sim.closed:
+                raise SafeLinkageError(
+                    f'linkage.locked = True is refused now: {self._open_text()}; '
+                    'linkage/lock defers the lock until the linkage has closed')
         except (SafeLinkageError, ValueError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
@@ -216,7 +252,8 @@ class ArmSim(Node):
             if paced != (self.rtf > 0):
                 # Paced runs tick every 10 ms; "as fast as possible" every millisecond.
                 self.destroy_timer(self.timer)
-                self.timer = self.create_timer(_TICK if self.rtf > 0 else 0.001, self._tick)
+                self.timer = self.create_timer(_TICK if self.rtf > 0 else 0.001, self._tick,
+                                               clock=self._steady)
         if 'auto_cycle' in changes:
             self.sim.auto_cycle = changes['auto_cycle']
         if 'cycle_sequence' in changes:
@@ -225,6 +262,7 @@ class ArmSim(Node):
     # -- inputs -----------------------------------------------------------------------
 
     def _on_setpoint(self, msg: Float64) -> None:
+        self._setpoint_wall = time.monotonic()
         try:
             self.sim.set_target(msg.data)
         except SafeLinkageError as exc:
@@ -236,12 +274,20 @@ class ArmSim(Node):
                          response: Trigger.Response) -> Trigger.Response:
         # The cycle begins with its rest, so the preload controller, which reads the plan,
         # has rest_time to set the preload before the approach loads the linkage.
+        refusal = self._refusal()
+        if refusal:
+            response.success = False
+            response.message = refusal
+            return response
         response.success = self.sim.start_cycle(rest=True)
         response.message = (f'cycle started at t = {self.sim.t:.3f} s: approach at t = '
                             f'{self.sim.plan.segments[1].t0:.3f} s, contact at t = '
                             f'{self.sim.plan.segments[2].t1:.3f} s' if response.success
                             else f'a cycle is under way (phase {self.sim.phase}); set '
                                  'auto_cycle false to trigger each impact')
+        wait = self._hold_reason()
+        if wait:
+            response.message += f'; {wait}'
         return response
 
     def _on_reset(self, request: Trigger.Request,
@@ -253,11 +299,128 @@ class ArmSim(Node):
         return response
 
     def _on_lock(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+        if request.data and not self.sim.locked and not self.sim.closed:
+            # A bolt cannot go in while the faces are apart: the lock waits for the linkage
+            # to close (checked after every integration step).
+            text = self._open_text()
+            self.sim.request_lock(True)
+            self._lock_deferred = True
+            response.success = True
+            response.message = f'lock deferred: {text}; it locks when the linkage has closed'
+            self.get_logger().warn(response.message)
+            return response
+        self.sim.lock_pending = None
+        self._lock_deferred = False
         result = self.set_parameters([Parameter('linkage.locked', value=bool(request.data))])[0]
         response.success = result.successful
         response.message = ('linkage locked' if request.data else 'linkage free') \
             if result.successful else result.reason
         return response
+
+    def _open_text(self) -> str:
+        row = self.sim.current()
+        beta = row[SAMPLE_FIELDS.index('beta')]
+        flex = row[SAMPLE_FIELDS.index('threshold')] / self.scenario.linkage.structural_stiffness
+        return (f'the linkage is open (|beta| = {abs(beta):.4g} rad beyond its structural '
+                f'flex {flex:.4g} rad)')
+
+    # -- interlock and watchdog -------------------------------------------------------
+
+    def _on_ready(self, msg: DiagnosticStatus) -> None:
+        stamp = math.nan
+        for kv in msg.values:
+            if kv.key == 'plan_stamp':
+                stamp = float(kv.value)
+        self._ready = (msg.level[0] if isinstance(msg.level, bytes) else int(msg.level),
+                       msg.message, stamp)
+
+    def _controller_present(self) -> bool:
+        return self.count_publishers(topics.CONTROLLER_READY) > 0
+
+    def _watchdog(self) -> str:
+        """Return why the watchdog holds the arm (setpoints stopped), or ''."""
+        if self._setpoint_wall is None:
+            return ''
+        age = time.monotonic() - self._setpoint_wall
+        timeout = self.get_parameter('setpoint_timeout').value
+        if age <= timeout:
+            return ''
+        return (f'no tensor_motor/setpoint for {age:.2f} s (setpoint_timeout {timeout:g} s): '
+                'the arm is held at rest at the end of the cycle')
+
+    def _interlock(self) -> str:
+        """Return why the interlock holds the approach (preload not ready), or ''."""
+        if not self.get_parameter('interlock').value or not self._controller_present():
+            return ''
+        if self._ready is None:
+            return 'waiting for preload_controller/ready'
+        level, message, stamp = self._ready
+        if abs(stamp - self._plan_stamp) > 1e-9:
+            return ('waiting for preload_controller/ready on the present plan' + (
+                f' (on the last: {message})' if level != _OK else ''))
+        if level != _OK:
+            return f'preload_controller: {message}'
+        return ''
+
+    def _hold_reason(self) -> str:
+        return self._watchdog() or self._interlock()
+
+    def _refusal(self) -> str:
+        """Return why ~/start_impact is refused (the controller refused the motion), or ''."""
+        if not self.get_parameter('interlock').value or not self._controller_present():
+            return ''
+        if self._ready is not None and self._ready[0] == _ERROR:
+            return f'refused: preload_controller: {self._ready[1]}'
+        return ''
+
+    def _guard_step(self) -> None:
+        """Before each simulation step: hold at rest or not, and report the change."""
+        dog = self._watchdog()
+        lock = self._interlock()
+        self.sim.hold_at_rest = bool(dog or lock)
+        if dog:
+            guard = (_ERROR, dog, True)
+        elif lock and self.sim.phase == 'rest':
+            level = _ERROR if self._ready and \
+                self._ready[0] == _ERROR else _WARN
+            guard = (level, f'holding at rest before the approach: {lock}', True)
+        else:
+            guard = (_OK, 'running', False)
+        if self._lock_deferred:
+            if self.sim.locked:
+                self._lock_deferred = False
+                self.set_parameters([Parameter('linkage.locked', value=True)])
+                self.get_logger().info('deferred lock applied: the linkage has closed')
+            elif guard[0] == _OK:
+                guard = (_OK, 'lock deferred until the linkage closes', False)
+        self._guard = guard
+        if guard[0] != self._guard_sent:
+            self._publish_guard()
+
+    def _guard_tick(self) -> None:
+        try:
+            self._publish_guard()
+        except _rclpy.RCLError:
+            if self.context.ok():
+                raise
+
+    def _publish_guard(self) -> None:
+        level, message, held = self._guard
+        self._guard_sent = level
+        age = math.nan if self._setpoint_wall is None else time.monotonic() - self._setpoint_wall
+        values = {'phase': self.sim.phase, 'holding_at_rest': held,
+                  'interlock': bool(self.get_parameter('interlock').value),
+                  'controller_on_graph': self._controller_present(),
+                  'ready': 'unknown' if self._ready is None else
+                  {0: 'OK', 1: 'WARN', 2: 'ERROR'}.get(self._ready[0], 'unknown'),
+                  'setpoint_age_s': float(age), 'holds': self.sim.holds,
+                  'motor_position_m': float(self.sim.preload),
+                  'motor_target_m': float(self.sim.target),
+                  'locked': bool(self.sim.locked), 'lock_deferred': self._lock_deferred}
+        msg = DiagnosticArray()
+        msg.header.stamp = convert.stamp(self.sim.t)
+        msg.status = [convert.status('arm_sim', level, message, values)]
+        self.pub_diag.publish(msg)
 
     def _apply_sequence(self) -> None:
         if self._sequence:
@@ -270,6 +433,7 @@ class ArmSim(Node):
 
     def _tick(self) -> None:
         try:
+            self._guard_step()
             self._advance()
         except _rclpy.RCLError:
             # SIGINT or SIGTERM shut the context down at any moment, also while a tick
@@ -331,6 +495,7 @@ class ArmSim(Node):
 
     def _publish_plan(self) -> None:
         self._plan_version = self.sim.plan_version
+        self._plan_stamp = convert.seconds(convert.stamp(self.sim.t))
         plan = self.sim.plan
         end = min(plan.end, self.sim.t + 60.0)
         points = plan.points(self.sim.t, end, 0.01)

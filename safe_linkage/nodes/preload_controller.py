@@ -15,12 +15,18 @@
 """
 ``preload_controller``: keeps the linkage's threshold just above the payload and inertial loads.
 
-The rule is the core's (:mod:`safe_linkage.core.preload`): required threshold = ``margin``
-times the torque the closed linkage carries (never below ``min_threshold``), plus the axial
-force that pulls the faces apart, converted to x_so with equations (1)-(2). The controller
-learns the motion ahead from ``motion/plan`` (the simulator's planned base trajectory,
-latched) and schedules the preload early enough that the speed-limited tensor motor is
-there before the load is; the present joint state covers what the plan does not.
+The rule and every check are the core's (:mod:`safe_linkage.core.preload`): required
+threshold = ``margin`` times the torque the closed linkage carries (never below
+``min_threshold``), plus the axial pull, converted to x_so with equations (1)-(2). The
+controller schedules the preload over ``motion/plan`` so the speed-limited tensor motor is
+there before the load is, and plans for the largest payload its sources give (``payload_mass``,
+the latched ``arm/payload``, and its own least-squares estimate from the measured linkage
+torque). It checks itself on every sample it receives: out of contact a closed linkage
+carries less than threshold / margin and flexes no more than the structural spring allows.
+It publishes whether the preload is in place for the planned motion on
+``preload_controller/ready`` (latched), which ``arm_sim`` waits for before an approach.
+
+The control step runs on the simulation clock: once per ``1 / rate`` of joint_states stamps.
 """
 
 import math
@@ -29,7 +35,6 @@ import time
 from typing import List, Optional
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
@@ -39,12 +44,15 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from safe_linkage.core.dynamics import ArmDynamics
 from safe_linkage.core.errors import SafeLinkageError
 from safe_linkage.core.linkage import TensorMotor
-from safe_linkage.core.preload import (impact_table, ImpactTable, linkage_load,
-                                       preload_schedule, PreloadRule, required_preload)
+from safe_linkage.core.preload import (check_linkage, check_manual, ERROR, fuse_payload,
+                                       impact_table, ImpactTable, linkage_load, OK,
+                                       PayloadEstimator, plan_schedule, preload_for_threshold,
+                                       PreloadRule, Readiness, required_preload,
+                                       threshold_for_preload, WARN)
 from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.params import (declare_float, declare_scenario, describe,
                                        scenario_overrides, values_of)
-from safe_linkage.nodes.runner import run_node
+from safe_linkage.nodes.runner import events_executor, run_node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
 from trajectory_msgs.msg import JointTrajectory
@@ -55,6 +63,9 @@ _SPEEDS = (0.25, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0)
 _PRELOADS = (0.0, 0.002, 0.005, 0.01, 0.02, 0.04, 0.06)
 _GRID = 0.01   # the schedule's time step [s]
 _LATEST = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
+_HOLD = 2.0           # how long a measured overload keeps the preload raised [s, sim time]
+_SETTLE = 0.3         # after a contact, time the linkage has to close again [s, sim time]
+_LEVEL_NAMES = {OK: 'OK', WARN: 'WARN', ERROR: 'ERROR'}
 
 
 class PreloadController(Node):
@@ -62,11 +73,24 @@ class PreloadController(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('preload_controller', **kwargs)
-        self.scenario = declare_scenario(self)
+        # One payload parameter: payload_mass. arm.payload is not declared; given at start-up
+        # it is the same quantity and must agree.
+        self.scenario = declare_scenario(self, skip=('arm.payload',))
+        given = self._parameter_overrides.get('arm.payload')
+        default = self.scenario.arm.payload if given is None else float(given.value)
         link = self.scenario.linkage
-        declare_float(self, 'payload_mass', self.scenario.arm.payload,
-                      'payload at the distal tip the loads are planned for (may change at '
-                      'run time)', 'kg', 0.0, 1000.0)
+        payload = declare_float(self, 'payload_mass', default,
+                                'payload at the distal tip, as declared (the one payload '
+                                'parameter; arm.payload at start-up is an alias)', 'kg',
+                                0.0, 1000.0)
+        if given is not None and abs(float(given.value) - payload) > 1e-12:
+            raise SafeLinkageError(
+                f'arm.payload = {given.value!r} kg disagrees with payload_mass = {payload!r} '
+                'kg; preload_controller has one payload parameter: set payload_mass')
+        declare_float(self, 'payload_tolerance', 0.2,
+                      'largest difference between payload sources (payload_mass, arm/payload, '
+                      'the estimate) that still agrees; beyond it WARN and plan for the '
+                      'largest', 'kg', 0.0, 1000.0)
         declare_float(self, 'margin', 1.2, 'required threshold over the load', '', 1.0, 10.0)
         declare_float(self, 'min_threshold', 0.5, 'floor of the required threshold', 'N·m',
                       0.0, 1000.0)
@@ -82,10 +106,13 @@ class PreloadController(Node):
                       'joint_states older than this (wall clock) is stale: the setpoint is '
                       'held and /diagnostics reports ERROR', 's', 0.01, 60.0)
         declare_float(self, 'lead_time', 0.3,
-                      'how much earlier than the motor needs the preload is raised', 's',
-                      0.0, 10.0)
-        declare_float(self, 'rate', 50.0, 'control and publishing rate (wall clock)', 'Hz',
-                      1.0, 1000.0, read_only=True)
+                      'how much earlier than the motor needs the preload is raised (sim time)',
+                      's', 0.0, 10.0)
+        declare_float(self, 'rate', 50.0, 'control rate, in simulated time (joint_states '
+                      'stamps)', 'Hz', 1.0, 1000.0, read_only=True)
+        declare_float(self, 'flex_tolerance', 1e-4,
+                      'how far |beta| may pass the structural flex threshold / k out of '
+                      'contact before the linkage counts as open', 'rad', 0.0, 1.0)
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
 
@@ -96,6 +123,10 @@ class PreloadController(Node):
         self.pub_hic = self.create_publisher(Float64, topics.PREDICTED_HIC36, topics.COMMAND_QOS)
         self.pub_force = self.create_publisher(Float64, topics.PREDICTED_PEAK_FORCE,
                                                topics.COMMAND_QOS)
+        self.pub_estimate = self.create_publisher(Float64, topics.ESTIMATED_PAYLOAD,
+                                                  topics.STATE_QOS)
+        self.pub_ready = self.create_publisher(DiagnosticStatus, topics.CONTROLLER_READY,
+                                               topics.STATE_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                               topics.COMMAND_QOS)
         self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, _LATEST)
@@ -103,16 +134,36 @@ class PreloadController(Node):
                                  topics.STATE_QOS)
         self.create_subscription(Bool, topics.LINKAGE_LOCKED, self._on_locked, topics.STATE_QOS)
         self.create_subscription(Float64, topics.MOTOR_POSITION, self._on_motor, _LATEST)
+        self.create_subscription(Float64, topics.LINKAGE_THRESHOLD, self._on_threshold,
+                                 _LATEST)
+        self.create_subscription(Float64, topics.ARM_PAYLOAD, self._on_payload,
+                                 topics.STATE_QOS)
 
         self._joints: Optional[JointState] = None
         self._joints_wall = None
         self._plan_points: List[tuple] = []
+        self._plan_stamp = math.nan
         self._schedule = None
         self._locked = self.scenario.linkage.locked
         self._motor_position = None
+        self._threshold = None
+        self._latched_payload = None
+        self._estimator = PayloadEstimator(self.scenario)
+        self._estimate = self._estimator.estimate()
+        self._fusion = fuse_payload(payload, None, None, 0.2)
+        self._next_control = -math.inf
+        self._overload = (0.0, -math.inf)     # (required threshold N·m, until t)
+        self._check = (OK, '', -math.inf)     # (level, message, until t)
+        self._released_until = -math.inf
+        self._last_t = -math.inf
+        self._lag = math.nan
+        self._load = math.nan
+        self._ready: Optional[Readiness] = None
+        self._ready_sent = None
         self.setpoint: Optional[float] = None
         self.required_threshold = None
-        self.state = ('waiting for joint_states', DiagnosticStatus.WARN)
+        self.state = ('waiting for joint_states', WARN)
+        self._sent_level = None
         self._table_lock = threading.Lock()
         self._tables = {}
         self._table_version = 0
@@ -120,21 +171,28 @@ class PreloadController(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.timer = self.create_timer(1.0 / self.get_parameter('rate').value, self._tick,
                                        clock=steady)
+        self.diag_timer = self.create_timer(1.0, self._diag_tick, clock=steady)
 
     # -- configuration ------------------------------------------------------------------
 
-    def _planning_scenario(self, changes: dict = None):
+    def _planning_scenario(self, changes: dict = None, payload: float = None):
         changes = changes or {}
         overrides = dict(scenario_overrides([Parameter(k, value=v)
                                              for k, v in changes.items()]))
-        payload = changes.get('payload_mass', self.get_parameter('payload_mass').value)
+        if payload is None:
+            payload = self._fusion.planned_kg if hasattr(self, '_fusion') else \
+                changes.get('payload_mass', self.get_parameter('payload_mass').value)
         overrides['arm.payload'] = payload
         return self.scenario.with_overrides(overrides)
 
     def _validate(self, parameters: List[Parameter]) -> SetParametersResult:
         changes = values_of(parameters)
         try:
-            scenario = self._planning_scenario(changes)
+            if 'arm.payload' in changes:
+                raise SafeLinkageError('arm.payload is not a preload_controller parameter: '
+                                       'set payload_mass [kg]')
+            scenario = self._planning_scenario(
+                changes, changes.get('payload_mass', self.get_parameter('payload_mass').value))
             PreloadRule(changes.get('margin', self.get_parameter('margin').value),
                         changes.get('min_threshold', self.get_parameter('min_threshold').value))
             mode = changes.get('mode', self.get_parameter('mode').value)
@@ -146,8 +204,7 @@ class PreloadController(Node):
                     f'manual_preload = {manual!r} m is invalid; valid range: [0, '
                     f'{scenario.linkage.max_preload:g}] m (the usable compression of the spring, '
                     'linkage.max_preload)')
-            top = scenario.linkage.radius * scenario.linkage.spring_stiffness * \
-                scenario.linkage.max_preload
+            top = threshold_for_preload(scenario.linkage, scenario.linkage.max_preload)
             threshold = changes.get('manual_threshold',
                                     self.get_parameter('manual_threshold').value)
             if threshold > top:
@@ -162,7 +219,25 @@ class PreloadController(Node):
         overrides = scenario_overrides(parameters)
         if overrides:
             self.scenario = self.scenario.with_overrides(overrides)
+            self._estimator = PayloadEstimator(self.scenario)
+        self._fuse()
         self._rebuild()
+
+    def _fuse(self) -> bool:
+        """Fuse the payload sources; return whether the planned payload changed."""
+        est = self._estimate
+        fusion = fuse_payload(self.get_parameter('payload_mass').value, self._latched_payload,
+                              est.mass_kg if est.settled else None,
+                              self.get_parameter('payload_tolerance').value)
+        if fusion.planned_kg != self._fusion.planned_kg and 'estimate' in fusion.sources \
+                and fusion.planned_kg == fusion.sources['estimate']:
+            # Planning for the estimate: rounded up to 10 g, so its noise does not rebuild
+            # the schedule at every step.
+            planned = math.ceil(fusion.planned_kg * 100.0 - 1e-9) / 100.0
+            fusion = type(fusion)(planned, fusion.sources, fusion.level, fusion.message)
+        changed = abs(fusion.planned_kg - self._fusion.planned_kg) > 1e-12
+        self._fusion = fusion
+        return changed
 
     def _rebuild(self) -> None:
         """Recompute the planning scenario, the schedule and (in the background) the tables."""
@@ -196,12 +271,24 @@ class PreloadController(Node):
     # -- inputs -------------------------------------------------------------------------
 
     def _on_joints(self, msg: JointState) -> None:
+        t = convert.seconds(msg.header.stamp)
+        if t < self._last_t:
+            return   # an older sample than one already used (best effort reorders nothing)
+        self._last_t = t
         self._joints = msg
         self._joints_wall = time.monotonic()
+        self._examine(msg, t)
+        if t >= self._next_control:
+            period = 1.0 / self.get_parameter('rate').value
+            self._next_control = max(self._next_control + period, t) \
+                if t - self._next_control < period else t + period
+            self._control()
 
     def _on_plan(self, msg: JointTrajectory) -> None:
         self._plan_points = convert.plan_points(msg)
+        self._plan_stamp = convert.seconds(msg.header.stamp)
         self._build_schedule()
+        self._ready_sent = None   # answer for the new plan at the next step
 
     def _on_locked(self, msg: Bool) -> None:
         self._locked = bool(msg.data)
@@ -209,115 +296,187 @@ class PreloadController(Node):
     def _on_motor(self, msg: Float64) -> None:
         self._motor_position = msg.data
 
+    def _on_threshold(self, msg: Float64) -> None:
+        self._threshold = msg.data
+
+    def _on_payload(self, msg: Float64) -> None:
+        self._latched_payload = float(msg.data)
+        if self._fuse():
+            self._rebuild()
+
     def _build_schedule(self) -> None:
-        points = self._plan_points
-        if not points:
-            self._schedule = None
-            return
-        t0, t1 = points[0][0], points[-1][0]
-        n = int(round((t1 - t0) / _GRID)) + 1
-        times = t0 + _GRID * np.arange(n)
-        required = np.zeros(n)
-        planned = np.zeros(n, dtype=bool)
-        for t, p, v, a in points:
-            k = int(round((t - t0) / _GRID))
-            if 0 <= k < n:
-                load = linkage_load(self.planning, p, v, a)
-                required[k] = required_preload(self.planning, load, self.rule)
-                planned[k] = True
-        # Between plan points a requirement near its peak rises above both neighbours; a
-        # parabola through three points overshoots them by at most |second difference|/8.
-        # Only where three neighbouring grid times all have plan points (not across a
-        # released stretch, which has none, nor a sparse plan's empty grid times).
-        if n >= 3:
-            bend = np.zeros(n)
-            inner = planned[:-2] & planned[1:-1] & planned[2:]
-            second = required[2:] - 2.0 * required[1:-1] + required[:-2]
-            bend[1:-1] = np.where(inner, np.maximum(0.0, -second) / 8.0, 0.0)
-            required = required + bend
         speed = 0.9 * self.motor.motor.max_speed * self.motor.metres_per_radian
-        setpoints = preload_schedule(times, required, speed,
-                                     self.get_parameter('lead_time').value)
-        self._schedule = (times, setpoints, required, points)
+        self._schedule = plan_schedule(self.planning, self.rule, self._plan_points, speed,
+                                       self.get_parameter('lead_time').value, _GRID,
+                                       self._plan_stamp)
+
+    # -- the checks on every sample -------------------------------------------------------
+
+    def _examine(self, msg: JointState, t: float) -> None:
+        """Check the linkage and feed the estimator with one measured sample."""
+        if len(msg.position) < 2 or len(msg.effort) < 2 or self._locked:
+            return
+        accel = self._schedule.accel_at(t) if self._schedule is not None else None
+        if accel is None:
+            # Released (the contact) or unplanned: the linkage may open; give it time to
+            # close again once the base is driven.
+            self._released_until = t + _SETTLE
+            return
+        theta, beta, effort = msg.position[0], msg.position[1], msg.effort[1]
+        threshold = self._threshold
+        if threshold is None or not math.isfinite(threshold):
+            return
+        margin = self.rule.margin
+        check = check_linkage(effort, beta, threshold, margin,
+                              self.scenario.linkage.structural_stiffness,
+                              self.get_parameter('flex_tolerance').value)
+        if t < self._released_until:
+            if check.level == ERROR:
+                return   # still open from the contact, within the time it has to close
+            self._released_until = -math.inf
+        if check.level == OK:
+            self._estimator.add(theta, msg.velocity[0], accel, beta, effort)
+            return
+        # The margin is used up or the linkage is open: say so now and raise the preload
+        # to cover what was measured, for a while.
+        self._overload = (max(check.required_nm, self._overload[0]
+                              if t < self._overload[1] else 0.0), t + _HOLD)
+        if check.level >= self._check[0] or t >= self._check[2]:
+            self._check = (check.level, check.message, t + _HOLD)
+        self._set_state(check.message, check.level)
 
     # -- the loop -----------------------------------------------------------------------
 
     def _tick(self) -> None:
         try:
-            self._control()
+            self._watch_input()
         except _rclpy.RCLError:
             # SIGINT or SIGTERM shut the context down while this tick published; spin ends
             # right after. With the context valid it is an error.
             if self.context.ok():
                 raise
 
-    def _control(self) -> None:
+    def _diag_tick(self) -> None:
+        try:
+            self._publish_diagnostics()
+            self._publish_ready(force=True)
+        except _rclpy.RCLError:
+            if self.context.ok():
+                raise
+
+    def _watch_input(self) -> None:
+        """Wall clock: stale joint_states hold the last setpoint and report ERROR."""
         now = time.monotonic()
         timeout = self.get_parameter('input_timeout').value
-        if self._joints is None or now - self._joints_wall > timeout:
-            age = math.inf if self._joints is None else now - self._joints_wall
-            if self.setpoint is not None:
-                self.pub_setpoint.publish(Float64(data=float(self.setpoint)))
-            self.state = (f'joint_states stale ({age:.2f} s > input_timeout {timeout:g} s): '
-                          f'holding the last setpoint', DiagnosticStatus.ERROR)
-            self._publish_diagnostics(age)
+        if self._joints is not None and now - self._joints_wall <= timeout:
             return
+        age = math.inf if self._joints is None else now - self._joints_wall
+        if self.setpoint is not None:
+            self.pub_setpoint.publish(Float64(data=float(self.setpoint)))
+        self._set_state(f'joint_states stale ({age:.2f} s > input_timeout {timeout:g} s): '
+                        'holding the last setpoint', ERROR if self._joints is not None
+                        else WARN)
+
+    def _control(self) -> None:
         joints = self._joints
         t = convert.seconds(joints.header.stamp)
-        theta = joints.position[0]
-        rate = joints.velocity[0]
+        if self.get_parameter('use_sim_time').value:
+            self._lag = max(self.get_clock().now().nanoseconds * 1e-9 - t, 0.0)
+        est = self._estimator.estimate()
+        self._estimate = est
+        if math.isfinite(est.mass_kg):
+            self.pub_estimate.publish(Float64(data=float(est.mass_kg)))
+        if self._fuse():
+            self._rebuild()
+        theta, rate = joints.position[0], joints.velocity[0]
         link = self.planning.linkage
-        level, message = DiagnosticStatus.OK, 'following the loads'
+        levels = [(self._fusion.level, self._fusion.message)]
+        accel = self._schedule.accel_at(t) if self._schedule is not None else None
+        present = linkage_load(self.planning, theta, rate, accel or 0.0)
+        self._load = present.torque_nm
+        ready = None
         if self.get_parameter('mode').value == 'manual':
             threshold = self.get_parameter('manual_threshold').value
             if threshold > 0:
-                load = linkage_load(self.planning, theta, rate, 0.0)
-                setpoint = (threshold / link.radius + load.axial_n) / link.spring_stiffness
-                self.required_threshold = threshold
+                setpoint = preload_for_threshold(link, threshold, present.axial_n)
             else:
                 setpoint = self.get_parameter('manual_preload').value
-                self.required_threshold = link.radius * link.spring_stiffness * setpoint
-            message = 'manual'
+                threshold = threshold_for_preload(link, setpoint, present.axial_n)
+            self.required_threshold = threshold
+            levels.append(check_manual(threshold, present.torque_nm, self.rule.margin))
+            if self._schedule is not None:
+                peak = max(self._schedule.required)
+                if setpoint < peak - 1e-6:
+                    levels.append((WARN, f'manual x_so {1e3 * setpoint:.2f} mm below the '
+                                   f'{1e3 * peak:.2f} mm the planned motion needs'))
         else:
-            accel = self._plan_accel(t)
-            present = linkage_load(self.planning, theta, rate, accel)
             setpoint = required_preload(self.planning, present, self.rule)
             self.required_threshold = self.rule.threshold(present.torque_nm)
-            planned = self._planned(t)
-            if planned is None:
-                level, message = DiagnosticStatus.WARN, ('no motion plan on motion/plan: only '
-                                                         'the present load is covered')
+            if self._schedule is None:
+                levels.append((WARN, 'no motion plan on motion/plan: only the present load '
+                               'is covered'))
             else:
-                setpoint = max(setpoint, planned)
+                setpoint = max(setpoint, self._schedule.setpoint_at(t))
+        need, until = self._overload
+        if t < until:
+            setpoint = max(setpoint, preload_for_threshold(link, need, present.axial_n))
+            self.required_threshold = max(self.required_threshold, need)
+        if self.get_parameter('mode').value == 'manual' and self._motor_position is not None:
+            # Manual: ready once the motor holds the operator's x_so (whether that covers the
+            # load is the WARN above, not the interlock's call).
+            gap = min(setpoint, link.max_preload) - self._motor_position
+            speed = self.motor.motor.max_speed * self.motor.metres_per_radian
+            ready = Readiness(OK if gap <= 1e-6 else WARN, (
+                f'manual: x_so {1e3 * self._motor_position:.2f} mm' if gap <= 1e-6 else
+                f'waiting: the motor moves to the manual x_so {1e3 * setpoint:.2f} mm'),
+                setpoint, max(gap, 0.0) / speed, 0.0)
+        elif self._schedule is not None and self._motor_position is not None:
+            # 0.95 of the speed limit: the schedule assumes 0.9, so a motor that follows it a
+            # control step late is still ready.
+            speed = 0.95 * self.motor.motor.max_speed * self.motor.metres_per_radian
+            ready = self._schedule.readiness(t, self._motor_position, link.max_preload, speed)
+            if ready.level == ERROR:
+                levels.append((ERROR, ready.message))
         if setpoint > link.max_preload:
-            level = DiagnosticStatus.WARN
-            message = (f'the loads need x_so = {1e3 * setpoint:.2f} mm, beyond the '
-                       f'usable {1e3 * link.max_preload:.2f} mm of the spring: the linkage '
-                       'may open in work')
+            levels.append((ERROR, f'the loads need x_so = {1e3 * setpoint:.2f} mm, beyond the '
+                           f'usable {1e3 * link.max_preload:.2f} mm of the spring: the linkage '
+                           'may open in work'))
+        lead = self.get_parameter('lead_time').value
+        if self._lag > lead:
+            levels.append((WARN, f'control lags {self._lag:.3f} s of sim time behind the '
+                           f'simulator, more than lead_time {lead:g} s'))
+        if t < self._check[2]:
+            levels.append(self._check[:2])
         self.setpoint = min(max(setpoint, 0.0), link.max_preload)
         self.pub_setpoint.publish(Float64(data=float(self.setpoint)))
         self.pub_required.publish(Float64(data=float(self.required_threshold)))
         self._publish_prediction(joints)
+        self._ready = ready
+        self._publish_ready()
+        level = max(lv for lv, _ in levels)
+        messages = [m for lv, m in levels if lv == level and m]
+        default = 'manual' if self.get_parameter('mode').value == 'manual' else \
+            'following the loads'
+        self._set_state('; '.join(messages) if messages else default, level)
+
+    def _set_state(self, message: str, level: int) -> None:
         self.state = (message, level)
-        self._publish_diagnostics(now - self._joints_wall)
+        if level != self._sent_level:
+            self._publish_diagnostics()   # at once on a change of level
 
-    def _plan_accel(self, t: float) -> float:
-        if self._schedule is None:
-            return 0.0
-        points = self._schedule[3]
-        times = [p[0] for p in points]
-        k = int(np.searchsorted(times, t))
-        if k <= 0 or k >= len(points) or times[k] - times[k - 1] > 1.5 * _GRID:
-            return 0.0
-        return points[k][3]
-
-    def _planned(self, t: float) -> Optional[float]:
-        if self._schedule is None:
-            return None
-        times, setpoints = self._schedule[0], self._schedule[1]
-        if t > times[-1]:
-            return float(setpoints[-1])
-        return float(np.interp(t, times, setpoints))
+    def _publish_ready(self, force: bool = False) -> None:
+        ready = self._ready
+        if ready is None:
+            return
+        key = (ready.level, self._plan_stamp)
+        if not force and key == self._ready_sent:
+            return
+        self._ready_sent = key
+        self.pub_ready.publish(convert.status(
+            'preload_controller/ready', ready.level, ready.message,
+            {'plan_stamp': float(self._plan_stamp), 'required_preload_m': ready.required_m,
+             'time_needed_s': ready.time_needed_s, 'time_left_s': ready.time_left_s,
+             'motor_position_m': float(self._motor_position)}))
 
     def _publish_prediction(self, joints: JointState) -> None:
         with self._table_lock:
@@ -331,14 +490,31 @@ class PreloadController(Node):
         self.pub_hic.publish(Float64(data=float(hic36)))
         self.pub_force.publish(Float64(data=float(force)))
 
-    def _publish_diagnostics(self, age: float) -> None:
+    def _publish_diagnostics(self) -> None:
         message, level = self.state
+        self._sent_level = level
+        nan = float('nan')
+        age = math.inf if self._joints_wall is None else time.monotonic() - self._joints_wall
+        est = self._estimate
+        sources = self._fusion.sources
         values = {'mode': self.get_parameter('mode').value,
-                  'setpoint_m': self.setpoint if self.setpoint is not None else float('nan'),
-                  'required_threshold_nm': self.required_threshold
-                  if self.required_threshold is not None else float('nan'),
-                  'payload_kg': float(self.planning.arm.payload),
+                  'required_threshold_nm': float(self.required_threshold)
+                  if self.required_threshold is not None else nan,
+                  'actual_threshold_nm': float(self._threshold)
+                  if self._threshold is not None else nan,
+                  'load_nm': float(self._load),
                   'margin': float(self.rule.margin),
+                  'payload_planned_kg': float(self._fusion.planned_kg),
+                  'payload_declared_kg': float(sources.get('declared', nan)),
+                  'payload_arm_kg': float(sources.get('arm/payload', nan)),
+                  'payload_estimate_kg': float(est.mass_kg),
+                  'payload_estimate_stderr_kg': float(est.stderr_kg),
+                  'payload_estimate_settled': bool(est.settled),
+                  'motor_position_m': float(self._motor_position)
+                  if self._motor_position is not None else nan,
+                  'setpoint_m': float(self.setpoint) if self.setpoint is not None else nan,
+                  'ready': _LEVEL_NAMES[self._ready.level] if self._ready else 'unknown',
+                  'control_lag_s': float(self._lag),
                   'input_age_s': float(age),
                   'plan_points': len(self._plan_points)}
         msg = DiagnosticArray()
@@ -349,7 +525,7 @@ class PreloadController(Node):
 
 def main(args=None) -> None:
     """Run the preload controller (the Jazzy node pattern)."""
-    run_node(PreloadController, args)
+    run_node(PreloadController, args, executor=events_executor)
 
 
 if __name__ == '__main__':

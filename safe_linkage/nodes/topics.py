@@ -29,6 +29,7 @@ __all__ = [
     'LINKAGE_LOCKED', 'LINKAGE_LOCK_SERVICE', 'MOTOR_POSITION', 'MOTOR_SETPOINT', 'TIP_TWIST',
     'ARM_PAYLOAD', 'MOTION_PLAN', 'MARKERS', 'IMPACT_REPORT', 'DIAGNOSTICS',
     'REQUIRED_THRESHOLD', 'PREDICTED_HIC36', 'PREDICTED_PEAK_FORCE', 'START_IMPACT', 'RESET',
+    'ESTIMATED_PAYLOAD', 'CONTROLLER_READY',
     'MEASUREMENT_QOS', 'STATE_QOS', 'COMMAND_QOS', 'REPORT_QOS', 'CLOCK_QOS', 'SUITE_TOPICS',
 ]
 
@@ -52,6 +53,10 @@ PREDICTED_HIC36 = '~/predicted_hic36'
 PREDICTED_PEAK_FORCE = '~/predicted_peak_force'
 START_IMPACT = '~/start_impact'
 RESET = '~/reset'
+ESTIMATED_PAYLOAD = '~/estimated_payload'
+CONTROLLER_READY = 'preload_controller/ready'
+"""Latched DiagnosticStatus: whether the preload is in place for the planned motion (OK),
+the motion must wait (WARN) or is refused (ERROR); key ``plan_stamp`` names the plan."""
 
 MEASUREMENT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
                              reliability=ReliabilityPolicy.RELIABLE,
