@@ -127,11 +127,16 @@ class Listener:
         got = self.statuses(name)
         return got[-1] if got else None
 
-    def first_contacts(self):
-        """Return the stamps where the contact force rises from zero."""
+    def first_contacts(self, apart=1.0):
+        """
+        Return the stamps where a cycle's contact begins.
+
+        The force rising from zero, later contacts within ``apart`` [s] (the distal link
+        swinging back into the head within the release) left out.
+        """
         out, before = [], 0.0
         for t, f in sorted(self.contacts):
-            if f > 0.0 and before <= 0.0:
+            if f > 0.0 and before <= 0.0 and (not out or t > out[-1] + apart):
                 out.append(t)
             before = f
         return out
@@ -226,3 +231,168 @@ def test_a_payload_the_spring_cannot_hold_is_refused(tmp_path, graph, procs):
     moving = [j for j in listen.joints if j[3] != 0.0]
     assert not moving, f'the arm moved: {moving[0]}'
     assert listen.last('arm_sim')[0] == ERROR
+
+
+@pytest.mark.parametrize('declared', [0.0, 2.0])
+def test_wrong_payload_is_found_and_the_linkage_stays_closed(tmp_path, graph, procs, declared):
+    """
+    The arm carries 1 kg; the controller is told less (0) or more (2 kg), arm/payload hidden.
+
+    With only its declared value and its estimate, the controller must find the truth: the
+    estimate within 10 % of 1 kg, WARN naming both values before the first approach, and
+    the linkage closed in every approach (planned for the largest: the estimate or the
+    declared value).
+    """
+    truth = 1.0
+    listen = Listener(graph)
+    estimates = graph.collect(Float64, '/preload_controller/estimated_payload',
+                              topics.STATE_QOS, lambda m: m.data)
+    scenario = ['arm.plane:=vertical']
+    start(procs, tmp_path, 'preload_controller', 'use_sim_time:=true',
+          f'payload_mass:={declared}', *scenario,
+          remaps=['arm/payload:=hidden/arm_payload'])
+    start(procs, tmp_path, 'arm_sim', 'auto_cycle:=false', 'motion.rest_time:=1.0',
+          f'arm.payload:={truth}', *scenario)
+    contacts = []
+    for cycle in range(2):
+        assert graph.spin_until(lambda: graph.call(
+            Trigger, '/arm_sim/start_impact', Trigger.Request()).success, timeout=60.0)
+        assert graph.spin_until(lambda: len(listen.first_contacts()) > cycle, timeout=120.0), \
+            procs[-1].output()
+        contacts = listen.first_contacts()
+        assert graph.spin_until(lambda: listen.joints[-1][0] > contacts[cycle] + 0.01)
+    disagree = [(stamp_s(m.header), status_of(m, 'preload_controller'))
+                for m in listen.diagnostics if status_of(m, 'preload_controller')
+                and 'payload sources disagree' in status_of(m, 'preload_controller')[1]]
+    assert disagree, listen.statuses('preload_controller')[-5:]
+    warned_at, (level, message, _) = disagree[0]
+    assert level == WARN
+    assert f'declared {declared:.3f} kg' in message and re.search(
+        r'estimate (0\.9|1\.0)\d* kg', message), message
+    alarms = [stamp_s(m.header) for m in listen.diagnostics
+              if (status_of(m, 'preload_controller') or (0,))[0] != OK]
+    for k, contact in enumerate(contacts):
+        approach = contact - 1.1   # accel_time 0.5 s + cruise_time 0.6 s
+        gap = coverage(listen.joints, approach, contact - 0.01)
+        assert gap < 2e-3 + 1e-6, f'approach {k}: joint_states lost, gap {gap:.4f} s'
+        opened = open_before(listen.joints, approach, contact - 1e-4)
+        # Closed in every approach after the estimate settled; an approach before it may
+        # open only with the suite already at WARN or ERROR.
+        if approach > warned_at:
+            assert not opened, f'approach {k}: {len(opened)} open samples, first {opened[0]}'
+        elif opened:
+            assert any(t < opened[0][0] for t in alarms), f'approach {k} opened while OK'
+    error = abs(estimates[-1] - truth) / truth
+    print(f'declared {declared} kg: estimate {estimates[-1]:.4f} kg (error {100 * error:.2f} '
+          f'%), WARN at t = {warned_at:.3f} s sim, first approach at '
+          f'{contacts[0] - 1.1:.3f} s')
+    assert error < 0.10
+    last = listen.last('preload_controller')
+    assert float(last[2]['payload_planned_kg']) >= max(declared, 0.9 * truth)
+
+
+def test_lock_during_an_impact_waits_until_the_linkage_has_closed(tmp_path, graph, procs):
+    """linkage/lock while the impact has opened the linkage: deferred, no force above free."""
+    listen = Listener(graph)
+    locked = graph.collect(Bool, topics.LINKAGE_LOCKED, topics.STATE_QOS, lambda m: m.data)
+    start(procs, tmp_path, 'arm_sim', 'auto_cycle:=false', 'linkage.locked:=false')
+    assert graph.spin_until(lambda: listen.joints and locked)
+    answer = graph.call(Trigger, '/arm_sim/start_impact', Trigger.Request())
+    assert answer.success, answer.message
+    assert graph.spin_until(lambda: any(
+        is_open(j[5], j[2], j[4]) and abs(j[2]) > 0.01 for j in listen.joints[-50:]),
+        timeout=120.0)
+    answer = graph.call(SetBool, '/linkage/lock', SetBool.Request(data=True))
+    assert answer.success and 'deferred' in answer.message, answer.message
+    assert 'beta' in answer.message
+    assert graph.spin_until(lambda: locked[-1] is True, timeout=60.0)
+    contact = listen.first_contacts()[0]
+    assert graph.spin_until(lambda: listen.joints[-1][0] > contact + 1.0)
+    free = simulate(load_scenario('reference_arm').with_overrides(
+        {'linkage.locked': False})).summary.peak_force_n
+    peak = max(f for _, f in listen.contacts)
+    # 1 %: live against offline (test_suite_graph's bound: sampling and release instant).
+    assert peak <= free * 1.01, f'contact force {peak:.1f} N above the free peak {free:.1f} N'
+    # Locked once closed: from then on the samples are the structural spring's.
+    print(f'lock mid-impact: peak contact force {peak:.1f} N, free impact {free:.1f} N')
+
+
+def test_manual_threshold_below_the_load_warns(tmp_path, graph, procs):
+    """Manual 1 N·m with 1 kg in the vertical plane: WARN naming margin x load."""
+    listen = Listener(graph)
+    scenario = ['arm.plane:=vertical', 'arm.payload:=1.0']
+    start(procs, tmp_path, 'preload_controller', 'use_sim_time:=true', 'mode:=manual',
+          'manual_threshold:=1.0', 'payload_mass:=1.0', *scenario)
+    start(procs, tmp_path, 'arm_sim', 'auto_cycle:=false', *scenario)
+    assert graph.spin_until(lambda: any('manual threshold' in s[1] for s in
+                                        listen.statuses('preload_controller')))
+    level, message, _ = next(s for s in listen.statuses('preload_controller')
+                             if 'manual threshold' in s[1])
+    assert level == WARN
+    load = float(re.search(r'x ([\d.]+) N·m =', message).group(1))
+    # The static load at the start pose from Newton's law (test_preload's distal_loads).
+    from safe_linkage.core.motion import MotionSettings
+    from test_preload import distal_loads
+    arm = load_scenario('reference_arm').with_overrides({'arm.payload': 1.0}).arm
+    theta0 = MotionSettings().start_angle(arm.l1 + arm.l2)
+    want = abs(distal_loads(arm, theta0, 0.0, 0.0, 0.0, 9.80665)[0])
+    # 1e-3 N·m: the message's rounding.
+    assert load == pytest.approx(want, abs=1e-3)
+
+
+def test_controller_killed_arm_holds_at_rest_then_recovers(tmp_path, graph, procs):
+    """SIGKILL of the controller: arm_sim ERROR and at rest; a new controller: it runs."""
+    listen = Listener(graph)
+    start(procs, tmp_path, 'preload_controller', 'use_sim_time:=true')
+    controller = procs[-1]
+    start(procs, tmp_path, 'arm_sim', 'setpoint_timeout:=0.5')
+    wait_ok(graph, listen, 'arm_sim')
+    # Mid-run: once arm_sim has had setpoints and the arm has moved.
+    assert graph.spin_until(lambda: math.isfinite(float(
+        listen.last('arm_sim')[2]['setpoint_age_s'])))
+    assert graph.spin_until(lambda: any(j[3] != 0.0 for j in listen.joints[-20:]))
+    controller.stop(signal.SIGKILL)
+    assert graph.spin_until(lambda: (listen.last('arm_sim') or (0,))[0] == ERROR), \
+        (listen.last('arm_sim'), procs[-1].output()[-2000:])
+    level, message, _ = listen.last('arm_sim')
+    assert 'no tensor_motor/setpoint' in message and 'held at rest' in message
+    # At rest by the end of the cycle (at most 4.1 s of sim time), and it stays there.
+    def held():
+        return [stamp_s(m.header) for m in listen.diagnostics
+                if (status_of(m, 'arm_sim') or (0, '', {}))[2].get('phase') == 'rest'
+                and status_of(m, 'arm_sim')[0] == ERROR]
+
+    assert graph.spin_until(held, timeout=60.0)
+    t_rest = held()[0]   # arm_sim stamps its diagnostics with the simulated time
+    assert graph.spin_until(lambda: listen.joints[-1][0] > t_rest + 2.0)
+    # 1e-9 rad/s: the rounding of the base drive's equation holding the start pose.
+    moving = [j for j in listen.joints if j[0] > t_rest and abs(j[3]) > 1e-9]
+    assert not moving, f'moving while held: {moving[0]}'
+    start(procs, tmp_path, 'preload_controller', 'use_sim_time:=true')
+    wait_ok(graph, listen, 'arm_sim')
+    t_ok = listen.joints[-1][0]
+    assert graph.spin_until(lambda: any(j[3] != 0.0 for j in listen.joints
+                                        if j[0] > t_ok), timeout=60.0)
+
+
+def test_every_node_runs_with_use_sim_time(tmp_path, graph, procs):
+    """use_sim_time:=true on every node: the clock runs, the controller acts, an impact."""
+    listen = Listener(graph)
+    reports = graph.collect(DiagnosticArray, topics.IMPACT_REPORT, topics.REPORT_QOS,
+                            lambda m: m)
+    setpoints = graph.collect(Float64, topics.MOTOR_SETPOINT, topics.COMMAND_QOS,
+                              lambda m: m.data)
+    sim_time = 'use_sim_time:=true'
+    start(procs, tmp_path, 'impact_monitor', sim_time)
+    start(procs, tmp_path, 'preload_controller', sim_time)
+    start(procs, tmp_path, 'bag_recorder', sim_time, f'bag_path:={tmp_path / "bag"}')
+    start(procs, tmp_path, 'arm_sim', sim_time)
+    assert graph.spin_until(lambda: reports and setpoints, timeout=120.0), \
+        [p.output()[-500:] for p in procs]
+    assert graph.has_nodes('impact_monitor', 'preload_controller', 'bag_recorder', 'arm_sim')
+    stamps = [stamp_s(m.header) for m in listen.diagnostics
+              if status_of(m, 'preload_controller')]
+    assert stamps and max(stamps) > 0.0   # on the simulated clock
+    for p in procs:
+        assert p.stop(signal.SIGINT) == 0, p.output()
+        assert 'Traceback' not in p.output()

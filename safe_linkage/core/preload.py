@@ -331,6 +331,22 @@ class PreloadSchedule:
         u = (t - pt[k - 1]) / (pt[k] - pt[k - 1])
         return float((1.0 - u) * self.plan_accels[k - 1] + u * self.plan_accels[k])
 
+    def unbroken_at(self, t: float, gap: float = 0.015) -> bool:
+        """
+        Whether the plan covers ``t`` [s] without a break since it was made.
+
+        True when the plan's points run from its stamp up to ``t`` with no released stretch
+        (more than ``gap`` [s] between points) on the way. A plan made at a contact that
+        resumes after the release, or the stretch of a plan after its contact, is not
+        unbroken: the motion there is the nominal guess, not what the arm does.
+        """
+        pt = self.plan_times
+        if len(pt) == 0 or pt[0] - self.stamp > gap or t < pt[0] - 1e-9 or t > pt[-1] + gap:
+            return False
+        k = int(np.searchsorted(pt, t))
+        steps = np.diff(pt[:min(k + 1, len(pt))])
+        return not np.any(steps > gap)
+
     @property
     def peak_required(self) -> float:
         """Return the largest requirement of the plan [m]."""

@@ -65,6 +65,7 @@ _GRID = 0.01   # the schedule's time step [s]
 _LATEST = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
 _HOLD = 2.0           # how long a measured overload keeps the preload raised [s, sim time]
 _SETTLE = 0.3         # after a contact, time the linkage has to close again [s, sim time]
+_CLEARLY_CLOSED = 0.98   # a sample the estimate takes: torque at most this x threshold
 _LEVEL_NAMES = {OK: 'OK', WARN: 'WARN', ERROR: 'ERROR'}
 
 
@@ -143,6 +144,7 @@ class PreloadController(Node):
         self._joints_wall = None
         self._plan_points: List[tuple] = []
         self._plan_stamp = math.nan
+        self._approach_plan = False
         self._schedule = None
         self._locked = self.scenario.linkage.locked
         self._motor_position = None
@@ -287,6 +289,9 @@ class PreloadController(Node):
     def _on_plan(self, msg: JointTrajectory) -> None:
         self._plan_points = convert.plan_points(msg)
         self._plan_stamp = convert.seconds(msg.header.stamp)
+        points = self._plan_points
+        self._approach_plan = bool(points) and points[0][2] == 0.0 and points[0][3] == 0.0 \
+            and any(p[2] != 0.0 for p in points)
         self._build_schedule()
         self._ready_sent = None   # answer for the new plan at the next step
 
@@ -335,7 +340,17 @@ class PreloadController(Node):
                 return   # still open from the contact, within the time it has to close
             self._released_until = -math.inf
         if check.level == OK:
-            self._estimator.add(theta, msg.velocity[0], accel, beta, effort)
+            # The estimate takes only samples that are clearly closed (the torque at most
+            # 98 % of the threshold: the 2 % cover the threshold's reading arriving a few ms
+            # apart from the sample's; an open linkage caps the torque at the threshold and
+            # would bias it low), where the plan is the motion the arm really follows (not
+            # the nominal plan after a contact: a wrong acceleration would bias it too).
+            # And only in an approach plan (from rest into motion), before its contact: after
+            # a contact the closed linkage rings for seconds (light damping), and the samples
+            # that ring past 98 % are cut on one side only, which biases it as well.
+            if abs(effort) <= _CLEARLY_CLOSED * threshold and self._approach_plan \
+                    and self._schedule.unbroken_at(t):
+                self._estimator.add(theta, msg.velocity[0], accel, beta, effort)
             return
         # The margin is used up or the linkage is open: say so now and raise the preload
         # to cover what was measured, for a while.
