@@ -390,9 +390,12 @@ def test_every_node_runs_with_use_sim_time(tmp_path, graph, procs):
     assert graph.spin_until(lambda: reports and setpoints, timeout=120.0), \
         [p.output()[-500:] for p in procs]
     assert graph.has_nodes('impact_monitor', 'preload_controller', 'bag_recorder', 'arm_sim')
-    stamps = [stamp_s(m.header) for m in listen.diagnostics
-              if status_of(m, 'preload_controller')]
-    assert stamps and max(stamps) > 0.0   # on the simulated clock
+    def stamps():
+        return [stamp_s(m.header) for m in listen.diagnostics
+                if status_of(m, 'preload_controller')]
+
+    # Its diagnostics are stamped on the simulated clock, which runs.
+    assert graph.spin_until(lambda: stamps() and max(stamps()) > 0.0), stamps()
     for p in procs:
         assert p.stop(signal.SIGINT) == 0, p.output()
         assert 'Traceback' not in p.output()

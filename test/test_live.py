@@ -299,3 +299,37 @@ def test_sampling_settings_are_checked():
         SamplingSettings(fine_rate=5000.0)
     with pytest.raises(ParameterError, match='a divisor of fine_rate'):
         SamplingSettings(coarse_rate=300.0)
+
+
+def test_a_held_rest_starts_over_until_released():
+    scenario = load_scenario('reference_arm')
+    sim = LiveSimulator(scenario, MotionSettings(rest_time=0.3), auto_cycle=False)
+    assert sim.start_cycle(rest=True)
+    sim.hold_at_rest = True
+    block = sim.advance(1.45)
+    # Held: never past the rest; each rest that ended (0.3, 0.6, 0.9, 1.2 s) started a
+    # new one.
+    assert sim.phase == 'rest' and sim.holds == 4 and sim.cycle == 1
+    assert np.all(block.column('theta_dot') == 0.0)
+    sim.hold_at_rest = False
+    sim.advance(sim.plan.segments[0].t1 + 0.1)
+    assert sim.phase == 'accelerate'
+
+
+def test_lock_on_an_open_linkage_waits_until_it_has_closed():
+    # The free reference arm at its impact: the linkage opens (tens of mrad) in contact.
+    scenario = load_scenario('reference_arm', {'linkage.locked': False})
+    sim = LiveSimulator(scenario, MotionSettings(rest_time=0.0), auto_cycle=False)
+    sim.start_cycle()
+    while sim.contacts == 0 or abs(sim.state[1]) < 0.01:
+        sim.advance(sim.t + 0.002)
+    assert not sim.closed
+    assert sim.request_lock(True) is False and not sim.locked
+    block = sim.advance(sim.t + 1.0)
+    assert sim.locked
+    # Locked at the first step that ended within the structural flex, so it never snapped:
+    # no contact force above the free impact's peak (1 %: live against offline).
+    free = simulate(scenario).summary.peak_force_n
+    assert block.column('contact_force').max() <= 1.01 * free
+    # Freeing is immediate.
+    assert sim.request_lock(False) and not sim.locked

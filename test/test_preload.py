@@ -21,8 +21,11 @@ import numpy as np
 import pytest
 from safe_linkage import load_scenario, simulate
 from safe_linkage.core.errors import ParameterError
-from safe_linkage.core.preload import (impact_table, linkage_load, LinkageLoad,
-                                       preload_schedule, PreloadRule, required_preload)
+from safe_linkage.core.preload import (check_linkage, check_manual, closed_linkage_torque,
+                                       ERROR, fuse_payload, impact_table, linkage_load,
+                                       LinkageLoad, OK, PayloadEstimator, plan_schedule,
+                                       preload_for_threshold, preload_schedule, PreloadRule,
+                                       required_preload, threshold_for_preload, WARN)
 
 G = 9.80665
 
@@ -232,3 +235,124 @@ def test_impact_table_between_nodes(table_case):
             got = table.predict(v, x)[k]
             want = direct(scenario, v, x)[k]
             assert abs(got - want) <= bound, (k, got, want, bound)
+
+
+@given(st.floats(0.0, 0.06), st.floats(-200.0, 200.0))
+def test_threshold_and_preload_conversions_are_equations_1_and_2(x_so, axial):
+    link = load_scenario('reference_arm').linkage
+    # (1) F_si = K_s x_so, reduced by the pull; (2) T_i = r F: 44 kN/m, 28 mm (model.md).
+    want = 0.028 * max(44000.0 * x_so - axial, 0.0)
+    assert threshold_for_preload(link, x_so, axial) == pytest.approx(want, rel=1e-12,
+                                                                     abs=1e-12)
+    if want > 0.0:
+        # rounding of a product and a quotient of ~1e3 N: 1e-12 relative of 60 mm
+        assert preload_for_threshold(link, want, axial) == pytest.approx(x_so, abs=1e-12)
+    # The paper's Table 4: 1 mm gives 1.23 N·m, 7 mm 8.62 N·m (rounded to 0.01).
+    assert threshold_for_preload(link, 0.001) == pytest.approx(1.23, abs=0.005)
+    assert threshold_for_preload(link, 0.007) == pytest.approx(8.62, abs=0.005)
+
+
+@pytest.mark.parametrize('theta, rate, accel, beta', [
+    (-0.7, 0.0, 17.0, 0.0), (0.4, -1.5, -9.0, 1e-4), (2.5, 4.0, 3.0, 0.0)])
+def test_closed_linkage_torque_has_the_sign_of_newtons_law(theta, rate, accel, beta):
+    scenario = load_scenario('testbed', {'arm.payload': 0.8})
+    torque, _ = distal_loads(scenario.arm, theta, rate, accel, beta, G)
+    scale = abs(torque) + 1.0
+    assert closed_linkage_torque(scenario, theta, rate, accel, beta) == pytest.approx(
+        torque, rel=QUAD, abs=QUAD * scale)
+
+
+def approach_points(t0=0.0, rest=0.5, accel_time=0.5, cruise=0.6, dt=0.01):
+    from safe_linkage.core.motion import approach_plan, MotionSettings
+    plan = approach_plan(MotionSettings(rest_time=rest, accel_time=accel_time,
+                                        cruise_time=cruise), 0.7, t0)
+    return plan, plan.points(t0, plan.end, dt)
+
+
+def test_schedule_answers_at_any_time_and_says_where_the_plan_breaks():
+    scenario = load_scenario('reference_arm', {'arm.payload': 1.0})
+    plan, points = approach_points(t0=2.0)
+    schedule = plan_schedule(scenario, PreloadRule(), points, 0.007, 0.3, stamp=2.0)
+    # At the plan's own points: its acceleration; inside the release: None.
+    for t, _, _, a in points[::17]:
+        assert schedule.accel_at(t) == a
+    contact = plan.segments[2].t1
+    assert schedule.accel_at(contact + 0.2) is None
+    assert schedule.unbroken_at(contact - 0.05)
+    assert not schedule.unbroken_at(contact + 0.6)   # the nominal motion after the contact
+    # The setpoint covers the requirement at every grid time (test above for the schedule).
+    for i, t in enumerate(schedule.times):
+        assert schedule.setpoint_at(t) >= schedule.required[i] - 1e-12
+    assert schedule.peak_required == pytest.approx(max(schedule.required))
+
+
+def test_readiness_waits_for_a_slow_motor_and_refuses_what_the_spring_cannot_hold():
+    scenario = load_scenario('reference_arm', {'arm.payload': 4.0})
+    link = scenario.linkage
+    plan, points = approach_points()
+    speed = 0.9 * 0.0079577
+    schedule = plan_schedule(scenario, PreloadRule(), points, speed, 0.3)
+    peak = schedule.peak_required
+    t_peak = schedule.times[int(np.argmax(schedule.required))]
+    # From the floor at the start of the rest: the motor needs (peak - floor) / v, which is
+    # more than the time to the peak (about 1.3 s against 0.76 s): wait, with both figures.
+    ready = schedule.readiness(0.0, 0.0004, link.max_preload, 0.0079577)
+    assert ready.level == WARN and 'the motor needs' in ready.message
+    assert ready.time_needed_s > ready.time_left_s
+    # Already at the peak: ready.
+    assert schedule.readiness(0.0, peak, link.max_preload, 0.0079577).ready
+    # Beyond the spring's travel: refused, naming the x_so.
+    tight = schedule.readiness(0.0, 0.0, 0.5 * peak, 0.0079577)
+    assert tight.level == ERROR and f'x_so = {1e3 * peak:.2f} mm' in tight.message
+    assert t_peak < plan.segments[2].t1
+
+
+@pytest.mark.parametrize('plane', ['horizontal', 'vertical'])
+def test_payload_estimator_recovers_the_payload_from_newtons_law_torques(plane):
+    # Torques from test's own Newton's law, plus a ringing that is no function of the
+    # motion: the least squares recovers the payload to the noise's share.
+    truth = 1.7
+    scenario = load_scenario('reference_arm', {'arm.plane': plane, 'arm.payload': truth})
+    g = G if plane == 'vertical' else 0.0
+    plan, points = approach_points(dt=0.002)   # the simulator's 500 Hz
+    est = PayloadEstimator(scenario.with_overrides({'arm.payload': 0.0}))
+    assert not est.estimate().settled
+    for i, (t, theta, rate, accel) in enumerate(points):
+        if t > plan.segments[2].t1:
+            break
+        torque, _ = distal_loads(scenario.arm, theta, rate, accel, 0.0, g, elements=400)
+        ring = 0.05 * math.sin(2 * math.pi * 86.0 * t)
+        est.add(theta, rate, accel, 0.0, -torque + ring)
+    got = est.estimate()
+    assert got.settled
+    # The midpoint rule on 400 elements (2e-6 relative) and the ringing's share.
+    assert got.mass_kg == pytest.approx(truth, abs=max(5 * got.stderr_kg, 1e-4))
+
+
+def test_payload_fusion_plans_for_the_largest_and_names_both_on_disagreement():
+    assert fuse_payload(1.0, 1.05, 0.95, 0.2).level == OK
+    assert fuse_payload(1.0, 1.05, 0.95, 0.2).planned_kg == 1.05
+    told_less = fuse_payload(0.0, None, 1.0, 0.2)
+    assert told_less.level == WARN and told_less.planned_kg == 1.0
+    assert 'declared 0.000 kg' in told_less.message and 'estimate 1.000 kg' in told_less.message
+    told_more = fuse_payload(2.0, None, 1.0, 0.2)
+    assert told_more.level == WARN and told_more.planned_kg == 2.0
+    latched = fuse_payload(0.0, 1.0, None, 0.2)
+    assert latched.planned_kg == 1.0 and 'arm/payload 1.000 kg' in latched.message
+    # An estimate within the tolerance does not move the plan (its noise would).
+    assert fuse_payload(1.0, None, 1.15, 0.2).planned_kg == 1.0
+
+
+def test_linkage_check_levels():
+    k = 7.4e4
+    # Closed, torque within threshold / margin.
+    assert check_linkage(-2.0, -2.0 / k, 3.0, 1.2, k, 1e-4).level == OK
+    # Margin used up: 2.6 N·m x 1.2 > 3 N·m, still closed.
+    warn = check_linkage(2.6, 2.6 / k, 3.0, 1.2, k, 1e-4)
+    assert warn.level == WARN and '2.600 N·m' in warn.message and warn.required_nm == \
+        pytest.approx(3.12)
+    # Open: |beta| past the flex 3 / k by more than the tolerance.
+    error = check_linkage(3.0, 0.01, 3.0, 1.2, k, 1e-4)
+    assert error.level == ERROR and 'open' in error.message and 'margin 1.2' in error.message
+    assert check_manual(1.0, 2.0, 1.2)[0] == WARN
+    assert check_manual(2.5, 2.0, 1.2)[0] == OK

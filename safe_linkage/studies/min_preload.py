@@ -34,7 +34,8 @@ from safe_linkage.core.errors import check_range, ParameterError
 from safe_linkage.core.impact import ImpactSummary, simulate
 from safe_linkage.core.integrate import SolverOptions
 from safe_linkage.core.motion import approach_plan, MotionSettings
-from safe_linkage.core.preload import linkage_load, PreloadRule, required_preload
+from safe_linkage.core.preload import (linkage_load, PreloadRule, required_preload,
+                                       threshold_for_preload)
 from safe_linkage.core.scenario import Scenario
 from scipy.optimize import minimize_scalar
 
@@ -186,6 +187,6 @@ def min_preload(scenario: Scenario, motion: MotionSettings = MotionSettings(),
     base = scenario.with_overrides({'impact.speed': speed, 'linkage.locked': False})
     runs = [simulate(base.with_overrides(o), options=options).summary for o in (
         {'linkage.preload': preload}, {'linkage.preload': 0.0}, {'linkage.locked': True})]
-    threshold = link.radius * link.spring_stiffness * preload
+    threshold = threshold_for_preload(link, preload)
     return MinPreload(preload, required, resolution, threshold, kind, t_bind, load.torque_nm,
                       load.axial_n, speed, *runs)
