@@ -356,6 +356,7 @@ def test_controller_killed_arm_holds_at_rest_then_recovers(tmp_path, graph, proc
         (listen.last('arm_sim'), procs[-1].output()[-2000:])
     level, message, _ = listen.last('arm_sim')
     assert 'no tensor_motor/setpoint' in message and 'held at rest' in message
+
     # At rest by the end of the cycle (at most 4.1 s of sim time), and it stays there.
     def held():
         return [stamp_s(m.header) for m in listen.diagnostics
@@ -390,6 +391,7 @@ def test_every_node_runs_with_use_sim_time(tmp_path, graph, procs):
     assert graph.spin_until(lambda: reports and setpoints, timeout=120.0), \
         [p.output()[-500:] for p in procs]
     assert graph.has_nodes('impact_monitor', 'preload_controller', 'bag_recorder', 'arm_sim')
+
     def stamps():
         return [stamp_s(m.header) for m in listen.diagnostics
                 if status_of(m, 'preload_controller')]
