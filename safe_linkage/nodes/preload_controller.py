@@ -112,8 +112,8 @@ class PreloadController(Node):
         declare_float(self, 'rate', 50.0, 'control rate, in simulated time (joint_states '
                       'stamps)', 'Hz', 1.0, 1000.0, read_only=True)
         declare_float(self, 'flex_tolerance', 1e-4,
-                      'how far |beta| may pass the structural flex threshold / k out of '
-                      'contact before the linkage counts as open', 'rad', 0.0, 1.0)
+                      'how far the linkage rotation may pass the structural flex threshold / '
+                      'k out of contact before the linkage counts as open', 'rad', 0.0, 1.0)
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
 
