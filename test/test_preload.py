@@ -347,6 +347,8 @@ def test_linkage_check_levels():
     k = 7.4e4
     # Closed, torque within threshold / margin.
     assert check_linkage(-2.0, -2.0 / k, 3.0, 1.2, k, 1e-4).level == OK
+    # Within the 1 % tolerance of the margin: 2.52 x 1.2 = 3.024 N·m.
+    assert check_linkage(2.52, 2.52 / k, 3.0, 1.2, k, 1e-4).level == OK
     # Margin used up: 2.6 N·m x 1.2 > 3 N·m, still closed.
     warn = check_linkage(2.6, 2.6 / k, 3.0, 1.2, k, 1e-4)
     assert warn.level == WARN and '2.600 N·m' in warn.message and warn.required_nm == \

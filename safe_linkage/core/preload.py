@@ -640,7 +640,8 @@ class LinkageCheck:
 
 
 def check_linkage(effort: float, beta: float, threshold: float, margin: float,
-                  structural_stiffness: float, flex_tolerance: float) -> LinkageCheck:
+                  structural_stiffness: float, flex_tolerance: float,
+                  torque_tolerance: float = 0.01) -> LinkageCheck:
     """
     Check a sample of a linkage that is out of contact and so must be closed.
 
@@ -659,6 +660,11 @@ def check_linkage(effort: float, beta: float, threshold: float, margin: float,
         ``threshold / structural_stiffness``.
     flex_tolerance
         How far past that flex ``|beta|`` may be and still count as closed [rad].
+    torque_tolerance
+        Relative excess of ``margin * torque`` over the threshold still taken as within the
+        margin [-]: the rule's load takes the weight at the closed angle, the measured one
+        at the flexed angle (1e-4 relative), and a threshold reading a few ms older than the
+        sample differs by up to 0.5 % while the motor moves.
 
     Returns
     -------
@@ -674,7 +680,7 @@ def check_linkage(effort: float, beta: float, threshold: float, margin: float,
             f'linkage open out of contact: |beta| = {abs(beta):.3g} rad beyond the structural '
             f'flex {flex:.3g} rad (+ {flex_tolerance:g}); torque {torque:.3f} N·m, threshold '
             f'{threshold:.3f} N·m, margin {margin:g}'), need)
-    if torque * margin > threshold:
+    if torque * margin > threshold * (1.0 + torque_tolerance):
         return LinkageCheck(WARN, (
             f'linkage torque {torque:.3f} N·m above threshold / margin = {threshold:.3f} N·m '
             f'/ {margin:g}: raising the preload'), need)

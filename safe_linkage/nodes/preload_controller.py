@@ -433,7 +433,9 @@ class PreloadController(Node):
             else:
                 setpoint = max(setpoint, self._schedule.setpoint_at(t))
         need, until = self._overload
-        if t < until:
+        if t < until and self.get_parameter('mode').value == 'auto':
+            # A measured overload raises the preload in auto mode; manual mode holds what
+            # it was told (for experiments) and reports only.
             setpoint = max(setpoint, preload_for_threshold(link, need, present.axial_n))
             self.required_threshold = max(self.required_threshold, need)
         if self.get_parameter('mode').value == 'manual' and self._motor_position is not None:
