@@ -471,7 +471,8 @@ class PreloadController(Node):
         self._ready = ready
         self._publish_ready()
         level = max(lv for lv, _ in levels)
-        messages = [m for lv, m in levels if lv == level and m]
+        # Every finding, the worst first: an ERROR does not hide a WARN's reason.
+        messages = [m for lv, m in sorted(levels, key=lambda x: -x[0]) if lv > OK and m]
         default = 'manual' if self.get_parameter('mode').value == 'manual' else \
             'following the loads'
         self._set_state('; '.join(messages) if messages else default, level)
