@@ -328,7 +328,8 @@ def test_manual_threshold_below_the_load_warns(tmp_path, graph, procs):
                                         listen.statuses('preload_controller')))
     level, message, _ = next(s for s in listen.statuses('preload_controller')
                              if 'manual threshold' in s[1])
-    assert level == WARN
+    # WARN at least: held this low the linkage opens at rest too, which is ERROR.
+    assert level >= WARN
     load = float(re.search(r'x ([\d.]+) N·m =', message).group(1))
     # The static load at the start pose from Newton's law (test_preload's distal_loads).
     from safe_linkage.core.motion import MotionSettings
