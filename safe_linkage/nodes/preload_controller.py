@@ -454,6 +454,11 @@ class PreloadController(Node):
             ready = self._schedule.readiness(t, self._motor_position, link.max_preload, speed)
             if ready.level == ERROR:
                 levels.append((ERROR, ready.message))
+            elif ready.level == WARN and rate != 0.0:
+                # The arm moves while the motor cannot be in time (interlock off, or no
+                # arm_sim that waits): the motor cannot serve this motion.
+                levels.append((ERROR, 'the motion is under way but the motor cannot serve '
+                               'it: ' + ready.message.replace('waiting: ', '')))
         if setpoint > link.max_preload:
             levels.append((ERROR, f'the loads need x_so = {1e3 * setpoint:.2f} mm, beyond the '
                            f'usable {1e3 * link.max_preload:.2f} mm of the spring: the linkage '
