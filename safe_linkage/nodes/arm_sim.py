@@ -46,7 +46,7 @@ from rosgraph_msgs.msg import Clock
 from safe_linkage import cdr
 from safe_linkage.core.dynamics import ArmDynamics
 from safe_linkage.core.errors import SafeLinkageError
-from safe_linkage.core.live import LiveSimulator, SampleBlock, SamplingSettings
+from safe_linkage.core.live import LiveSimulator, SAMPLE_FIELDS, SampleBlock, SamplingSettings
 from safe_linkage.core.motion import MotionSettings
 from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.params import (declare_float, declare_scenario, describe,
