@@ -201,6 +201,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_sweep(sub)
     _add_safe_speed(sub)
     _add_min_preload(sub)
+    _add_urdf(sub)
     return parser
 
 
@@ -720,10 +721,42 @@ def _cmd_min_preload(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_urdf(sub) -> None:
+    ur = sub.add_parser('urdf', help='the robot model (URDF) of a scenario',
+                        description='Print (or write) the URDF that arm_sim publishes on '
+                                    'robot_description: links, masses, cover, head dummy, '
+                                    'the linkage as a revolute joint; joint names as in '
+                                    'joint_states, world z up (REP 103).')
+    ur.add_argument('--scenario', default='reference_arm', metavar='NAME|FILE',
+                    help='scenario name or YAML / ROS parameter file (default: %(default)s)')
+    ur.add_argument('--payload', type=float, metavar='KG', help='payload at the tip [kg]')
+    ur.add_argument('--set', action='append', default=[], metavar='KEY=VALUE',
+                    help='set any scenario field (repeatable; see `safe-linkage fields`)')
+    ur.add_argument('--output', '-o', metavar='FILE.urdf', help='write here, not to stdout')
+
+
+def _cmd_urdf(args: argparse.Namespace) -> int:
+    from safe_linkage.robot_model import urdf_text
+
+    overrides = dict(parse_assignment(text) for text in args.set)
+    if args.payload is not None:
+        overrides['arm.payload'] = args.payload
+    text = urdf_text(load_scenario(args.scenario, overrides=overrides))
+    if args.output is None:
+        sys.stdout.write(text)
+        return 0
+    try:
+        with open(args.output, 'w', encoding='utf-8') as stream:
+            stream.write(text)
+    except OSError as exc:
+        raise DataError(f'cannot write {args.output!r}: {exc.strerror}') from None
+    return 0
+
+
 _COMMANDS = {'simulate': _cmd_simulate, 'hic': _cmd_hic, 'fields': _cmd_fields,
              'reproduce': _cmd_reproduce, 'bag': _cmd_bag, 'analyze': _cmd_analyze}
 _COMMANDS.update({'sweep': _cmd_sweep, 'safe-speed': _cmd_safe_speed,
-                  'min-preload': _cmd_min_preload})
+                  'min-preload': _cmd_min_preload, 'urdf': _cmd_urdf})
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:

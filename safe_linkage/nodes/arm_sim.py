@@ -30,6 +30,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
+from safe_linkage import frames
 from safe_linkage.core.dynamics import ArmDynamics
 from safe_linkage.core.errors import SafeLinkageError
 from safe_linkage.core.live import LiveSimulator, SAMPLE_FIELDS, SampleBlock, SamplingSettings
@@ -37,6 +38,7 @@ from safe_linkage.core.motion import MotionSettings
 from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.params import (declare_float, declare_scenario, describe,
                                        scenario_overrides, values_of)
+from safe_linkage.nodes.robot_state import RobotStatePublisher
 from safe_linkage.nodes.runner import events_executor, run_node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, ColorRGBA, Float64
@@ -46,7 +48,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 __all__ = ['ArmSim', 'main']
 
-FRAME = 'world'
+FRAME = frames.WORLD
 MOTION_KEYS = ('rest_time', 'accel_time', 'cruise_time', 'release_time', 'stop_time',
                'return_time')
 _MOTION_DOC = {
@@ -126,6 +128,7 @@ class ArmSim(Node):
         self.create_service(Trigger, topics.START_IMPACT, self._on_start_impact)
         self.create_service(Trigger, topics.RESET, self._on_reset)
         self.create_service(SetBool, topics.LINKAGE_LOCK_SERVICE, self._on_lock)
+        self.robot_state = RobotStatePublisher(self)
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
         self._apply_sequence()
@@ -140,6 +143,7 @@ class ArmSim(Node):
         self.published = 0
         self._publish_state()
         self._publish_plan()
+        self.robot_state.publish_model(self.sim.t)
         self.timer = self.create_timer(_TICK if self.rtf > 0 else 0.001, self._tick)
         segments = self.sim.plan.segments
         when = (f'first contact at t = {segments[2].t1:.2f} s (sim time)' if len(segments) > 2
@@ -248,6 +252,7 @@ class ArmSim(Node):
                   response: Trigger.Response) -> Trigger.Response:
         self.sim.reset()
         self._next_marker = self.sim.t
+        self.robot_state.reset(self.sim.t)
         response.success = True
         response.message = f'arm at rest in the start pose at t = {self.sim.t:.3f} s'
         return response
@@ -292,6 +297,7 @@ class ArmSim(Node):
             target = self.sim.t + _MAX_CHUNK
         block = self.sim.advance(target)
         self._publish_block(block)
+        self.robot_state.publish(block)
         self.pub_clock.publish(Clock(clock=convert.stamp(self.sim.t)))
         if self.sim.plan_version != self._plan_version:
             self._publish_plan()
@@ -308,8 +314,9 @@ class ArmSim(Node):
         coarse = block.coarse.tolist()
         self.published += len(block)
         for i, t in enumerate(block.t.tolist()):
-            self.pub_accel.publish(convert.accel(accel, t, c['head_accel'][i], FRAME))
-            self.pub_wrench.publish(convert.wrench(wrench, t, c['contact_force'][i], FRAME))
+            self.pub_accel.publish(convert.accel(accel, t, c['head_accel'][i], frames.HEAD))
+            self.pub_wrench.publish(convert.wrench_vector(wrench, t, frames.tip_in_tip_frame(
+                c['theta'][i], c['beta'][i], (0.0, c['contact_force'][i])), frames.TIP))
             self.pub_joints.publish(convert.joint_state(
                 joints, t, (c['theta'][i], c['beta'][i], c['x_h'][i]),
                 (c['theta_dot'][i], c['beta_dot'][i], c['x_h_dot'][i]),
@@ -320,7 +327,8 @@ class ArmSim(Node):
                     data=float(threshold) if math.isfinite(threshold) else math.inf))
                 self.pub_motor.publish(Float64(data=c['preload'][i]))
                 y = (c['theta'][i], c['beta'][i], 0.0, c['theta_dot'][i], c['beta_dot'][i], 0.0)
-                self.pub_twist.publish(convert.twist(twist, t, *self._dyn.tip_velocity(y), FRAME))
+                self.pub_twist.publish(convert.twist_vector(twist, t, frames.to_world(
+                    self.scenario.arm.plane, self._dyn.tip_velocity(y)), FRAME))
             if t >= self._next_marker:
                 self._next_marker = t + 1.0 / self.marker_rate
                 self.pub_markers.publish(self._markers(t, c, i))
@@ -346,9 +354,16 @@ class ArmSim(Node):
     def _markers(self, t: float, c: dict, i: int) -> MarkerArray:
         arm = self.scenario.arm
         theta, beta, x_h = c['theta'][i], c['beta'][i], c['x_h'][i]
-        joint = Point(x=arm.l1 * math.cos(theta), y=arm.l1 * math.sin(theta))
-        tip = Point(x=joint.x + arm.l2 * math.cos(theta + beta),
-                    y=joint.y + arm.l2 * math.sin(theta + beta))
+
+        def point(x: float, y: float) -> Point:
+            # The core's plane in world axes (REP 103, z up).
+            wx, wy, wz = frames.to_world(arm.plane, (x, y))
+            return Point(x=wx, y=wy, z=wz)
+
+        joint_xy = (arm.l1 * math.cos(theta), arm.l1 * math.sin(theta))
+        tip_xy = (joint_xy[0] + arm.l2 * math.cos(theta + beta),
+                  joint_xy[1] + arm.l2 * math.sin(theta + beta))
+        joint, tip = point(*joint_xy), point(*tip_xy)
         stamp = convert.stamp(t)
         opened = abs(beta) > 1e-3
 
@@ -370,11 +385,11 @@ class ArmSim(Node):
         hinge = marker(1, Marker.SPHERE, 0.05, (1.0, 0.3, 0.1) if opened else (0.2, 0.8, 0.2))
         hinge.pose.position = joint
         head = marker(2, Marker.SPHERE, 0.16, (0.95, 0.8, 0.6))
-        head.pose.position = Point(x=arm.l1 + arm.l2, y=x_h + 0.08)
+        head.pose.position = point(arm.l1 + arm.l2, x_h + frames.HEAD_RADIUS)
         arrow = marker(3, Marker.ARROW, 0.01, (0.9, 0.1, 0.1))
         arrow.scale.y = arrow.scale.z = 0.02
         length = 1e-4 * c['contact_force'][i]
-        arrow.points = [tip, Point(x=tip.x, y=tip.y + length)]
+        arrow.points = [tip, point(tip_xy[0], tip_xy[1] + length)]
         return MarkerArray(markers=[links, hinge, head, arrow])
 
 

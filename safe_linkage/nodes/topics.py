@@ -28,7 +28,8 @@ __all__ = [
     'CLOCK', 'JOINT_STATES', 'CONTACT_WRENCH', 'HEAD_ACCEL', 'LINKAGE_THRESHOLD',
     'LINKAGE_LOCKED', 'LINKAGE_LOCK_SERVICE', 'MOTOR_POSITION', 'MOTOR_SETPOINT', 'TIP_TWIST',
     'ARM_PAYLOAD', 'MOTION_PLAN', 'MARKERS', 'IMPACT_REPORT', 'DIAGNOSTICS',
-    'REQUIRED_THRESHOLD', 'PREDICTED_HIC36', 'PREDICTED_PEAK_FORCE', 'START_IMPACT', 'RESET',
+    'TF', 'TF_STATIC', 'ROBOT_DESCRIPTION', 'TF_QOS', 'REQUIRED_THRESHOLD', 'PREDICTED_HIC36',
+    'PREDICTED_PEAK_FORCE', 'START_IMPACT', 'RESET',
     'MEASUREMENT_QOS', 'STATE_QOS', 'COMMAND_QOS', 'REPORT_QOS', 'CLOCK_QOS', 'SUITE_TOPICS',
 ]
 
@@ -46,6 +47,9 @@ ARM_PAYLOAD = 'arm/payload'
 MOTION_PLAN = 'motion/plan'
 MARKERS = 'visualization_markers'
 IMPACT_REPORT = 'impact/report'
+TF = '/tf'
+TF_STATIC = '/tf_static'
+ROBOT_DESCRIPTION = 'robot_description'
 DIAGNOSTICS = '/diagnostics'
 REQUIRED_THRESHOLD = '~/required_threshold'
 PREDICTED_HIC36 = '~/predicted_hic36'
@@ -78,8 +82,14 @@ CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                        durability=DurabilityPolicy.VOLATILE)
 """Simulated time; rclpy's time source subscribes best-effort, which matches."""
 
+TF_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                    reliability=ReliabilityPolicy.RELIABLE,
+                    durability=DurabilityPolicy.VOLATILE)
+"""``/tf`` as tf2_ros's broadcaster publishes it (reliable, volatile, depth 100)."""
+
 SUITE_TOPICS = (JOINT_STATES, CONTACT_WRENCH, HEAD_ACCEL, LINKAGE_THRESHOLD, LINKAGE_LOCKED,
                 MOTOR_POSITION, MOTOR_SETPOINT, TIP_TWIST, ARM_PAYLOAD, MOTION_PLAN, MARKERS,
                 IMPACT_REPORT, 'preload_controller/required_threshold',
-                'preload_controller/predicted_hic36', 'preload_controller/predicted_peak_force')
+                'preload_controller/predicted_hic36', 'preload_controller/predicted_peak_force',
+                ROBOT_DESCRIPTION, TF, TF_STATIC)
 """The suite's own topics, relative, as a recorder subscribes to them by default."""

@@ -1,0 +1,177 @@
+# Copyright 2026 The safe_linkage Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The robot model as URDF text, generated from a scenario (no ROS, no xacro).
+
+Links: ``world``, ``base_link``, ``proximal_link`` and ``distal_link`` (the two uniform
+rods, thin as in the model: rotational inertia ``m l²/12`` about their centre across the
+rod, none along it; the proximal link's lumped mass and the tip payload folded in),
+``tip`` (the cover, and the payload as a point mass), ``head_mount`` and ``head`` (the
+dummy's mass as a point mass, as in the model). Joints: ``base_joint`` (continuous, θ),
+``linkage_joint`` (revolute between the links, β, limited by the mechanism's rotation limit
+past the structural angle), ``head_joint`` (prismatic along the head axis, ``x_h``, on the
+neck spring), and fixed joints. Joint names are those of ``joint_states``; frame names and
+the REP 103 turn of the arm's plane into ``world`` come from :mod:`safe_linkage.frames`.
+"""
+
+import math
+from typing import Optional, Sequence
+from xml.etree import ElementTree as ET
+
+from safe_linkage import frames
+from safe_linkage.core.scenario import Scenario
+
+__all__ = ['JOINT_NAMES', 'LINK_RADIUS', 'HEAD_TRAVEL', 'urdf_text', 'write_urdf']
+
+JOINT_NAMES = ('base_joint', 'linkage_joint', 'head_joint')
+"""The moving joints, in the order of ``joint_states``: θ [rad], β [rad], x_h [m]."""
+
+LINK_RADIUS = 0.02
+"""Radius of the links' cylinders in the model [m] (display only)."""
+
+HEAD_TRAVEL = 1.0
+"""Limit of ``head_joint`` either way [m]: URDF needs one; the model's head has none."""
+
+
+def _fmt(values: Sequence[float]) -> str:
+    return ' '.join(repr(float(v)) for v in values)
+
+
+def _origin(parent: ET.Element, xyz: Sequence[float] = (0.0, 0.0, 0.0),
+            rpy: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
+    ET.SubElement(parent, 'origin', xyz=_fmt(xyz), rpy=_fmt(rpy))
+
+
+def _inertial(link: ET.Element, mass: float, com_x: float, iyy_izz: float) -> None:
+    inertial = ET.SubElement(link, 'inertial')
+    _origin(inertial, (com_x, 0.0, 0.0))
+    ET.SubElement(inertial, 'mass', value=repr(float(mass)))
+    ET.SubElement(inertial, 'inertia', ixx='0.0', ixy='0.0', ixz='0.0',
+                  iyy=repr(float(iyy_izz)), iyz='0.0', izz=repr(float(iyy_izz)))
+
+
+def _visual(link: ET.Element, shape: str, material: str, xyz=(0.0, 0.0, 0.0),
+            rpy=(0.0, 0.0, 0.0), **size: str) -> None:
+    visual = ET.SubElement(link, 'visual')
+    _origin(visual, xyz, rpy)
+    geometry = ET.SubElement(visual, 'geometry')
+    ET.SubElement(geometry, shape, **size)
+    ET.SubElement(visual, 'material', name=material)
+
+
+def _rod(link: ET.Element, length: float, mass: float, lumped: float = 0.0,
+         lumped_at: float = 0.0) -> None:
+    """Add a uniform thin rod along x from 0 to ``length`` plus a point mass on it."""
+    total = mass + lumped
+    com = (mass * length / 2.0 + lumped * lumped_at) / total
+    inertia = (mass * length ** 2 / 12.0 + mass * (length / 2.0 - com) ** 2
+               + lumped * (lumped_at - com) ** 2)
+    _inertial(link, total, com, inertia)
+    _visual(link, 'cylinder', 'link', (length / 2.0, 0.0, 0.0), (0.0, math.pi / 2, 0.0),
+            radius=repr(LINK_RADIUS), length=repr(float(length)))
+
+
+def _joint(robot: ET.Element, name: str, kind: str, parent: str, child: str,
+           xyz=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0), axis: Optional[Sequence[float]] = None,
+           limit: Optional[dict] = None) -> ET.Element:
+    joint = ET.SubElement(robot, 'joint', name=name, type=kind)
+    _origin(joint, xyz, rpy)
+    ET.SubElement(joint, 'parent', link=parent)
+    ET.SubElement(joint, 'child', link=child)
+    if axis is not None:
+        ET.SubElement(joint, 'axis', xyz=_fmt(axis))
+    if limit is not None:
+        ET.SubElement(joint, 'limit', **limit)
+    return joint
+
+
+def urdf_text(scenario: Scenario) -> str:
+    """
+    Return the URDF of a scenario's arm, linkage, cover and head dummy.
+
+    Parameters
+    ----------
+    scenario
+        The validated scenario (lengths [m], masses [kg], cover, linkage, plane).
+
+    Returns
+    -------
+    str
+        The URDF document (UTF-8 XML text), as ``robot_description`` carries it.
+
+    """
+    arm, link, cover, head = scenario.arm, scenario.linkage, scenario.cover, scenario.head
+    robot = ET.Element('robot', name='safe_linkage')
+    robot.append(ET.Comment(
+        f' Generated by safe_linkage from scenario {scenario.name!r} (safe-linkage urdf). '
+        f'Plane: {arm.plane}; world is REP 103 (z up'
+        + ('; gravity along -z' if arm.plane == 'vertical' else '') + '). '))
+    for name, rgba in (('link', (0.6, 0.6, 0.7, 1.0)), ('cover', (0.95, 0.75, 0.2, 1.0)),
+                       ('head', (0.95, 0.8, 0.6, 1.0)), ('base', (0.3, 0.3, 0.35, 1.0))):
+        material = ET.SubElement(robot, 'material', name=name)
+        ET.SubElement(material, 'color', rgba=_fmt(rgba))
+
+    ET.SubElement(robot, 'link', name=frames.WORLD)
+    base = ET.SubElement(robot, 'link', name=frames.BASE)
+    _visual(base, 'sphere', 'base', radius=repr(2.0 * LINK_RADIUS))
+    proximal = ET.SubElement(robot, 'link', name=frames.PROXIMAL)
+    _rod(proximal, arm.l1, arm.m1, arm.proximal_mass, arm.proximal_mass_position)
+    distal = ET.SubElement(robot, 'link', name=frames.DISTAL)
+    _rod(distal, arm.l2, arm.m2)
+    _visual(distal, 'sphere', 'cover', radius=repr(1.5 * LINK_RADIUS))  # the linkage
+    tip = ET.SubElement(robot, 'link', name=frames.TIP)
+    if arm.payload > 0.0:
+        _inertial(tip, arm.payload, 0.0, 0.0)
+    if cover.thickness > 0.0:
+        # The cover faces the head (+y of the tip); the tip frame is its outer face.
+        side = math.sqrt(cover.area)
+        _visual(tip, 'box', 'cover', (0.0, -cover.thickness / 2.0, 0.0),
+                size=_fmt((side, cover.thickness, side)))
+    ET.SubElement(robot, 'link', name=frames.HEAD_MOUNT)
+    head_link = ET.SubElement(robot, 'link', name=frames.HEAD)
+    _inertial(head_link, head.mass, 0.0, 0.0)
+    _visual(head_link, 'sphere', 'head', (0.0, frames.HEAD_RADIUS, 0.0),
+            radius=repr(frames.HEAD_RADIUS))
+
+    axes = frames.matrix_rpy(frames.plane_rotation(arm.plane))
+    _joint(robot, 'world_joint', 'fixed', frames.WORLD, frames.BASE)
+    _joint(robot, JOINT_NAMES[0], 'continuous', frames.BASE, frames.PROXIMAL, rpy=axes,
+           axis=(0.0, 0.0, 1.0))
+    # The linkage opens either way; past the structural angle the mechanism stops it at
+    # max_rotation (the spring may go solid earlier: that stop is in the physics); the
+    # structural angle at the largest preload, so the limit holds for any preload.
+    beta0 = link.max_preload * link.spring_stiffness * link.radius \
+        / link.structural_stiffness
+    limit = repr(float(link.max_rotation + beta0))
+    _joint(robot, JOINT_NAMES[1], 'revolute', frames.PROXIMAL, frames.DISTAL,
+           xyz=(arm.l1, 0.0, 0.0), axis=(0.0, 0.0, 1.0),
+           limit={'lower': '-' + limit, 'upper': limit, 'effort': '0.0', 'velocity': '0.0'})
+    _joint(robot, 'tip_joint', 'fixed', frames.DISTAL, frames.TIP, xyz=(arm.l2, 0.0, 0.0))
+    _joint(robot, 'head_mount_joint', 'fixed', frames.BASE, frames.HEAD_MOUNT,
+           xyz=frames.to_world(arm.plane, (arm.l1 + arm.l2, 0.0)), rpy=axes)
+    head_joint = _joint(robot, JOINT_NAMES[2], 'prismatic', frames.HEAD_MOUNT, frames.HEAD,
+                        axis=(0.0, 1.0, 0.0),
+                        limit={'lower': repr(-HEAD_TRAVEL), 'upper': repr(HEAD_TRAVEL),
+                               'effort': '0.0', 'velocity': '0.0'})
+    ET.SubElement(head_joint, 'dynamics', damping=repr(float(head.neck_damping)),
+                  friction='0.0')
+    ET.indent(robot)
+    return '<?xml version="1.0"?>\n' + ET.tostring(robot, encoding='unicode') + '\n'
+
+
+def write_urdf(scenario: Scenario, path: str) -> None:
+    """Write :func:`urdf_text` of ``scenario`` to ``path`` (UTF-8)."""
+    with open(path, 'w', encoding='utf-8') as stream:
+        stream.write(urdf_text(scenario))
