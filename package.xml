@@ -10,7 +10,9 @@
   <maintainer email="maintainers@safe-linkage.invalid">safe_linkage maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- ROS packages the nodes, the launch file and the tests import. -->
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
@@ -18,16 +20,27 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>trajectory_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <!-- Python libraries with rosdep keys. -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <!-- The bag layer also needs mcap and mcap-ros2-support, and its tests rosbags: all from
-       PyPI (requirements.txt), as they have no rosdep keys. -->
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+  <!-- PyPI only (no rosdep key; pip install -r requirements.txt): mcap and
+       mcap-ros2-support (the bag layer), dask and distributed (the sweep on a Dask
+       cluster), rosbags (tests: an independent bag reader). -->
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
+  <test_depend>urdfdom_py</test_depend>
 
   <export>
     <build_type>ament_python</build_type>
