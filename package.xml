@@ -34,13 +34,15 @@
   <exec_depend>python3-tqdm</exec_depend>
   <!-- PyPI only (no rosdep key; pip install -r requirements.txt): mcap and
        mcap-ros2-support (the bag layer), dask and distributed (the sweep on a Dask
-       cluster), rosbags (tests: an independent bag reader). -->
+       cluster), foxglove-sdk (the live view of `safe-linkage run`), rosbags (tests: an
+       independent bag reader). -->
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>urdfdom_py</test_depend>
+  <test_depend>python3-websockets</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -37,6 +37,7 @@ from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
 from safe_linkage.core.errors import SafeLinkageError
 from safe_linkage.nodes import topics
+from safe_linkage.nodes.foxglove_live import add_foxglove_argument, foxglove_view
 from safe_linkage.nodes.signals import interrupted, sigint_as_shutdown
 
 __all__ = ['build_parser', 'run', 'main']
@@ -67,6 +68,7 @@ def build_parser(prog: str = 'safe-linkage run') -> argparse.ArgumentParser:
                                                      'MCAP bag folder (must not exist)')
     parser.add_argument('--report', metavar='FILE.json',
                         help='write the impact reports to a JSON file')
+    add_foxglove_argument(parser)
     return parser
 
 
@@ -99,6 +101,11 @@ def run(argv: Optional[List[str]] = None, prog: str = 'safe-linkage run') -> int
         print(f'error: --real-time-factor = {args.real_time_factor!r} is invalid; valid range:'
               ' [0, 100]')
         return 2
+    try:
+        live = foxglove_view(args)
+    except SafeLinkageError as exc:
+        print(f'error: {exc}')
+        return 2
     from safe_linkage.nodes.arm_sim import ArmSim
     from safe_linkage.nodes.impact_monitor import ImpactMonitor
     from safe_linkage.nodes.preload_controller import PreloadController
@@ -117,6 +124,8 @@ def run(argv: Optional[List[str]] = None, prog: str = 'safe-linkage run') -> int
     monitor = None
     status = 0
     try:
+        if live is not None:
+            live.start()
         common = [Parameter('scenario', value=args.scenario)]
         sim_params = common + [Parameter('real_time_factor', value=args.real_time_factor),
                                Parameter('cycle_sequence', value=args.cycles)]
@@ -195,6 +204,8 @@ def run(argv: Optional[List[str]] = None, prog: str = 'safe-linkage run') -> int
                 recorder_executor.shutdown(timeout_sec=5.0)
             recorder.close()
         reports = list(monitor.recent_reports) if monitor is not None else []
+        if live is not None:
+            live.close()
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
