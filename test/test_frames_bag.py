@@ -225,3 +225,41 @@ def test_gravity_is_minus_z_in_world(bag):
         # The linkage holds the distal side's weight (published as the torque it carries).
         assert linkage_torque == pytest.approx(moment(arm_links[1:], 'distal_link'),
                                                rel=1e-6), stamp(msg)
+
+
+def test_foxglove_layout_topics_and_fields_are_in_the_bag(bag):
+    from safe_linkage.foxglove_layout import layout_json
+
+    shipped = (Path(__file__).resolve().parents[1] / 'config' / 'foxglove_layout.json')
+    assert shipped.read_text(encoding='utf-8') == layout_json(), \
+        'config/foxglove_layout.json is stale: python -m safe_linkage.foxglove_layout ' \
+        'config/foxglove_layout.json'
+    refs = []
+
+    def walk(node):
+        if isinstance(node, dict):
+            for key, value in node.items():
+                if key in ('value', 'topicPath', 'topic', 'jointStatesTopic',
+                           'topicToRender') and isinstance(value, str):
+                    refs.append((key, value))
+                else:
+                    walk(value)
+        elif isinstance(node, list):
+            for item in node:
+                walk(item)
+
+    walk(json.loads(shipped.read_text(encoding='utf-8')))
+    kinds = {key for key, _ in refs}
+    assert kinds == {'value', 'topicPath', 'topic', 'jointStatesTopic', 'topicToRender'}
+    for key, path in refs:
+        topic = max((t for t in bag if path == t or path.startswith(t + '.')), key=len,
+                    default=None)
+        assert topic is not None, f'{key} {path!r}: no such topic in the bag {sorted(bag)}'
+        value = bag[topic][-1]
+        for field in path[len(topic):].split('.')[1:]:
+            assert hasattr(value, field), f'{path!r}: {type(value).__name__} has no {field!r}'
+            value = getattr(value, field)
+        if key == 'value':  # a plotted series: a number (in the last message)
+            assert isinstance(value, (int, float)), (path, value)
+        elif key == 'topicPath':
+            assert len(value) > 0, path
