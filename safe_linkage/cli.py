@@ -202,6 +202,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_safe_speed(sub)
     _add_min_preload(sub)
     _add_urdf(sub)
+    _add_view(sub)
     return parser
 
 
@@ -753,10 +754,32 @@ def _cmd_urdf(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_view(sub) -> None:
+    vw = sub.add_parser('view', help="a PNG of the arm and one impact's plots, from a bag",
+                        description='Draw the robot model of a bag of `safe-linkage run '
+                                    '--bag` at its recorded joint states (world axes, z up) '
+                                    'beside the contact force, head acceleration and '
+                                    'threshold of one impact.')
+    vw.add_argument('bag', metavar='BAG', help='bag folder or .mcap file')
+    vw.add_argument('out', metavar='OUT.png', help='the image to write')
+    vw.add_argument('--impact', type=int, default=1, metavar='N',
+                    help='which contact (default: %(default)s)')
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    from safe_linkage.bag.view import render_view
+
+    drawn = render_view(args.bag, args.out, args.impact)
+    print(f'{args.out}: contact at t = {drawn["t_contact_s"]:.4f} s, peak force '
+          f'{drawn["peak_force_n"]:.1f} N')
+    return 0
+
+
 _COMMANDS = {'simulate': _cmd_simulate, 'hic': _cmd_hic, 'fields': _cmd_fields,
              'reproduce': _cmd_reproduce, 'bag': _cmd_bag, 'analyze': _cmd_analyze}
 _COMMANDS.update({'sweep': _cmd_sweep, 'safe-speed': _cmd_safe_speed,
-                  'min-preload': _cmd_min_preload, 'urdf': _cmd_urdf})
+                  'min-preload': _cmd_min_preload, 'urdf': _cmd_urdf,
+                  'view': _cmd_view})
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:

@@ -27,13 +27,16 @@ the REP 103 turn of the arm's plane into ``world`` come from :mod:`safe_linkage.
 """
 
 import math
-from typing import Optional, Sequence
+from typing import Dict, Mapping, Optional, Sequence
 from xml.etree import ElementTree as ET
+
+import numpy as np
 
 from safe_linkage import frames
 from safe_linkage.core.scenario import Scenario
 
-__all__ = ['JOINT_NAMES', 'LINK_RADIUS', 'HEAD_TRAVEL', 'urdf_text', 'write_urdf']
+__all__ = ['JOINT_NAMES', 'LINK_RADIUS', 'HEAD_TRAVEL', 'urdf_text', 'write_urdf',
+           'link_poses']
 
 JOINT_NAMES = ('base_joint', 'linkage_joint', 'head_joint')
 """The moving joints, in the order of ``joint_states``: θ [rad], β [rad], x_h [m]."""
@@ -175,3 +178,62 @@ def write_urdf(scenario: Scenario, path: str) -> None:
     """Write :func:`urdf_text` of ``scenario`` to ``path`` (UTF-8)."""
     with open(path, 'w', encoding='utf-8') as stream:
         stream.write(urdf_text(scenario))
+
+
+def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
+    k = axis / np.linalg.norm(axis)
+    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + math.sin(angle) * kx + (1.0 - math.cos(angle)) * kx @ kx
+
+
+def link_poses(text: str, positions: Mapping[str, float]) -> Dict[str, np.ndarray]:
+    """
+    Return every link's pose (4x4, in the root link) of a URDF at joint ``positions``.
+
+    Parameters
+    ----------
+    text
+        URDF text (fixed, revolute, continuous and prismatic joints).
+    positions
+        Joint positions by name [rad or m]; a missing joint is at 0.
+
+    Returns
+    -------
+    dict
+        ``{link name: 4x4 homogeneous transform}``.
+
+    """
+    robot = ET.fromstring(text)
+    joints = robot.findall('joint')
+    children = {j.find('child').get('link') for j in joints}
+    roots = [link.get('name') for link in robot.findall('link')
+             if link.get('name') not in children]
+    poses = {roots[0]: np.eye(4)}
+    pending = list(joints)
+    while pending:
+        joint = next((j for j in pending if j.find('parent').get('link') in poses), None)
+        if joint is None:
+            break
+        pending.remove(joint)
+        origin = joint.find('origin')
+        xyz = [float(v) for v in (origin.get('xyz', '0 0 0') if origin is not None
+                                  else '0 0 0').split()]
+        roll, pitch, yaw = (float(v) for v in (origin.get('rpy', '0 0 0') if origin is not None
+                                               else '0 0 0').split())
+        local = np.eye(4)
+        local[:3, :3] = (_rotation(np.array([0.0, 0.0, 1.0]), yaw)
+                         @ _rotation(np.array([0.0, 1.0, 0.0]), pitch)
+                         @ _rotation(np.array([1.0, 0.0, 0.0]), roll))
+        local[:3, 3] = xyz
+        motion = np.eye(4)
+        axis_el = joint.find('axis')
+        axis = np.array([float(v) for v in (axis_el.get('xyz') if axis_el is not None
+                                            else '1 0 0').split()])
+        q = float(positions.get(joint.get('name'), 0.0))
+        if joint.get('type') in ('revolute', 'continuous'):
+            motion[:3, :3] = _rotation(axis, q)
+        elif joint.get('type') == 'prismatic':
+            motion[:3, 3] = axis * q
+        poses[joint.find('child').get('link')] = \
+            poses[joint.find('parent').get('link')] @ local @ motion
+    return poses

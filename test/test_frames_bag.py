@@ -47,7 +47,7 @@ POS_TOL = 1e-9  # m: the bag's float64 joint positions and transforms, composed 
 
 
 @pytest.fixture(scope='module')
-def bag(tmp_path_factory):
+def bag_path(tmp_path_factory):
     out = tmp_path_factory.mktemp('frames')
     path = out / 'bag'
     done = subprocess.run(
@@ -56,9 +56,14 @@ def bag(tmp_path_factory):
         capture_output=True, text=True, timeout=300, cwd=out)
     assert done.returncode == 0, done.stdout + done.stderr
     assert json.loads((out / 'report.json').read_text())['impacts'], done.stdout
+    return path
+
+
+@pytest.fixture(scope='module')
+def bag(bag_path):
     store = get_typestore(Stores.ROS2_JAZZY)
     topics = {}
-    with Reader(path) as reader:
+    with Reader(bag_path) as reader:
         for conn, _, raw in reader.messages():
             topics.setdefault(conn.topic, []).append(store.deserialize_cdr(raw, conn.msgtype))
     return topics
@@ -263,3 +268,22 @@ def test_foxglove_layout_topics_and_fields_are_in_the_bag(bag):
             assert isinstance(value, (int, float)), (path, value)
         elif key == 'topicPath':
             assert len(value) > 0, path
+
+
+def test_view_renders_the_first_contact(bag, bag_path, tmp_path):
+    import matplotlib.image
+    from safe_linkage.bag.view import render_view
+    from safe_linkage.core.errors import DataError
+
+    out = tmp_path / 'view.png'
+    drawn = render_view(bag_path, out)
+    # The first wrench above the monitor's 5 N force_on, found here in the rosbags reading.
+    first = min(stamp(m) for m in bag['/contact/wrench']
+                if np.hypot(m.wrench.force.x, m.wrench.force.y) > 5.0)
+    assert drawn['t_contact_s'] == pytest.approx(first * 1e-9, abs=1e-9)
+    peak = max(np.hypot(m.wrench.force.x, m.wrench.force.y) for m in bag['/contact/wrench'])
+    assert drawn['peak_force_n'] <= peak * (1 + 1e-12)
+    image = matplotlib.image.imread(out)
+    assert image.shape[0] > 100 and image.shape[1] > 100
+    with pytest.raises(DataError, match='impact = 99 is invalid'):
+        render_view(bag_path, tmp_path / 'x.png', impact=99)
