@@ -44,6 +44,7 @@ from urdf_parser_py.urdf import URDF
 
 pytest.importorskip('rclpy')
 websockets_client = pytest.importorskip('websockets.sync.client')
+websockets_exceptions = pytest.importorskip('websockets.exceptions')
 pytestmark = pytest.mark.slow
 BIN = Path(sys.executable).parent
 PROTOCOLS = ['foxglove.websocket.v1', 'foxglove.sdk.v1']
@@ -87,7 +88,8 @@ def schema_store(name, text):
 def suite(tmp_path):
     env = dict(os.environ, PYTHONUNBUFFERED='1')
     proc = subprocess.Popen(
-        [str(BIN / 'safe-linkage'), 'run', '--foxglove', '127.0.0.1:0', '--duration', '8',
+        # Long enough for a loaded machine; the test ends it (SIGINT) once it has every topic.
+        [str(BIN / 'safe-linkage'), 'run', '--foxglove', '127.0.0.1:0', '--duration', '60',
          '--real-time-factor', '1', '--cycles', 'locked'],
         cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
     lines = []
@@ -125,8 +127,8 @@ def test_live_channels_decode_as_ros2_messages(suite):
         while time.monotonic() < deadline and not set(EXPECTED) <= set(decoded):
             try:
                 frame = ws.recv(timeout=max(0.1, deadline - time.monotonic()))
-            except TimeoutError:
-                break
+            except (TimeoutError, websockets_exceptions.ConnectionClosed):
+                break  # the assertion below names what is missing
             if isinstance(frame, str):
                 msg = json.loads(frame)
                 if msg['op'] == 'serverInfo':

@@ -70,7 +70,9 @@ def bag(bag_path):
 
 
 def stamp(msg):
-    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+    """Return a message's stamp [ns]; a TFMessage's is that of its transforms."""
+    header = msg.transforms[0].header if hasattr(msg, 'transforms') else msg.header
+    return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
 
 
 def frame_ids(msg, out):

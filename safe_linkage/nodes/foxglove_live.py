@@ -142,14 +142,16 @@ TF_SCHEMA = None
 """The ``ros2msg`` schema of tf2_msgs/msg/TFMessage (built on first use)."""
 
 
-class _Listener:
-    """A ``foxglove.ServerListener``: latched topics again to a client that subscribes."""
+def _listener(live: 'FoxgloveLive') -> Any:
+    """Return a ``foxglove.ServerListener`` that replays latched topics to a new subscriber."""
+    import foxglove
 
-    def __init__(self, live: 'FoxgloveLive') -> None:
-        self.live = live
+    class Listener(foxglove.ServerListener):
 
-    def on_subscribe(self, client: Any, channel: Any) -> None:
-        self.live.replay(channel.topic)
+        def on_subscribe(self, client: Any, channel: Any) -> None:
+            live.replay(channel.topic)
+
+    return Listener()
 
 
 class FoxgloveLive:
@@ -175,6 +177,7 @@ class FoxgloveLive:
         self._thread = None
         self._channels: Dict[str, Any] = {}
         self._latched: Dict[str, bytes] = {}
+        self._replays = set()
         self._subscriptions: Dict[str, Any] = {}
         self._lock = threading.Lock()
         self._next_tf = None
@@ -187,13 +190,13 @@ class FoxgloveLive:
         try:
             self.server = foxglove.start_server(
                 name='safe_linkage', host=self.host, port=self.requested_port,
-                server_listener=_Listener(self), supported_encodings=['cdr'])
+                server_listener=_listener(self), supported_encodings=['cdr'])
         except RuntimeError as exc:
             raise SafeLinkageError(f'--foxglove {self.host}:{self.requested_port}: cannot '
                                    f'listen: {exc}') from None
         self.port = self.server.port
         self.node = Node('foxglove_live')
-        self.node.create_timer(0.2, self._discover)
+        self.node.create_timer(0.1, self._discover)
         if not TF_AVAILABLE:
             self.node.create_subscription(JointState, topics.JOINT_STATES, self._on_joints,
                                           topics.MEASUREMENT_QOS)
@@ -207,8 +210,11 @@ class FoxgloveLive:
     def _spin(self) -> None:
         try:
             self._executor.spin()
-        except (ExternalShutdownException, RuntimeError):
+        except ExternalShutdownException:
             pass
+        except RuntimeError:
+            if self.node.context.ok():
+                raise
 
     def close(self) -> None:
         """Stop the node and the server."""
@@ -224,21 +230,32 @@ class FoxgloveLive:
     def _channel(self, topic: str, msg_type: str, schema_text: str) -> Any:
         from foxglove import Channel, Schema
 
+        # Only the node's thread creates channels. The SDK is never called with the lock
+        # held: creating a channel advertises it to the clients while the server's thread
+        # may be in on_subscribe, waiting for this lock in replay().
         with self._lock:
             channel = self._channels.get(topic)
-            if channel is None:
-                channel = Channel(topic, message_encoding='cdr', schema=Schema(
-                    name=msg_type, encoding='ros2msg', data=schema_text.encode('utf-8')))
+        if channel is None:
+            channel = Channel(topic, message_encoding='cdr', schema=Schema(
+                name=msg_type, encoding='ros2msg', data=schema_text.encode('utf-8')))
+            with self._lock:
                 self._channels[topic] = channel
-            return channel
+        return channel
 
     def replay(self, topic: str) -> None:
-        """Log the last message of a latched topic again (a client just subscribed)."""
+        """Send the last message of a latched topic again soon (a client just subscribed)."""
+        # Called in the server's callback: logging from here would wait for the server's
+        # own subscription state, so the node's timer sends it.
         with self._lock:
-            data = self._latched.get(topic)
-            channel = self._channels.get(topic)
-        if data is not None and channel is not None:
-            channel.log(data)
+            self._replays.add(topic)
+
+    def _send_replays(self) -> None:
+        with self._lock:
+            pending, self._replays = self._replays, set()
+            items = [(self._channels.get(t), self._latched.get(t)) for t in pending]
+        for channel, data in items:
+            if channel is not None and data is not None:
+                channel.log(data)
 
     def _log(self, topic: str, channel: Any, data: bytes, latched: bool,
              log_time: Optional[int] = None) -> None:
@@ -248,6 +265,14 @@ class FoxgloveLive:
         channel.log(data, log_time=log_time)
 
     def _discover(self) -> None:
+        try:
+            self._discover_topics()
+            self._send_replays()
+        except Exception as exc:  # noqa: B902 - the next poll tries again
+            self.node.get_logger().error(f'foxglove: discovery failed: {exc!r}',
+                                         throttle_duration_sec=5.0)
+
+    def _discover_topics(self) -> None:
         node = self.node
         for name, types in node.get_topic_names_and_types():
             if name in self._subscriptions or (not TF_AVAILABLE and name in (
@@ -271,7 +296,11 @@ class FoxgloveLive:
             channel = self._channel(name, msg_type, definition.text)
 
             def on_message(data: bytes, topic=name, channel=channel, latched=latched) -> None:
-                self._log(topic, channel, data, latched)
+                try:
+                    self._log(topic, channel, data, latched)
+                except Exception as exc:  # noqa: B902 - one topic's failure stops no other
+                    self.node.get_logger().error(f'foxglove: {topic}: {exc}',
+                                                 throttle_duration_sec=5.0)
 
             self._subscriptions[name] = node.create_subscription(
                 msg_class, name, on_message, qos, raw=True)
