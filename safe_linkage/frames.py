@@ -96,11 +96,24 @@ def plane_rotation(plane: str) -> Matrix:
                      "'vertical'")
 
 
-def to_world(plane: str, vector: Sequence[float]) -> Tuple[float, float, float]:
-    """Return a core-plane vector (x, y[, z]) in ``world`` axes (same unit)."""
-    v = tuple(float(c) for c in vector) + (0.0,) * (3 - len(vector))
+def to_world(plane: str, vector: Sequence) -> Tuple:
+    """
+    Return a core-plane vector (x, y[, z]) in ``world`` axes (same unit).
+
+    The components may be floats or numpy arrays (one vector per element, as a block of
+    samples has them); the result has the same kind.
+    """
+    v = tuple(vector) + (0.0,) * (3 - len(vector))
     r = plane_rotation(plane)
-    return tuple(sum(r[i][j] * v[j] for j in range(3)) for i in range(3))
+    out = []
+    for row in r:
+        # Each row of these rotations has one nonzero entry: exact, no rounding.
+        j = next(k for k in range(3) if row[k] != 0.0)
+        out.append(row[j] * v[j] + 0.0)
+    if any(hasattr(c, 'shape') for c in v):
+        import numpy as np
+        return tuple(np.broadcast_arrays(*(np.asarray(c, float) for c in out)))
+    return tuple(float(c) for c in out)
 
 
 def matrix_rpy(r: Matrix) -> Tuple[float, float, float]:
@@ -190,11 +203,18 @@ def tip_in_tip_frame(theta: float, beta: float,
     """
     Return a core-plane vector (x, y) in the ``tip`` frame's axes (same unit).
 
+    ``theta``, ``beta`` and the components may be floats or numpy arrays of samples.
+
     The tip frame is the distal link's, turned by ``theta + beta`` about z from the core's
     axes: the contact force along the head axis (core y) has components
     ``(F sin(theta + beta), F cos(theta + beta), 0)`` there.
     """
     phi = theta + beta
+    if hasattr(phi, 'shape'):  # numpy arrays: a block of samples at once
+        import numpy as np
+        c, s = np.cos(phi), np.sin(phi)
+        x, y = vector[0], vector[1]
+        return (c * x + s * y, -s * x + c * y, np.zeros_like(c))
     c, s = math.cos(phi), math.sin(phi)
     x, y = float(vector[0]), float(vector[1])
     return (c * x + s * y, -s * x + c * y, 0.0)

@@ -200,3 +200,18 @@ def test_urdf_command_writes_the_model(tmp_path):
     assert bad.returncode == 2 and bad.stdout == ''
     assert bad.stderr.startswith('error: arm.l2 = 7') and 'm' in bad.stderr \
         and '[0.05, 3]' in bad.stderr
+
+
+def test_frame_conversions_take_blocks_of_samples():
+    # A block of samples at once (numpy columns) gives what each sample gives alone.
+    rng = np.random.default_rng(7)
+    theta, beta, f = rng.uniform(-2, 2, 50), rng.uniform(-1, 1, 50), rng.uniform(0, 2e3, 50)
+    block = np.array(frames.tip_in_tip_frame(theta, beta, (np.zeros(50), f))).T
+    one = np.array([frames.tip_in_tip_frame(a, b, (0.0, c)) for a, b, c in zip(theta, beta, f)])
+    assert np.array_equal(block, one)
+    for plane in ('vertical', 'horizontal'):
+        block = np.array(frames.to_world(plane, (theta, beta))).T
+        one = np.array([frames.to_world(plane, (a, b)) for a, b in zip(theta, beta)])
+        assert np.array_equal(block, one)
+        assert np.array_equal(one, np.array([world_of(plane, a, b) for a, b in
+                                             zip(theta, beta)]))
