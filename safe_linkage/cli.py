@@ -201,6 +201,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_sweep(sub)
     _add_safe_speed(sub)
     _add_min_preload(sub)
+    _add_urdf(sub)
+    _add_view(sub)
     return parser
 
 
@@ -720,10 +722,64 @@ def _cmd_min_preload(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_urdf(sub) -> None:
+    ur = sub.add_parser('urdf', help='the robot model (URDF) of a scenario',
+                        description='Print (or write) the URDF that arm_sim publishes on '
+                                    'robot_description: links, masses, cover, head dummy, '
+                                    'the linkage as a revolute joint; joint names as in '
+                                    'joint_states, world z up (REP 103).')
+    ur.add_argument('--scenario', default='reference_arm', metavar='NAME|FILE',
+                    help='scenario name or YAML / ROS parameter file (default: %(default)s)')
+    ur.add_argument('--payload', type=float, metavar='KG', help='payload at the tip [kg]')
+    ur.add_argument('--set', action='append', default=[], metavar='KEY=VALUE',
+                    help='set any scenario field (repeatable; see `safe-linkage fields`)')
+    ur.add_argument('--output', '-o', metavar='FILE.urdf', help='write here, not to stdout')
+
+
+def _cmd_urdf(args: argparse.Namespace) -> int:
+    from safe_linkage.robot_model import urdf_text
+
+    overrides = dict(parse_assignment(text) for text in args.set)
+    if args.payload is not None:
+        overrides['arm.payload'] = args.payload
+    text = urdf_text(load_scenario(args.scenario, overrides=overrides))
+    if args.output is None:
+        sys.stdout.write(text)
+        return 0
+    try:
+        with open(args.output, 'w', encoding='utf-8') as stream:
+            stream.write(text)
+    except OSError as exc:
+        raise DataError(f'cannot write {args.output!r}: {exc.strerror}') from None
+    return 0
+
+
+def _add_view(sub) -> None:
+    vw = sub.add_parser('view', help="a PNG of the arm and one impact's plots, from a bag",
+                        description='Draw the robot model of a bag of `safe-linkage run '
+                                    '--bag` at its recorded joint states (world axes, z up) '
+                                    'beside the contact force, head acceleration and '
+                                    'threshold of one impact.')
+    vw.add_argument('bag', metavar='BAG', help='bag folder or .mcap file')
+    vw.add_argument('out', metavar='OUT.png', help='the image to write')
+    vw.add_argument('--impact', type=int, default=1, metavar='N',
+                    help='which contact (default: %(default)s)')
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    from safe_linkage.bag.view import render_view
+
+    drawn = render_view(args.bag, args.out, args.impact)
+    print(f'{args.out}: contact at t = {drawn["t_contact_s"]:.4f} s, peak force '
+          f'{drawn["peak_force_n"]:.1f} N')
+    return 0
+
+
 _COMMANDS = {'simulate': _cmd_simulate, 'hic': _cmd_hic, 'fields': _cmd_fields,
              'reproduce': _cmd_reproduce, 'bag': _cmd_bag, 'analyze': _cmd_analyze}
 _COMMANDS.update({'sweep': _cmd_sweep, 'safe-speed': _cmd_safe_speed,
-                  'min-preload': _cmd_min_preload})
+                  'min-preload': _cmd_min_preload, 'urdf': _cmd_urdf,
+                  'view': _cmd_view})
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:

@@ -43,7 +43,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
-from safe_linkage import cdr
+from safe_linkage import cdr, frames
 from safe_linkage.core.dynamics import ArmDynamics
 from safe_linkage.core.errors import SafeLinkageError
 from safe_linkage.core.live import LiveSimulator, SAMPLE_FIELDS, SampleBlock, SamplingSettings
@@ -51,6 +51,7 @@ from safe_linkage.core.motion import MotionSettings
 from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.params import (declare_float, declare_scenario, describe,
                                        scenario_overrides, values_of)
+from safe_linkage.nodes.robot_state import RobotStatePublisher
 from safe_linkage.nodes.runner import events_executor, run_node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, ColorRGBA, Float64
@@ -60,7 +61,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 __all__ = ['ArmSim', 'main']
 
-FRAME = 'world'
+FRAME = frames.WORLD
 MOTION_KEYS = ('rest_time', 'accel_time', 'cruise_time', 'release_time', 'stop_time',
                'return_time')
 _MOTION_DOC = {
@@ -173,11 +174,13 @@ class ArmSim(Node):
         self._guard = (_OK, 'running', False)
         self._guard_sent = None
         self._lock_deferred = False
+        self.robot_state = RobotStatePublisher(self)
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
         self._apply_sequence()
 
-        self._cdr = {'accel': cdr.StampedDoubles(FRAME), 'wrench': cdr.StampedDoubles(FRAME),
+        self._cdr = {'accel': cdr.StampedDoubles(frames.HEAD),
+                     'wrench': cdr.StampedDoubles(frames.TIP),
                      'twist': cdr.StampedDoubles(FRAME),
                      'joints': cdr.JointStates(convert.JOINT_NAMES),
                      'motor': cdr.JointStates(convert.MOTOR_JOINT,
@@ -193,6 +196,7 @@ class ArmSim(Node):
         self.counts = collections.Counter()
         self._publish_state()
         self._publish_plan()
+        self.robot_state.publish_model(self.sim.t)
         self.timer = self.create_timer(_TICK if self.rtf > 0 else 0.001, self._tick,
                                        clock=self._steady)
         self.guard_timer = self.create_timer(1.0, self._guard_tick, clock=self._steady)
@@ -318,6 +322,7 @@ class ArmSim(Node):
                   response: Trigger.Response) -> Trigger.Response:
         self.sim.reset()
         self._next_marker = self.sim.t
+        self.robot_state.reset(self.sim.t)
         response.success = True
         response.message = f'arm at rest in the start pose at t = {self.sim.t:.3f} s'
         return response
@@ -494,6 +499,7 @@ class ArmSim(Node):
             target = self.sim.t + _MAX_CHUNK
         block = self.sim.advance(target)
         self._publish_block(block)
+        self.robot_state.publish(block)
         self.pub_clock.publish(Clock(clock=convert.stamp(self.sim.t)))
         if self.sim.plan_version != self._plan_version:
             self._publish_plan()
@@ -563,7 +569,10 @@ class ArmSim(Node):
         t = block.t
         zeros = np.zeros(len(t))
         accel = np.column_stack((zeros, col('head_accel'), zeros, zeros, zeros, zeros))
-        wrench = np.column_stack((zeros, col('contact_force'), zeros, zeros, zeros, zeros))
+        # The contact force acts along the head axis (the core's y); in the tip frame's axes.
+        fx, fy, fz = frames.tip_in_tip_frame(col('theta'), col('beta'),
+                                             (zeros, col('contact_force')))
+        wrench = np.column_stack((fx, fy, fz, zeros, zeros, zeros))
         c = block.coarse
         joints = [np.column_stack([col(name)[c] for name in names]) for names in (
             ('theta', 'beta', 'x_h'), ('theta_dot', 'beta_dot', 'x_h_dot'),
@@ -573,7 +582,7 @@ class ArmSim(Node):
         preload = col('preload')[c]
         state = [col(name)[c] for name in ('theta', 'beta', 'x_h', 'theta_dot', 'beta_dot',
                                            'x_h_dot')]
-        vx, vy = self._dyn.tip_velocity(state)
+        vx, vy, vz = frames.to_world(self.scenario.arm.plane, self._dyn.tip_velocity(state))
         zc = np.zeros(len(tc))
         spring = self.scenario.linkage.spring_stiffness
         return {
@@ -585,7 +594,7 @@ class ArmSim(Node):
             'motor_state': self._cdr['motor'].encode(tc, position=preload[:, None],
                                                      effort=spring * preload[:, None]),
             'twist': self._cdr['twist'].encode(
-                tc, np.column_stack((vx, vy, zc, zc, zc, zc))),
+                tc, np.column_stack((vx, vy, vz + zc, zc, zc, zc))),
         }
 
     def _publish_state(self) -> None:
@@ -612,9 +621,16 @@ class ArmSim(Node):
         t = float(block.t[i])
         theta, beta, x_h, force = (float(block.column(name)[i]) for name in (
             'theta', 'beta', 'x_h', 'contact_force'))
-        joint = Point(x=arm.l1 * math.cos(theta), y=arm.l1 * math.sin(theta))
-        tip = Point(x=joint.x + arm.l2 * math.cos(theta + beta),
-                    y=joint.y + arm.l2 * math.sin(theta + beta))
+
+        def point(x: float, y: float) -> Point:
+            # The core's plane in world axes (REP 103, z up).
+            wx, wy, wz = frames.to_world(arm.plane, (x, y))
+            return Point(x=wx, y=wy, z=wz)
+
+        joint_xy = (arm.l1 * math.cos(theta), arm.l1 * math.sin(theta))
+        tip_xy = (joint_xy[0] + arm.l2 * math.cos(theta + beta),
+                  joint_xy[1] + arm.l2 * math.sin(theta + beta))
+        joint, tip = point(*joint_xy), point(*tip_xy)
         stamp = convert.stamp(t)
         opened = abs(beta) > 1e-3
 
@@ -636,11 +652,11 @@ class ArmSim(Node):
         hinge = marker(1, Marker.SPHERE, 0.05, (1.0, 0.3, 0.1) if opened else (0.2, 0.8, 0.2))
         hinge.pose.position = joint
         head = marker(2, Marker.SPHERE, 0.16, (0.95, 0.8, 0.6))
-        head.pose.position = Point(x=arm.l1 + arm.l2, y=x_h + 0.08)
+        head.pose.position = point(arm.l1 + arm.l2, x_h + frames.HEAD_RADIUS)
         arrow = marker(3, Marker.ARROW, 0.01, (0.9, 0.1, 0.1))
         arrow.scale.y = arrow.scale.z = 0.02
         length = 1e-4 * force
-        arrow.points = [tip, Point(x=tip.x, y=tip.y + length)]
+        arrow.points = [tip, point(tip_xy[0], tip_xy[1] + length)]
         return MarkerArray(markers=[links, hinge, head, arrow])
 
 
