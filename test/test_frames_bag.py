@@ -102,11 +102,17 @@ def joints_at(msg):
     return dict(zip(msg.name, msg.position))
 
 
-def paired(topics, topic):
-    """Pair each message of ``topic`` with the joint_states of the same stamp."""
+def paired(topics, topic, grid_ns=None):
+    """
+    Pair each message of ``topic`` with the joint_states of the same stamp.
+
+    With ``grid_ns``, only the messages on that grid (arm_sim's coarse samples, where
+    joint_states are published; the contact streams have fine samples in between).
+    """
     joints = {stamp(m): m for m in topics['/joint_states']}
-    pairs = [(m, joints[stamp(m)]) for m in topics[topic] if stamp(m) in joints]
-    unpaired = [m for m in topics[topic] if stamp(m) not in joints]
+    mine = [m for m in topics[topic] if grid_ns is None or stamp(m) % grid_ns == 0]
+    pairs = [(m, joints[stamp(m)]) for m in mine if stamp(m) in joints]
+    unpaired = [m for m in mine if stamp(m) not in joints]
     assert not unpaired, (f'{len(unpaired)} of {len(topics[topic])} {topic} messages have no '
                           f'joint_states of the same stamp, first at '
                           f'{[stamp(m) for m in unpaired[:5]]} ns')
@@ -171,7 +177,7 @@ def test_forward_kinematics_at_samples_equals_the_core_tip(bag):
     dyn = ArmDynamics(scenario)
     assert max(abs(m.wrench.force.y) for m in bag['/contact/wrench']) > 5.0, \
         'no contact force in the bag'
-    pairs = paired(bag, '/contact/wrench')
+    pairs = paired(bag, '/contact/wrench', grid_ns=2_000_000)   # sample_rate 500 Hz
     checked = 0
     for wrench, joints in pairs[::50] + [max(pairs, key=lambda p: abs(p[0].wrench.force.y))]:
         q = joints_at(joints)
