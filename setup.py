@@ -29,6 +29,7 @@ CONSOLE_SCRIPTS = [
     'preload_controller = safe_linkage.nodes.preload_controller:main',
     'impact_monitor = safe_linkage.nodes.impact_monitor:main',
     'bag_recorder = safe_linkage.nodes.bag_recorder:main',
+    'bag_player = safe_linkage.nodes.bag_player:main',
     'bringup = safe_linkage.nodes.bringup:main',
 ]
 

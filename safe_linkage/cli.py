@@ -18,8 +18,9 @@ The ``safe-linkage`` command line (also ``python -m safe_linkage``).
 Subcommands: ``simulate`` (one impact), ``hic`` (HIC of an accelerometer CSV),
 ``reproduce`` (the reference results side by side with the paper's; with OUTDIR, the
 paper's studies as a report), ``fields`` (every scenario key with its unit) and
-``bag info|reindex`` (rosbag2 bags); the studies ``sweep`` (a grid of scenarios into a
-CSV), ``safe-speed`` and ``min-preload``. A user's mistake prints ``error: ...`` and exits
+``bag info|reindex|play`` (rosbag2 bags; ``play`` publishes one onto the ROS 2 graph);
+the studies ``sweep`` (a grid of scenarios into a CSV), ``safe-speed`` and
+``min-preload``. A user's mistake prints ``error: ...`` and exits
 with status 2.
 """
 
@@ -185,8 +186,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser('fields', help='list every scenario key with its unit',
                    description='Every key accepted in a scenario file or by --set.')
 
-    bag_p = sub.add_parser('bag', help='rosbag2 bags: info, reindex',
-                           description='Inspect or repair a rosbag2 MCAP bag.')
+    bag_p = sub.add_parser('bag', help='rosbag2 bags: info, reindex, play',
+                           description='Inspect, repair or play a rosbag2 MCAP bag.')
     bag_sub = bag_p.add_subparsers(dest='bag_command', required=True, metavar='VERB')
     info_p = bag_sub.add_parser('info', help='summary in the form of `ros2 bag info`',
                                 description='Print files, size, duration, start, end, '
@@ -197,6 +198,8 @@ def build_parser() -> argparse.ArgumentParser:
                                                'and rebuild metadata.yaml, like '
                                                '`ros2 bag reindex`.')
     reindex_p.add_argument('bag', metavar='BAG', help='bag folder')
+    bag_sub.add_parser('play', help='publish a bag onto the graph as `ros2 bag play` (ROS 2)',
+                       add_help=False, description='See `safe-linkage bag play --help`.')
     _add_analyze(sub)
     _add_sweep(sub)
     _add_safe_speed(sub)
@@ -733,6 +736,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         # The node suite parses its own options (and ROS arguments); rclpy loads only here.
         from safe_linkage.nodes.bringup import run
         return run(argv[1:])
+    if argv[:2] == ['bag', 'play']:
+        # A player node, with options (and ROS arguments) of its own; rclpy loads only here.
+        from safe_linkage.nodes.bag_player import play
+        return play(argv[2:])
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

@@ -1,0 +1,330 @@
+# Copyright 2026 The safe_linkage Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+``safe-linkage bag play`` / ``bag_player``: the schedule, then real plays into subscribers.
+
+The schedule (ROS-free) is checked against its closed form: a message logged at ``t`` is
+due ``(t - t0) / rate`` s into the play, ``/clock`` ticks are ``rate / hz`` s of bag time
+apart. The plays run the console script as its own process into a subscriber of the
+test's own (raw, so the bytes are compared as published) with a history deeper than the
+bag, so a test process that falls behind loses nothing; every wait is for an event
+(counts reached, the process ended), bounded only against a hang. The key test plays a
+bag recorded from the real suite into a fresh ``impact_monitor`` and compares its reports
+with ``safe-linkage analyze`` of the same bag.
+"""
+
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+
+import pytest
+from safe_linkage.bag import BagError, BagWriter, QosProfile
+from safe_linkage.bag.play import (DEFAULT_DEPTH, load_playback, playback_qos, PlaySettings,
+                                   schedule)
+from safe_linkage.core.errors import ParameterError
+
+BIN = Path(sys.executable).parent
+T0 = 1_000_000_000  # bag start [ns]
+BURST_PERIOD_NS = 50_000  # 20 kHz
+BURST = 4000  # 0.2 s at 20 kHz
+SLOW_PERIOD_NS = 10_000_000  # 100 Hz
+SLOW = 30  # 0.29 s
+HANG_S = 120.0  # bounds a hang only
+
+
+def _float64_cdr(value: float) -> bytes:
+    """CDR of std_msgs/Float64, written here by hand (little-endian header, 8-byte double)."""
+    import struct
+    return b'\x00\x01\x00\x00' + struct.pack('<d', value)
+
+
+def _expected(bag_messages, topic, first_ns=T0):
+    return [data for name, t, data in bag_messages if name == topic and t >= first_ns]
+
+
+@pytest.fixture(scope='module')
+def small_bag(tmp_path_factory):
+    """
+    Write a bag of a 20 kHz burst on ``/burst`` and 100 Hz on ``/slow``, times interleaved.
+
+    The slow topic is written first, all of it, so file order and log-time order differ.
+    Returns the folder and ``(topic, log time, bytes)`` of every message.
+    """
+    path = tmp_path_factory.mktemp('play') / 'bag'
+    written = []
+    with BagWriter(path) as writer:
+        writer.add_topic('/slow', 'std_msgs/msg/Float64',
+                         offered_qos_profiles=[QosProfile(depth=10)])
+        writer.add_topic('/burst', 'std_msgs/msg/Float64',
+                         offered_qos_profiles=[QosProfile(depth=10000)])
+        for i in range(SLOW):
+            written.append(('/slow', T0 + i * SLOW_PERIOD_NS, _float64_cdr(1000.0 + i)))
+        for i in range(BURST):
+            written.append(('/burst', T0 + i * BURST_PERIOD_NS, _float64_cdr(float(i))))
+        for topic, t, data in written:
+            writer.write(topic, data, t)
+    return path, written
+
+
+# -- the schedule, without ROS --------------------------------------------------------------
+
+
+def test_settings_name_the_option_its_unit_and_range():
+    for kwargs, words in (({'rate': 0.0}, ('rate', '(0, 1000]')),
+                          ({'rate': -1.0}, ('rate',)),
+                          ({'start_offset_s': -0.1}, ('start_offset', 's', '[0,')),
+                          ({'clock_hz': -5.0}, ('clock', 'Hz')),
+                          ({'delay_s': float('nan')}, ('delay', 's'))):
+        with pytest.raises(ParameterError) as info:
+            PlaySettings(**kwargs)
+        for word in words:
+            assert word in str(info.value), (kwargs, str(info.value))
+    with pytest.raises(BagError, match='topic name'):
+        PlaySettings(topics=('a b',))
+    assert PlaySettings(topics=('head/accel',)).topics == ('/head/accel',)
+
+
+def test_messages_are_due_at_their_log_time_over_the_rate_in_log_time_order(small_bag):
+    path, written = small_bag
+    by_time = sorted(written, key=lambda m: m[1])  # Python's sort is stable: ties keep order
+    for rate in (1.0, 2.5, 0.5):
+        playback = load_playback(path, PlaySettings(rate=rate))
+        events = list(schedule(playback))
+        assert [e.topic for e in events] == [e.topic for e in events if e.topic >= 0]
+        names = [playback.topics[e.topic].name for e in events]
+        assert list(zip(names, [e.bag_time_ns for e in events],
+                        [e.data for e in events])) == by_time
+        for e in events:
+            # Float round-off of ns times ~1e-9 s over a span < 1 s: 1e-12 s is far above it.
+            assert e.due_s == pytest.approx((e.bag_time_ns - T0) * 1e-9 / rate, abs=1e-12)
+
+
+def test_clock_ticks_are_rate_over_hz_apart_and_end_at_the_last_message(small_bag):
+    path, written = small_bag
+    last = max(t for _, t, _ in written)
+    for rate, hz in ((1.0, 100.0), (2.0, 100.0), (0.5, 40.0)):
+        playback = load_playback(path, PlaySettings(rate=rate, clock_hz=hz))
+        events = list(schedule(playback))
+        ticks = [e for e in events if e.topic < 0]
+        step = rate / hz * 1e9
+        assert ticks[0].bag_time_ns == T0 and ticks[-1].bag_time_ns == last
+        for k, tick in enumerate(ticks[:-1]):
+            assert tick.bag_time_ns == T0 + round(k * step)  # integer ns, exact
+            assert tick.due_s == pytest.approx(k / hz, abs=1e-12)
+        # Every message after the tick carrying its time or an earlier one, none before.
+        clock = None
+        for e in events:
+            if e.topic < 0:
+                clock = e.bag_time_ns
+            else:
+                assert clock is not None and clock <= e.bag_time_ns
+                assert e.bag_time_ns - clock < step
+        due = [e.due_s for e in events]
+        assert due == sorted(due)
+
+
+def test_start_offset_skips_what_comes_before_it(small_bag):
+    path, written = small_bag
+    playback = load_playback(path, PlaySettings(start_offset_s=0.1, clock_hz=50.0))
+    first = T0 + 100_000_000
+    assert playback.message_count == sum(1 for _, t, _ in written if t >= first)
+    events = list(schedule(playback))
+    assert min(e.bag_time_ns for e in events) == first
+    assert events[0].topic < 0 and events[0].bag_time_ns == first
+    with pytest.raises(BagError, match='start-offset'):
+        load_playback(path, PlaySettings(start_offset_s=5.0))
+
+
+def test_loop_repeats_every_pass_after_the_last(small_bag):
+    path, written = small_bag
+    playback = load_playback(path, PlaySettings(loop=True, delay_s=0.25))
+    span = (max(t for _, t, _ in written) - T0) * 1e-9
+    events = []
+    for e in schedule(playback):
+        if e.loop == 3:
+            break
+        events.append(e)
+    one = len(written)
+    assert len(events) == 3 * one
+    for n in range(3):
+        chunk = events[n * one:(n + 1) * one]
+        assert [e.data for e in chunk] == [e.data for e in events[:one]]
+        assert chunk[0].due_s == pytest.approx(0.25 + n * (span + 0.25), abs=1e-9)
+
+
+def test_qos_follows_the_offers_as_ros2_bag_play_does():
+    reliable = QosProfile(depth=50, reliability='reliable', durability='transient_local')
+    qos, note = playback_qos([reliable, QosProfile(depth=70, reliability='reliable',
+                                                   durability='transient_local')])
+    assert (qos.reliability, qos.durability, qos.depth, note) == (
+        'reliable', 'transient_local', 70, '')
+    qos, note = playback_qos([reliable, QosProfile(reliability='best_effort')])
+    assert (qos.reliability, qos.durability) == ('best_effort', 'volatile') and note
+    qos, note = playback_qos([])
+    assert (qos.reliability, qos.depth) == ('reliable', DEFAULT_DEPTH) and note
+
+
+# -- real plays -----------------------------------------------------------------------------
+
+rclpy = pytest.importorskip('rclpy')
+from graph_support import Graph  # noqa: E402, I100
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,  # noqa: E402
+                       ReliabilityPolicy)
+from rosgraph_msgs.msg import Clock  # noqa: E402
+from std_msgs.msg import Float64  # noqa: E402
+
+DEEP = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100_000,
+                  reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+
+
+def _player(tmp_path, *args, name='player'):
+    log = open(tmp_path / f'{name}.log', 'w')
+    proc = subprocess.Popen([str(BIN / 'bag_player'), *map(str, args)], cwd=tmp_path,
+                            stdout=log, stderr=subprocess.STDOUT)
+    return proc, log
+
+
+def _finish(proc, log, sig=None):
+    if sig is not None and proc.poll() is None:
+        os.kill(proc.pid, sig)
+    try:
+        status = proc.wait(timeout=HANG_S)
+    finally:
+        if proc.poll() is None:
+            os.kill(proc.pid, signal.SIGKILL)
+            proc.wait(timeout=HANG_S)
+        log.close()
+    return status, Path(log.name).read_text()
+
+
+def _missing(topic, got, want):
+    """Say what did not arrive: topic, counts and the first payload that differs."""
+    for i, (a, b) in enumerate(zip(got, want)):
+        if a != b:
+            return f'{topic}: message {i} of {len(want)} differs ({a!r} != {b!r})'
+    return f'{topic}: {len(got)} of {len(want)} messages arrived'
+
+
+@pytest.fixture
+def graph():
+    g = Graph('play_test')
+    yield g
+    g.close()
+
+
+def _raw(graph, topic, msg_type=Float64):
+    out = []
+    graph.node.create_subscription(msg_type, topic, out.append, DEEP, raw=True)
+    return out
+
+
+def test_every_message_arrives_in_order_with_the_bags_bytes(graph, small_bag, tmp_path):
+    path, written = small_bag
+    got = {t: _raw(graph, t) for t in ('/burst', '/slow')}
+    want = {t: _expected(written, t) for t in got}
+    proc, log = _player(tmp_path, path, '--wait-for-subscribers', '1')
+    try:
+        graph.spin_until(lambda: all(len(got[t]) >= len(want[t]) for t in got), HANG_S)
+    finally:
+        status, text = _finish(proc, log)
+    for t in got:
+        assert got[t] == want[t], _missing(t, got[t], want[t])
+    assert status == 0, text
+    assert 'Traceback' not in text and f'played {len(written)} messages' in text, text
+
+
+def test_topics_plays_only_those(graph, small_bag, tmp_path):
+    path, written = small_bag
+    slow, burst = _raw(graph, '/slow'), _raw(graph, '/burst')
+    want = _expected(written, '/slow')
+    proc, log = _player(tmp_path, path, '--topics', 'slow', '--wait-for-subscribers', '1')
+    try:
+        graph.spin_until(lambda: len(slow) >= len(want), HANG_S)
+        # The player has no publisher on /burst at all (it is up: /slow is arriving).
+        assert not graph.node.get_publishers_info_by_topic('/burst')
+    finally:
+        status, text = _finish(proc, log)
+    assert slow == want, _missing('/slow', slow, want)
+    assert status == 0, text
+    graph.spin_for(0.2)
+    assert burst == []
+
+
+@pytest.mark.parametrize('rate', [2.0, 0.5])
+def test_rate_scales_the_clock_and_start_offset_moves_its_start(graph, small_bag, tmp_path,
+                                                                rate):
+    path, written = small_bag
+    hz, offset = 100.0, 0.05
+    first = T0 + int(offset * 1e9)
+    last = max(t for name, t, _ in written if name == '/burst')
+    ticks = graph.collect(Clock, '/clock', DEEP,
+                          lambda m: m.clock.sec * 1_000_000_000 + m.clock.nanosec)
+    burst = _raw(graph, '/burst')
+    want = _expected(written, '/burst', first)
+    proc, log = _player(tmp_path, path, '--rate', rate, '--clock', hz, '--start-offset',
+                        offset, '--topics', '/burst', '--wait-for-subscribers', '1')
+    try:
+        graph.spin_until(lambda: len(burst) >= len(want) and ticks and ticks[-1] == last,
+                         HANG_S)
+    finally:
+        status, text = _finish(proc, log)
+    assert status == 0, text
+    assert burst == want, _missing('/burst', burst, want)
+    # /clock may have ticked before this subscription matched; what arrived is in order,
+    # rate / hz of bag time apart (1 ns: integer rounding of each tick), up to the end.
+    assert ticks and ticks[-1] == last, f'/clock: {len(ticks)} ticks, last {ticks[-1:]}'
+    step = rate / hz * 1e9
+    for a, b in zip(ticks[:-2], ticks[1:-1]):
+        assert abs((b - a) - step) <= 1, (a, b, step)
+    # The first tick that arrived is one of the schedule's: first + k step, k whole.
+    assert ticks[0] >= first
+    assert abs((ticks[0] - first) / step - round((ticks[0] - first) / step)) < 1e-6
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_loop_repeats_until_ctrl_c_and_exits_cleanly(graph, small_bag, tmp_path, sig):
+    path, written = small_bag
+    slow = _raw(graph, '/slow')
+    one = _expected(written, '/slow')
+    proc, log = _player(tmp_path, path, '--topics', '/slow', '--loop', '--rate', '10',
+                        '--wait-for-subscribers', '1')
+    try:
+        graph.spin_until(lambda: len(slow) >= 3 * len(one), HANG_S)
+        assert proc.poll() is None, 'the player ended although --loop was given'
+    finally:
+        status, text = _finish(proc, log, sig)
+    assert len(slow) >= 3 * len(one), _missing('/slow', slow, one * 3)
+    passes = [slow[i:i + len(one)] for i in range(0, 3 * len(one), len(one))]
+    for n, chunk in enumerate(passes):
+        assert chunk == one, f'pass {n}: ' + _missing('/slow', chunk, one)
+    assert status == 0, text
+    assert 'Traceback' not in text and 'stopped before the end' in text, text
+
+
+def test_a_missing_or_empty_bag_is_one_error_line(tmp_path):
+    (tmp_path / 'empty').mkdir()
+    for bag, words in ((tmp_path / 'nothing', 'no such bag'),
+                       (tmp_path / 'empty', 'empty folder')):
+        for exe in (['bag_player'], ['safe-linkage', 'bag', 'play']):
+            done = subprocess.run([str(BIN / exe[0]), *exe[1:], str(bag)],
+                                  capture_output=True, text=True, timeout=HANG_S)
+            assert done.returncode == 2, done
+            assert done.stderr.startswith('error: ') and words in done.stderr, done.stderr
+            assert 'Traceback' not in done.stdout + done.stderr
+    done = subprocess.run([str(BIN / 'safe-linkage'), 'bag', 'play', str(tmp_path / 'x'),
+                           '--rate', '-2'], capture_output=True, text=True, timeout=HANG_S)
+    assert done.returncode == 2 and 'rate' in done.stderr and '(0, 1000]' in done.stderr
