@@ -328,3 +328,77 @@ def test_a_missing_or_empty_bag_is_one_error_line(tmp_path):
     done = subprocess.run([str(BIN / 'safe-linkage'), 'bag', 'play', str(tmp_path / 'x'),
                            '--rate', '-2'], capture_output=True, text=True, timeout=HANG_S)
     assert done.returncode == 2 and 'rate' in done.stderr and '(0, 1000]' in done.stderr
+
+
+# -- a recorded suite bag into a fresh monitor ----------------------------------------------
+
+# What the monitor publishes, and what the player does not replay beside it.
+_NOT_REPLAYED = {'/clock', '/parameter_events', '/rosout', '/diagnostics', '/impact/report'}
+
+
+@pytest.fixture(scope='module')
+def suite_bag(tmp_path_factory):
+    """Record the real suite (``safe-linkage run --bag``): a locked and a free impact."""
+    out = tmp_path_factory.mktemp('suite')
+    bag = out / 'bag'
+    done = subprocess.run(
+        [str(BIN / 'safe-linkage'), 'run', '--scenario', 'reference_arm', '--cycles',
+         'locked,free', '--duration', '6.5', '--bag', str(bag)],
+        capture_output=True, text=True, timeout=300, cwd=out)
+    assert done.returncode == 0, done.stdout + done.stderr
+    return bag
+
+
+def _report_values(msg):
+    return {kv.key: kv.value for status in msg.status for kv in status.values}
+
+
+@pytest.mark.slow
+def test_a_suite_bag_played_into_a_fresh_monitor_reports_what_analyze_finds(
+        graph, suite_bag, tmp_path):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from graph_support import NodeProcess
+    from rclpy._rclpy_pybind11 import NodeNameNonExistentError
+    from safe_linkage.bag.analyze import analyze_bag
+    from safe_linkage.bag.reader import open_bag
+    from safe_linkage.nodes import topics
+
+    analysis = analyze_bag(suite_bag)
+    assert len(analysis.impacts) >= 2, 'the suite bag should hold the locked and free impacts'
+    reports = graph.collect(DiagnosticArray, '/' + topics.IMPACT_REPORT, topics.REPORT_QOS,
+                            _report_values)
+    monitor = NodeProcess(tmp_path, 'impact_monitor', 'use_sim_time:=true')
+    text = ''
+    try:
+        # Play what the monitor subscribes to (found in the graph, so a monitor that takes
+        # more inputs gets them too), from the bag.
+        def inputs():
+            try:
+                subs = graph.node.get_subscriber_names_and_types_by_node('impact_monitor', '/')
+            except NodeNameNonExistentError:  # not discovered yet
+                return []
+            return sorted(name for name, _ in subs if name not in _NOT_REPLAYED)
+
+        recorded = set(open_bag(suite_bag).topics)
+        assert graph.spin_until(lambda: {'/head/accel', '/contact/wrench'} <= set(inputs())), \
+            f'impact_monitor did not subscribe; it said:\n{monitor.output()}'
+        played = [name for name in inputs() if name in recorded]
+        player, log = _player(tmp_path, suite_bag, '--clock', '--topics', *played,
+                              '--wait-for-subscribers', '1', name='suite_player')
+        graph.spin_until(lambda: player.poll() is not None, HANG_S)
+        status, text = _finish(player, log)
+        assert status == 0, text
+        # Every report the monitor sends for the played data (none is ever sent again).
+        graph.spin_until(lambda: len(reports) >= len(analysis.impacts), HANG_S)
+    finally:
+        monitor_status = monitor.stop()
+    found = [(i.hic36, i.peak_force_n) for i in analysis.impacts]
+    live = [(float(r['hic36']), float(r['peak_force_n'])) for r in reports]
+    assert len(live) == len(found), (
+        f'impact/report: {len(live)} reports, analyze finds {len(found)} impacts\n'
+        f'reports {live}\nanalyze {found}\nplayer:\n{text}\nmonitor:\n{monitor.output()}')
+    for n, ((hic, force), (hic_live, force_live)) in enumerate(zip(found, live), 1):
+        # 0.1 %, the issue's bound: the same samples through the same detector.
+        assert hic_live == pytest.approx(hic, rel=1e-3), f'impact {n}: HIC36'
+        assert force_live == pytest.approx(force, rel=1e-3), f'impact {n}: peak force'
+    assert monitor_status == 0, monitor.output()
