@@ -33,8 +33,8 @@ import sys
 
 import pytest
 from safe_linkage.bag import BagError, BagWriter, QosProfile
-from safe_linkage.bag.play import (DEFAULT_DEPTH, load_playback, playback_qos, PlaySettings,
-                                   schedule)
+from safe_linkage.bag.play import (DEFAULT_DEPTH, load_playback, MAX_DEPTH, playback_qos,
+                                   PlaySettings, schedule)
 from safe_linkage.core.errors import ParameterError
 
 BIN = Path(sys.executable).parent
@@ -167,15 +167,21 @@ def test_loop_repeats_every_pass_after_the_last(small_bag):
 
 
 def test_qos_follows_the_offers_as_ros2_bag_play_does():
-    reliable = QosProfile(depth=50, reliability='reliable', durability='transient_local')
-    qos, note = playback_qos([reliable, QosProfile(depth=70, reliability='reliable',
-                                                   durability='transient_local')])
-    assert (qos.reliability, qos.durability, qos.depth, note) == (
-        'reliable', 'transient_local', 70, '')
-    qos, note = playback_qos([reliable, QosProfile(reliability='best_effort')])
+    latched = [QosProfile(depth=d, reliability='reliable', durability='transient_local')
+               for d in (50, 70)]
+    qos, note = playback_qos(latched, message_count=500)
+    # Transient local: the deepest offer, whatever the bag holds (a late joiner gets that).
+    assert (qos.history, qos.reliability, qos.durability, qos.depth, note) == (
+        'keep_last', 'reliable', 'transient_local', 70, '')
+    volatile = [QosProfile(depth=10, reliability='reliable', durability='volatile')]
+    assert playback_qos(volatile, message_count=500)[0].depth == 500
+    assert playback_qos(volatile, message_count=5)[0].depth == 10
+    assert playback_qos(volatile, message_count=10**9)[0].depth == MAX_DEPTH
+    qos, note = playback_qos(latched[:1] + [QosProfile(reliability='best_effort')])
     assert (qos.reliability, qos.durability) == ('best_effort', 'volatile') and note
     qos, note = playback_qos([])
-    assert (qos.reliability, qos.depth) == ('reliable', DEFAULT_DEPTH) and note
+    assert (qos.reliability, qos.durability, qos.depth) == (
+        'reliable', 'volatile', DEFAULT_DEPTH) and note
 
 
 # -- real plays -----------------------------------------------------------------------------

@@ -29,6 +29,7 @@ import math
 from pathlib import Path
 import re
 import signal
+import struct
 import subprocess
 import time
 
@@ -139,6 +140,32 @@ def test_the_command_line_runs_under_ros2_run(user, tmp_path):
     bad = user.ros2('run', PACKAGE, 'safe-linkage', 'simulate', '--set', 'arm.m1=-1',
                     cwd=tmp_path, timeout=120)
     assert bad.returncode == 2 and 'error:' in bad.stdout + bad.stderr
+    assert not has_traceback(bad.stdout + bad.stderr)
+
+
+def test_bag_player_plays_under_ros2_run_until_ctrl_c(user, tmp_path):
+    from safe_linkage.bag import BagWriter
+    bag = tmp_path / 'bag'
+    values = [0.25 * (i + 1) for i in range(20)]
+    with BagWriter(bag) as writer:
+        writer.add_topic('/play_check', 'std_msgs/msg/Float64')
+        for i, value in enumerate(values):
+            # std_msgs/Float64 in CDR, little-endian: the 4-byte header, then the double.
+            writer.write('/play_check', b'\x00\x01\x00\x00' + struct.pack('<d', value),
+                         1_000_000_000 + i * 10_000_000)
+    proc = user.start('bag_player', 'run', PACKAGE, 'bag_player', str(bag), '--loop',
+                      logs=tmp_path, cwd=tmp_path)
+    try:
+        text = user.echo_once('/play_check', 'std_msgs/msg/Float64', timeout=60.0)
+        proc.signal_group(signal.SIGINT)
+        status = proc.wait(30.0)  # bounds a hang only
+    finally:
+        proc.stop()
+    assert float_after(text, 'data') in values, text
+    assert status == 0, proc.output()
+    assert not has_traceback(proc.stdout() + proc.stderr()), proc.output()
+    bad = user.ros2('run', PACKAGE, 'bag_player', str(tmp_path / 'no_bag'), cwd=tmp_path)
+    assert bad.returncode == 2 and 'error: ' in bad.stderr, bad.stdout + bad.stderr
     assert not has_traceback(bad.stdout + bad.stderr)
 
 

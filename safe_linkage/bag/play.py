@@ -27,7 +27,7 @@ of bag time apart), a tick due at the same moment as a message going first; with
 imports rclpy; ``nodes/bag_player.py`` publishes the events.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import os
 from typing import Iterator, List, NamedTuple, Optional, Sequence, Tuple
 
@@ -35,7 +35,7 @@ from safe_linkage.bag.metadata import QosProfile
 from safe_linkage.bag.reader import BagReader, open_bag
 from safe_linkage.core.errors import BagError, check_range
 
-__all__ = ['CLOCK_TOPIC', 'DEFAULT_DEPTH', 'PlayEvent', 'PlaySettings', 'PlayTopic',
+__all__ = ['CLOCK_TOPIC', 'DEFAULT_DEPTH', 'MAX_DEPTH', 'PlayEvent', 'PlaySettings', 'PlayTopic',
            'Playback', 'clock_value', 'format_progress', 'load_playback', 'playback_qos',
            'schedule']
 
@@ -43,6 +43,8 @@ CLOCK_TOPIC = '/clock'
 #: History depth [messages] of a topic whose offers the bag does not hold; deep enough for
 #: a contact burst at 20 kHz, as the suite's measurement topics are.
 DEFAULT_DEPTH = 10000
+#: Deepest history [messages] a volatile topic is given, to hold a whole topic of the bag.
+MAX_DEPTH = 200000
 _MAX_RATE = 1000.0
 _MAX_CLOCK_HZ = 10000.0
 
@@ -163,19 +165,27 @@ class Playback:
         return out
 
 
-def playback_qos(offered: Sequence[QosProfile]) -> Tuple[QosProfile, str]:
+def playback_qos(offered: Sequence[QosProfile], message_count: int = 0
+                 ) -> Tuple[QosProfile, str]:
     """
     Return the QoS to publish a topic with, from the profiles its publishers offered.
 
     As ``ros2 bag play`` adapts to the recorded offers: when every offer has the same
-    reliability and durability, those (with the deepest history offered, so a burst the
-    publishers could hold still fits); when they differ, best effort and volatile, which
-    every subscriber matches; when the bag holds no offer, reliable and volatile.
+    reliability and durability, those; when they differ, best effort and volatile, which
+    every subscriber matches; when the bag holds no offer, reliable and volatile. The
+    history is keep-last, as deep as the deepest offer; a volatile topic's is deepened to
+    hold the topic's messages in the bag (at most :data:`MAX_DEPTH`), because a reliable
+    keep-last writer overwrites samples a subscriber has not yet taken once its history
+    is full: a subscriber that falls behind in a burst then catches up instead of losing
+    them. A transient-local topic keeps the offered depth: that is what a late
+    subscriber gets.
 
     Parameters
     ----------
     offered
         The offered profiles recorded for the topic.
+    message_count
+        The topic's messages in the bag.
 
     Returns
     -------
@@ -183,28 +193,29 @@ def playback_qos(offered: Sequence[QosProfile]) -> Tuple[QosProfile, str]:
         The profile, and a note saying which case applied (empty for the first).
 
     """
-    if not offered:
-        return (QosProfile(history='keep_last', depth=DEFAULT_DEPTH, reliability='reliable',
-                           durability='volatile'),
-                'no offered QoS in the bag: reliable, volatile')
-    depth = max(int(p.depth) for p in offered) if any(
-        p.history == 'keep_last' for p in offered) else DEFAULT_DEPTH
-    depth = max(1, depth)
-    first = offered[0]
-    same = all(p.reliability == first.reliability and p.durability == first.durability
-               for p in offered)
-    if same:
-        return (QosProfile(history='keep_last', depth=depth, reliability=first.reliability,
-                           durability=first.durability,
-                           deadline_ns=first.deadline_ns, lifespan_ns=first.lifespan_ns,
-                           liveliness=first.liveliness,
-                           liveliness_lease_duration_ns=first.liveliness_lease_duration_ns,
-                           avoid_ros_namespace_conventions=first.avoid_ros_namespace_conventions),
-                '')
-    return (QosProfile(history='keep_last', depth=depth, reliability='best_effort',
-                       durability='volatile'),
-            'publishers with different reliability or durability were recorded: best '
-            'effort, volatile')
+    deepest = max((int(p.depth) for p in offered if p.history == 'keep_last'),
+                  default=DEFAULT_DEPTH)
+    first = offered[0] if offered else None
+    if first is None:
+        profile = QosProfile(reliability='reliable', durability='volatile')
+        note = 'no offered QoS in the bag: reliable, volatile'
+    elif all(p.reliability == first.reliability and p.durability == first.durability
+             for p in offered):
+        profile = QosProfile(
+            reliability=first.reliability, durability=first.durability,
+            deadline_ns=first.deadline_ns, lifespan_ns=first.lifespan_ns,
+            liveliness=first.liveliness,
+            liveliness_lease_duration_ns=first.liveliness_lease_duration_ns,
+            avoid_ros_namespace_conventions=first.avoid_ros_namespace_conventions)
+        note = ''
+    else:
+        profile = QosProfile(reliability='best_effort', durability='volatile')
+        note = ('publishers with different reliability or durability were recorded: best '
+                'effort, volatile')
+    depth = max(1, deepest)
+    if profile.durability == 'volatile':
+        depth = max(depth, min(int(message_count), MAX_DEPTH))
+    return replace(profile, history='keep_last', depth=depth), note
 
 
 def load_playback(bag: os.PathLike, settings: Optional[PlaySettings] = None,
@@ -262,7 +273,8 @@ def load_playback(bag: os.PathLike, settings: Optional[PlaySettings] = None,
     index_of = {}
     for name in names:
         info = available[name]
-        qos, note = playback_qos(info.topic_metadata.offered_qos_profiles)
+        qos, note = playback_qos(info.topic_metadata.offered_qos_profiles,
+                                 info.message_count)
         if note:
             warnings.append(f'{name}: {note}')
         index_of[name] = len(topics)

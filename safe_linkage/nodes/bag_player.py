@@ -23,8 +23,9 @@ its publishers offered when it was recorded. The schedule is
 :mod:`safe_linkage.bag.play`'s; this module only publishes it, from a thread beside the
 node's executor. ``--wait-for-subscribers N`` (not in ``ros2 bag play``) holds the start
 until every played topic has N matched subscriptions, so a subscriber started just before
-misses nothing. At the end every reliable message is waited for until acknowledged (at
-most 10 s). Progress shows on a terminal only. Ctrl-C or SIGTERM stop the play, exit 0.
+misses nothing. At the end the player waits until every reliable subscriber has
+acknowledged every message (Ctrl-C ends the wait). Progress shows on a terminal only.
+Ctrl-C or SIGTERM stop the play, exit 0.
 """
 
 import argparse
@@ -50,7 +51,7 @@ from safe_linkage.nodes.runner import run_node
 __all__ = ['BagPlayer', 'PlayStats', 'build_parser', 'main', 'play', 'rclpy_qos']
 
 DEFAULT_CLOCK_HZ = 40.0
-ACK_TIMEOUT_S = 10.0
+ACK_SLICE_S = 0.2
 PROGRESS_PERIOD_S = 0.25
 #: Sleep no shorter than this [s]: below it the next messages go out together.
 _MIN_SLEEP_S = 50e-6
@@ -186,7 +187,7 @@ class BagPlayer(Node):
         """Stop the play and wait for its thread."""
         self._stop.set()
         if self._thread.is_alive() and self._thread is not threading.current_thread():
-            self._thread.join(timeout=ACK_TIMEOUT_S + 5.0)
+            self._thread.join(timeout=10.0)
 
     def destroy_node(self) -> None:
         """Stop the play, then destroy the node."""
@@ -265,14 +266,14 @@ class BagPlayer(Node):
         stats.finished = True
 
     def _wait_for_acks(self) -> None:
-        deadline = time.monotonic() + ACK_TIMEOUT_S
+        # Until every reliable subscriber has everything: a subscriber that takes slowly
+        # still gets the end of the bag. Ctrl-C or SIGTERM end the wait.
         for pub in self.publishers_by_index.values():
             if pub.qos_profile.reliability != ReliabilityPolicy.RELIABLE:
                 continue
-            left = deadline - time.monotonic()
-            if left <= 0 or not self._running():
-                return
-            pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
+            while self._running() and not pub.wait_for_all_acked(
+                    Duration(nanoseconds=int(ACK_SLICE_S * 1e9))):
+                pass
 
 
 def play(argv: Optional[List[str]] = None, prog: str = 'safe-linkage bag play') -> int:
