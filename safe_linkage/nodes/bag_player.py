@@ -30,6 +30,7 @@ Ctrl-C or SIGTERM stop the play, exit 0.
 
 import argparse
 import importlib
+import signal
 import sys
 import threading
 import time
@@ -276,6 +277,10 @@ class BagPlayer(Node):
                 pass
 
 
+def _interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt
+
+
 def play(argv: Optional[List[str]] = None, prog: str = 'safe-linkage bag play') -> int:
     """
     Play a bag; return the exit status.
@@ -295,6 +300,8 @@ def play(argv: Optional[List[str]] = None, prog: str = 'safe-linkage bag play') 
     """
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser(prog).parse_args(remove_ros_args(['x'] + argv)[1:])
+    # Ctrl-C or SIGTERM while a large bag is read: stop quietly, as during the play.
+    previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
         if args.wait_for_subscribers < 0:
             raise BagError(f'--wait-for-subscribers = {args.wait_for_subscribers} is '
@@ -306,6 +313,10 @@ def play(argv: Optional[List[str]] = None, prog: str = 'safe-linkage bag play') 
     except SafeLinkageError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     for text in playback.warnings:
         print(f'warning: {text}', file=sys.stderr)
     progress = sys.stdout.isatty()
