@@ -222,6 +222,8 @@ def test_controller_holds_the_payload_and_the_linkage_opens_at_impact(tmp_path, 
     ratios = [(th / (margin * load), j[0] * 1e-9, th, load) for j, load, th in before + after
               if load > 1e-6]
     worst = min(ratios)
+    print(f'worst threshold / (margin x load) out of contact: {worst[0]:.6f} at t = '
+          f'{worst[1]:.3f} s ({len(ratios)} samples)')
     # 1e-4: the simulator takes the axial weight at the flexed angle theta + beta (the
     # structural flex, ~1e-4 rad), the rule at the closed one (1e-5); the midpoint rule on
     # 400 elements adds 2e-6; the schedule itself is tight to the requirement at its peaks.
