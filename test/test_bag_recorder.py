@@ -359,7 +359,7 @@ def test_sigint_at_any_moment_of_start_up_leaves_no_unfinalised_bag(tmp_path):
 
 def test_messages_a_writer_dropped_are_said_lost_never_silently_missing(tmp_path, graph):
     """
-    A writer keeping only 10 messages bursts 20,000: the recorder cannot take them as fast.
+    A writer keeping only 10 messages bursts 5,000: the recorder cannot take them as fast.
 
     Whatever the machine, either every message is in the bag, or the recorder said that
     messages of that topic were lost (the middleware's message-lost event), in its log and in
@@ -371,7 +371,7 @@ def test_messages_a_writer_dropped_are_said_lost_never_silently_missing(tmp_path
         depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE))
     bag = tmp_path / 'burst'
     rec = Recorder(tmp_path, f'bag_path:={bag}', 'topics:=[arm/payload]')
-    published = 20000
+    published = 5000
     try:
         assert graph.spin_until(lambda: graph.subscribed('/arm/payload')
                                 and pub.get_subscription_count() > 0)

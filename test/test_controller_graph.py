@@ -391,7 +391,8 @@ def test_every_node_runs_with_use_sim_time(tmp_path, graph, procs):
     start(procs, tmp_path, 'arm_sim', sim_time)
     assert graph.spin_until(lambda: reports and setpoints, timeout=120.0), \
         [p.output()[-500:] for p in procs]
-    assert graph.has_nodes('impact_monitor', 'preload_controller', 'bag_recorder', 'arm_sim')
+    assert graph.spin_until(lambda: graph.has_nodes('impact_monitor', 'preload_controller',
+                                                    'bag_recorder', 'arm_sim'))
 
     def stamps():
         return [stamp_s(m.header) for m in listen.diagnostics

@@ -268,6 +268,8 @@ def test_bringup_runs_the_suite_and_stops_cleanly(user, tmp_path, how):
     try:
         user.wait_for_nodes(['/arm_sim', '/preload_controller', '/impact_monitor',
                              '/bag_recorder'])
+        # The run under way: the recorder has subscribed and the simulation has started.
+        wait_recorded(user, bag, ['/clock', '/contact/wrench'])
         if how == 'ctrl-c':
             proc.signal_group(signal.SIGINT)
         else:
@@ -646,6 +648,20 @@ def test_ros2_launch_brings_the_suite_up(user, tmp_path, launch_file):
                     return f'bag has (got, published) {short}' if short else None
 
                 user.wait_for(complete, timeout=120.0, period=0.5)
+
+                # And the monitor has taken them all (its /diagnostics counts, once a second)
+                # before the launch is stopped.
+                def taken():
+                    text = user.echo_once('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')
+                    if 'impact_monitor: streams' not in text:
+                        return 'no monitor status in this message'
+                    values = dict(re.findall(r"- key: (\S+)\n\s+value: '([^']*)'", text))
+                    got = {t: int(values.get(f'{k}_messages', -1)) for t, k in (
+                        ('/head/accel', 'accel'), ('/contact/wrench', 'force'))}
+                    return None if got == {t: published[t] for t in measured} else \
+                        f'monitor took {got}, published {published}'
+
+                user.wait_for(taken, timeout=120.0, period=0.5)
         # ros2 launch forwards SIGINT to its processes; signalling the whole group would
         # make them see it twice.
         proc.signal_leader(signal.SIGINT)

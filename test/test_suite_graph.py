@@ -87,7 +87,10 @@ def test_reference_arm_impact_monitored_equals_offline(tmp_path, graph, procs):
     start(procs, tmp_path, 'impact_monitor', 'use_sim_time:=true')
     start(procs, tmp_path, 'preload_controller', 'use_sim_time:=true')
     assert graph.spin_until(lambda: graph.has_nodes('impact_monitor', 'preload_controller'))
-    start(procs, tmp_path, 'arm_sim', 'linkage.locked:=true')
+    # The simulation starts once the monitor takes the contact streams (discovery can take
+    # longer than the 1.6 s to the first contact on a busy machine).
+    start(procs, tmp_path, 'arm_sim', 'linkage.locked:=true',
+          'start_after_subscribers:=impact_monitor')
     assert graph.spin_until(lambda: reports, timeout=120.0), procs[-1].output()
     live = reports[0]
     offline = simulate(load_scenario('reference_arm').with_overrides(
@@ -331,7 +334,8 @@ def test_controller_and_monitor_parameters(tmp_path, graph, procs):
                             report_values)
     start(procs, tmp_path, 'impact_monitor', 'use_sim_time:=true')
     start(procs, tmp_path, 'preload_controller', 'use_sim_time:=true', 'arm.plane:=vertical')
-    start(procs, tmp_path, 'arm_sim', 'auto_cycle:=false', 'arm.plane:=vertical')
+    start(procs, tmp_path, 'arm_sim', 'auto_cycle:=false', 'arm.plane:=vertical',
+          'start_after_subscribers:=impact_monitor')
     assert graph.spin_until(lambda: required and threshold)
     scenario = load_scenario('reference_arm').with_overrides({'arm.plane': 'vertical'})
 

@@ -44,6 +44,7 @@ from rcl_interfaces.msg import (IntegerRange, ParameterDescriptor, ParameterType
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
@@ -186,7 +187,7 @@ class BagRecorder(Node):
         self._data = ReentrantCallbackGroup()
         self.create_service(Trigger, '~/start', self._on_start, callback_group=self._control)
         self.create_service(Trigger, '~/stop', self._on_stop, callback_group=self._control)
-        self._poll = self.create_timer(GRAPH_POLL_PERIOD_S, self._discover,
+        self._poll = self.create_timer(GRAPH_POLL_PERIOD_S, self._discover_tick,
                                        callback_group=self._control,
                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.add_on_set_parameters_callback(self._check_parameters)
@@ -319,6 +320,15 @@ class BagRecorder(Node):
         if config.all_topics:
             return sorted(graph)
         return [self.resolve_topic_name(t) for t in config.topics]
+
+    def _discover_tick(self) -> None:
+        try:
+            self._discover()
+        except (RuntimeError, _rclpy.RCLError):
+            # SIGINT or SIGTERM shut the context down while a subscription was being made;
+            # the node is on its way out (the bag is finalised then). Otherwise an error.
+            if self.context.ok():
+                raise
 
     def _discover(self) -> None:
         with self._lock:
