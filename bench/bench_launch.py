@@ -55,7 +55,8 @@ def node_args(name, bag, rtf, payload=0.5):
     sim_time = ['-p', 'use_sim_time:=true']
     if name == 'arm_sim':
         return ['--params-file', str(params), '-p', f'arm.payload:={payload}',
-                '-p', f'real_time_factor:={float(rtf)}', '-p', 'cycle_sequence:=locked,free']
+                '-p', f'real_time_factor:={float(rtf)}', '-p', 'cycle_sequence:=locked,free',
+                '-p', 'start_after_subscribers:=impact_monitor,bag_recorder']
     if name == 'preload_controller':
         return ['--params-file', str(params), *sim_time, '-p', f'arm.payload:={payload}',
                 '-p', f'payload_mass:={payload}']

@@ -75,6 +75,7 @@ _MOTION_DOC = {
 _OK, _WARN, _ERROR = 0, 1, 2   # diagnostic levels, as numbers
 _TICK = 0.01          # wall-clock period of the simulation loop [s]
 _MAX_CHUNK = 0.02     # most simulated time per tick [s], so the executor stays responsive
+_MAX_LAG = 2.0        # behind the wall clock by more than this, real time starts over [s]
 
 
 class ArmSim(Node):
@@ -488,8 +489,10 @@ class ArmSim(Node):
     def _advance(self) -> None:
         if self.rtf > 0:
             target = self._sim0 + (time.monotonic() - self._wall0) * self.rtf
-            if target - self.sim.t > 0.25:
-                # Far behind (the machine is busy): do not try to catch up in a burst.
+            if target - self.sim.t > _MAX_LAG:
+                # Far behind (the machine was stopped or very busy): do not try to catch up.
+                # Less than that (a contact stretch that took longer than real time) is made
+                # up over the next ticks, so that simulated time keeps up with the wall clock.
                 self._wall0, self._sim0 = time.monotonic(), self.sim.t
                 target = self.sim.t + _MAX_CHUNK
             target = min(target, self.sim.t + _MAX_CHUNK)
