@@ -149,6 +149,10 @@ def test_controller_holds_the_payload_and_the_linkage_opens_at_impact(tmp_path, 
                             and any(d.level == DiagnosticStatus.OK for d in diagnostics
                                     if d.name == 'preload_controller')), diagnostics[-1:]
     graph.spin_for(0.5)
+    # Samples from here on: every subscription has matched both ways by now (discovery is
+    # asymmetric; the first ones may come before the simulator's writers have matched).
+    assert motor, 'no tensor_motor/joint_states received'
+    matched = motor[-1][0]
     answer = graph.call(Trigger, '/arm_sim/start_impact', Trigger.Request())
     assert answer.success, answer.message
 
@@ -171,7 +175,7 @@ def test_controller_holds_the_payload_and_the_linkage_opens_at_impact(tmp_path, 
     end = first_contact + 3_200_000_000
     # Nothing lost on the way: the coarse samples (2 ms) form an unbroken grid, and every one
     # has its joint state (arm_sim stamps both from the same sample).
-    window = [m for m in motor if m[0] <= end]
+    window = [m for m in motor if matched <= m[0] <= end]
     gaps = grid_gaps([m[0] for m in window], 2_000_000)
     assert not gaps, describe_gaps(topics.MOTOR_STATE, gaps)
     for name, stream in ((topics.JOINT_STATES, joints), (topics.CONTACT_WRENCH, forces)):

@@ -273,6 +273,15 @@ class PreloadController(Node):
     # -- inputs -------------------------------------------------------------------------
 
     def _on_joints(self, msg: JointState) -> None:
+        try:
+            self._take_joints(msg)
+        except _rclpy.RCLError:
+            # SIGINT or SIGTERM shut the context down while the control step published;
+            # spin ends right after. With the context valid it is an error.
+            if self.context.ok():
+                raise
+
+    def _take_joints(self, msg: JointState) -> None:
         t = convert.seconds(msg.header.stamp)
         if t < self._last_t:
             return   # an older sample than one already used (best effort reorders nothing)
