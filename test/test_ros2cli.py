@@ -652,9 +652,11 @@ def test_ros2_launch_brings_the_suite_up(user, tmp_path, launch_file):
                 # And the monitor has taken them all (its /diagnostics counts, once a second)
                 # before the launch is stopped.
                 def taken():
-                    text = user.echo_once('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')
+                    text = user.echo_once(
+                        '/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', '--filter',
+                        "m.status and m.status[0].name == 'impact_monitor: streams'")
                     if 'impact_monitor: streams' not in text:
-                        return 'no monitor status in this message'
+                        return f'no monitor status in {text[:200]!r}'
                     values = dict(re.findall(r"- key: (\S+)\n\s+value: '([^']*)'", text))
                     got = {t: int(values.get(f'{k}_messages', -1)) for t, k in (
                         ('/head/accel', 'accel'), ('/contact/wrench', 'force'))}

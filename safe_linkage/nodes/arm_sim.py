@@ -477,8 +477,12 @@ class ArmSim(Node):
     def _subscribed(self) -> bool:
         """Return whether every awaited node subscribes to both contact streams."""
         for pub in (self.pub_accel, self.pub_wrench):
-            names = {i.node_name for i in self.get_subscriptions_info_by_topic(pub.topic_name)}
-            if not all(n in names for n in self._awaited):
+            infos = self.get_subscriptions_info_by_topic(pub.topic_name)
+            names = {i.node_name for i in infos}
+            # Seen in the graph is not yet matched (discovery is asymmetric): every reader
+            # seen must also be matched to this writer, or its first samples are lost.
+            if not all(n in names for n in self._awaited) or \
+                    pub.get_subscription_count() < len(infos):
                 return False
         self.get_logger().info(f'{", ".join(self._awaited)} subscribed: starting at t = '
                                f'{self.sim.t:.3f} s')
