@@ -29,7 +29,6 @@ Ctrl-C or SIGTERM stop the play, exit 0.
 """
 
 import argparse
-import importlib
 import signal
 import sys
 import threading
@@ -46,7 +45,7 @@ from safe_linkage.bag.metadata import QosProfile
 from safe_linkage.bag.play import (format_progress, load_playback, Playback, PlaySettings,
                                    schedule)
 from safe_linkage.core.errors import BagError, SafeLinkageError
-from safe_linkage.nodes import topics
+from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.runner import run_node
 
 __all__ = ['BagPlayer', 'PlayStats', 'build_parser', 'main', 'play', 'rclpy_qos']
@@ -100,17 +99,6 @@ def rclpy_qos(profile: QosProfile) -> QoSProfile:
             setattr(qos, name, Duration(nanoseconds=ns))
     qos.avoid_ros_namespace_conventions = bool(profile.avoid_ros_namespace_conventions)
     return qos
-
-
-def _message_class(msg_type: str) -> Any:
-    package, _, name = msg_type.partition('/msg/')
-    if not package or not name:
-        raise BagError(f'{msg_type!r} is not a message type (pkg/msg/Type)')
-    try:
-        return getattr(importlib.import_module(f'{package}.msg'), name)
-    except (ImportError, AttributeError):
-        raise BagError(f'message type {msg_type} is not installed (no Python module '
-                       f'{package}.msg with {name})') from None
 
 
 class PlayStats:
@@ -169,7 +157,7 @@ class BagPlayer(Node):
         skipped: List[str] = []
         for topic in playback.topics:
             try:
-                msg_class = _message_class(topic.msg_type)
+                msg_class = convert.message_class(topic.msg_type)
             except BagError as exc:
                 self.get_logger().warn(f'not playing {topic.name}: {exc}')
                 skipped.append(topic.name)

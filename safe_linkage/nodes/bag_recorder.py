@@ -32,7 +32,6 @@ reason), never overwritten. SIGINT, SIGTERM and node destruction finalise the ba
 """
 
 from dataclasses import dataclass
-import importlib
 from pathlib import Path
 import sys
 import threading
@@ -51,7 +50,7 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityP
 from safe_linkage.bag.metadata import QosProfile
 from safe_linkage.bag.writer import BagWriter
 from safe_linkage.core.errors import BagError, ParameterError
-from safe_linkage.nodes import topics
+from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.params import declare
 from safe_linkage.nodes.runner import events_executor, run_node
 from std_srvs.srv import Trigger
@@ -142,17 +141,6 @@ def offered_profile(profile: QoSProfile) -> QosProfile:
         liveliness=profile.liveliness.name.lower(),
         liveliness_lease_duration_ns=int(profile.liveliness_lease_duration.nanoseconds),
         avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions))
-
-
-def _message_class(msg_type: str) -> Any:
-    package, _, name = msg_type.partition('/msg/')
-    if not package or not name:
-        raise BagError(f'{msg_type!r} is not a message type (pkg/msg/Type)')
-    try:
-        return getattr(importlib.import_module(f'{package}.msg'), name)
-    except (ImportError, AttributeError):
-        raise BagError(f'message type {msg_type} is not installed (no Python module '
-                       f'{package}.msg with {name})') from None
 
 
 def default_bag_path(now: Optional[float] = None) -> Path:
@@ -353,7 +341,7 @@ class BagRecorder(Node):
                                    f'{msg_type}')
         profiles = [p.qos_profile for p in publishers if p.topic_type == msg_type]
         try:
-            msg_class = _message_class(msg_type)
+            msg_class = convert.message_class(msg_type)
             writer.add_topic(name, msg_type,
                              offered_qos_profiles=[offered_profile(p) for p in profiles])
         except BagError as exc:

@@ -14,19 +14,22 @@
 
 """Messages from and to core types, in small named functions (no physics here)."""
 
+import importlib
 import math
-from typing import Sequence
+from typing import Any, Sequence
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import AccelStamped, TwistStamped, Vector3Stamped, WrenchStamped
+from safe_linkage.core.errors import BagError
 from safe_linkage.core.events import ACCEL_FIELDS, FORCE_FIELDS
 from sensor_msgs.msg import Imu, JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 __all__ = ['JOINT_NAMES', 'MOTOR_JOINT', 'ACCEL_MESSAGES', 'FORCE_MESSAGES', 'vector',
            'stamp', 'seconds', 'joint_state', 'wrench', 'accel', 'twist', 'wrench_vector',
-           'twist_vector', 'plan_message', 'plan_points', 'key_values', 'status']
+           'twist_vector', 'plan_message', 'plan_points', 'key_values', 'status',
+           'message_class']
 
 JOINT_NAMES = ['base_joint', 'linkage_joint', 'head_joint']
 """Joint names of ``joint_states``: theta [rad], beta [rad], x_h [m]."""
@@ -178,3 +181,23 @@ def status(name: str, level: int, message: str, values: dict,
     level = level if isinstance(level, bytes) else bytes([level])
     return DiagnosticStatus(level=level, name=name, message=message,
                             hardware_id=hardware_id, values=key_values(values))
+
+
+def message_class(msg_type: str) -> Any:
+    """
+    Return the Python class of a message type named ``pkg/msg/Type``.
+
+    Raises
+    ------
+    BagError
+        When the name is not a message type or its package is not installed.
+
+    """
+    package, _, name = msg_type.partition('/msg/')
+    if not package or not name:
+        raise BagError(f'{msg_type!r} is not a message type (pkg/msg/Type)')
+    try:
+        return getattr(importlib.import_module(f'{package}.msg'), name)
+    except (ImportError, AttributeError):
+        raise BagError(f'message type {msg_type} is not installed (no Python module '
+                       f'{package}.msg with {name})') from None

@@ -38,7 +38,7 @@ from safe_linkage import frames
 from safe_linkage.bag.typedefs import message_definition
 from safe_linkage.core.errors import ParameterError, SafeLinkageError
 from safe_linkage.core.scenario import load_scenario
-from safe_linkage.nodes import topics
+from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.bag_recorder import subscription_qos
 from safe_linkage.nodes.robot_state import TF_AVAILABLE
 from sensor_msgs.msg import JointState
@@ -285,7 +285,7 @@ class FoxgloveLive:
             msg_type = publishers[0].topic_type
             try:
                 definition = message_definition(msg_type)
-                msg_class = _message_class(msg_type)
+                msg_class = convert.message_class(msg_type)
             except SafeLinkageError as exc:
                 node.get_logger().warn(f'foxglove: not serving {name}: {exc}', once=True)
                 self._subscriptions[name] = None
@@ -334,15 +334,6 @@ class FoxgloveLive:
             return
         self._log(topics.TF, self._tf_channel(topics.TF), tf_message_cdr(stamp, moving),
                   latched=False, log_time=stamp)
-
-
-def _message_class(msg_type: str) -> Any:
-    import importlib
-    package, _, name = msg_type.partition('/msg/')
-    try:
-        return getattr(importlib.import_module(f'{package}.msg'), name)
-    except (ImportError, AttributeError, ValueError):
-        raise SafeLinkageError(f'message type {msg_type} is not installed') from None
 
 
 def foxglove_view(args: argparse.Namespace) -> Optional[FoxgloveLive]:
