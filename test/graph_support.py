@@ -34,6 +34,8 @@ from rclpy.parameter import Parameter, parameter_value_to_python
 
 BIN = Path(sys.executable).parent
 TIMEOUT = 60.0
+# [s] without an answer before a request that may be applied twice is sent again
+RESEND = 5.0
 
 
 class Graph:
@@ -54,6 +56,7 @@ class Graph:
         self.node = rclpy.create_node(name, context=self.context)
         self.executor = EventsExecutor(context=self.context)
         self.executor.add_node(self.node)
+        self._clients = {}
 
     def spin_until(self, predicate, timeout=TIMEOUT, step=0.02):
         """Spin until ``predicate()`` is true or ``timeout`` [s] passes; return it."""
@@ -88,27 +91,45 @@ class Graph:
         present = set(self.node.get_node_names())
         return all(n in present for n in names)
 
-    def call(self, srv_type, service, request, timeout=TIMEOUT):
-        """Call a service and return its response."""
-        client = self.node.create_client(srv_type, service)
-        try:
-            assert self.spin_until(client.service_is_ready, timeout), f'{service} not ready'
-            future = client.call_async(request)
-            assert self.spin_until(future.done, timeout), f'{service} did not answer'
-            return future.result()
-        finally:
-            self.node.destroy_client(client)
+    def call(self, srv_type, service, request, timeout=TIMEOUT, resend=None):
+        """
+        Call a service and return its response.
+
+        One client per service is kept for the graph's life. A server drops its answer when
+        the client's reply reader is not matched on its side within 100 ms of the request
+        (rmw_fastrtps), which a busy machine can take on a client's first call. ``resend``
+        [s], for requests that may be applied twice with the same effect (a query, setting
+        parameters to given values), sends the request again after that long without an
+        answer; a request that must be applied once is sent once.
+        """
+        client = self._clients.get(service)
+        if client is None:
+            client = self._clients[service] = self.node.create_client(srv_type, service)
+        assert self.spin_until(client.service_is_ready, timeout), f'{service} not ready'
+        deadline = time.monotonic() + timeout
+        futures = [client.call_async(request)]
+        while True:
+            left = deadline - time.monotonic()
+            wait = left if resend is None else min(resend, left)
+            self.spin_until(lambda: any(f.done() for f in futures), max(wait, 0.0))
+            done = [f for f in futures if f.done()]
+            if done:
+                return done[0].result()
+            assert time.monotonic() < deadline, (
+                f'{service} did not answer in {timeout:g} s ({len(futures)} requests sent)')
+            futures.append(client.call_async(request))
 
     def set_parameters(self, node, **values):
         """Set parameters through ``/<node>/set_parameters``; return the results."""
         request = SetParameters.Request(parameters=[
             Parameter(k, value=v).to_parameter_msg() for k, v in values.items()])
-        return self.call(SetParameters, f'/{node}/set_parameters', request).results
+        return self.call(SetParameters, f'/{node}/set_parameters', request,
+                         resend=RESEND).results
 
     def get_parameters(self, node, *names):
         """Return ``{name: value}`` through ``/<node>/get_parameters``."""
         response = self.call(GetParameters, f'/{node}/get_parameters',
-                             GetParameters.Request(names=list(names)))
+                             GetParameters.Request(names=list(names)), resend=RESEND)
         return {n: parameter_value_to_python(v) for n, v in zip(names, response.values)}
 
     def close(self):

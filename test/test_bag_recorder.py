@@ -32,7 +32,7 @@ from safe_linkage.bag import open_bag
 
 rclpy = pytest.importorskip('rclpy')
 from geometry_msgs.msg import WrenchStamped  # noqa: E402, I100
-from graph_support import Graph, NodeProcess  # noqa: E402
+from graph_support import Graph, NodeProcess, RESEND  # noqa: E402
 from rclpy.executors import MultiThreadedExecutor  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rosbags.rosbag2 import Reader as RosbagsReader  # noqa: E402
@@ -204,7 +204,8 @@ def test_start_stop_services_and_never_overwrite(tmp_path, graph):
                    name='svc_recorder')
     pub = graph.node.create_publisher(Float64, 'linkage/locked', 10)
     try:
-        stopped = graph.call(Trigger, '/svc_recorder/stop', Trigger.Request())
+        # Stopping a recorder that is not recording changes nothing: safe to send twice.
+        stopped = graph.call(Trigger, '/svc_recorder/stop', Trigger.Request(), resend=RESEND)
         assert not stopped.success and 'not recording' in stopped.message
         assert not bag.exists()
         started = graph.call(Trigger, '/svc_recorder/start', Trigger.Request())

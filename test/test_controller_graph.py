@@ -31,7 +31,7 @@ import pytest
 
 rclpy = pytest.importorskip('rclpy')
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402, I100
-from graph_support import BIN, Graph, NodeProcess  # noqa: E402
+from graph_support import BIN, Graph, NodeProcess, RESEND  # noqa: E402
 from safe_linkage.core.impact import simulate  # noqa: E402
 from safe_linkage.core.scenario import load_scenario  # noqa: E402
 from safe_linkage.nodes import topics  # noqa: E402
@@ -304,7 +304,8 @@ def test_lock_during_an_impact_waits_until_the_linkage_has_closed(tmp_path, grap
     assert graph.spin_until(lambda: any(
         is_open(j[5], j[2], j[4]) and abs(j[2]) > 0.01 for j in listen.joints[-50:]),
         timeout=120.0)
-    answer = graph.call(SetBool, '/linkage/lock', SetBool.Request(data=True))
+    answer = graph.call(SetBool, '/linkage/lock', SetBool.Request(data=True),
+                        resend=RESEND)
     assert answer.success and 'deferred' in answer.message, answer.message
     assert 'beta' in answer.message
     assert graph.spin_until(lambda: locked[-1] is True, timeout=60.0)

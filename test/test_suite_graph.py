@@ -28,7 +28,7 @@ import pytest
 rclpy = pytest.importorskip('rclpy')
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402, I100
 from graph_support import (describe_gaps, Graph, grid_gaps, NodeProcess,  # noqa: E402
-                           pair_by_stamp, stream_holes)
+                           pair_by_stamp, RESEND, stream_holes)
 from safe_linkage.core.impact import simulate  # noqa: E402
 from safe_linkage.core.motion import MotionSettings  # noqa: E402
 from safe_linkage.core.preload import linkage_load  # noqa: E402
@@ -302,11 +302,13 @@ def test_arm_sim_parameters_and_services(tmp_path, graph, procs):
     assert ok.successful, ok.reason
     assert graph.spin_until(lambda: motor[-1] == pytest.approx(0.005, abs=1e-12))
     # linkage/lock, like the prototype's bolts: the topic and the parameter follow.
-    answer = graph.call(SetBool, '/linkage/lock', SetBool.Request(data=True))
+    answer = graph.call(SetBool, '/linkage/lock', SetBool.Request(data=True),
+                        resend=RESEND)
     assert answer.success, answer.message
     assert graph.spin_until(lambda: locked[-1] is True)
     assert graph.get_parameters('arm_sim', 'linkage.locked') == {'linkage.locked': True}
-    answer = graph.call(SetBool, '/linkage/lock', SetBool.Request(data=False))
+    answer = graph.call(SetBool, '/linkage/lock', SetBool.Request(data=False),
+                        resend=RESEND)
     assert answer.success and graph.spin_until(lambda: locked[-1] is False)
     # ~/start_impact starts a cycle, once; ~/reset brings the arm back to rest.
     answer = graph.call(Trigger, '/arm_sim/start_impact', Trigger.Request())
