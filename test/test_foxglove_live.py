@@ -36,6 +36,7 @@ import signal
 import struct
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
@@ -102,6 +103,10 @@ def suite(tmp_path):
             lines.append(line)
             found = re.search(r'serving on (ws://127\.0\.0\.1:\d+)', line)
             url = found.group(1) if found else None
+    # The suite's output is read to the end while the test runs: a full pipe would block
+    # the suite at its next log line (a busy machine has more to say).
+    drain = threading.Thread(target=lambda: lines.extend(proc.stdout), daemon=True)
+    drain.start()
     try:
         assert url, 'no "serving on" line:\n' + ''.join(lines)
         yield url
@@ -114,11 +119,13 @@ def suite(tmp_path):
             if proc.poll() is None:
                 os.kill(proc.pid, signal.SIGKILL)
                 proc.wait(timeout=30)
+            drain.join(timeout=30)
             proc.stdout.close()
+            print('the suite said:\n' + ''.join(lines[-200:]))
 
 
 def test_live_channels_decode_as_ros2_messages(suite):
-    channels, subscribed, decoded = {}, {}, {}
+    channels, subscribed, decoded, statuses = {}, {}, {}, []
     with websockets_client.connect(suite, subprotocols=PROTOCOLS, open_timeout=30,
                                    max_size=None) as ws:
         assert ws.subprotocol in PROTOCOLS
@@ -133,6 +140,8 @@ def test_live_channels_decode_as_ros2_messages(suite):
                 msg = json.loads(frame)
                 if msg['op'] == 'serverInfo':
                     info = msg
+                elif msg['op'] == 'status':
+                    statuses.append(msg)
                 elif msg['op'] == 'advertise':
                     new = []
                     for ch in msg['channels']:
@@ -152,10 +161,14 @@ def test_live_channels_decode_as_ros2_messages(suite):
             store = schema_store(ch['schemaName'], ch['schema'])
             decoded[ch['topic']] = (ch, store.deserialize_cdr(bytes(frame[13:]),
                                                               ch['schemaName']))
+            # One message a topic is all this test reads: a Python client that stays on the
+            # 20 kHz contact streams falls behind, and the server drops what it cannot send.
+            ws.send(json.dumps({'op': 'unsubscribe', 'subscriptionIds': [sub_id]}))
     assert info is not None and 'cdr' in info.get('supportedEncodings', ['cdr'])
     missing = {t: EXPECTED[t] for t in EXPECTED if t not in decoded}
     advertised = sorted(ch['topic'] for ch in channels.values())
-    assert not missing, f'no message decoded for {missing}; advertised: {advertised}'
+    assert not missing, (f'no message decoded for {missing}; advertised: {advertised}; '
+                         f'status: {statuses}')
     for topic, (ch, _) in decoded.items():
         if topic in EXPECTED:
             assert (ch['schemaName'], ch['encoding'], ch['schemaEncoding']) == \

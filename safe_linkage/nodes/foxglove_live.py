@@ -178,6 +178,7 @@ class FoxgloveLive:
         self._channels: Dict[str, Any] = {}
         self._latched: Dict[str, bytes] = {}
         self._replays = set()
+        self._replayed = set()
         self._subscriptions: Dict[str, Any] = {}
         self._lock = threading.Lock()
         self._next_tf = None
@@ -248,14 +249,25 @@ class FoxgloveLive:
         # own subscription state, so the node's timer sends it.
         with self._lock:
             self._replays.add(topic)
+            self._replayed.discard(topic)
 
     def _send_replays(self) -> None:
+        # A topic stays pending until its last message is known and the subscription has
+        # taken effect in the server (on_subscribe comes before it does), and is sent once
+        # more a tick later: a second client's subscription is not seen that way.
         with self._lock:
-            pending, self._replays = self._replays, set()
-            items = [(self._channels.get(t), self._latched.get(t)) for t in pending]
-        for channel, data in items:
-            if channel is not None and data is not None:
-                channel.log(data)
+            pending = list(self._replays)
+            items = [(t, self._channels.get(t), self._latched.get(t)) for t in pending]
+        for topic, channel, data in items:
+            if channel is None or data is None or not channel.has_sinks():
+                continue
+            channel.log(data)
+            with self._lock:
+                if topic in self._replayed:
+                    self._replayed.discard(topic)
+                    self._replays.discard(topic)
+                else:
+                    self._replayed.add(topic)
 
     def _log(self, topic: str, channel: Any, data: bytes, latched: bool,
              log_time: Optional[int] = None) -> None:
