@@ -19,9 +19,10 @@ The README and docs/ say what the code does.
 (their publishers, subscriptions, services and parameter descriptors), the README's node
 table against ``docs/ros2.md``; in the README, ``CHANGELOG.md`` and every ``docs/*.md``:
 every relative link resolves inside the repository (file and heading), every
-``safe-linkage`` command and option shown is one the command line accepts, every path of
-the repository named exists, every pytest marker named is declared and every
-``SAFE_LINKAGE_*`` variable named is read somewhere.
+``safe-linkage`` command and option shown is one the command line accepts (and so is every
+option described in a section whose heading names the command), every path of the
+repository named exists, every pytest marker named is declared and every ``SAFE_LINKAGE_*``
+variable named is read somewhere.
 """
 
 import configparser
@@ -248,18 +249,53 @@ def anchors(path):
     return out
 
 
-def code_fragments(path):
-    """Yield ``(line number, text)`` of every code span and fenced code line of a file."""
-    fenced = False
+def sections(path):
+    """
+    Yield the sections of a Markdown file, split at its headings.
+
+    Returns
+    -------
+    iterator
+        ``(heading, [(line number, line), ...])``; the text before the first heading has
+        the heading ``''``. Lines of fenced code blocks are kept, marked by a leading NUL.
+
+    """
+    heading, lines, fenced = '', [], False
     for number, line in enumerate(path.read_text(encoding='utf-8').splitlines(), 1):
         if line.startswith('```'):
             fenced = not fenced
             continue
-        if fenced:
-            yield number, line.removeprefix('$ ')
+        if not fenced and re.match(r'^#{1,6} ', line):
+            yield heading, lines
+            heading, lines = line.lstrip('#').strip(), []
         else:
-            for span in re.findall(r'`([^`]+)`', line):
-                yield number, span
+            lines.append((number, '\0' + line if fenced else line))
+    yield heading, lines
+
+
+def spans(lines):
+    """Yield ``(line number, text)`` of every code span and fenced code line of some lines."""
+    prose = []
+    for number, line in lines:
+        if line.startswith('\0'):
+            yield number, line[1:].removeprefix('$ ')
+            continue
+        prose.append((number, line))
+    # A code span may wrap onto the next line of its paragraph: join the lines, then map
+    # each span back to the line it starts on.
+    text, starts = '', []
+    for number, line in prose:
+        starts.append((len(text), number))
+        text += line + '\n'
+    for match in re.finditer(r'`((?:[^`\n]|\n(?!\n))+)`', text):
+        number = max(n for offset, n in starts if offset <= match.start())
+        yield number, match.group(1).replace('\n', ' ')
+
+
+def code_fragments(path):
+    """Yield ``(line number, text)`` of every code span and fenced code line of a file."""
+    for _, lines in sections(path):
+        yield from spans(lines)
 
 
 def test_every_document_exists():
@@ -299,7 +335,7 @@ def shown_commands():
                        and re.fullmatch(r'[a-z]+', words[1]) else '')
                 options = found.setdefault((words[0], sub), {})
                 for word in words[1:]:
-                    option = re.match(r'^(--?[A-Za-z][\w-]*)', word)
+                    option = re.match(r'^(--?[A-Za-z][\w-]*)', word.lstrip('['))
                     if option:
                         options.setdefault(option.group(1), []).append(
                             f'{doc.name}:{number}')
@@ -335,6 +371,73 @@ def test_commands_shown_exist(command):
     accepted = set(re.findall(r'(?<![\w-])(--?[A-Za-z][\w-]*)', text))
     unknown = {o: w for o, w in SHOWN[command].items() if o and o not in accepted}
     assert unknown == {}, f'options safe-linkage {" ".join(argv)} does not take'
+
+
+def commands():
+    """Return the commands ``safe-linkage --help`` lists."""
+    listed = help_text([]).split('positional arguments:')[1].split('options:')[0]
+    return set(re.findall(r'^ {4}([a-z][\w-]*)', listed, flags=re.M))
+
+
+def section_options():
+    """
+    Return the options shown in the sections whose heading names commands.
+
+    Returns
+    -------
+    dict
+        ``{(document, heading): ({(command, sub), ...}, {option: line number})}``: every
+        option a code span of the section starts with, as ``--cfc CLASS`` or ``-r, --rate``.
+
+    """
+    known = commands() | PENDING_COMMANDS
+    found = {}
+    for doc in DOCUMENTS:
+        for heading, lines in sections(doc):
+            named = set()
+            for span in re.findall(r'`([^`]+)`', heading):
+                words = span.split()
+                words = words[1:] if words[:1] == ['safe-linkage'] else words
+                if not words:
+                    continue
+                if words[0] in known:
+                    named.add((words[0], words[1] if words[0] == 'bag' and len(words) > 1
+                               and not words[1].startswith('-') else ''))
+            if not named:
+                continue
+            options = {}
+            for number, text in spans(lines):
+                if not text.startswith('-'):
+                    continue
+                for option in re.findall(r'(?:^|[\s,/])(--?[A-Za-z][\w-]*)', text):
+                    options.setdefault(option, number)
+            for _, text in spans([(0, heading)]):  # as `simulate --json` in a heading
+                options.update(dict.fromkeys(re.findall(r'(?<=\s)(--?[A-Za-z][\w-]*)', text), 0))
+            if options:
+                found[(doc.name, heading)] = (named, options)
+    return found
+
+
+SECTIONS = section_options()
+#: The commands that run a node, and so take ROS arguments after ``--ros-args``.
+NODE_COMMANDS = {('run', ''), ('bag', 'play')}
+
+
+@pytest.mark.parametrize('section', sorted(SECTIONS), ids=lambda s: f'{s[0]}: {s[1]}')
+def test_options_described_exist(section):
+    named, options = SECTIONS[section]
+    accepted = set()
+    for command in sorted(named):
+        argv = [w for w in command if w]
+        text = help_text(argv)
+        if text is None and command[0] in PENDING_COMMANDS:
+            pytest.skip(f'safe-linkage {command[0]} is not in this tree yet')
+        assert text is not None, f'safe-linkage {" ".join(argv)} is refused'
+        accepted |= set(re.findall(r'(?<![\w-])(--?[A-Za-z][\w-]*)', text))
+        if command in NODE_COMMANDS:
+            accepted.add('--ros-args')  # rclpy takes the ROS arguments that follow it
+    unknown = {o: n for o, n in options.items() if o not in accepted}
+    assert unknown == {}, f'{section[0]}: options no command of "{section[1]}" takes (line)'
 
 
 REPO_PATH = re.compile(r'^(?:\./)?((?:scripts|bench|test|config|launch|safe_linkage|docs|\.ci)'
