@@ -25,19 +25,17 @@ with status 2.
 """
 
 import argparse
-import csv
 import json
 import math
 import os
 import sys
 from typing import Any, Dict, Optional, Sequence
 
-import numpy as np
-
 from safe_linkage.core.errors import check_range, DataError, SafeLinkageError, ScenarioError
 from safe_linkage.core.impact import DEFAULT_BATCH_SIZE, simulate
 from safe_linkage.core.injury import cfc_filter, hic
 from safe_linkage.core.integrate import SolverOptions
+from safe_linkage.core.recording import read_accel_csv
 from safe_linkage.core.scenario import field_catalogue, load_scenario, scenario_search_path
 
 __all__ = ['main', 'build_parser', 'parse_assignment', 'read_accel_csv']
@@ -70,64 +68,6 @@ def parse_assignment(text: str) -> tuple:
         return key.strip(), float(raw)
     except ValueError:
         return key.strip(), raw
-
-
-def read_accel_csv(path: str) -> tuple:
-    """
-    Read an accelerometer CSV: time [s] in the first column, one or more acceleration columns.
-
-    A first row that is not numeric is taken as a header. Several acceleration columns give
-    the resultant.
-
-    Parameters
-    ----------
-    path
-        The CSV file.
-
-    Returns
-    -------
-    tuple
-        ``(time, accel)`` arrays; ``accel`` is 1-D or 2-D.
-
-    """
-    try:
-        with open(path, newline='', encoding='utf-8') as stream:
-            rows = [row for row in csv.reader(stream) if row and any(c.strip() for c in row)]
-    except OSError as exc:
-        raise DataError(f'cannot read {path!r}: {exc.strerror}') from None
-    except UnicodeDecodeError:
-        raise DataError(f'{path!r} is not a text CSV file') from None
-    if rows and not _numeric(rows[0][0]):
-        rows = rows[1:]
-        first_line = 2
-    else:
-        first_line = 1
-    if len(rows) < 2:
-        raise DataError(f'{path!r}: at least 2 data rows (time, acceleration) are needed')
-    width = len(rows[0])
-    if width < 2:
-        raise DataError(f'{path!r}: line {first_line} has {width} column; time and at least '
-                        f'one acceleration column are needed')
-    values = []
-    for number, row in enumerate(rows, start=first_line):
-        if len(row) != width:
-            raise DataError(f'{path!r}: line {number} has {len(row)} columns, expected {width}')
-        try:
-            values.append([float(cell) for cell in row])
-        except ValueError:
-            raise DataError(f'{path!r}: line {number} is not numeric: {",".join(row)!r}') \
-                from None
-    data = np.array(values)
-    accel = data[:, 1] if width == 2 else data[:, 1:]
-    return data[:, 0], accel
-
-
-def _numeric(text: str) -> bool:
-    try:
-        float(text)
-        return True
-    except ValueError:
-        return False
 
 
 def build_parser() -> argparse.ArgumentParser:
