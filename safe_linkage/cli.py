@@ -232,31 +232,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(payload))
     else:
-        print(_summary_text(scenario.name, result))
-    for text in _warnings(result):
-        print(f'warning: {text}', file=sys.stderr)
+        print(result.summary_text())
+    _warn(result.warnings(duration_name='--duration'))
     return 0
-
-
-def _warnings(result) -> list:
-    """Return what a user must know before trusting the figures of a run."""
-    s = result.summary
-    out = []
-    if s.contact_truncated:
-        last = result.phases[-1]
-        out.append(f'the run ends at {1e3 * result.scenario.impact.duration:g} ms while the '
-                   f'tip still presses on the head (contact from {1e3 * last.start_s:.2f} ms); '
-                   f'its peak force, acceleration and HIC are not final (run longer with '
-                   f'--duration)')
-    if s.stop_reached:
-        link = result.scenario.linkage
-        what = (f'the spring went solid at {1e3 * link.solid_compression:g} mm of compression'
-                if s.stop_cause == 'spring solid' else
-                f'the mechanism reached its rotation limit of '
-                f'{math.degrees(link.max_rotation):g}°')
-        out.append(f'the linkage reached its mechanical stop at {1e3 * s.stop_time_s:.2f} ms '
-                   f'({what}); from there on it transmits the impact like a locked linkage')
-    return out
 
 
 def _dump_json(payload: Dict[str, Any], path: str) -> None:
@@ -273,35 +251,6 @@ def _write_out(path: str, writer) -> None:
         writer(path)
     except OSError as exc:
         raise DataError(f'cannot write {path!r}: {exc.strerror}') from None
-
-
-def _summary_text(name: str, result) -> str:
-    s = result.summary
-    link = 'locked' if s.locked else (f'free, x_so = {1e3 * s.preload_m:.3g} mm, '
-                                      f'T_i = {s.threshold_nm:.3g} N·m')
-    lines = [
-        f'scenario {name}: linkage {link}',
-        f'  peak contact force     {s.peak_force_n:10.1f} N',
-        f'  peak head acceleration {s.peak_accel_mps2:10.1f} m/s²',
-        f'  HIC36                  {s.hic36:10.3f}  (t1 = {1e3 * s.hic36_t1_s:.3f} ms, '
-        f't2 = {1e3 * s.hic36_t2_s:.3f} ms)',
-        f'  HIC15                  {s.hic15:10.3f}  (t1 = {1e3 * s.hic15_t1_s:.3f} ms, '
-        f't2 = {1e3 * s.hic15_t2_s:.3f} ms)',
-        f'  max linkage angle      {s.max_linkage_angle_rad:10.4f} rad',
-        f'  max spring compression {1e3 * s.max_spring_compression_m:10.2f} mm',
-        f'  contact phases         {s.contact_phases:10d}',
-    ]
-    if s.stop_reached:
-        lines.append(f'  mechanical stop        reached at {1e3 * s.stop_time_s:.2f} ms '
-                     f'({s.stop_cause})')
-    for i, phase in enumerate(result.phases, start=1):
-        cut = ' (truncated by the end of the run: not final)' if phase.truncated else ''
-        lines.append(f'    #{i}: {1e3 * phase.start_s:8.2f} - {1e3 * phase.end_s:8.2f} ms, '
-                     f'peak {phase.peak_force_n:.1f} N, {phase.peak_accel_mps2:.1f} m/s²{cut}')
-    if s.contact_truncated:
-        lines.append('  truncated: the contact was still on when the run ended; the peaks '
-                     'and HIC above are lower bounds, not final figures')
-    return '\n'.join(lines)
 
 
 def _check_image_format(path: str) -> None:

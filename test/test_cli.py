@@ -243,3 +243,32 @@ def test_any_other_failure_is_one_error_line(monkeypatch, capsys):
     err = capsys.readouterr().err
     assert err.startswith('error: internal error (RuntimeError: something unexpected)')
     assert len(err.strip().splitlines()) == 1
+
+
+def test_the_printed_summary_and_warnings_are_the_results_own():
+    done = run('simulate', '--duration', '0.004')
+    result = simulate(load_scenario('reference_arm', {'impact.duration': 0.004}))
+    assert done.returncode == 0, done.stderr
+    assert done.stdout == result.summary_text() + '\n'
+    assert done.stderr == ''.join(f'warning: {w}\n' for w in result.warnings('--duration'))
+    # The library's advice names the scenario key; the command line names its option.
+    (alone,) = result.warnings()
+    assert alone.startswith('the run ends at 4 ms while the tip still presses on the head')
+    assert alone.endswith('(run longer with impact.duration)')
+    assert done.stderr.endswith('(run longer with --duration)\n')
+    text = result.summary_text().splitlines()
+    # T_i = r K_s x_so = 28 mm x 44 kN/m x 10 mm = 12.32 N·m, equations (1)-(2).
+    assert text[0] == 'scenario reference_arm: linkage free, x_so = 10 mm, T_i = 12.3 N·m'
+    assert text[-1].startswith('  truncated: the contact was still on when the run ended')
+    assert len(text) == 8 + len(result.phases) + 1
+
+
+def test_a_run_to_the_stop_warns_where_the_spring_went_solid():
+    # test_impact: at 10 m/s with 60 mm of preload the spring goes solid (66 mm).
+    result = simulate(load_scenario('reference_arm', {
+        'linkage.preload': 0.06, 'impact.speed': 10.0, 'impact.duration': 0.05}))
+    (only,) = result.warnings()
+    assert only.startswith('the linkage reached its mechanical stop at ')
+    assert '(the spring went solid at 66 mm of compression)' in only
+    assert any(line.startswith('  mechanical stop        reached at ') and
+               line.endswith(' ms (spring solid)') for line in result.summary_text().splitlines())

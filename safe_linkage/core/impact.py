@@ -218,6 +218,82 @@ class ImpactResult:
     contact_max_step: float
     stats: SolverStats
 
+    def summary_text(self) -> str:
+        """
+        Return the summary as the lines ``safe-linkage simulate`` prints.
+
+        Returns
+        -------
+        str
+            The linkage state, peaks, HIC36 and HIC15 with their windows, the largest
+            linkage angle and spring compression, the mechanical stop and every contact
+            phase, one figure a line (no final newline).
+
+        """
+        s = self.summary
+        link = 'locked' if s.locked else (f'free, x_so = {1e3 * s.preload_m:.3g} mm, '
+                                          f'T_i = {s.threshold_nm:.3g} N·m')
+        lines = [
+            f'scenario {self.scenario.name}: linkage {link}',
+            f'  peak contact force     {s.peak_force_n:10.1f} N',
+            f'  peak head acceleration {s.peak_accel_mps2:10.1f} m/s²',
+            f'  HIC36                  {s.hic36:10.3f}  (t1 = {1e3 * s.hic36_t1_s:.3f} ms, '
+            f't2 = {1e3 * s.hic36_t2_s:.3f} ms)',
+            f'  HIC15                  {s.hic15:10.3f}  (t1 = {1e3 * s.hic15_t1_s:.3f} ms, '
+            f't2 = {1e3 * s.hic15_t2_s:.3f} ms)',
+            f'  max linkage angle      {s.max_linkage_angle_rad:10.4f} rad',
+            f'  max spring compression {1e3 * s.max_spring_compression_m:10.2f} mm',
+            f'  contact phases         {s.contact_phases:10d}',
+        ]
+        if s.stop_reached:
+            lines.append(f'  mechanical stop        reached at {1e3 * s.stop_time_s:.2f} ms '
+                         f'({s.stop_cause})')
+        for i, phase in enumerate(self.phases, start=1):
+            cut = ' (truncated by the end of the run: not final)' if phase.truncated else ''
+            lines.append(f'    #{i}: {1e3 * phase.start_s:8.2f} - {1e3 * phase.end_s:8.2f} ms, '
+                         f'peak {phase.peak_force_n:.1f} N, {phase.peak_accel_mps2:.1f} m/s²'
+                         f'{cut}')
+        if s.contact_truncated:
+            lines.append('  truncated: the contact was still on when the run ended; the peaks '
+                         'and HIC above are lower bounds, not final figures')
+        return '\n'.join(lines)
+
+    def warnings(self, duration_name: str = 'impact.duration') -> Tuple[str, ...]:
+        """
+        Return what a user must know before trusting the figures of the run.
+
+        Parameters
+        ----------
+        duration_name
+            How the advice names the run's duration: the scenario key by default; a
+            command line passes its own option for it.
+
+        Returns
+        -------
+        tuple of str
+            One sentence each, none when the figures hold: the run ended during a contact
+            (its peaks and HIC are not final), the linkage reached its mechanical stop.
+
+        """
+        s = self.summary
+        out = []
+        if s.contact_truncated:
+            last = self.phases[-1]
+            out.append(f'the run ends at {1e3 * self.scenario.impact.duration:g} ms while the '
+                       f'tip still presses on the head (contact from '
+                       f'{1e3 * last.start_s:.2f} ms); its peak force, acceleration and HIC '
+                       f'are not final (run longer with {duration_name})')
+        if s.stop_reached:
+            link = self.scenario.linkage
+            what = (f'the spring went solid at {1e3 * link.solid_compression:g} mm of '
+                    f'compression' if s.stop_cause == 'spring solid' else
+                    f'the mechanism reached its rotation limit of '
+                    f'{math.degrees(link.max_rotation):g}°')
+            out.append(f'the linkage reached its mechanical stop at '
+                       f'{1e3 * s.stop_time_s:.2f} ms ({what}); from there on it transmits '
+                       f'the impact like a locked linkage')
+        return tuple(out)
+
 
 def simulate(scenario: Scenario, *, options: SolverOptions = SolverOptions(),
              contact_max_step: float = DEFAULT_CONTACT_MAX_STEP,
