@@ -222,7 +222,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if args.csv:
         _write_out(args.csv, result.series.to_csv)
     if args.plot:
-        _write_out(args.plot, lambda path: plot_impact(result, path))
+        from safe_linkage.bag.analysis_plots import plot_simulation
+        _write_out(args.plot, lambda path: plot_simulation(result, path))
     payload = dict(summary, scenario=scenario.name,
                    solver={'steps': result.stats.steps, 'rejected': result.stats.rejected,
                            'evaluations': result.stats.evaluations,
@@ -262,33 +263,6 @@ def _check_image_format(path: str) -> None:
     if suffix not in formats:
         raise DataError(f'--plot {path!r}: unknown image format {suffix or "(none)"!r}; the '
                         f'file name must end in one of: .{", .".join(formats)}')
-
-
-def plot_impact(result, path: str) -> None:
-    """Plot contact force and head acceleration against time into an image file."""
-    import matplotlib
-    matplotlib.use('Agg')
-    from matplotlib import pyplot as plt
-
-    series = result.series
-    fig, (ax_f, ax_a) = plt.subplots(2, 1, sharex=True, figsize=(7, 5), dpi=120)
-    t_ms = 1e3 * series.t
-    ax_f.plot(t_ms, series.contact_force, color='tab:red')
-    ax_f.set_ylabel('contact force [N]')
-    ax_a.plot(t_ms, series.head_accel, color='tab:blue')
-    ax_a.set_ylabel('head acceleration [m/s²]')
-    ax_a.set_xlabel('time [ms]')
-    s = result.summary
-    ax_a.axvspan(1e3 * s.hic36_t1_s, 1e3 * s.hic36_t2_s, color='tab:blue', alpha=0.15,
-                 label=f'HIC36 = {s.hic36:.2f}')
-    ax_a.legend(loc='upper right')
-    state = 'locked' if s.locked else f'x_so = {1e3 * s.preload_m:.3g} mm'
-    ax_f.set_title(f'{result.scenario.name}: {state}, {result.scenario.impact.speed:g} m/s')
-    for ax in (ax_f, ax_a):
-        ax.grid(True, alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
 
 
 def _cmd_hic(args: argparse.Namespace) -> int:

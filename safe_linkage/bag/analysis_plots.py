@@ -12,7 +12,12 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Plots of analysed impacts: force and head acceleration against time (matplotlib, lazily)."""
+"""
+Plots of impacts: force and head acceleration against time (matplotlib, loaded lazily).
+
+``plot_analyses`` draws the impacts found in bags (``safe-linkage analyze --plot``),
+``plot_simulation`` one simulated impact (``safe-linkage simulate --plot``).
+"""
 
 import os
 from pathlib import Path
@@ -20,8 +25,9 @@ from typing import List, Sequence
 
 from safe_linkage.bag.analysis_report import ensure_folder, output_names
 from safe_linkage.bag.analyze import BagAnalysis, ImpactAnalysis
+from safe_linkage.core.impact import ImpactResult
 
-__all__ = ['plot_analyses']
+__all__ = ['plot_analyses', 'plot_simulation']
 
 
 def _pyplot():
@@ -122,3 +128,37 @@ def plot_analyses(analyses: Sequence[BagAnalysis], folder: os.PathLike) -> List[
                                if all(i.series is not None for i in a.impacts)], overlay)
     written.append(overlay)
     return written
+
+
+def plot_simulation(result: ImpactResult, path: os.PathLike) -> None:
+    """
+    Plot contact force and head acceleration of a simulated impact against time.
+
+    Parameters
+    ----------
+    result
+        The run (with its time series).
+    path
+        The image file; its suffix picks the format (``.png``, ``.svg``, ...).
+
+    """
+    plt = _pyplot()
+    series = result.series
+    fig, (ax_f, ax_a) = plt.subplots(2, 1, sharex=True, figsize=(7, 5), dpi=120)
+    t_ms = 1e3 * series.t
+    ax_f.plot(t_ms, series.contact_force, color='tab:red')
+    ax_f.set_ylabel('contact force [N]')
+    ax_a.plot(t_ms, series.head_accel, color='tab:blue')
+    ax_a.set_ylabel('head acceleration [m/s²]')
+    ax_a.set_xlabel('time [ms]')
+    s = result.summary
+    ax_a.axvspan(1e3 * s.hic36_t1_s, 1e3 * s.hic36_t2_s, color='tab:blue', alpha=0.15,
+                 label=f'HIC36 = {s.hic36:.2f}')
+    ax_a.legend(loc='upper right')
+    state = 'locked' if s.locked else f'x_so = {1e3 * s.preload_m:.3g} mm'
+    ax_f.set_title(f'{result.scenario.name}: {state}, {result.scenario.impact.speed:g} m/s')
+    for ax in (ax_f, ax_a):
+        ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
