@@ -25,6 +25,9 @@ import sys
 import numpy as np
 import pytest
 from safe_linkage import load_scenario, simulate
+from safe_linkage.bag.analyze import AnalyzeSettings
+from safe_linkage.core.errors import ParameterError, SafeLinkageError
+from safe_linkage.studies.safe_speed import safe_speed
 
 EXE = str(Path(sys.executable).parent / 'safe-linkage')
 
@@ -37,6 +40,9 @@ def test_the_executable_is_on_the_environment_path():
     assert os.access(EXE, os.X_OK)
     done = subprocess.run([sys.executable, '-m', 'safe_linkage', '--help'], capture_output=True,
                           text=True, timeout=60)
+    assert done.returncode == 0 and 'simulate' in done.stdout
+    done = subprocess.run([sys.executable, '-m', 'safe_linkage.cli', '--help'],
+                          capture_output=True, text=True, timeout=60)
     assert done.returncode == 0 and 'simulate' in done.stdout
 
 
@@ -272,3 +278,46 @@ def test_a_run_to_the_stop_warns_where_the_spring_went_solid():
     assert '(the spring went solid at 66 mm of compression)' in only
     assert any(line.startswith('  mechanical stop        reached at ') and
                line.endswith(' ms (spring solid)') for line in result.summary_text().splitlines())
+
+
+@pytest.mark.parametrize('args, flag, build', [
+    (['safe-speed', '--duration', '0.02', '--tolerance', '0'], '--tolerance = 0.0 m/s',
+     lambda: safe_speed(load_scenario('reference_arm'), tolerance=0.0)),
+    (['safe-speed', '--duration', '0.02', '--limit', '-1'], '--limit (hic36) = -1.0',
+     lambda: safe_speed(load_scenario('reference_arm'), limit=-1.0)),
+    (['analyze', 'nowhere', '--cfc', '-1'], '--cfc = -1.0 Hz',
+     lambda: AnalyzeSettings(cfc=-1.0)),
+    (['analyze', 'nowhere', '--accel-on', '0', '--units', 'g'], '--accel-on = 0.0 g',
+     lambda: AnalyzeSettings(accel_on=0.0, units='g')),
+    (['analyze', 'nowhere', '--units', 'g', '--accel-on', 'nan'], '--accel-on = nan g',
+     lambda: AnalyzeSettings(accel_on=float('nan'), units='g')),
+])
+def test_library_errors_name_the_quantity_and_the_cli_its_option(args, flag, build):
+    with pytest.raises(ParameterError) as caught:
+        build()
+    assert not caught.value.quantity.startswith('-'), caught.value.quantity
+    assert '--' not in str(caught.value)
+    done = run(*args)
+    assert done.returncode == 2 and done.stderr.startswith(f'error: {flag} is invalid; ')
+    # The rest of the line is the library's: range, unit and reason as it gives them.
+    assert done.stderr == 'error: ' + str(caught.value).replace(
+        caught.value.quantity, flag.split(' = ')[0], 1) + '\n'
+
+
+@pytest.mark.parametrize('argv', [
+    ['simulate', '--duration', '0.004', '--impact-speed', '1.5'],
+    ['safe-speed', '--duration', '0.02', '--tolerance', '0.5'],
+    ['safe-speed', '--duration', '0.02', '--metric', 'peak-force'],
+    ['min-preload', '--payload', '1', '--impact-speed', '1.5', '--duration', '0.01'],
+    ['reproduce', '--quick'],
+])
+def test_a_command_leaves_its_parsed_arguments_as_they_were(argv, capsys):
+    from safe_linkage import cli
+
+    args = cli.build_parser().parse_args(argv)
+    before = dict(vars(args))
+    try:
+        cli._COMMANDS[args.command](args)
+    except SafeLinkageError:
+        pass  # a refused input must not change them either
+    assert vars(args) == before

@@ -105,11 +105,11 @@ class AnalyzeSettings:
 
     def __post_init__(self) -> None:
         if self.units not in _UNITS:
-            raise ParameterError('--units', '', self.units, "'mps2' or 'g'")
+            raise ParameterError('units', '', self.units, "'mps2' or 'g'")
         if self.cfc is not None:
-            check_range('--cfc', 'Hz', self.cfc, 0.0, math.inf, low_open=True)
+            check_range('cfc', 'Hz', self.cfc, 0.0, math.inf, low_open=True)
         if self.accel_on is not None:
-            check_range('--accel-on', self.units, self.accel_on, 0.0, math.inf,
+            check_range('accel_on', self.units, self.accel_on, 0.0, math.inf,
                         low_open=True)
 
     @property
@@ -355,8 +355,8 @@ def _resolve_topics(reader: BagReader, settings: AnalyzeSettings
     usable = sorted(n for n, t in topics.items() if t in ACCEL_TYPES)
     if accel not in topics:
         raise BagError(f'{path}: no acceleration topic {accel} in the bag (topics of an '
-                       f'acceleration type: {", ".join(usable) or "none"}; choose one with '
-                       f'--topic-accel)')
+                       f'acceleration type: {", ".join(usable) or "none"}; choose one as the '
+                       f'acceleration topic)')
     if topics[accel] not in ACCEL_TYPES:
         raise BagError(f'{path}: {accel} is a {topics[accel]}, not one of '
                        f'{", ".join(sorted(ACCEL_TYPES))}')
@@ -370,8 +370,8 @@ def _resolve_topics(reader: BagReader, settings: AnalyzeSettings
         if force not in topics:
             usable_f = sorted(n for n, t in topics.items() if t in FORCE_TYPES)
             raise BagError(f'{path}: no force topic {force} in the bag (topics of a force '
-                           f'type: {", ".join(usable_f) or "none"}; --topic-force "" finds '
-                           f'impacts from the acceleration)')
+                           f'type: {", ".join(usable_f) or "none"}; an empty force topic '
+                           f'finds impacts from the acceleration)')
         if topics[force] not in FORCE_TYPES:
             raise BagError(f'{path}: {force} is a {topics[force]}, not one of '
                            f'{", ".join(sorted(FORCE_TYPES))}')
@@ -546,11 +546,12 @@ def analyze_bag(path: os.PathLike, settings: AnalyzeSettings = AnalyzeSettings()
     at, av = _drop_repeats(at, av, accel_topic, reader.path.name, warnings)
     if settings.cfc is not None:
         if len(at) < 3:
-            raise BagError(f'{reader.path}: --cfc needs at least 3 samples on {accel_topic}')
+            raise BagError(f'{reader.path}: the CFC filter needs at least 3 samples '
+                           f'on {accel_topic}')
         try:
             av = cfc_filter(at, av, settings.cfc)
         except (DataError, ParameterError) as exc:
-            raise DataError(f'{reader.path}: --cfc {settings.cfc:g} on {accel_topic}: '
+            raise DataError(f'{reader.path}: CFC {settings.cfc:g} on {accel_topic}: '
                             f'{exc}') from None
 
     # The clock: log time -> stamp time.
@@ -788,11 +789,11 @@ def compare(analyses: Sequence[BagAnalysis], impact: int = 1) -> Comparison:
 
     """
     if len(analyses) < 2:
-        raise DataError('--compare needs at least two bags')
+        raise DataError('a comparison needs at least two bags')
     chosen = []
     for a in analyses:
         if len(a.impacts) < impact:
-            raise DataError(f'{a.path}: --compare needs impact {impact}, the bag has '
+            raise DataError(f'{a.path}: the comparison needs impact {impact}, the bag has '
                             f'{len(a.impacts)} impact(s)')
         chosen.append(a.impacts[impact - 1])
     rows = []

@@ -113,10 +113,10 @@ def safe_speed(scenario: Scenario, limit: float = 10.0, metric: str = 'hic36',
 
     """
     if metric not in METRICS:
-        raise ParameterError('--metric', '', metric, ' or '.join(METRICS))
+        raise ParameterError('metric', '', metric, ' or '.join(METRICS))
     field, unit = METRICS[metric]
-    limit = check_range(f'--limit ({metric})', unit, limit, 0.0, math.inf, low_open=True)
-    tolerance = check_range('--tolerance', 'm/s', tolerance, 1e-6, 1.0)
+    limit = check_range(f'limit ({metric})', unit, limit, 0.0, math.inf, low_open=True)
+    tolerance = check_range('tolerance', 'm/s', tolerance, 1e-6, 1.0)
     cache: Dict[float, ImpactSummary] = {}
 
     def measure(speed: float) -> Tuple[float, ImpactSummary]:

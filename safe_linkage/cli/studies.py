@@ -1,0 +1,288 @@
+# Copyright 2026 The safe_linkage Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The studies: ``reproduce``, ``sweep``, ``safe-speed`` and ``min-preload``.
+
+``reproduce`` prints the reference table, or with OUTDIR writes the paper's studies.
+"""
+
+import argparse
+import json
+import sys
+from typing import Dict, Optional
+
+from safe_linkage.cli.common import add_scenario_options, flag_names, scenario_overrides
+from safe_linkage.core.errors import check_range, DataError, ScenarioError
+from safe_linkage.core.impact import DEFAULT_BATCH_SIZE
+from safe_linkage.core.integrate import SolverOptions
+from safe_linkage.core.scenario import load_scenario
+
+__all__ = ['COMMANDS', 'add_parser', 'run']
+
+COMMANDS = ('reproduce', 'sweep', 'safe-speed', 'min-preload')
+
+
+def add_parser(sub) -> None:
+    """Add the study commands to the subcommands ``sub``."""
+    _add_reproduce(sub)
+    _add_sweep(sub)
+    _add_safe_speed(sub)
+    _add_min_preload(sub)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the study command ``args.command``; return the exit status."""
+    return {'reproduce': _reproduce, 'sweep': _sweep, 'safe-speed': _safe_speed,
+            'min-preload': _min_preload}[args.command](args)
+
+
+def _write_reference_table(folder: str, as_json: bool) -> int:
+    from safe_linkage.studies.reproduce import reference_report, write_report
+
+    report = reference_report()
+    paths = write_report(report, folder)
+    if as_json:
+        print(json.dumps(report))
+    else:
+        print(open(paths[0], encoding='utf-8').read())
+        print(f'written: {", ".join(paths)}')
+    return 0
+
+
+def _write_paper_studies(outdir: str, quick: bool, workers: Optional[int],
+                         as_json: bool) -> int:
+    from safe_linkage.studies.paper_report import write_paper_report
+    from safe_linkage.studies.paper_studies import FULL, QUICK
+
+    if workers is not None:
+        check_range('--workers', '', workers, 1, 1024)
+    done = write_paper_report(outdir, QUICK if quick else FULL, workers)
+    if as_json:
+        print(json.dumps({'report': done.report, 'figures': list(done.figures),
+                          'tables': list(done.tables), 'cases': done.cases,
+                          'elapsed_s': done.elapsed_s}))
+    else:
+        print(f'{done.report}: {len(done.figures)} figures, {len(done.tables)} CSV files, '
+              f'{done.cases} impacts in {done.elapsed_s:.1f} s')
+    return 0
+
+
+def _add_reproduce(sub) -> None:
+    rep = sub.add_parser('reproduce', help="the paper's studies, or the reference table",
+                         description="With OUTDIR: regenerate the paper's theoretical studies "
+                                     'with this model, as OUTDIR/report.md with a PNG figure '
+                                     'and a CSV per study. Without: simulate the reference '
+                                     'arm locked and with preloads of 10-60 mm, compare the '
+                                     'locked case with the published figures, print the '
+                                     'table and write it to --out.')
+    rep.add_argument('outdir', nargs='?', metavar='OUTDIR',
+                     help="folder for the studies' report.md, figures and CSV files")
+    rep.add_argument('--quick', action='store_true',
+                     help='with OUTDIR: two or so points per axis, a fast check of the '
+                          'pipeline (not the report)')
+    rep.add_argument('--workers', type=int, metavar='N',
+                     help='with OUTDIR: processes for the batch of impacts (default: all '
+                          'cores)')
+    rep.add_argument('--out', metavar='DIR',
+                     help='without OUTDIR: folder for report.md and report.json of the '
+                          'table (default: out)')
+    rep.add_argument('--json', action='store_true',
+                     help='print the table (or, with OUTDIR, the files written) as JSON')
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    if args.outdir is not None:
+        if args.out is not None:
+            raise DataError('reproduce: --out is the folder of the table without OUTDIR; '
+                            'with OUTDIR the report goes to OUTDIR')
+        return _write_paper_studies(args.outdir, args.quick, args.workers, args.json)
+    if args.quick or args.workers is not None:
+        raise DataError('reproduce: --quick and --workers apply to the studies report; '
+                        'give its folder, OUTDIR')
+    return _write_reference_table(args.out or 'out', args.json)
+
+
+def _add_sweep(sub) -> None:
+    sw = sub.add_parser(
+        'sweep', help='simulate a grid of scenarios into a CSV, resumable, local or on Dask',
+        description='Simulate every case of a grid over scenario fields (the product of the '
+                    '--grid axes, the first outermost) and write one CSV row per case: its '
+                    'inputs and the `simulate --json` figures. Finished chunks are flushed '
+                    'as they come: rerun the same command after an interruption to resume '
+                    'without recomputing them.')
+    add_scenario_options(sw)
+    sw.add_argument('--grid', action='append', default=[], required=True,
+                    metavar='KEY=V1,V2,...|KEY=START:STOP:COUNT',
+                    help='one axis of the grid: listed values, or COUNT evenly spaced values '
+                         'from START to STOP inclusive (repeatable)')
+    sw.add_argument('--out', required=True, metavar='FILE.csv', help='the result file')
+    sw.add_argument('--workers', type=int, metavar='N',
+                    help='local worker processes (default: all cores)')
+    sw.add_argument('--dask', metavar='SCHEDULER_ADDRESS',
+                    help='run the chunks on a Dask distributed cluster, e.g. '
+                         'tcp://10.0.0.5:8786')
+    sw.add_argument('--chunk', type=int, default=DEFAULT_BATCH_SIZE, metavar='N',
+                    help='cases per lockstep batch and per flush (default: %(default)s)')
+    sw.add_argument('--progress', action=argparse.BooleanOptionalAction, default=None,
+                    help='progress bar on standard error (default: on a terminal)')
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from safe_linkage.studies.sweep import grid_size, parse_grid, sweep, SweepInterrupted
+
+    grid = parse_grid(args.grid)
+    overrides = scenario_overrides(args)
+    both = sorted(set(grid) & set(overrides))
+    if both:
+        raise ScenarioError(f'{both[0]!r} is both swept (--grid) and fixed (--set or its '
+                            f'option); give it once')
+    check_range('--chunk', '', args.chunk, 1, 1e6)
+    if args.workers is not None:
+        check_range('--workers', '', args.workers, 1, 1024)
+    base = load_scenario(args.scenario, overrides)
+    progress = sys.stderr.isatty() if args.progress is None else args.progress
+    counts: Dict[str, int] = {}
+    try:
+        rows = sweep(base, grid, options=SolverOptions(rtol=args.rtol), workers=args.workers,
+                     out=args.out, dask=args.dask, chunk_size=args.chunk, progress=progress,
+                     counts=counts)
+    except SweepInterrupted as stop:
+        print(f'interrupted: {stop.done} of {stop.total} cases are in {stop.path}; run the '
+              f'same command again to resume', file=sys.stderr)
+        return 130
+    except KeyboardInterrupt:
+        print('interrupted', file=sys.stderr)
+        return 130
+    truncated = sum(1 for r in rows if r['contact_truncated'])
+    print(f'{len(rows)} cases ({" x ".join(str(len(v)) for v in grid.values())} = '
+          f'{grid_size(grid)}) in {args.out}: {counts["computed"]} computed, '
+          f'{counts["resumed"]} resumed from an earlier run')
+    if truncated:
+        print(f'warning: {truncated} cases end while the tip still presses on the head: their '
+              f'peaks and HIC are not final (sweep a longer impact.duration)', file=sys.stderr)
+    return 0
+
+
+def _add_safe_speed(sub) -> None:
+    sp = sub.add_parser(
+        'safe-speed', help='highest impact speed with HIC36 (or peak force) within a limit',
+        description='Find the highest impact speed at which HIC36 (or the peak contact '
+                    'force) of the run stays at or below a limit, by bracketing and '
+                    'bisection on the model.')
+    add_scenario_options(sp, speed=False)
+    sp.add_argument('--metric', choices=('hic36', 'peak-force'), default='hic36',
+                    help='the measure to limit (default: %(default)s)')
+    sp.add_argument('--limit', type=float, metavar='VALUE',
+                    help='largest acceptable value: HIC36 [-] (default 10) or peak force [N] '
+                         '(required with --metric peak-force)')
+    sp.add_argument('--tolerance', type=float, default=0.01, metavar='M_PER_S',
+                    help='width of the final speed bracket [m/s] (default: %(default)s)')
+    sp.add_argument('--json', action='store_true', help='print the result as one JSON object')
+
+
+def _safe_speed(args: argparse.Namespace) -> int:
+    from safe_linkage.studies.safe_speed import safe_speed
+
+    limit = args.limit
+    if limit is None:
+        if args.metric != 'hic36':
+            raise ScenarioError('--metric peak-force needs --limit N (the largest acceptable '
+                                'peak contact force [N])')
+        limit = 10.0
+    scenario = load_scenario(args.scenario, scenario_overrides(args))
+    with flag_names({'metric': '--metric', f'limit ({args.metric})': f'--limit ({args.metric})',
+                     'tolerance': '--tolerance'}):
+        found = safe_speed(scenario, limit, args.metric, args.tolerance,
+                           SolverOptions(rtol=args.rtol))
+    if args.json:
+        print(json.dumps(dict(found.to_dict(), scenario=scenario.name)))
+    else:
+        unit = ' N' if args.metric == 'peak-force' else ''
+        s = found.summary
+        print(f'scenario {scenario.name}: safe speed {found.speed_mps:.4f} m/s '
+              f'({args.metric} <= {found.limit:g}{unit}, to {found.tolerance_mps:g} m/s)')
+        print(f'  at {found.speed_mps:.4f} m/s: HIC36 {s.hic36:.3f}, peak force '
+              f'{s.peak_force_n:.1f} N, peak head acceleration {s.peak_accel_mps2:.1f} m/s²')
+        print(f'  at {found.upper_speed_mps:.4f} m/s: {args.metric} '
+              f'{found.upper_value:.4g}{unit} (above the limit)')
+        print(f'  {found.simulations} impacts simulated')
+    if found.summary.contact_truncated:
+        print('warning: the run ends while the tip still presses on the head; run longer '
+              'with --duration', file=sys.stderr)
+    return 0
+
+
+def _add_min_preload(sub) -> None:
+    from safe_linkage.core.motion import MotionSettings
+    from safe_linkage.core.preload import PreloadRule
+
+    mp = sub.add_parser(
+        'min-preload', help='lowest preload that holds a payload through a motion cycle',
+        description='The lowest preload x_so that keeps the linkage closed through a motion '
+                    "cycle with the preload controller's rule (threshold >= margin x load, "
+                    'at least --min-threshold, after the axial pull), planned offline; '
+                    'with its threshold and the HIC36 and peak force it allows at an impact '
+                    'speed, beside no preload and a locked linkage.')
+    add_scenario_options(mp)
+    defaults, rule = MotionSettings(), PreloadRule()
+    for name, unit, doc in (('tip_speed', 'm/s', 'tip speed while cruising into the head'),
+                            ('rest_time', 's', 'rest before the approach'),
+                            ('accel_time', 's', 'time to reach the cruise speed'),
+                            ('cruise_time', 's', 'time at cruise speed before the head'),
+                            ('release_time', 's', 'time released after contact'),
+                            ('stop_time', 's', 'shortest time to stop after the release'),
+                            ('return_time', 's', 'shortest time to return to the start')):
+        mp.add_argument('--' + name.replace('_', '-'), type=float, dest=name,
+                        default=getattr(defaults, name), metavar=unit.upper().replace('/', '_'),
+                        help=f'{doc} [{unit}] (default: %(default)g)')
+    mp.add_argument('--margin', type=float, default=rule.margin,
+                    help='required threshold over the load [-] (default: %(default)g)')
+    mp.add_argument('--min-threshold', type=float, default=rule.min_threshold,
+                    metavar='N_M', help='floor of the threshold [N·m] (default: %(default)g)')
+    mp.add_argument('--resolution', type=float, default=1e-4, metavar='M',
+                    help='preload step of the answer [m] (default: %(default)g)')
+    mp.add_argument('--json', action='store_true', help='print the result as one JSON object')
+
+
+def _min_preload(args: argparse.Namespace) -> int:
+    from safe_linkage.core.motion import MotionSettings
+    from safe_linkage.core.preload import PreloadRule
+    from safe_linkage.studies.min_preload import min_preload
+
+    # --impact-speed is the speed of the study's impact, not the scenario's.
+    scenario = load_scenario(args.scenario, scenario_overrides(args, speed=False))
+    motion = MotionSettings(**{name: getattr(args, name) for name in MotionSettings.RANGES})
+    rule = PreloadRule(args.margin, args.min_threshold)
+    with flag_names({'resolution': '--resolution'}):
+        found = min_preload(scenario, motion, rule, args.resolution, args.impact_speed,
+                            SolverOptions(rtol=args.rtol))
+    if args.json:
+        print(json.dumps(dict(found.to_dict(), scenario=scenario.name)))
+        return 0
+    print(f'scenario {scenario.name}, payload {scenario.arm.payload:g} kg, cruise '
+          f'{motion.tip_speed:g} m/s: lowest preload x_so = {1e3 * found.preload_m:.4g} mm '
+          f'(step {1e3 * found.resolution_m:g} mm; the rule needs '
+          f'{1e3 * found.required_m:.4g} mm)')
+    print(f'  threshold T_i = {found.threshold_nm:.3f} N·m; worst load in the '
+          f'{found.binding_segment} segment at {found.binding_time_s:.3f} s: '
+          f'{found.load_torque_nm:.3f} N·m, axial pull {found.load_axial_n:.2f} N '
+          f'(margin {rule.margin:g}, floor {rule.min_threshold:g} N·m)')
+    print(f'  impact at {found.impact_speed_mps:g} m/s:     HIC36   peak force')
+    for label, s in (('this preload', found.impact), ('no preload', found.impact_free),
+                     ('locked', found.impact_locked)):
+        print(f'    {label:14s} {s.hic36:12.3f} {s.peak_force_n:10.1f} N')
+    print(f'  cost of the preload: HIC36 +{found.impact.hic36 - found.impact_free.hic36:.3f} '
+          f'over no preload')
+    return 0
