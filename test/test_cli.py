@@ -43,7 +43,7 @@ def test_the_executable_is_on_the_environment_path():
     assert done.returncode == 0 and 'simulate' in done.stdout
     done = subprocess.run([sys.executable, '-m', 'safe_linkage.cli', '--help'],
                           capture_output=True, text=True, timeout=60)
-    assert done.returncode == 0 and 'simulate' in done.stdout
+    assert done.returncode == 0 and 'reference-table' in done.stdout
 
 
 def test_simulate_json_has_the_documented_fields_and_matches_the_api():
@@ -182,9 +182,17 @@ def test_fields_lists_every_key_with_its_unit():
     assert 'linkage.preload' in done.stdout and '[m]' in done.stdout
 
 
-def test_reproduce_writes_the_report(tmp_path):
-    done = run('reproduce', '--out', str(tmp_path / 'report'))
+DEPRECATED = ('safe-linkage: "reproduce" is deprecated and goes in the next release; use '
+              '"reference-table" or "paper-studies OUTDIR"\n')
+
+
+@pytest.mark.parametrize('command, stderr', [('reference-table', ''),
+                                             ('reproduce', DEPRECATED)])
+def test_reference_table_writes_the_report(tmp_path, command, stderr):
+    # `reproduce` without OUTDIR is the former spelling: the same table, one line more.
+    done = run(command, '--out', str(tmp_path / 'report'))
     assert done.returncode == 0, done.stderr
+    assert done.stderr == stderr
     report = json.loads((tmp_path / 'report' / 'report.json').read_text(encoding='utf-8'))
     assert report['locked']['paper'] == {'peak_force_n': 1404.0, 'peak_accel_mps2': 427.0,
                                          'hic36': 20.81}

@@ -13,13 +13,15 @@
 # limitations under the License.
 
 """
-``safe-linkage reproduce OUTDIR``: the paper's studies as a report, run as a user would.
+``safe-linkage paper-studies OUTDIR``: the paper's studies as a report, run as a user would.
 
 The suite runs the reduced grid (``--quick``, a few seconds: the same code paths with two
 or so points per axis); ``SAFE_LINKAGE_FULL_REPRODUCE=1`` runs the full report instead
 (about half a minute on two cores; the main job, ``scripts/demo``, runs it too). The
 expectations come from the published figures, closed-form equations written here and
-independent ``simulate()`` runs, never from the report code itself.
+independent ``simulate()`` runs, never from the report code itself. ``reproduce``, the
+former spelling of ``paper-studies OUTDIR`` and (without OUTDIR) of ``reference-table``, is
+checked to do the same with a deprecation line on standard error.
 """
 
 import csv
@@ -42,6 +44,8 @@ PNG_SIGNATURE = b'\x89PNG\r\n\x1a\n'
 # CSV keeps every digit (repr), so 1e-6 is a generous bound that no modelling difference
 # could pass unnoticed (a change of method or step limit moves these figures by >1e-4).
 BATCH_VS_SINGLE = 1e-6
+DEPRECATED = ('safe-linkage: "reproduce" is deprecated and goes in the next release; use '
+              '"reference-table" or "paper-studies OUTDIR"')
 
 
 def run(*args, timeout=300):
@@ -51,8 +55,9 @@ def run(*args, timeout=300):
 @pytest.fixture(scope='module')
 def report(tmp_path_factory):
     folder = tmp_path_factory.mktemp('paper') / 'out'
-    done = run('reproduce', str(folder), '--json', *(() if FULL else ('--quick',)))
+    done = run('paper-studies', str(folder), '--json', *(() if FULL else ('--quick',)))
     assert done.returncode == 0, done.stderr
+    assert done.stderr == ''
     return folder, json.loads(done.stdout)
 
 
@@ -220,9 +225,28 @@ def test_pendulum_speed_follows_the_swing_from_26_degrees(report):
             assert float(r['first_peak_accel_reduction [%]']) > 0.0
 
 
-def test_no_outdir_still_prints_the_reference_table(tmp_path):
-    done = run('reproduce', '--out', str(tmp_path / 'table'))
+def test_the_former_spelling_writes_the_same_report(report, tmp_path):
+    folder, written = report
+    old = tmp_path / 'old'
+    done = run('reproduce', str(old), '--json', *(() if FULL else ('--quick',)))
     assert done.returncode == 0, done.stderr
+    assert done.stderr == DEPRECATED + '\n'
+    mine = json.loads(done.stdout)
+    assert sorted(mine) == sorted(written)
+    assert mine['cases'] == written['cases']
+    for key in ('figures', 'tables'):
+        assert [Path(p).name for p in mine[key]] == [Path(p).name for p in written[key]]
+        assert all(Path(p).parent == old for p in mine[key])
+    assert stated_tables((old / 'report.md').read_text(encoding='utf-8')) == stated_tables(
+        (folder / 'report.md').read_text(encoding='utf-8'))
+
+
+@pytest.mark.parametrize('args, stderr', [(['reference-table'], ''),
+                                          (['reproduce'], DEPRECATED + '\n')])
+def test_no_outdir_still_prints_the_reference_table(tmp_path, args, stderr):
+    done = run(*args, '--out', str(tmp_path / 'table'))
+    assert done.returncode == 0, done.stderr
+    assert done.stderr == stderr
     assert '| peak contact force [N] |' in done.stdout
     assert (tmp_path / 'table' / 'report.json').is_file()
 
@@ -237,29 +261,58 @@ def unwritable_folder(tmp_path):
     return Path('/sys/safe_linkage_reproduce_test')
 
 
-@pytest.mark.parametrize('case', ['file', 'unwritable', 'workers', 'quick-without-outdir'])
-def test_bad_outdir_is_one_error_line_and_exit_2(tmp_path, case):
+# Only the former spelling has both modes to mix up; the new commands refuse the other
+# mode's options in their parsers (the last test).
+@pytest.mark.parametrize('command, case', [
+    *(('paper-studies', case) for case in ('file', 'unwritable', 'workers')),
+    *(('reproduce', case) for case in ('file', 'unwritable', 'workers',
+                                       'quick-without-outdir', 'out-with-outdir'))])
+def test_bad_outdir_is_one_error_line_and_exit_2(tmp_path, case, command):
     if case == 'file':
         target = tmp_path / 'a_file'
         target.write_text('not a folder\n', encoding='utf-8')
-        args = ['reproduce', str(target)]
+        args = [command, str(target)]
     elif case == 'unwritable':
         target = unwritable_folder(tmp_path)
-        args = ['reproduce', str(target)]
+        args = [command, str(target)]
     elif case == 'workers':
         target = tmp_path / 'out'
-        args = ['reproduce', str(target), '--workers', '0']
+        args = [command, str(target), '--workers', '0']
+    elif case == 'quick-without-outdir':
+        target = tmp_path / 'out'
+        args = [command, '--quick', '--out', str(target)]
     else:
         target = tmp_path / 'out'
-        args = ['reproduce', '--quick', '--out', str(target)]
+        args = [command, str(target), '--out', str(tmp_path / 'table')]
     done = run(*args, timeout=60)
     assert done.returncode == 2
     lines = done.stderr.strip().splitlines()
+    if command == 'reproduce':
+        # The deprecation line comes first, whatever follows.
+        assert lines[:1] == [DEPRECATED], done.stderr
+        lines = lines[1:]
     assert len(lines) == 1 and lines[0].startswith('error: '), done.stderr
     assert 'Traceback' not in done.stderr and done.stdout == ''
     if case in ('file', 'unwritable'):
         assert str(target) in lines[0]
     else:
         assert not target.exists()  # refused before anything was written
+        assert not (tmp_path / 'table').exists()
     if case == 'file':
         assert target.read_text(encoding='utf-8') == 'not a folder\n'
+
+
+@pytest.mark.parametrize('args, message', [
+    (['reference-table', '--quick'], 'error: unrecognized arguments: --quick'),
+    (['reference-table', '--workers', '2'], 'error: unrecognized arguments: --workers 2'),
+    (['reference-table', 'somewhere'], 'error: unrecognized arguments: somewhere'),
+    (['paper-studies', 'x', '--out', 'y'], 'error: unrecognized arguments: --out y'),
+    (['paper-studies'], 'error: the following arguments are required: OUTDIR'),
+])
+def test_each_new_command_refuses_the_other_modes_options(tmp_path, args, message):
+    # Where `reproduce` had to refuse a mix of its two modes, each command has only its own.
+    done = subprocess.run([EXE, *args], capture_output=True, text=True, timeout=60,
+                          cwd=tmp_path)
+    assert done.returncode == 2 and 'Traceback' not in done.stderr and done.stdout == ''
+    assert message in done.stderr.splitlines()[-1]
+    assert list(tmp_path.iterdir()) == []  # refused before anything was written

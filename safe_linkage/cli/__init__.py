@@ -20,9 +20,10 @@ One module per group of commands, each with ``add_parser(sub)`` and ``run(args)`
 - ``simulate``: ``simulate`` (one impact), ``fields`` (every scenario key with its unit),
   ``urdf`` (the robot model of a scenario);
 - ``hic``: ``hic`` (HIC of an accelerometer CSV);
-- ``studies``: ``reproduce`` (the reference results beside the paper's; with OUTDIR, the
-  paper's studies as a report), ``sweep`` (a grid of scenarios into a CSV), ``safe-speed``,
-  ``min-preload``;
+- ``studies``: ``reference-table`` (the reference results beside the paper's),
+  ``paper-studies`` (the paper's studies as a report), ``sweep`` (a grid of scenarios into
+  a CSV), ``safe-speed``, ``min-preload``, and ``reproduce``, the deprecated spelling of
+  the first two;
 - ``bag``: ``bag info|reindex|play`` (rosbag2 bags; ``play`` publishes one onto the ROS 2
   graph), ``analyze`` (impacts in bags), ``view`` (a PNG of the arm from a bag);
 - ``run``: the node suite (ROS 2).

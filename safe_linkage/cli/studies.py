@@ -13,9 +13,10 @@
 # limitations under the License.
 
 """
-The studies: ``reproduce``, ``sweep``, ``safe-speed`` and ``min-preload``.
+The studies: ``reference-table``, ``paper-studies``, ``sweep``, ``safe-speed``, ``min-preload``.
 
-``reproduce`` prints the reference table, or with OUTDIR writes the paper's studies.
+``reproduce`` is the former spelling of the first two (without OUTDIR the table, with it the
+studies); it still works, with a deprecation line on standard error, for one release.
 """
 
 import argparse
@@ -29,13 +30,41 @@ from safe_linkage.core.impact import DEFAULT_BATCH_SIZE
 from safe_linkage.core.integrate import SolverOptions
 from safe_linkage.core.scenario import load_scenario
 
-__all__ = ['COMMANDS', 'add_parser', 'run']
+__all__ = ['COMMANDS', 'REPRODUCE_DEPRECATED', 'add_parser', 'run']
 
-COMMANDS = ('reproduce', 'sweep', 'safe-speed', 'min-preload')
+COMMANDS = ('reference-table', 'paper-studies', 'reproduce', 'sweep', 'safe-speed',
+            'min-preload')
+
+REPRODUCE_DEPRECATED = ('safe-linkage: "reproduce" is deprecated and goes in the next '
+                        'release; use "reference-table" or "paper-studies OUTDIR"')
+"""The line ``reproduce`` prints on standard error before it runs."""
 
 
 def add_parser(sub) -> None:
     """Add the study commands to the subcommands ``sub``."""
+    table = sub.add_parser(
+        'reference-table', help="the reference arm's results beside the paper's",
+        description='Simulate the reference arm locked and with preloads of 10-60 mm, '
+                    'compare the locked case with the published figures, print the table '
+                    'and write it (report.md, report.json) to --out.')
+    table.add_argument('--out', default='out', metavar='DIR',
+                       help='folder for report.md and report.json of the table (default: '
+                            '%(default)s)')
+    table.add_argument('--json', action='store_true', help='print the table as JSON')
+
+    studies = sub.add_parser(
+        'paper-studies', help="the paper's theoretical studies as a report",
+        description="Regenerate the paper's theoretical studies with this model, as "
+                    'OUTDIR/report.md with a PNG figure and a CSV per study.')
+    studies.add_argument('outdir', metavar='OUTDIR',
+                         help="folder for the studies' report.md, figures and CSV files")
+    studies.add_argument('--quick', action='store_true',
+                         help='two or so points per axis, a fast check of the pipeline (not '
+                              'the report)')
+    studies.add_argument('--workers', type=int, metavar='N',
+                         help='processes for the batch of impacts (default: all cores)')
+    studies.add_argument('--json', action='store_true', help='print the files written as JSON')
+
     _add_reproduce(sub)
     _add_sweep(sub)
     _add_safe_speed(sub)
@@ -44,8 +73,17 @@ def add_parser(sub) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the study command ``args.command``; return the exit status."""
-    return {'reproduce': _reproduce, 'sweep': _sweep, 'safe-speed': _safe_speed,
+    return {'reference-table': _reference_table, 'paper-studies': _paper_studies,
+            'reproduce': _reproduce, 'sweep': _sweep, 'safe-speed': _safe_speed,
             'min-preload': _min_preload}[args.command](args)
+
+
+def _reference_table(args: argparse.Namespace) -> int:
+    return _write_reference_table(args.out, args.json)
+
+
+def _paper_studies(args: argparse.Namespace) -> int:
+    return _write_paper_studies(args.outdir, args.quick, args.workers, args.json)
 
 
 def _write_reference_table(folder: str, as_json: bool) -> int:
@@ -80,13 +118,17 @@ def _write_paper_studies(outdir: str, quick: bool, workers: Optional[int],
 
 
 def _add_reproduce(sub) -> None:
-    rep = sub.add_parser('reproduce', help="the paper's studies, or the reference table",
-                         description="With OUTDIR: regenerate the paper's theoretical studies "
-                                     'with this model, as OUTDIR/report.md with a PNG figure '
-                                     'and a CSV per study. Without: simulate the reference '
-                                     'arm locked and with preloads of 10-60 mm, compare the '
-                                     'locked case with the published figures, print the '
-                                     'table and write it to --out.')
+    rep = sub.add_parser('reproduce',
+                         help='deprecated: use "reference-table" or "paper-studies OUTDIR"',
+                         description='Deprecated, goes in the next release: without OUTDIR '
+                                     'it is "reference-table", with OUTDIR '
+                                     '"paper-studies OUTDIR". With OUTDIR: regenerate the '
+                                     "paper's theoretical studies with this model, as "
+                                     'OUTDIR/report.md with a PNG figure and a CSV per '
+                                     'study. Without: simulate the reference arm locked and '
+                                     'with preloads of 10-60 mm, compare the locked case '
+                                     'with the published figures, print the table and write '
+                                     'it to --out.')
     rep.add_argument('outdir', nargs='?', metavar='OUTDIR',
                      help="folder for the studies' report.md, figures and CSV files")
     rep.add_argument('--quick', action='store_true',
@@ -103,6 +145,7 @@ def _add_reproduce(sub) -> None:
 
 
 def _reproduce(args: argparse.Namespace) -> int:
+    print(REPRODUCE_DEPRECATED, file=sys.stderr)
     if args.outdir is not None:
         if args.out is not None:
             raise DataError('reproduce: --out is the folder of the table without OUTDIR; '
