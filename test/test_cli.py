@@ -25,6 +25,9 @@ import sys
 import numpy as np
 import pytest
 from safe_linkage import load_scenario, simulate
+from safe_linkage.bag.analyze import AnalyzeSettings
+from safe_linkage.core.errors import ParameterError, SafeLinkageError
+from safe_linkage.studies.safe_speed import safe_speed
 
 EXE = str(Path(sys.executable).parent / 'safe-linkage')
 
@@ -38,6 +41,9 @@ def test_the_executable_is_on_the_environment_path():
     done = subprocess.run([sys.executable, '-m', 'safe_linkage', '--help'], capture_output=True,
                           text=True, timeout=60)
     assert done.returncode == 0 and 'simulate' in done.stdout
+    done = subprocess.run([sys.executable, '-m', 'safe_linkage.cli', '--help'],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0 and 'reference-table' in done.stdout
 
 
 def test_simulate_json_has_the_documented_fields_and_matches_the_api():
@@ -176,9 +182,17 @@ def test_fields_lists_every_key_with_its_unit():
     assert 'linkage.preload' in done.stdout and '[m]' in done.stdout
 
 
-def test_reproduce_writes_the_report(tmp_path):
-    done = run('reproduce', '--out', str(tmp_path / 'report'))
+DEPRECATED = ('safe-linkage: "reproduce" is deprecated and goes in the next release; use '
+              '"reference-table" or "paper-studies OUTDIR"\n')
+
+
+@pytest.mark.parametrize('command, stderr', [('reference-table', ''),
+                                             ('reproduce', DEPRECATED)])
+def test_reference_table_writes_the_report(tmp_path, command, stderr):
+    # `reproduce` without OUTDIR is the former spelling: the same table, one line more.
+    done = run(command, '--out', str(tmp_path / 'report'))
     assert done.returncode == 0, done.stderr
+    assert done.stderr == stderr
     report = json.loads((tmp_path / 'report' / 'report.json').read_text(encoding='utf-8'))
     assert report['locked']['paper'] == {'peak_force_n': 1404.0, 'peak_accel_mps2': 427.0,
                                          'hic36': 20.81}
@@ -243,3 +257,75 @@ def test_any_other_failure_is_one_error_line(monkeypatch, capsys):
     err = capsys.readouterr().err
     assert err.startswith('error: internal error (RuntimeError: something unexpected)')
     assert len(err.strip().splitlines()) == 1
+
+
+def test_the_printed_summary_and_warnings_are_the_results_own():
+    done = run('simulate', '--duration', '0.004')
+    result = simulate(load_scenario('reference_arm', {'impact.duration': 0.004}))
+    assert done.returncode == 0, done.stderr
+    assert done.stdout == result.summary_text() + '\n'
+    assert done.stderr == ''.join(f'warning: {w}\n' for w in result.warnings('--duration'))
+    # The library's advice names the scenario key; the command line names its option.
+    (alone,) = result.warnings()
+    assert alone.startswith('the run ends at 4 ms while the tip still presses on the head')
+    assert alone.endswith('(run longer with impact.duration)')
+    assert done.stderr.endswith('(run longer with --duration)\n')
+    text = result.summary_text().splitlines()
+    # T_i = r K_s x_so = 28 mm x 44 kN/m x 10 mm = 12.32 N·m, equations (1)-(2).
+    assert text[0] == 'scenario reference_arm: linkage free, x_so = 10 mm, T_i = 12.3 N·m'
+    assert text[-1].startswith('  truncated: the contact was still on when the run ended')
+    assert len(text) == 8 + len(result.phases) + 1
+
+
+def test_a_run_to_the_stop_warns_where_the_spring_went_solid():
+    # test_impact: at 10 m/s with 60 mm of preload the spring goes solid (66 mm).
+    result = simulate(load_scenario('reference_arm', {
+        'linkage.preload': 0.06, 'impact.speed': 10.0, 'impact.duration': 0.05}))
+    (only,) = result.warnings()
+    assert only.startswith('the linkage reached its mechanical stop at ')
+    assert '(the spring went solid at 66 mm of compression)' in only
+    assert any(line.startswith('  mechanical stop        reached at ') and
+               line.endswith(' ms (spring solid)') for line in result.summary_text().splitlines())
+
+
+@pytest.mark.parametrize('args, flag, build', [
+    (['safe-speed', '--duration', '0.02', '--tolerance', '0'], '--tolerance = 0.0 m/s',
+     lambda: safe_speed(load_scenario('reference_arm'), tolerance=0.0)),
+    (['safe-speed', '--duration', '0.02', '--limit', '-1'], '--limit (hic36) = -1.0',
+     lambda: safe_speed(load_scenario('reference_arm'), limit=-1.0)),
+    (['analyze', 'nowhere', '--cfc', '-1'], '--cfc = -1.0 Hz',
+     lambda: AnalyzeSettings(cfc=-1.0)),
+    (['analyze', 'nowhere', '--accel-on', '0', '--units', 'g'], '--accel-on = 0.0 g',
+     lambda: AnalyzeSettings(accel_on=0.0, units='g')),
+    (['analyze', 'nowhere', '--units', 'g', '--accel-on', 'nan'], '--accel-on = nan g',
+     lambda: AnalyzeSettings(accel_on=float('nan'), units='g')),
+])
+def test_library_errors_name_the_quantity_and_the_cli_its_option(args, flag, build):
+    with pytest.raises(ParameterError) as caught:
+        build()
+    assert not caught.value.quantity.startswith('-'), caught.value.quantity
+    assert '--' not in str(caught.value)
+    done = run(*args)
+    assert done.returncode == 2 and done.stderr.startswith(f'error: {flag} is invalid; ')
+    # The rest of the line is the library's: range, unit and reason as it gives them.
+    assert done.stderr == 'error: ' + str(caught.value).replace(
+        caught.value.quantity, flag.split(' = ')[0], 1) + '\n'
+
+
+@pytest.mark.parametrize('argv', [
+    ['simulate', '--duration', '0.004', '--impact-speed', '1.5'],
+    ['safe-speed', '--duration', '0.02', '--tolerance', '0.5'],
+    ['safe-speed', '--duration', '0.02', '--metric', 'peak-force'],
+    ['min-preload', '--payload', '1', '--impact-speed', '1.5', '--duration', '0.01'],
+    ['reproduce', '--quick'],
+])
+def test_a_command_leaves_its_parsed_arguments_as_they_were(argv, capsys):
+    from safe_linkage import cli
+
+    args = cli.build_parser().parse_args(argv)
+    before = dict(vars(args))
+    try:
+        cli._COMMANDS[args.command](args)
+    except SafeLinkageError:
+        pass  # a refused input must not change them either
+    assert vars(args) == before
