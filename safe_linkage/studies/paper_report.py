@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-``safe-linkage reproduce OUTDIR``: the paper's theoretical studies as a Markdown report.
+``safe-linkage paper-studies OUTDIR``: the paper's theoretical studies as a Markdown report.
 
 Runs every study of :mod:`safe_linkage.studies.paper_studies` (the many cases in one
 :func:`~safe_linkage.core.impact.simulate_batch` call over the cores, the few time
@@ -45,7 +45,7 @@ __all__ = ['PaperReport', 'prepare_folder', 'write_csv', 'write_paper_report']
 @dataclass(frozen=True)
 class PaperReport:
     """
-    What ``reproduce OUTDIR`` wrote.
+    What ``paper-studies OUTDIR`` wrote.
 
     Attributes
     ----------
