@@ -316,3 +316,19 @@ def test_each_new_command_refuses_the_other_modes_options(tmp_path, args, messag
     assert done.returncode == 2 and 'Traceback' not in done.stderr and done.stdout == ''
     assert message in done.stderr.splitlines()[-1]
     assert list(tmp_path.iterdir()) == []  # refused before anything was written
+
+
+@pytest.mark.parametrize('case', ['file', 'unwritable'])
+def test_reference_table_folder_it_cannot_write_is_one_error_line(tmp_path, case):
+    if case == 'file':
+        target = tmp_path / 'a_file'
+        target.write_text('not a folder\n', encoding='utf-8')
+    else:
+        target = unwritable_folder(tmp_path)
+    done = run('reference-table', '--out', str(target), timeout=120)
+    assert done.returncode == 2, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith('error: report folder '), done.stderr
+    assert str(target) in lines[0] and 'Traceback' not in done.stderr
+    if case == 'file':
+        assert target.read_text(encoding='utf-8') == 'not a folder\n'

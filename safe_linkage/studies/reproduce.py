@@ -24,6 +24,7 @@ import json
 import os
 from typing import Dict, List, Sequence
 
+from safe_linkage.core.errors import DataError
 from safe_linkage.core.impact import simulate_batch
 from safe_linkage.core.scenario import load_scenario
 
@@ -77,7 +78,23 @@ def reference_report(scenario: str = 'reference_arm',
 
 
 def write_report(report: Dict[str, object], folder: str) -> List[str]:
-    """Write ``report.md`` and ``report.json`` into ``folder``; return their paths."""
+    """
+    Write ``report.md`` and ``report.json`` into ``folder``; return their paths.
+
+    Raises
+    ------
+    DataError
+        The folder cannot be created or written.
+
+    """
+    try:
+        return _write_report(report, folder)
+    except OSError as exc:
+        raise DataError(f'report folder {folder}: cannot write the report '
+                        f'({exc.strerror or exc})') from None
+
+
+def _write_report(report: Dict[str, object], folder: str) -> List[str]:
     os.makedirs(folder, exist_ok=True)
     md = os.path.join(folder, 'report.md')
     js = os.path.join(folder, 'report.json')
