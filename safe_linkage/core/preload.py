@@ -44,8 +44,9 @@ from typing import Deque, Dict, Optional, Sequence, Tuple
 import numpy as np
 
 from safe_linkage.core.dynamics import ArmDynamics
-from safe_linkage.core.errors import check_range
-from safe_linkage.core.linkage import axial_separating_force
+from safe_linkage.core.errors import check_range, ParameterError, SafeLinkageError
+from safe_linkage.core.linkage import (axial_separating_force, effective_preload_force,
+                                       preload_force, TensorMotor, threshold_torque)
 from safe_linkage.core.scenario import Linkage, Scenario
 
 __all__ = ['PreloadRule', 'LinkageLoad', 'linkage_load', 'closed_linkage_torque',
@@ -53,7 +54,9 @@ __all__ = ['PreloadRule', 'LinkageLoad', 'linkage_load', 'closed_linkage_torque'
            'preload_schedule', 'PreloadSchedule', 'plan_schedule', 'Readiness',
            'PayloadEstimate', 'PayloadEstimator', 'PayloadFusion', 'fuse_payload',
            'LinkageCheck', 'check_linkage', 'check_manual', 'OK', 'WARN', 'ERROR',
-           'ImpactTable', 'impact_table']
+           'ImpactTable', 'impact_table', 'ControllerSettings', 'ControlStep', 'control_step',
+           'preload_speed', 'MODES', 'SCHEDULE_GRID', 'SCHEDULE_SPEED_FRACTION',
+           'READY_SPEED_FRACTION']
 
 OK, WARN, ERROR = 0, 1, 2
 """Levels of a check, as ``diagnostic_msgs/DiagnosticStatus`` numbers them."""
@@ -172,7 +175,8 @@ def threshold_for_preload(linkage: Linkage, preload: float, axial_n: float = 0.0
     Equations (1)-(2) with the preload force reduced by the pull:
     ``T_i = r max(K_s x_so - F_axial, 0)``. The one conversion from preload to threshold.
     """
-    return linkage.radius * max(linkage.spring_stiffness * preload - axial_n, 0.0)
+    return threshold_torque(linkage.radius, effective_preload_force(
+        preload_force(linkage.spring_stiffness, preload), axial_n))
 
 
 def preload_for_threshold(linkage: Linkage, threshold_nm: float, axial_n: float = 0.0) -> float:
@@ -293,6 +297,9 @@ class PreloadSchedule:
         How early the schedule is [s].
     stamp
         Time the plan was made [s] (its message stamp), to tell plans apart.
+    approach
+        Whether the plan is an approach: from rest (its first point has no rate and no
+        acceleration) into motion (a later point has a rate).
 
     """
 
@@ -304,6 +311,7 @@ class PreloadSchedule:
     speed: float
     lead: float
     stamp: float = 0.0
+    approach: bool = False
 
     def setpoint_at(self, t: float) -> float:
         """Return the setpoint [m] at ``t`` [s] (the first before, the last after)."""
@@ -421,7 +429,8 @@ def plan_schedule(scenario: Scenario, rule: PreloadRule, points: Sequence[tuple]
     """
     if not points:
         return None
-    t0, t1 = points[0][0], points[-1][0]
+    plan_t, plan_theta, plan_rate, plan_accel = np.asarray(points, dtype=float).reshape(-1, 4).T
+    t0, t1 = float(plan_t[0]), float(plan_t[-1])
     n = int(round((t1 - t0) / grid)) + 1
     times = t0 + grid * np.arange(n)
     required = np.zeros(n)
@@ -444,9 +453,9 @@ def plan_schedule(scenario: Scenario, rule: PreloadRule, points: Sequence[tuple]
         bend[1:-1] = np.where(inner, np.maximum(0.0, -second) / 8.0, 0.0)
         required = required + bend
     setpoints = preload_schedule(times, required, speed, lead)
-    pts = np.asarray(points, dtype=float)
-    return PreloadSchedule(times, setpoints, required, pts[:, 0].copy(), pts[:, 3].copy(),
-                           float(speed), float(lead), float(stamp))
+    approach = bool(plan_rate[0] == 0.0 and plan_accel[0] == 0.0 and np.any(plan_rate != 0.0))
+    return PreloadSchedule(times, setpoints, required, plan_t.copy(), plan_accel.copy(),
+                           float(speed), float(lead), float(stamp), approach)
 
 
 @dataclass(frozen=True)
@@ -615,6 +624,312 @@ def fuse_payload(declared: float, latched: Optional[float], estimate: Optional[f
     return PayloadFusion(planned, sources, WARN, (
         f'payload sources disagree: {a} {sources[a]:.3f} kg, {b} {sources[b]:.3f} kg '
         f'(tolerance {tolerance:g} kg); planning for {planned:.3f} kg'))
+
+
+SCHEDULE_GRID = 0.01
+"""Time step of the controller's schedule [s]."""
+
+SCHEDULE_SPEED_FRACTION = 0.9
+"""Fraction of the motor's preload speed limit the schedule assumes [-]."""
+
+READY_SPEED_FRACTION = 0.95
+"""
+Fraction of the speed limit the readiness check assumes [-].
+
+Above :data:`SCHEDULE_SPEED_FRACTION`, so a motor that follows the schedule a control step late
+is still ready.
+"""
+
+MODES = ('auto', 'manual')
+"""The controller's modes: follow the loads, or hold what the operator set."""
+
+
+@dataclass(frozen=True)
+class ControllerSettings:
+    """
+    The preload controller's settings (its ROS parameters), checked on construction.
+
+    Each range is :attr:`RANGES`' (the parameter descriptors take theirs from it). Limits
+    that depend on the spring are checked against a linkage by :meth:`checked_for`.
+
+    Parameters
+    ----------
+    payload_mass
+        Payload at the distal tip, as declared [kg].
+    payload_tolerance
+        Largest difference between payload sources that still agrees [kg].
+    margin
+        Required threshold over the load [-].
+    min_threshold
+        Floor of the required threshold [N·m].
+    mode
+        ``'auto'`` follows the loads; ``'manual'`` holds ``manual_threshold`` if it is above
+        0, else ``manual_preload``.
+    manual_preload
+        x_so held in manual mode [m].
+    manual_threshold
+        Threshold held in manual mode [N·m] (0: use ``manual_preload``).
+    input_timeout
+        Age of joint_states (wall clock) past which it is stale [s].
+    lead_time
+        How much earlier than the motor needs the preload is raised [s, sim time].
+    rate
+        Control rate in simulated time [Hz].
+    flex_tolerance
+        How far the linkage rotation may pass the structural flex out of contact before
+        the linkage counts as open [rad].
+
+    Raises
+    ------
+    ParameterError
+        For a value outside its range, naming it, its unit, the value and the range.
+    SafeLinkageError
+        For an unknown mode.
+
+    """
+
+    payload_mass: float = 0.0
+    payload_tolerance: float = 0.2
+    margin: float = 1.2
+    min_threshold: float = 0.5
+    mode: str = 'auto'
+    manual_preload: float = 0.0
+    manual_threshold: float = 0.0
+    input_timeout: float = 0.5
+    lead_time: float = 0.3
+    rate: float = 50.0
+    flex_tolerance: float = 1e-4
+
+    RANGES = {
+        'payload_mass': ('kg', 0.0, 1000.0),
+        'payload_tolerance': ('kg', 0.0, 1000.0),
+        'margin': ('', 1.0, 10.0),
+        'min_threshold': ('N·m', 0.0, 1000.0),
+        'manual_preload': ('m', 0.0, math.inf),
+        'manual_threshold': ('N·m', 0.0, 1000.0),
+        'input_timeout': ('s', 0.01, 60.0),
+        'lead_time': ('s', 0.0, 10.0),
+        'rate': ('Hz', 1.0, 1000.0),
+        'flex_tolerance': ('rad', 0.0, 1.0),
+    }
+    """``{name: (unit, low, high)}``: closed ranges. ``manual_preload``'s upper bound is the
+    spring's usable compression, see :meth:`checked_for`."""
+
+    def __post_init__(self) -> None:
+        PreloadRule(self.margin, self.min_threshold)   # its checks first, with its messages
+        if self.mode not in MODES:
+            raise SafeLinkageError(f"mode = {self.mode!r} is invalid; valid: 'auto' or 'manual'")
+        for name, (unit, low, high) in self.RANGES.items():
+            object.__setattr__(self, name, check_range(name, unit, getattr(self, name), low,
+                                                       high))
+
+    @property
+    def rule(self) -> PreloadRule:
+        """Return the rule these settings give (margin and floor)."""
+        return PreloadRule(self.margin, self.min_threshold)
+
+    def checked_for(self, linkage: Linkage) -> 'ControllerSettings':
+        """
+        Return these settings after checking the manual values against a linkage's spring.
+
+        Raises
+        ------
+        ParameterError
+            When ``manual_preload`` exceeds ``linkage.max_preload``, or ``manual_threshold``
+            the threshold at it (equations (1)-(2)).
+
+        """
+        if self.manual_preload > linkage.max_preload:
+            raise ParameterError('manual_preload', 'm', self.manual_preload,
+                                 f'[0, {linkage.max_preload:g}]',
+                                 'the usable compression of the spring, linkage.max_preload')
+        top = threshold_for_preload(linkage, linkage.max_preload)
+        if self.manual_threshold > top:
+            raise ParameterError('manual_threshold', 'N·m', self.manual_threshold,
+                                 f'[0, {top:.4g}]', 'r K_s linkage.max_preload')
+        return self
+
+    def schedule(self, scenario: Scenario, points: Sequence[tuple], motor: TensorMotor,
+                 stamp: float = 0.0) -> Optional['PreloadSchedule']:
+        """
+        Return the controller's schedule over a plan's points, or None for an empty plan.
+
+        :func:`plan_schedule` with these settings' rule and lead, on a grid of
+        :data:`SCHEDULE_GRID`, for a motor at :data:`SCHEDULE_SPEED_FRACTION` of the tensor
+        motor's preload speed limit.
+
+        Parameters
+        ----------
+        scenario
+            The planning scenario (the payload planned for).
+        points
+            ``(t, theta, theta', theta'')`` of the plan [s, rad, rad/s, rad/s²].
+        motor
+            The tensor motor.
+        stamp
+            The plan's stamp [s].
+
+        Returns
+        -------
+        PreloadSchedule or None
+            The schedule.
+
+        """
+        return plan_schedule(scenario, self.rule, points,
+                             preload_speed(motor, SCHEDULE_SPEED_FRACTION), self.lead_time,
+                             SCHEDULE_GRID, stamp)
+
+
+def preload_speed(motor: TensorMotor, fraction: float = 1.0) -> float:
+    """Return ``fraction`` of the tensor motor's speed limit as a preload speed [m/s]."""
+    return fraction * motor.motor.max_speed * motor.metres_per_radian
+
+
+@dataclass(frozen=True)
+class ControlStep:
+    """
+    What one control step decides.
+
+    Attributes
+    ----------
+    setpoint
+        The preload setpoint, within ``[0, linkage.max_preload]`` [m].
+    required_threshold
+        The threshold the step asks for [N·m].
+    load_nm
+        The torque the closed linkage carries now [N·m].
+    readiness
+        Whether the motor is where the plan needs it; None without a plan or a motor
+        position.
+    level
+        The worst finding: :data:`OK`, :data:`WARN` or :data:`ERROR`.
+    message
+        Every finding above OK, the worst first, joined by ``'; '``; ``'manual'`` or
+        ``'following the loads'`` when there is none.
+
+    """
+
+    setpoint: float
+    required_threshold: float
+    load_nm: float
+    readiness: Optional[Readiness]
+    level: int
+    message: str
+
+
+def control_step(settings: ControllerSettings, scenario: Scenario,
+                 schedule: Optional[PreloadSchedule], t: float, theta: float, rate: float,
+                 motor_position: Optional[float], motor: TensorMotor, payload: PayloadFusion,
+                 overload: Tuple[float, float] = (0.0, -math.inf),
+                 check: Tuple[int, str, float] = (OK, '', -math.inf),
+                 lag: float = math.nan) -> ControlStep:
+    """
+    Return the setpoint, the required threshold and the findings of one control step.
+
+    Auto mode: the preload for the present load, raised to the schedule's setpoint and, for
+    a while after a measured overload, to what covers it. Manual mode: what the operator
+    set, with a WARN where it does not cover the load or the plan.
+
+    Parameters
+    ----------
+    settings
+        The controller's settings.
+    scenario
+        The planning scenario (the payload planned for).
+    schedule
+        The schedule over the motion plan, None without one.
+    t
+        Time of the step [s, sim time].
+    theta, rate
+        Measured base angle [rad] and rate [rad/s].
+    motor_position
+        The motor's preload [m], None when not received.
+    motor
+        The tensor motor (its speed limit).
+    payload
+        The fused payload, whose verdict is one of the findings.
+    overload
+        ``(required threshold [N·m], until t [s])`` of a measured overload.
+    check
+        ``(level, message, until t [s])`` of the last check on a measured sample.
+    lag
+        How far the step runs behind the simulator [s] (nan when not known).
+
+    Returns
+    -------
+    ControlStep
+        The decision.
+
+    """
+    link = scenario.linkage
+    rule = settings.rule
+    manual = settings.mode == 'manual'
+    levels = [(payload.level, payload.message)]
+    accel = schedule.accel_at(t) if schedule is not None else None
+    present = linkage_load(scenario, theta, rate, accel or 0.0)
+    ready = None
+    if manual:
+        threshold = settings.manual_threshold
+        if threshold > 0:
+            setpoint = preload_for_threshold(link, threshold, present.axial_n)
+        else:
+            setpoint = settings.manual_preload
+            threshold = threshold_for_preload(link, setpoint, present.axial_n)
+        required_threshold = threshold
+        levels.append(check_manual(threshold, present.torque_nm, rule.margin))
+        if schedule is not None:
+            peak = schedule.peak_required
+            if setpoint < peak - 1e-6:
+                levels.append((WARN, f'manual x_so {1e3 * setpoint:.2f} mm below the '
+                               f'{1e3 * peak:.2f} mm the planned motion needs'))
+    else:
+        setpoint = required_preload(scenario, present, rule)
+        required_threshold = rule.threshold(present.torque_nm)
+        if schedule is None:
+            levels.append((WARN, 'no motion plan on motion/plan: only the present load '
+                           'is covered'))
+        else:
+            setpoint = max(setpoint, schedule.setpoint_at(t))
+    need, until = overload
+    if t < until and not manual:
+        # A measured overload raises the preload in auto mode; manual mode holds what it
+        # was told (for experiments) and reports only.
+        setpoint = max(setpoint, preload_for_threshold(link, need, present.axial_n))
+        required_threshold = max(required_threshold, need)
+    if manual and motor_position is not None:
+        # Manual: ready once the motor holds the operator's x_so (whether that covers the
+        # load is the WARN above, not the interlock's call).
+        gap = min(setpoint, link.max_preload) - motor_position
+        ready = Readiness(OK if gap <= 1e-6 else WARN, (
+            f'manual: x_so {1e3 * motor_position:.2f} mm' if gap <= 1e-6 else
+            f'waiting: the motor moves to the manual x_so {1e3 * setpoint:.2f} mm'),
+            setpoint, max(gap, 0.0) / preload_speed(motor), 0.0)
+    elif schedule is not None and motor_position is not None:
+        ready = schedule.readiness(t, motor_position, link.max_preload,
+                                   preload_speed(motor, READY_SPEED_FRACTION))
+        if ready.level == ERROR:
+            levels.append((ERROR, ready.message))
+        elif ready.level == WARN and rate != 0.0:
+            # The arm moves while the motor cannot be in time (interlock off, or no arm_sim
+            # that waits): the motor cannot serve this motion.
+            levels.append((ERROR, 'the motion is under way but the motor cannot serve it: '
+                           + ready.message.replace('waiting: ', '')))
+    if setpoint > link.max_preload:
+        levels.append((ERROR, f'the loads need x_so = {1e3 * setpoint:.2f} mm, beyond the '
+                       f'usable {1e3 * link.max_preload:.2f} mm of the spring: the linkage '
+                       'may open in work'))
+    if lag > settings.lead_time:
+        levels.append((WARN, f'control lags {lag:.3f} s of sim time behind the simulator, '
+                       f'more than lead_time {settings.lead_time:g} s'))
+    if t < check[2]:
+        levels.append(check[:2])
+    level = max(lv for lv, _ in levels)
+    # Every finding, the worst first: an ERROR does not hide a WARN's reason.
+    messages = [m for lv, m in sorted(levels, key=lambda x: -x[0]) if lv > OK and m]
+    default = 'manual' if manual else 'following the loads'
+    return ControlStep(min(max(setpoint, 0.0), link.max_preload), required_threshold,
+                       present.torque_nm, ready, level,
+                       '; '.join(messages) if messages else default)
 
 
 @dataclass(frozen=True)

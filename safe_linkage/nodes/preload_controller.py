@@ -44,11 +44,9 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from safe_linkage.core.dynamics import ArmDynamics
 from safe_linkage.core.errors import SafeLinkageError
 from safe_linkage.core.linkage import TensorMotor
-from safe_linkage.core.preload import (check_linkage, check_manual, ERROR, fuse_payload,
-                                       impact_table, ImpactTable, linkage_load, OK,
-                                       PayloadEstimator, plan_schedule, preload_for_threshold,
-                                       PreloadRule, Readiness, required_preload,
-                                       threshold_for_preload, WARN)
+from safe_linkage.core.preload import (check_linkage, control_step, ControllerSettings, ERROR,
+                                       fuse_payload, impact_table, ImpactTable, OK,
+                                       PayloadEstimator, Readiness, WARN)
 from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.params import (declare_float, declare_scenario, describe,
                                        scenario_overrides, values_of)
@@ -59,14 +57,26 @@ from trajectory_msgs.msg import JointTrajectory
 
 __all__ = ['PreloadController', 'main']
 
+_SETTINGS = ('payload_mass', 'payload_tolerance', 'margin', 'min_threshold', 'mode',
+             'manual_preload', 'manual_threshold', 'input_timeout', 'lead_time', 'rate',
+             'flex_tolerance')
+"""The parameters that are :class:`ControllerSettings`' fields."""
+
 _SPEEDS = (0.25, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0)
 _PRELOADS = (0.0, 0.002, 0.005, 0.01, 0.02, 0.04, 0.06)
-_GRID = 0.01   # the schedule's time step [s]
 _LATEST = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
 _HOLD = 2.0           # how long a measured overload keeps the preload raised [s, sim time]
 _SETTLE = 0.3         # after a contact, time the linkage has to close again [s, sim time]
 _CLEARLY_CLOSED = 0.98   # a sample the estimate takes: torque at most this x threshold
 _LEVEL_NAMES = {OK: 'OK', WARN: 'WARN', ERROR: 'ERROR'}
+
+
+def _declare(node: Node, name: str, default: float, description: str,
+             read_only: bool = False) -> float:
+    """Declare a float parameter with the unit and range of its settings field."""
+    unit, low, high = ControllerSettings.RANGES[name]
+    return declare_float(node, name, default, description, unit, low, high,
+                         read_only=read_only)
 
 
 class PreloadController(Node):
@@ -80,40 +90,39 @@ class PreloadController(Node):
         given = self._parameter_overrides.get('arm.payload')
         default = self.scenario.arm.payload if given is None else float(given.value)
         link = self.scenario.linkage
-        payload = declare_float(self, 'payload_mass', default,
-                                'payload at the distal tip, as declared (the one payload '
-                                'parameter; arm.payload at start-up is an alias)', 'kg',
-                                0.0, 1000.0)
+        payload = _declare(self, 'payload_mass', default,
+                           'payload at the distal tip, as declared (the one payload '
+                           'parameter; arm.payload at start-up is an alias)')
         if given is not None and abs(float(given.value) - payload) > 1e-12:
             raise SafeLinkageError(
                 f'arm.payload = {given.value!r} kg disagrees with payload_mass = {payload!r} '
                 'kg; preload_controller has one payload parameter: set payload_mass')
-        declare_float(self, 'payload_tolerance', 0.2,
-                      'largest difference between payload sources (payload_mass, arm/payload, '
-                      'the estimate) that still agrees; beyond it WARN and plan for the '
-                      'largest', 'kg', 0.0, 1000.0)
-        declare_float(self, 'margin', 1.2, 'required threshold over the load', '', 1.0, 10.0)
-        declare_float(self, 'min_threshold', 0.5, 'floor of the required threshold', 'N·m',
-                      0.0, 1000.0)
+        _declare(self, 'payload_tolerance', 0.2,
+                 'largest difference between payload sources (payload_mass, arm/payload, '
+                 'the estimate) that still agrees; beyond it WARN and plan for the largest')
+        _declare(self, 'margin', 1.2, 'required threshold over the load')
+        _declare(self, 'min_threshold', 0.5, 'floor of the required threshold')
         self.declare_parameter('mode', 'auto', describe(
             "'auto' follows the loads; 'manual' holds manual_threshold if it is above 0, "
             'else manual_preload', kind=str, constraints="'auto' or 'manual'"))
         declare_float(self, 'manual_preload', link.preload, 'x_so held in manual mode', 'm',
                       0.0, link.spring_free_length, constraints='at most linkage.max_preload')
-        declare_float(self, 'manual_threshold', 0.0,
-                      'threshold held in manual mode (0: use manual_preload)', 'N·m', 0.0,
-                      1000.0)
-        declare_float(self, 'input_timeout', 0.5,
-                      'joint_states older than this (wall clock) is stale: the setpoint is '
-                      'held and /diagnostics reports ERROR', 's', 0.01, 60.0)
-        declare_float(self, 'lead_time', 0.3,
-                      'how much earlier than the motor needs the preload is raised (sim time)',
-                      's', 0.0, 10.0)
-        declare_float(self, 'rate', 50.0, 'control rate, in simulated time (joint_states '
-                      'stamps)', 'Hz', 1.0, 1000.0, read_only=True)
-        declare_float(self, 'flex_tolerance', 1e-4,
-                      'how far the linkage rotation may pass the structural flex threshold / '
-                      'k out of contact before the linkage counts as open', 'rad', 0.0, 1.0)
+        _declare(self, 'manual_threshold', 0.0,
+                 'threshold held in manual mode (0: use manual_preload)')
+        _declare(self, 'input_timeout', 0.5,
+                 'joint_states older than this (wall clock) is stale: the setpoint is held '
+                 'and /diagnostics reports ERROR')
+        _declare(self, 'lead_time', 0.3,
+                 'how much earlier than the motor needs the preload is raised (sim time)')
+        _declare(self, 'rate', 50.0, 'control rate, in simulated time (joint_states stamps)',
+                 read_only=True)
+        _declare(self, 'flex_tolerance', 1e-4,
+                 'how far the linkage rotation may pass the structural flex threshold / k out '
+                 'of contact before the linkage counts as open')
+        # Declared values are within the descriptors' ranges, which are the settings'; the
+        # limits from the spring are checked at a change (manual mode reports at run time
+        # what the spring cannot hold).
+        self.settings = self._settings()
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
 
@@ -144,7 +153,6 @@ class PreloadController(Node):
         self._joints_wall = None
         self._plan_points: List[tuple] = []
         self._plan_stamp = math.nan
-        self._approach_plan = False
         self._schedule = None
         self._locked = self.scenario.linkage.locked
         self._motor_position = None
@@ -171,8 +179,7 @@ class PreloadController(Node):
         self._table_version = 0
         self._rebuild()
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.timer = self.create_timer(1.0 / self.get_parameter('rate').value, self._tick,
-                                       clock=steady)
+        self.timer = self.create_timer(1.0 / self.settings.rate, self._tick, clock=steady)
         self.diag_timer = self.create_timer(1.0, self._diag_tick, clock=steady)
 
     # -- configuration ------------------------------------------------------------------
@@ -187,6 +194,12 @@ class PreloadController(Node):
         overrides['arm.payload'] = payload
         return self.scenario.with_overrides(overrides)
 
+    def _settings(self, changes: dict = None) -> ControllerSettings:
+        """Return the settings of the parameters, with ``changes`` in place of theirs."""
+        changes = changes or {}
+        return ControllerSettings(**{name: changes.get(name, self.get_parameter(name).value)
+                                     for name in _SETTINGS})
+
     def _validate(self, parameters: List[Parameter]) -> SetParametersResult:
         changes = values_of(parameters)
         try:
@@ -195,29 +208,13 @@ class PreloadController(Node):
                                        'set payload_mass [kg]')
             scenario = self._planning_scenario(
                 changes, changes.get('payload_mass', self.get_parameter('payload_mass').value))
-            PreloadRule(changes.get('margin', self.get_parameter('margin').value),
-                        changes.get('min_threshold', self.get_parameter('min_threshold').value))
-            mode = changes.get('mode', self.get_parameter('mode').value)
-            if mode not in ('auto', 'manual'):
-                raise SafeLinkageError(f"mode = {mode!r} is invalid; valid: 'auto' or 'manual'")
-            manual = changes.get('manual_preload', self.get_parameter('manual_preload').value)
-            if manual > scenario.linkage.max_preload:
-                raise SafeLinkageError(
-                    f'manual_preload = {manual!r} m is invalid; valid range: [0, '
-                    f'{scenario.linkage.max_preload:g}] m (the usable compression of the spring, '
-                    'linkage.max_preload)')
-            top = threshold_for_preload(scenario.linkage, scenario.linkage.max_preload)
-            threshold = changes.get('manual_threshold',
-                                    self.get_parameter('manual_threshold').value)
-            if threshold > top:
-                raise SafeLinkageError(
-                    f'manual_threshold = {threshold!r} N·m is invalid; valid range: [0, '
-                    f'{top:.4g}] N·m (r K_s linkage.max_preload)')
+            self._settings(changes).checked_for(scenario.linkage)
         except (SafeLinkageError, ValueError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
 
     def _apply(self, parameters: List[Parameter]) -> None:
+        self.settings = self._settings()
         overrides = scenario_overrides(parameters)
         if overrides:
             self.scenario = self.scenario.with_overrides(overrides)
@@ -228,9 +225,9 @@ class PreloadController(Node):
     def _fuse(self) -> bool:
         """Fuse the payload sources; return whether the planned payload changed."""
         est = self._estimate
-        fusion = fuse_payload(self.get_parameter('payload_mass').value, self._latched_payload,
+        fusion = fuse_payload(self.settings.payload_mass, self._latched_payload,
                               est.mass_kg if est.settled else None,
-                              self.get_parameter('payload_tolerance').value)
+                              self.settings.payload_tolerance)
         if fusion.planned_kg != self._fusion.planned_kg and 'estimate' in fusion.sources \
                 and fusion.planned_kg == fusion.sources['estimate']:
             # Planning for the estimate: rounded up to 10 g, so its noise does not rebuild
@@ -244,8 +241,7 @@ class PreloadController(Node):
     def _rebuild(self) -> None:
         """Recompute the planning scenario, the schedule and (in the background) the tables."""
         self.planning = self._planning_scenario()
-        self.rule = PreloadRule(self.get_parameter('margin').value,
-                                self.get_parameter('min_threshold').value)
+        self.rule = self.settings.rule
         self.motor = TensorMotor(self.planning.motor, self.planning.linkage.max_preload)
         self._dyn = ArmDynamics(self.planning)
         self._build_schedule()
@@ -290,7 +286,7 @@ class PreloadController(Node):
         self._joints_wall = time.monotonic()
         self._examine(msg, t)
         if t >= self._next_control:
-            period = 1.0 / self.get_parameter('rate').value
+            period = 1.0 / self.settings.rate
             self._next_control = max(self._next_control + period, t) \
                 if t - self._next_control < period else t + period
             self._control()
@@ -298,9 +294,6 @@ class PreloadController(Node):
     def _on_plan(self, msg: JointTrajectory) -> None:
         self._plan_points = convert.plan_points(msg)
         self._plan_stamp = convert.seconds(msg.header.stamp)
-        points = self._plan_points
-        self._approach_plan = bool(points) and points[0][2] == 0.0 and points[0][3] == 0.0 \
-            and any(p[2] != 0.0 for p in points)
         self._build_schedule()
         self._ready_sent = None   # answer for the new plan at the next step
 
@@ -319,10 +312,8 @@ class PreloadController(Node):
             self._rebuild()
 
     def _build_schedule(self) -> None:
-        speed = 0.9 * self.motor.motor.max_speed * self.motor.metres_per_radian
-        self._schedule = plan_schedule(self.planning, self.rule, self._plan_points, speed,
-                                       self.get_parameter('lead_time').value, _GRID,
-                                       self._plan_stamp)
+        self._schedule = self.settings.schedule(self.planning, self._plan_points, self.motor,
+                                                self._plan_stamp)
 
     # -- the checks on every sample -------------------------------------------------------
 
@@ -343,7 +334,7 @@ class PreloadController(Node):
         margin = self.rule.margin
         check = check_linkage(effort, beta, threshold, margin,
                               self.scenario.linkage.structural_stiffness,
-                              self.get_parameter('flex_tolerance').value)
+                              self.settings.flex_tolerance)
         if t < self._released_until:
             if check.level == ERROR:
                 return   # still open from the contact, within the time it has to close
@@ -357,7 +348,7 @@ class PreloadController(Node):
             # And only in an approach plan (from rest into motion), before its contact: after
             # a contact the closed linkage rings for seconds (light damping), and the samples
             # that ring past 98 % are cut on one side only, which biases it as well.
-            if abs(effort) <= _CLEARLY_CLOSED * threshold and self._approach_plan \
+            if abs(effort) <= _CLEARLY_CLOSED * threshold and self._schedule.approach \
                     and self._schedule.unbroken_at(t):
                 self._estimator.add(theta, msg.velocity[0], accel, beta, effort)
             return
@@ -391,7 +382,7 @@ class PreloadController(Node):
     def _watch_input(self) -> None:
         """Wall clock: stale joint_states hold the last setpoint and report ERROR."""
         now = time.monotonic()
-        timeout = self.get_parameter('input_timeout').value
+        timeout = self.settings.input_timeout
         if self._joints is not None and now - self._joints_wall <= timeout:
             return
         age = math.inf if self._joints is None else now - self._joints_wall
@@ -412,84 +403,18 @@ class PreloadController(Node):
             self.pub_estimate.publish(Float64(data=float(est.mass_kg)))
         if self._fuse():
             self._rebuild()
-        theta, rate = joints.position[0], joints.velocity[0]
-        link = self.planning.linkage
-        levels = [(self._fusion.level, self._fusion.message)]
-        accel = self._schedule.accel_at(t) if self._schedule is not None else None
-        present = linkage_load(self.planning, theta, rate, accel or 0.0)
-        self._load = present.torque_nm
-        ready = None
-        if self.get_parameter('mode').value == 'manual':
-            threshold = self.get_parameter('manual_threshold').value
-            if threshold > 0:
-                setpoint = preload_for_threshold(link, threshold, present.axial_n)
-            else:
-                setpoint = self.get_parameter('manual_preload').value
-                threshold = threshold_for_preload(link, setpoint, present.axial_n)
-            self.required_threshold = threshold
-            levels.append(check_manual(threshold, present.torque_nm, self.rule.margin))
-            if self._schedule is not None:
-                peak = max(self._schedule.required)
-                if setpoint < peak - 1e-6:
-                    levels.append((WARN, f'manual x_so {1e3 * setpoint:.2f} mm below the '
-                                   f'{1e3 * peak:.2f} mm the planned motion needs'))
-        else:
-            setpoint = required_preload(self.planning, present, self.rule)
-            self.required_threshold = self.rule.threshold(present.torque_nm)
-            if self._schedule is None:
-                levels.append((WARN, 'no motion plan on motion/plan: only the present load '
-                               'is covered'))
-            else:
-                setpoint = max(setpoint, self._schedule.setpoint_at(t))
-        need, until = self._overload
-        if t < until and self.get_parameter('mode').value == 'auto':
-            # A measured overload raises the preload in auto mode; manual mode holds what
-            # it was told (for experiments) and reports only.
-            setpoint = max(setpoint, preload_for_threshold(link, need, present.axial_n))
-            self.required_threshold = max(self.required_threshold, need)
-        if self.get_parameter('mode').value == 'manual' and self._motor_position is not None:
-            # Manual: ready once the motor holds the operator's x_so (whether that covers the
-            # load is the WARN above, not the interlock's call).
-            gap = min(setpoint, link.max_preload) - self._motor_position
-            speed = self.motor.motor.max_speed * self.motor.metres_per_radian
-            ready = Readiness(OK if gap <= 1e-6 else WARN, (
-                f'manual: x_so {1e3 * self._motor_position:.2f} mm' if gap <= 1e-6 else
-                f'waiting: the motor moves to the manual x_so {1e3 * setpoint:.2f} mm'),
-                setpoint, max(gap, 0.0) / speed, 0.0)
-        elif self._schedule is not None and self._motor_position is not None:
-            # 0.95 of the speed limit: the schedule assumes 0.9, so a motor that follows it a
-            # control step late is still ready.
-            speed = 0.95 * self.motor.motor.max_speed * self.motor.metres_per_radian
-            ready = self._schedule.readiness(t, self._motor_position, link.max_preload, speed)
-            if ready.level == ERROR:
-                levels.append((ERROR, ready.message))
-            elif ready.level == WARN and rate != 0.0:
-                # The arm moves while the motor cannot be in time (interlock off, or no
-                # arm_sim that waits): the motor cannot serve this motion.
-                levels.append((ERROR, 'the motion is under way but the motor cannot serve '
-                               'it: ' + ready.message.replace('waiting: ', '')))
-        if setpoint > link.max_preload:
-            levels.append((ERROR, f'the loads need x_so = {1e3 * setpoint:.2f} mm, beyond the '
-                           f'usable {1e3 * link.max_preload:.2f} mm of the spring: the linkage '
-                           'may open in work'))
-        lead = self.get_parameter('lead_time').value
-        if self._lag > lead:
-            levels.append((WARN, f'control lags {self._lag:.3f} s of sim time behind the '
-                           f'simulator, more than lead_time {lead:g} s'))
-        if t < self._check[2]:
-            levels.append(self._check[:2])
-        self.setpoint = min(max(setpoint, 0.0), link.max_preload)
+        step = control_step(self.settings, self.planning, self._schedule, t,
+                            joints.position[0], joints.velocity[0], self._motor_position,
+                            self.motor, self._fusion, self._overload, self._check, self._lag)
+        self._load = step.load_nm
+        self.required_threshold = step.required_threshold
+        self.setpoint = step.setpoint
         self.pub_setpoint.publish(Float64(data=float(self.setpoint)))
         self.pub_required.publish(Float64(data=float(self.required_threshold)))
         self._publish_prediction(joints)
-        self._ready = ready
+        self._ready = step.readiness
         self._publish_ready()
-        level = max(lv for lv, _ in levels)
-        # Every finding, the worst first: an ERROR does not hide a WARN's reason.
-        messages = [m for lv, m in sorted(levels, key=lambda x: -x[0]) if lv > OK and m]
-        default = 'manual' if self.get_parameter('mode').value == 'manual' else \
-            'following the loads'
-        self._set_state('; '.join(messages) if messages else default, level)
+        self._set_state(step.message, step.level)
 
     def _set_state(self, message: str, level: int) -> None:
         self.state = (message, level)
@@ -529,7 +454,7 @@ class PreloadController(Node):
         age = math.inf if self._joints_wall is None else time.monotonic() - self._joints_wall
         est = self._estimate
         sources = self._fusion.sources
-        values = {'mode': self.get_parameter('mode').value,
+        values = {'mode': self.settings.mode,
                   'required_threshold_nm': float(self.required_threshold)
                   if self.required_threshold is not None else nan,
                   'actual_threshold_nm': float(self._threshold)
