@@ -20,12 +20,15 @@ from hypothesis import given, strategies as st
 import numpy as np
 import pytest
 from safe_linkage import load_scenario, simulate
-from safe_linkage.core.errors import ParameterError
+from safe_linkage.core.errors import ParameterError, SafeLinkageError
+from safe_linkage.core.linkage import TensorMotor
 from safe_linkage.core.preload import (check_linkage, check_manual, closed_linkage_torque,
-                                       ERROR, fuse_payload, impact_table, linkage_load,
-                                       LinkageLoad, OK, PayloadEstimator, plan_schedule,
-                                       preload_for_threshold, preload_schedule, PreloadRule,
-                                       required_preload, threshold_for_preload, WARN)
+                                       control_step, ControllerSettings, ERROR, fuse_payload,
+                                       impact_table, linkage_load, LinkageLoad, OK,
+                                       PayloadEstimator, plan_schedule, preload_for_threshold,
+                                       preload_schedule, PreloadRule, required_preload,
+                                       threshold_for_preload, WARN)
+from safe_linkage.studies.min_preload import min_preload
 
 G = 9.80665
 
@@ -358,3 +361,196 @@ def test_linkage_check_levels():
     assert error.level == ERROR and 'open' in error.message and 'margin 1.2' in error.message
     assert check_manual(1.0, 2.0, 1.2)[0] == WARN
     assert check_manual(2.5, 2.0, 1.2)[0] == OK
+
+
+# The reference arm's closed linkage at rest in its horizontal plane carries only the
+# inertial torque (m22 + l1 a) theta'': m22 = m2 L2²/3 = 3 x 0.35² / 3 = 0.1225 kg·m² about
+# the linkage, first moment a = m2 L2 / 2 = 0.525 kg·m, l1 a = 0.18375 kg·m²: 0.30625 kg·m².
+# Its spring: r K_s = 0.028 m x 44 kN/m = 1232 N·m per metre of x_so.
+INERTIA = 0.30625
+R_KS = 1232.0
+
+
+def step_plan(step=2.0, end=3.0, accel=40.0, dt=0.01, gap=None):
+    """Plan points at rest on a 10 ms grid, the acceleration stepping to ``accel`` at ``step``."""
+    points = []
+    for k in range(int(round(end / dt)) + 1):
+        t = k * dt
+        if gap is None or not gap[0] < t < gap[1]:
+            points.append((t, 0.0, 0.0, accel if k >= int(round(step / dt)) else 0.0))
+    return points
+
+
+def test_schedule_of_a_step_is_its_overshoot_bound_and_a_speed_limited_ramp():
+    scenario = load_scenario('reference_arm')
+    speed, lead, accel = 0.01, 0.3, 40.0
+    schedule = plan_schedule(scenario, PreloadRule(margin=1.0, min_threshold=0.0),
+                             step_plan(accel=accel), speed, lead)
+    # At rest (no pull) in the horizontal plane: x_so = (m22 + l1 a) theta'' / (r K_s).
+    x = INERTIA * accel / R_KS
+    rel = 1e-9   # rounding of a few products and sums of ~1e-2 m, far below 1e-9 relative
+    assert len(schedule.times) == 301 and schedule.times[-1] == pytest.approx(3.0)
+    # The time grid's requirement: 0 before the step, x after; at the step's own grid time
+    # the parabola bound adds |second difference| / 8 = x / 8 (through 0, x, x).
+    assert schedule.required_at(1.5) == 0.0
+    assert schedule.required[200] == pytest.approx(9 * x / 8, rel=rel)
+    assert schedule.required[201] == pytest.approx(x, rel=rel)
+    assert schedule.peak_required == pytest.approx(9 * x / 8, rel=rel)
+    # The setpoint: at the peak from lead before it, and a ramp at the speed limit before
+    # that, so it rises over (distance / speed) = (9 x / 8) / v and starts from 0 at t_foot.
+    top = 9 * x / 8
+    ramp = top / speed
+    t_top = 2.0 - lead
+    t_foot = t_top - ramp
+    assert 0.1 < t_foot < t_top - 0.5
+    assert schedule.setpoint_at(t_top) == pytest.approx(top, rel=rel)
+    assert schedule.setpoint_at(2.0) == pytest.approx(top, rel=rel)
+    assert schedule.setpoint_at(t_top - 0.5 * ramp) == pytest.approx(top / 2, rel=rel)
+    assert schedule.setpoint_at(t_top - 0.25 * ramp) == pytest.approx(0.75 * top, rel=rel)
+    assert schedule.setpoint_at(t_foot - 0.05) == 0.0
+    assert schedule.setpoint_at(-1.0) == 0.0          # before the plan: its first value
+    assert schedule.setpoint_at(2.5) == pytest.approx(x, rel=rel)
+    assert schedule.setpoint_at(9.0) == pytest.approx(x, rel=rel)   # after: its last
+    # The plan's acceleration: its own points, linear between them, None outside.
+    assert schedule.accel_at(1.0) == 0.0 and schedule.accel_at(2.0) == accel
+    assert schedule.accel_at(1.995) == pytest.approx(accel / 2, rel=rel)
+    assert schedule.accel_at(-0.1) is None and schedule.accel_at(3.1) is None
+    assert schedule.speed == speed and schedule.lead == lead
+    # A plan at rest throughout is no approach.
+    assert not schedule.approach
+
+
+def test_schedule_says_none_across_a_released_stretch_and_knows_an_approach():
+    scenario = load_scenario('reference_arm')
+    rule = PreloadRule()
+    gapped = plan_schedule(scenario, rule, step_plan(gap=(1.0, 1.1)), 0.01, 0.3)
+    # 1.0 to 1.1 s without points (0.1 s > the 15 ms gap): no acceleration there, and no
+    # requirement from points that are not there (the floor needs none).
+    assert gapped.accel_at(1.05) is None and gapped.accel_at(0.995) == 0.0
+    assert gapped.required_at(1.05) == 0.0
+    # From rest into motion: an approach; starting in motion, or never moving: not one.
+    _, points = approach_points()
+    assert plan_schedule(scenario, rule, points, 0.01, 0.3).approach
+    moving = [(t, theta, 1.0, 0.0) for t, theta, _, _ in points]
+    assert not plan_schedule(scenario, rule, moving, 0.01, 0.3).approach
+    assert plan_schedule(scenario, rule, [], 0.01, 0.3) is None
+
+
+def test_controller_settings_name_the_quantity_unit_value_and_range():
+    settings = ControllerSettings()
+    assert (settings.margin, settings.min_threshold, settings.mode) == (1.2, 0.5, 'auto')
+    assert settings.rule == PreloadRule(1.2, 0.5)
+    cases = [
+        ({'margin': 0.9}, r'^margin = 0\.9 is invalid; valid range: \[1, 10\]$'),
+        ({'min_threshold': -1.0}, r'^min_threshold = -1\.0 N·m is invalid; valid range: '
+                                  r'\[0, 1000\] N·m$'),
+        ({'lead_time': 11.0}, r'^lead_time = 11\.0 s is invalid; valid range: \[0, 10\] s$'),
+        ({'rate': 0.5}, r'^rate = 0\.5 Hz is invalid; valid range: \[1, 1000\] Hz$'),
+        ({'input_timeout': 0.0}, r'^input_timeout = 0\.0 s is invalid; valid range: '
+                                 r'\[0\.01, 60\] s$'),
+        ({'flex_tolerance': 2.0}, r'^flex_tolerance = 2\.0 rad is invalid; valid range: '
+                                  r'\[0, 1\] rad$'),
+        ({'payload_mass': -1.0}, r'^payload_mass = -1\.0 kg is invalid'),
+        ({'payload_tolerance': math.nan}, r'^payload_tolerance = nan kg is invalid.*not a '
+                                          r'finite number'),
+        ({'manual_preload': -0.001}, r'^manual_preload = -0\.001 m is invalid'),
+        ({'manual_threshold': 2000.0}, r'^manual_threshold = 2000\.0 N·m is invalid'),
+    ]
+    for change, pattern in cases:
+        with pytest.raises(ParameterError, match=pattern):
+            ControllerSettings(**change)
+    with pytest.raises(SafeLinkageError, match=r"^mode = 'fast' is invalid; valid: 'auto' or "
+                                               r"'manual'$"):
+        ControllerSettings(mode='fast')
+    # Against the spring (reference linkage: 60 mm usable, r K_s x 60 mm = 73.92 N·m).
+    link = load_scenario('reference_arm').linkage
+    ok = ControllerSettings(manual_preload=0.06, manual_threshold=73.9)
+    assert ok.checked_for(link) is ok
+    with pytest.raises(ParameterError, match=r'^manual_preload = 0\.07 m is invalid; valid '
+                       r'range: \[0, 0\.06\] m \(the usable compression of the spring, '
+                       r'linkage\.max_preload\)$'):
+        ControllerSettings(manual_preload=0.07).checked_for(link)
+    with pytest.raises(ParameterError, match=r'^manual_threshold = 80\.0 N·m is invalid; '
+                       r'valid range: \[0, 73\.92\] N·m \(r K_s linkage\.max_preload\)$'):
+        ControllerSettings(manual_threshold=80.0).checked_for(link)
+
+
+def test_controller_schedule_assumes_nine_tenths_of_the_motor_speed():
+    scenario = load_scenario('reference_arm')
+    motor = TensorMotor(scenario.motor, scenario.linkage.max_preload)
+    schedule = ControllerSettings(lead_time=0.2).schedule(scenario, step_plan(), motor, 5.0)
+    # 50 rad/s through a 1 mm screw lead: 0.05 / (2 pi) m/s of x_so; the schedule 0.9 of it.
+    assert schedule.speed == pytest.approx(0.9 * 0.05 / (2 * math.pi), rel=1e-12)
+    assert (schedule.lead, schedule.stamp) == (0.2, 5.0)
+    assert schedule.times[1] - schedule.times[0] == pytest.approx(0.01, rel=1e-9)
+
+
+def test_control_step_auto_manual_overload_and_the_spring_limit():
+    scenario = load_scenario('reference_arm')
+    motor = TensorMotor(scenario.motor, scenario.linkage.max_preload)
+    agree = fuse_payload(0.0, None, None, 0.2)
+    rel = 1e-12   # one product and one quotient
+    # Auto, at rest, no plan: the floor (0.5 N·m), and a WARN that only the present is covered.
+    step = control_step(ControllerSettings(), scenario, None, 1.0, 0.0, 0.0, None, motor,
+                        agree)
+    assert step.setpoint == pytest.approx(0.5 / R_KS, rel=rel)
+    assert step.required_threshold == 0.5 and step.load_nm == 0.0
+    assert step.level == WARN and step.message.startswith('no motion plan on motion/plan')
+    assert step.readiness is None
+    # A measured overload of 10 N·m raises it until its time is up.
+    held = control_step(ControllerSettings(), scenario, None, 1.0, 0.0, 0.0, None, motor,
+                        agree, overload=(10.0, 1.5))
+    assert held.setpoint == pytest.approx(10.0 / R_KS, rel=rel)
+    assert held.required_threshold == 10.0
+    over = control_step(ControllerSettings(), scenario, None, 2.0, 0.0, 0.0, None, motor,
+                        agree, overload=(10.0, 1.5))
+    assert over.setpoint == pytest.approx(0.5 / R_KS, rel=rel)
+    # Beyond the spring: clipped to its 60 mm, and ERROR naming both.
+    beyond = control_step(ControllerSettings(), scenario, None, 1.0, 0.0, 0.0, None, motor,
+                          agree, overload=(100.0, 1.5))
+    assert beyond.setpoint == 0.06 and beyond.level == ERROR
+    assert f'x_so = {1e5 / R_KS:.2f} mm, beyond the usable 60.00 mm' in beyond.message
+    # Manual threshold 5 N·m: held whatever the load; ready once the motor is there.
+    manual = ControllerSettings(mode='manual', manual_threshold=5.0)
+    there = control_step(manual, scenario, None, 1.0, 0.0, 0.0, 5.0 / R_KS, motor, agree)
+    assert there.setpoint == pytest.approx(5.0 / R_KS, rel=rel)
+    assert there.required_threshold == 5.0
+    assert (there.level, there.message) == (OK, 'manual') and there.readiness.ready
+    # On its way from 1 mm: WARN, and the time it needs at the full speed 0.05 / (2 pi) m/s.
+    away = control_step(manual, scenario, None, 1.0, 0.0, 0.0, 0.001, motor, agree)
+    assert away.readiness.level == WARN
+    assert away.readiness.time_needed_s == pytest.approx(
+        (5.0 / R_KS - 0.001) / (0.05 / (2 * math.pi)), rel=1e-9)
+    # A manual overload is reported, not acted on; a lag past lead_time is a WARN.
+    told = control_step(manual, scenario, None, 1.0, 0.0, 0.0, None, motor, agree,
+                        overload=(10.0, 1.5), check=(WARN, 'margin used up', 1.5), lag=0.4)
+    assert told.setpoint == pytest.approx(5.0 / R_KS, rel=rel) and told.level == WARN
+    assert 'margin used up' in told.message and 'control lags 0.400 s' in told.message
+    # The payload's verdict is among the findings.
+    disagree = fuse_payload(0.0, 1.0, None, 0.2)
+    assert disagree.message in control_step(ControllerSettings(), scenario, None, 1.0, 0.0,
+                                            0.0, None, motor, disagree).message
+
+
+def test_control_step_follows_the_schedule_and_refuses_what_the_spring_cannot_hold():
+    scenario = load_scenario('reference_arm')
+    motor = TensorMotor(scenario.motor, scenario.linkage.max_preload)
+    agree = fuse_payload(0.0, None, None, 0.2)
+    settings = ControllerSettings(margin=1.0, min_threshold=0.0)
+    schedule = plan_schedule(scenario, settings.rule, step_plan(), 0.01, 0.3)
+    x = INERTIA * 40.0 / R_KS
+    # Ahead of the step, at rest: the schedule's setpoint (9 x / 8, the bound), not the
+    # present load's (none).
+    step = control_step(settings, scenario, schedule, 1.8, 0.0, 0.0, 9 * x / 8, motor, agree)
+    assert step.setpoint == pytest.approx(9 * x / 8, rel=1e-9) and step.readiness.ready
+    assert (step.level, step.message) == (OK, 'following the loads')
+    # A spring with 2 mm of usable travel cannot hold it: ERROR from the readiness.
+    small = scenario.with_overrides({'linkage.max_preload': 0.002, 'linkage.preload': 0.0})
+    tight = control_step(settings, small, schedule, 1.8, 0.0, 0.0, 0.0, motor, agree)
+    assert tight.level == ERROR and tight.message.startswith('refused: the planned motion')
+
+
+def test_min_preload_errors_name_the_quantity():
+    with pytest.raises(ParameterError, match=r'^preload resolution = 1\.0 m is invalid; valid '
+                                             r'range: \[1e-07, 0\.01\] m$'):
+        min_preload(load_scenario('reference_arm'), resolution=1.0)
