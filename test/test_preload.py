@@ -24,7 +24,7 @@ from safe_linkage.core.errors import ParameterError, SafeLinkageError
 from safe_linkage.core.linkage import TensorMotor
 from safe_linkage.core.preload import (check_linkage, check_manual, closed_linkage_torque,
                                        control_step, ControllerSettings, ERROR, fuse_payload,
-                                       impact_table, linkage_load, LinkageLoad, OK,
+                                       impact_table, linkage_load, LinkageLoad, LinkageWatch, OK,
                                        PayloadEstimator, plan_schedule, preload_for_threshold,
                                        preload_schedule, PreloadRule, required_preload,
                                        threshold_for_preload, WARN)
@@ -554,3 +554,63 @@ def test_min_preload_errors_name_the_quantity():
     with pytest.raises(ParameterError, match=r'^preload resolution = 1\.0 m is invalid; valid '
                                              r'range: \[1e-07, 0\.01\] m$'):
         min_preload(load_scenario('reference_arm'), resolution=1.0)
+
+
+def test_linkage_watch_gives_a_contact_time_to_close_and_holds_what_it_found():
+    scenario = load_scenario('reference_arm')
+    k = scenario.linkage.structural_stiffness
+    schedule = plan_schedule(scenario, PreloadRule(), step_plan(end=10.0, gap=(1.0, 1.5)),
+                             0.01, 0.3)
+    est = PayloadEstimator(scenario)
+    watch = LinkageWatch()
+
+    def sample(t, beta, effort, threshold=3.0):
+        return watch.examine(t, 0.0, 0.0, beta, effort, threshold, schedule, 1.2, k, 1e-4,
+                             est)
+
+    # Closed and within the margin: nothing to report.
+    assert sample(0.5, 2.0 / k, 2.0) is None
+    # Released (no plan points from 1.0 to 1.5 s): the linkage may open.
+    assert sample(1.2, 0.05, 3.0) is None
+    assert sample(1.49, 0.05, 3.0) is None
+    # Still open 0.21 s after the last released sample (within the 0.3 s to close): not
+    # reported.
+    assert sample(1.7, 0.05, 3.0) is None
+    # Open 0.4 s after: ERROR, and the overload held: 1.2 x 3 N·m until 2 s later.
+    found = sample(1.9, 0.05, 3.0)
+    assert found.level == ERROR and 'open out of contact' in found.message
+    assert watch.overload == (pytest.approx(3.6), pytest.approx(3.9))
+    assert watch.check[:2] == (ERROR, found.message) and watch.check[2] == pytest.approx(3.9)
+    # A later WARN does not replace the ERROR within its 2 s; after them it does.
+    assert sample(2.0, 2.6 / k, 2.6).level == WARN
+    assert watch.check[0] == ERROR
+    assert sample(2.95, 2.6 / k, 2.6).level == WARN
+    assert watch.check[0] == ERROR and watch.overload[0] == pytest.approx(3.6)
+    assert sample(4.0, 2.6 / k, 2.6).level == WARN
+    assert watch.check[0] == WARN and watch.check[2] == pytest.approx(6.0)
+    # The overload held is the largest within the hold; once it is over, the new one.
+    assert watch.overload[0] == pytest.approx(3.6)
+    assert sample(7.0, 2.6 / k, 2.6).level == WARN
+    assert watch.overload == (pytest.approx(1.2 * 2.6), pytest.approx(9.0))
+    # No threshold received: nothing to judge by.
+    assert sample(7.5, 0.05, 3.0, threshold=None) is None
+    # This plan is no approach: no sample went to the estimate.
+    assert est.estimate().samples == 0
+
+
+def test_linkage_watch_feeds_the_estimate_only_clearly_closed_approach_samples():
+    scenario = load_scenario('reference_arm')
+    k = scenario.linkage.structural_stiffness
+    plan, points = approach_points()
+    schedule = plan_schedule(scenario, PreloadRule(), points, 0.01, 0.3)
+    est = PayloadEstimator(scenario)
+    watch = LinkageWatch()
+    t = 0.75   # in the acceleration (rest 0.5 s, accelerating 0.5 s): informative
+    assert schedule.approach and schedule.unbroken_at(t) and schedule.accel_at(t) != 0.0
+    # 98 % of the threshold: taken; 99 %: not (an open linkage caps the torque there).
+    assert watch.examine(t, -0.5, 1.0, 2.94 / k, 2.94, 3.0, schedule, 1.0, k, 1e-4,
+                         est) is None
+    assert est.estimate().samples == 1
+    assert watch.examine(t, -0.5, 1.0, 2.97 / k, 2.97, 3.0, schedule, 1.0, k, 1e-4,
+                         est) is None
+    assert est.estimate().samples == 1

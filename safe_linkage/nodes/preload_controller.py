@@ -44,8 +44,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from safe_linkage.core.dynamics import ArmDynamics
 from safe_linkage.core.errors import SafeLinkageError
 from safe_linkage.core.linkage import TensorMotor
-from safe_linkage.core.preload import (check_linkage, control_step, ControllerSettings, ERROR,
-                                       fuse_payload, impact_table, ImpactTable, OK,
+from safe_linkage.core.preload import (control_step, ControllerSettings, ERROR, fuse_payload,
+                                       impact_table, ImpactTable, LinkageWatch, OK,
                                        PayloadEstimator, Readiness, WARN)
 from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.params import (declare_float, declare_scenario, describe,
@@ -65,9 +65,6 @@ _SETTINGS = ('payload_mass', 'payload_tolerance', 'margin', 'min_threshold', 'mo
 _SPEEDS = (0.25, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0)
 _PRELOADS = (0.0, 0.002, 0.005, 0.01, 0.02, 0.04, 0.06)
 _LATEST = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
-_HOLD = 2.0           # how long a measured overload keeps the preload raised [s, sim time]
-_SETTLE = 0.3         # after a contact, time the linkage has to close again [s, sim time]
-_CLEARLY_CLOSED = 0.98   # a sample the estimate takes: torque at most this x threshold
 _LEVEL_NAMES = {OK: 'OK', WARN: 'WARN', ERROR: 'ERROR'}
 
 
@@ -162,9 +159,7 @@ class PreloadController(Node):
         self._estimate = self._estimator.estimate()
         self._fusion = fuse_payload(payload, None, None, 0.2)
         self._next_control = -math.inf
-        self._overload = (0.0, -math.inf)     # (required threshold N·m, until t)
-        self._check = (OK, '', -math.inf)     # (level, message, until t)
-        self._released_until = -math.inf
+        self._watch = LinkageWatch()
         self._last_t = -math.inf
         self._lag = math.nan
         self._load = math.nan
@@ -321,44 +316,13 @@ class PreloadController(Node):
         """Check the linkage and feed the estimator with one measured sample."""
         if len(msg.position) < 2 or len(msg.effort) < 2 or self._locked:
             return
-        accel = self._schedule.accel_at(t) if self._schedule is not None else None
-        if accel is None:
-            # Released (the contact) or unplanned: the linkage may open; give it time to
-            # close again once the base is driven.
-            self._released_until = t + _SETTLE
-            return
-        theta, beta, effort = msg.position[0], msg.position[1], msg.effort[1]
-        threshold = self._threshold
-        if threshold is None or not math.isfinite(threshold):
-            return
-        margin = self.rule.margin
-        check = check_linkage(effort, beta, threshold, margin,
-                              self.scenario.linkage.structural_stiffness,
-                              self.settings.flex_tolerance)
-        if t < self._released_until:
-            if check.level == ERROR:
-                return   # still open from the contact, within the time it has to close
-            self._released_until = -math.inf
-        if check.level == OK:
-            # The estimate takes only samples that are clearly closed (the torque at most
-            # 98 % of the threshold: the 2 % cover the threshold's reading arriving a few ms
-            # apart from the sample's; an open linkage caps the torque at the threshold and
-            # would bias it low), where the plan is the motion the arm really follows (not
-            # the nominal plan after a contact: a wrong acceleration would bias it too).
-            # And only in an approach plan (from rest into motion), before its contact: after
-            # a contact the closed linkage rings for seconds (light damping), and the samples
-            # that ring past 98 % are cut on one side only, which biases it as well.
-            if abs(effort) <= _CLEARLY_CLOSED * threshold and self._schedule.approach \
-                    and self._schedule.unbroken_at(t):
-                self._estimator.add(theta, msg.velocity[0], accel, beta, effort)
-            return
-        # The margin is used up or the linkage is open: say so now and raise the preload
-        # to cover what was measured, for a while.
-        self._overload = (max(check.required_nm, self._overload[0]
-                              if t < self._overload[1] else 0.0), t + _HOLD)
-        if check.level >= self._check[0] or t >= self._check[2]:
-            self._check = (check.level, check.message, t + _HOLD)
-        self._set_state(check.message, check.level)
+        check = self._watch.examine(t, msg.position[0], msg.velocity[0], msg.position[1],
+                                    msg.effort[1], self._threshold, self._schedule,
+                                    self.rule.margin,
+                                    self.scenario.linkage.structural_stiffness,
+                                    self.settings.flex_tolerance, self._estimator)
+        if check is not None:
+            self._set_state(check.message, check.level)
 
     # -- the loop -----------------------------------------------------------------------
 
@@ -405,7 +369,8 @@ class PreloadController(Node):
             self._rebuild()
         step = control_step(self.settings, self.planning, self._schedule, t,
                             joints.position[0], joints.velocity[0], self._motor_position,
-                            self.motor, self._fusion, self._overload, self._check, self._lag)
+                            self.motor, self._fusion, self._watch.overload,
+                            self._watch.check, self._lag)
         self._load = step.load_nm
         self.required_threshold = step.required_threshold
         self.setpoint = step.setpoint
