@@ -24,12 +24,16 @@ vertical plane, the component of its weight along the link). The rule: required 
 (1)-(2). Since the tensor motor is speed-limited, a schedule over the known motion ahead
 raises the preload early enough for the motor to be there before the load is.
 
-The controller's own checks live here too, as plain functions and data: a frozen
-:class:`PreloadSchedule` over a motion plan (setpoint and plan acceleration at any time,
-whether the motor is ready for it, and what it lacks when not), the payload it plans for
-from every source it has (:func:`fuse_payload`, with :class:`PayloadEstimator`'s least
-squares over closed-linkage samples of the measured linkage torque), and the check that the
-linkage really is closed out of contact (:func:`check_linkage`).
+The preload controller's whole rule lives here too, as plain functions and data (the node
+only subscribes, times, declares parameters and publishes): its settings
+(:class:`ControllerSettings`, which check themselves), a frozen :class:`PreloadSchedule`
+over a motion plan (setpoint and plan acceleration at any time, whether the motor is ready
+for it, and what it lacks when not), one control step (:func:`control_step`: the setpoint,
+the required threshold and every finding), the payload it plans for from every source it
+has (:func:`fuse_payload`, with :class:`PayloadEstimator`'s least squares over
+closed-linkage samples of the measured linkage torque), and the check that the linkage
+really is closed out of contact (:func:`check_linkage`, applied to every sample with the
+time a contact has to close and the overload it holds by :class:`LinkageWatch`).
 
 Also here: a table of predicted impact figures against tip speed and preload, computed once
 with the core model and interpolated, so a controller can say what a head impact would do
