@@ -25,9 +25,9 @@ from safe_linkage.core.linkage import TensorMotor
 from safe_linkage.core.preload import (check_linkage, check_manual, closed_linkage_torque,
                                        control_step, ControllerSettings, ERROR, fuse_payload,
                                        impact_table, linkage_load, LinkageLoad, LinkageWatch, OK,
-                                       PayloadEstimator, plan_schedule, preload_for_threshold,
-                                       preload_schedule, PreloadRule, required_preload,
-                                       threshold_for_preload, WARN)
+                                       PayloadEstimator, plan_payload, plan_schedule,
+                                       preload_for_threshold, preload_schedule, PreloadRule,
+                                       required_preload, threshold_for_preload, WARN)
 from safe_linkage.studies.min_preload import min_preload
 
 G = 9.80665
@@ -614,3 +614,15 @@ def test_linkage_watch_feeds_the_estimate_only_clearly_closed_approach_samples()
     assert watch.examine(t, -0.5, 1.0, 2.97 / k, 2.97, 3.0, schedule, 1.0, k, 1e-4,
                          est) is None
     assert est.estimate().samples == 1
+
+
+def test_a_newly_planned_estimate_is_rounded_up_to_10_g():
+    # 1.234 kg: the next 10 g up is 1.24 kg; 1.23 kg is on the grid and stays.
+    assert plan_payload(fuse_payload(0.0, None, 1.234, 0.2), 0.0).planned_kg == 1.24
+    assert plan_payload(fuse_payload(0.0, None, 1.23, 0.2), 0.0).planned_kg == 1.23
+    assert plan_payload(fuse_payload(0.0, None, 1.2301, 0.2), 0.0).planned_kg == 1.24
+    # Already planned for: kept as it is; the declared payload the largest: not rounded.
+    assert plan_payload(fuse_payload(0.0, None, 1.234, 0.2), 1.234).planned_kg == 1.234
+    assert plan_payload(fuse_payload(2.005, None, 1.0, 0.2), 0.0).planned_kg == 2.005
+    rounded = plan_payload(fuse_payload(0.0, None, 1.234, 0.2), 0.0)
+    assert rounded.level == WARN and 'estimate 1.234 kg' in rounded.message

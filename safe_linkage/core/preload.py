@@ -56,7 +56,7 @@ from safe_linkage.core.scenario import Linkage, Scenario
 __all__ = ['PreloadRule', 'LinkageLoad', 'linkage_load', 'closed_linkage_torque',
            'threshold_for_preload', 'preload_for_threshold', 'required_preload',
            'preload_schedule', 'PreloadSchedule', 'plan_schedule', 'Readiness',
-           'PayloadEstimate', 'PayloadEstimator', 'PayloadFusion', 'fuse_payload',
+           'PayloadEstimate', 'PayloadEstimator', 'PayloadFusion', 'fuse_payload', 'plan_payload',
            'LinkageCheck', 'check_linkage', 'check_manual', 'OK', 'WARN', 'ERROR',
            'ImpactTable', 'impact_table', 'ControllerSettings', 'ControlStep', 'control_step',
            'preload_speed', 'MODES', 'SCHEDULE_GRID', 'SCHEDULE_SPEED_FRACTION',
@@ -628,6 +628,22 @@ def fuse_payload(declared: float, latched: Optional[float], estimate: Optional[f
     return PayloadFusion(planned, sources, WARN, (
         f'payload sources disagree: {a} {sources[a]:.3f} kg, {b} {sources[b]:.3f} kg '
         f'(tolerance {tolerance:g} kg); planning for {planned:.3f} kg'))
+
+
+def plan_payload(fusion: PayloadFusion, previous_kg: float) -> PayloadFusion:
+    """
+    Return the fusion to plan with: a newly planned estimate rounded up to 10 g.
+
+    When the plan moves to the estimate (the largest source, and not the payload planned
+    for so far, ``previous_kg`` [kg]), its value is rounded up to the next 10 g, so the
+    estimate's noise does not rebuild the schedule at every control step. Any other fusion
+    is planned with as it is.
+    """
+    if fusion.planned_kg != previous_kg and 'estimate' in fusion.sources \
+            and fusion.planned_kg == fusion.sources['estimate']:
+        planned = math.ceil(fusion.planned_kg * 100.0 - 1e-9) / 100.0
+        return PayloadFusion(planned, fusion.sources, fusion.level, fusion.message)
+    return fusion
 
 
 SCHEDULE_GRID = 0.01

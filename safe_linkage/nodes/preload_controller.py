@@ -46,7 +46,7 @@ from safe_linkage.core.errors import SafeLinkageError
 from safe_linkage.core.linkage import TensorMotor
 from safe_linkage.core.preload import (control_step, ControllerSettings, ERROR, fuse_payload,
                                        impact_table, ImpactTable, LinkageWatch, OK,
-                                       PayloadEstimator, Readiness, WARN)
+                                       PayloadEstimator, plan_payload, Readiness, WARN)
 from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.params import (declare_float, declare_scenario, describe,
                                        scenario_overrides, values_of)
@@ -223,12 +223,7 @@ class PreloadController(Node):
         fusion = fuse_payload(self.settings.payload_mass, self._latched_payload,
                               est.mass_kg if est.settled else None,
                               self.settings.payload_tolerance)
-        if fusion.planned_kg != self._fusion.planned_kg and 'estimate' in fusion.sources \
-                and fusion.planned_kg == fusion.sources['estimate']:
-            # Planning for the estimate: rounded up to 10 g, so its noise does not rebuild
-            # the schedule at every step.
-            planned = math.ceil(fusion.planned_kg * 100.0 - 1e-9) / 100.0
-            fusion = type(fusion)(planned, fusion.sources, fusion.level, fusion.message)
+        fusion = plan_payload(fusion, self._fusion.planned_kg)
         changed = abs(fusion.planned_kg - self._fusion.planned_kg) > 1e-12
         self._fusion = fusion
         return changed
