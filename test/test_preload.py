@@ -26,8 +26,9 @@ from safe_linkage.core.preload import (check_linkage, check_manual, closed_linka
                                        control_step, ControllerSettings, ERROR, fuse_payload,
                                        impact_table, linkage_load, LinkageLoad, LinkageWatch, OK,
                                        PayloadEstimator, plan_payload, plan_schedule,
-                                       preload_for_threshold, preload_schedule, PreloadRule,
-                                       required_preload, threshold_for_preload, WARN)
+                                       prediction_tables, preload_for_threshold,
+                                       preload_schedule, PreloadRule, required_preload,
+                                       threshold_for_preload, WARN)
 from safe_linkage.studies.min_preload import min_preload
 
 G = 9.80665
@@ -626,3 +627,24 @@ def test_a_newly_planned_estimate_is_rounded_up_to_10_g():
     assert plan_payload(fuse_payload(2.005, None, 1.0, 0.2), 0.0).planned_kg == 2.005
     rounded = plan_payload(fuse_payload(0.0, None, 1.234, 0.2), 0.0)
     assert rounded.level == WARN and 'estimate 1.234 kg' in rounded.message
+
+
+def test_prediction_tables_cover_the_spring_and_the_locked_arm():
+    scenario = load_scenario('reference_arm', {'linkage.preload': 0.0,
+                                               'linkage.max_preload': 0.005})
+    tables = prediction_tables(scenario)
+    speeds = (0.25, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0)
+    # The free linkage over the preloads within the 5 mm of travel, the locked over two.
+    assert tuple(tables[False].speeds) == speeds == tuple(tables[True].speeds)
+    assert tuple(tables[False].preloads) == (0.0, 0.002, 0.005)
+    assert tuple(tables[True].preloads) == (0.0, 0.002)
+    # At a node, the simulated impact with that lock state (rel 1e-8: batch against single
+    # run, a tenth of the integrator's rtol, as above).
+    for locked, j in ((False, 2), (True, 1)):
+        s = simulate(scenario.with_overrides({
+            'linkage.locked': locked, 'impact.speed': 2.0, 'impact.duration': 0.03,
+            'linkage.preload': tables[locked].preloads[j]})).summary
+        assert tables[locked].hic36[4, j] == pytest.approx(s.hic36, rel=1e-8)
+        assert tables[locked].peak_force[4, j] == pytest.approx(s.peak_force_n, rel=1e-8)
+    # The locked arm is stiffer: a harder impact than the free linkage at no preload.
+    assert np.all(tables[True].hic36[:, 0] > tables[False].hic36[:, 0])

@@ -58,7 +58,8 @@ __all__ = ['PreloadRule', 'LinkageLoad', 'linkage_load', 'closed_linkage_torque'
            'preload_schedule', 'PreloadSchedule', 'plan_schedule', 'Readiness',
            'PayloadEstimate', 'PayloadEstimator', 'PayloadFusion', 'fuse_payload', 'plan_payload',
            'LinkageCheck', 'check_linkage', 'check_manual', 'OK', 'WARN', 'ERROR',
-           'ImpactTable', 'impact_table', 'ControllerSettings', 'ControlStep', 'control_step',
+           'ImpactTable', 'impact_table', 'prediction_tables', 'PREDICTION_SPEEDS',
+           'PREDICTION_PRELOADS', 'ControllerSettings', 'ControlStep', 'control_step',
            'preload_speed', 'MODES', 'SCHEDULE_GRID', 'SCHEDULE_SPEED_FRACTION',
            'READY_SPEED_FRACTION', 'LinkageWatch', 'HOLD_S', 'SETTLE_S', 'CLEARLY_CLOSED']
 
@@ -1219,3 +1220,37 @@ def impact_table(scenario: Scenario, speeds: Sequence[float], preloads: Sequence
     hic36 = np.array([r.summary.hic36 for r in results]).reshape(len(sp), len(pl))
     force = np.array([r.summary.peak_force_n for r in results]).reshape(len(sp), len(pl))
     return ImpactTable(sp, pl, hic36, force)
+
+
+PREDICTION_SPEEDS = (0.25, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0)
+"""Tip speeds of the controller's impact prediction [m/s]."""
+
+PREDICTION_PRELOADS = (0.0, 0.002, 0.005, 0.01, 0.02, 0.04, 0.06)
+"""Preloads of the controller's impact prediction [m], those within the spring's travel."""
+
+
+def prediction_tables(scenario: Scenario) -> Dict[bool, ImpactTable]:
+    """
+    Return the preload controller's impact prediction: ``{locked: ImpactTable}``.
+
+    The free linkage over :data:`PREDICTION_SPEEDS` and every one of
+    :data:`PREDICTION_PRELOADS` within ``linkage.max_preload``; the locked linkage, which
+    has no threshold, over the first two of them only.
+
+    Parameters
+    ----------
+    scenario
+        The planning scenario (its lock state is replaced).
+
+    Returns
+    -------
+    dict
+        ``{False: free table, True: locked table}``.
+
+    """
+    preloads = [x for x in PREDICTION_PRELOADS if x <= scenario.linkage.max_preload]
+    free = impact_table(scenario.with_overrides({'linkage.locked': False}), PREDICTION_SPEEDS,
+                        preloads)
+    locked = impact_table(scenario.with_overrides({'linkage.locked': True}), PREDICTION_SPEEDS,
+                          preloads[:2])
+    return {False: free, True: locked}

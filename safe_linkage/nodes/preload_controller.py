@@ -45,8 +45,8 @@ from safe_linkage.core.dynamics import ArmDynamics
 from safe_linkage.core.errors import SafeLinkageError
 from safe_linkage.core.linkage import TensorMotor
 from safe_linkage.core.preload import (control_step, ControllerSettings, ERROR, fuse_payload,
-                                       impact_table, ImpactTable, LinkageWatch, OK,
-                                       PayloadEstimator, plan_payload, Readiness, WARN)
+                                       ImpactTable, LinkageWatch, OK, PayloadEstimator,
+                                       plan_payload, prediction_tables, Readiness, WARN)
 from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.params import (declare_float, declare_scenario, describe,
                                        scenario_overrides, values_of)
@@ -62,8 +62,6 @@ _SETTINGS = ('payload_mass', 'payload_tolerance', 'margin', 'min_threshold', 'mo
              'flex_tolerance')
 """The parameters that are :class:`ControllerSettings`' fields."""
 
-_SPEEDS = (0.25, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0)
-_PRELOADS = (0.0, 0.002, 0.005, 0.01, 0.02, 0.04, 0.06)
 _LATEST = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
 _LEVEL_NAMES = {OK: 'OK', WARN: 'WARN', ERROR: 'ERROR'}
 
@@ -243,18 +241,14 @@ class PreloadController(Node):
         thread.start()
 
     def _compute_tables(self, scenario, version: int) -> None:
-        preloads = [x for x in _PRELOADS if x <= scenario.linkage.max_preload]
         try:
-            free = impact_table(scenario.with_overrides({'linkage.locked': False}), _SPEEDS,
-                                preloads)
-            locked = impact_table(scenario.with_overrides({'linkage.locked': True}), _SPEEDS,
-                                  preloads[:2])
+            tables = prediction_tables(scenario)
         except SafeLinkageError as exc:
             self.get_logger().warn(f'no impact prediction: {exc}')
             return
         with self._table_lock:
             if version == self._table_version:
-                self._tables = {False: free, True: locked}
+                self._tables = tables
 
     # -- inputs -------------------------------------------------------------------------
 
