@@ -28,7 +28,7 @@ from safe_linkage.core.preload import (check_linkage, check_manual, closed_linka
                                        PayloadEstimator, plan_payload, plan_schedule,
                                        prediction_tables, preload_for_threshold,
                                        preload_schedule, PreloadRule, required_preload,
-                                       threshold_for_preload, WARN)
+                                       summarize, threshold_for_preload, WARN)
 from safe_linkage.studies.min_preload import min_preload
 
 G = 9.80665
@@ -527,6 +527,9 @@ def test_control_step_auto_manual_overload_and_the_spring_limit():
                         overload=(10.0, 1.5), check=(WARN, 'margin used up', 1.5), lag=0.4)
     assert told.setpoint == pytest.approx(5.0 / R_KS, rel=rel) and told.level == WARN
     assert 'margin used up' in told.message and 'control lags 0.400 s' in told.message
+    # Its findings without the samples' one, for a later sample's finding to join.
+    assert all('margin used up' not in m for _, m in told.findings)
+    assert any(m.startswith('control lags') for _, m in told.findings)
     # The payload's verdict is among the findings.
     disagree = fuse_payload(0.0, 1.0, None, 0.2)
     assert disagree.message in control_step(ControllerSettings(), scenario, None, 1.0, 0.0,
@@ -648,3 +651,9 @@ def test_prediction_tables_cover_the_spring_and_the_locked_arm():
         assert tables[locked].peak_force[4, j] == pytest.approx(s.peak_force_n, rel=1e-8)
     # The locked arm is stiffer: a harder impact than the free linkage at no preload.
     assert np.all(tables[True].hic36[:, 0] > tables[False].hic36[:, 0])
+
+
+def test_summarize_reports_every_finding_the_worst_first():
+    found = [(OK, ''), (WARN, 'a'), (ERROR, 'b'), (OK, 'quiet'), (WARN, 'c'), (ERROR, '')]
+    assert summarize(found, 'fine') == (ERROR, 'b; a; c')
+    assert summarize([(OK, ''), (OK, 'x')], 'fine') == (OK, 'fine')

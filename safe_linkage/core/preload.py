@@ -58,7 +58,7 @@ __all__ = ['PreloadRule', 'LinkageLoad', 'linkage_load', 'closed_linkage_torque'
            'preload_schedule', 'PreloadSchedule', 'plan_schedule', 'Readiness',
            'PayloadEstimate', 'PayloadEstimator', 'PayloadFusion', 'fuse_payload', 'plan_payload',
            'LinkageCheck', 'check_linkage', 'check_manual', 'OK', 'WARN', 'ERROR',
-           'ImpactTable', 'impact_table', 'prediction_tables', 'PREDICTION_SPEEDS',
+           'summarize', 'ImpactTable', 'impact_table', 'prediction_tables', 'PREDICTION_SPEEDS',
            'PREDICTION_PRELOADS', 'ControllerSettings', 'ControlStep', 'control_step',
            'preload_speed', 'MODES', 'SCHEDULE_GRID', 'SCHEDULE_SPEED_FRACTION',
            'READY_SPEED_FRACTION', 'LinkageWatch', 'HOLD_S', 'SETTLE_S', 'CLEARLY_CLOSED']
@@ -827,6 +827,9 @@ class ControlStep:
     message
         Every finding above OK, the worst first, joined by ``'; '``; ``'manual'`` or
         ``'following the loads'`` when there is none.
+    findings
+        ``(level, message)`` of every finding of the step but the measured samples' (the
+        ``check`` it was given), so a later sample's finding can be reported with them.
 
     """
 
@@ -836,6 +839,7 @@ class ControlStep:
     readiness: Optional[Readiness]
     level: int
     message: str
+    findings: Tuple[Tuple[int, str], ...] = ()
 
 
 def control_step(settings: ControllerSettings, scenario: Scenario,
@@ -942,15 +946,25 @@ def control_step(settings: ControllerSettings, scenario: Scenario,
     if lag > settings.lead_time:
         levels.append((WARN, f'control lags {lag:.3f} s of sim time behind the simulator, '
                        f'more than lead_time {settings.lead_time:g} s'))
+    findings = tuple(levels)
     if t < check[2]:
         levels.append(check[:2])
-    level = max(lv for lv, _ in levels)
-    # Every finding, the worst first: an ERROR does not hide a WARN's reason.
-    messages = [m for lv, m in sorted(levels, key=lambda x: -x[0]) if lv > OK and m]
-    default = 'manual' if manual else 'following the loads'
+    level, message = summarize(levels, 'manual' if manual else 'following the loads')
     return ControlStep(min(max(setpoint, 0.0), link.max_preload), required_threshold,
-                       present.torque_nm, ready, level,
-                       '; '.join(messages) if messages else default)
+                       present.torque_nm, ready, level, message, findings)
+
+
+def summarize(findings: Sequence[Tuple[int, str]], default: str) -> Tuple[int, str]:
+    """
+    Return ``(level, message)`` of findings: the worst level, every reason worst first.
+
+    An ERROR does not hide a WARN's reason: the message joins the reasons of every finding
+    above :data:`OK` by ``'; '``, the worst first (in their order within a level);
+    ``default`` when there is none.
+    """
+    level = max(lv for lv, _ in findings)
+    messages = [m for lv, m in sorted(findings, key=lambda x: -x[0]) if lv > OK and m]
+    return level, '; '.join(messages) if messages else default
 
 
 @dataclass(frozen=True)

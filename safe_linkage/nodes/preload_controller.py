@@ -44,9 +44,10 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from safe_linkage.core.dynamics import ArmDynamics
 from safe_linkage.core.errors import SafeLinkageError
 from safe_linkage.core.linkage import TensorMotor
-from safe_linkage.core.preload import (control_step, ControllerSettings, ERROR, fuse_payload,
-                                       ImpactTable, LinkageWatch, OK, PayloadEstimator,
-                                       plan_payload, prediction_tables, Readiness, WARN)
+from safe_linkage.core.preload import (control_step, ControllerSettings, ControlStep, ERROR,
+                                       fuse_payload, ImpactTable, LinkageWatch, OK,
+                                       PayloadEstimator, plan_payload, prediction_tables,
+                                       Readiness, summarize, WARN)
 from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.params import (declare_float, declare_scenario, describe,
                                        scenario_overrides, values_of)
@@ -158,6 +159,7 @@ class PreloadController(Node):
         self._fusion = fuse_payload(payload, None, None, 0.2)
         self._next_control = -math.inf
         self._watch = LinkageWatch()
+        self._step: Optional[ControlStep] = None
         self._last_t = -math.inf
         self._lag = math.nan
         self._load = math.nan
@@ -311,7 +313,12 @@ class PreloadController(Node):
                                     self.scenario.linkage.structural_stiffness,
                                     self.settings.flex_tolerance, self._estimator)
         if check is not None:
-            self._set_state(check.message, check.level)
+            # Reported at once, beside what the last control step found (the watch's held
+            # finding in place of the one that step saw): a sample's finding does not hide
+            # the others until the next step.
+            others = self._step.findings if self._step is not None else ()
+            level, message = summarize((*others, self._watch.check[:2]), check.message)
+            self._set_state(message, level)
 
     # -- the loop -----------------------------------------------------------------------
 
@@ -360,6 +367,7 @@ class PreloadController(Node):
                             joints.position[0], joints.velocity[0], self._motor_position,
                             self.motor, self._fusion, self._watch.overload,
                             self._watch.check, self._lag)
+        self._step = step
         self._load = step.load_nm
         self.required_threshold = step.required_threshold
         self.setpoint = step.setpoint
