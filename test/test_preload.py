@@ -555,8 +555,9 @@ def test_control_step_follows_the_schedule_and_refuses_what_the_spring_cannot_ho
 
 
 def test_min_preload_errors_name_the_quantity():
-    with pytest.raises(ParameterError, match=r'^preload resolution = 1\.0 m is invalid; valid '
-                                             r'range: \[1e-07, 0\.01\] m$'):
+    # The library names its own quantity (the command line maps it to its flag).
+    with pytest.raises(ParameterError, match=r'^resolution = 1\.0 m is invalid; valid range: '
+                                             r'\[1e-07, 0\.01\] m$'):
         min_preload(load_scenario('reference_arm'), resolution=1.0)
 
 

@@ -172,7 +172,7 @@ def min_preload(scenario: Scenario, motion: MotionSettings = MotionSettings(),
 
     """
     link = scenario.linkage
-    resolution = check_range('preload resolution', 'm', resolution, 1e-7, 0.01)
+    resolution = check_range('resolution', 'm', resolution, 1e-7, 0.01)
     required, kind, t_bind, load = cycle_requirement(scenario, motion, rule)
     steps = required / resolution
     # Round up, but a requirement on the grid to rounding error stays where it is.
