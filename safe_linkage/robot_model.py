@@ -33,6 +33,7 @@ from xml.etree import ElementTree as ET
 import numpy as np
 
 from safe_linkage import frames
+from safe_linkage.core.preload import threshold_for_preload
 from safe_linkage.core.scenario import Scenario
 
 __all__ = ['JOINT_NAMES', 'LINK_RADIUS', 'HEAD_TRAVEL', 'urdf_text', 'write_urdf',
@@ -155,8 +156,7 @@ def urdf_text(scenario: Scenario) -> str:
     # The linkage opens either way; past the structural angle the mechanism stops it at
     # max_rotation (the spring may go solid earlier: that stop is in the physics); the
     # structural angle at the largest preload, so the limit holds for any preload.
-    beta0 = link.max_preload * link.spring_stiffness * link.radius \
-        / link.structural_stiffness
+    beta0 = threshold_for_preload(link, link.max_preload) / link.structural_stiffness
     limit = repr(float(link.max_rotation + beta0))
     _joint(robot, JOINT_NAMES[1], 'revolute', frames.PROXIMAL, frames.DISTAL,
            xyz=(arm.l1, 0.0, 0.0), axis=(0.0, 0.0, 1.0),

@@ -32,7 +32,7 @@ import numpy as np
 from safe_linkage.core.contact import BatchContact, ContactLaw
 from safe_linkage.core.elementwise import ARRAY_OPS, SCALAR_OPS
 from safe_linkage.core.linkage import (axial_separating_force, effective_preload_force,
-                                       restoring_torque, stop_opening)
+                                       preload_force, restoring_torque, stop_opening)
 from safe_linkage.core.scenario import Scenario
 
 __all__ = ['ArmDynamics', 'BatchDynamics', 'build_rhs', 'EXTRA_NAMES', 'STATE_NAMES']
@@ -163,7 +163,7 @@ class ArmDynamics:
             'd_link': link.damping,
             'k_s': link.spring_stiffness,
             'r': link.radius,
-            'f_si': link.spring_stiffness * x_so,
+            'f_si': preload_force(link.spring_stiffness, x_so),
             # Centrifugal pull of the distal side: its mass times omega² times the distance
             # of its centre of mass from the base joint, sqrt(rc_a + rc_b cos(beta)).
             'm_dist': self.distal_mass if link.centrifugal else 0.0,

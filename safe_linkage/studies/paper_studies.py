@@ -21,7 +21,7 @@ published figures quoted here are those the specification lists (model.md); ever
 figure is this model's own. No parameter is fitted to a published number.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import math
 from typing import Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
@@ -32,6 +32,7 @@ from safe_linkage.core.impact import ImpactResult
 from safe_linkage.core.linkage import (axial_separating_force, effective_preload_force,
                                        LinkageLaw, post_threshold_stiffness, preload_force,
                                        threshold_torque)
+from safe_linkage.core.preload import preload_for_threshold
 from safe_linkage.core.scenario import field_catalogue, Scenario
 
 __all__ = [
@@ -478,7 +479,7 @@ def _threshold_plan(ref: Scenario, grid: Grid) -> Plan:
     cases = []
     for k_s in grid.spring_stiffnesses:
         for t_i in grid.thresholds:
-            x_so = t_i / (ref.linkage.radius * k_s)
+            x_so = preload_for_threshold(replace(ref.linkage, spring_stiffness=k_s), t_i)
             cases.append(_case(f'K_s = {k_s / 1e3:g} kN/m', ref, {
                 'linkage.spring_stiffness': k_s, 'linkage.preload': x_so,
                 'linkage.max_preload': x_so, 'linkage.solid_compression': x_so + 0.060,
