@@ -39,7 +39,6 @@ import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock as WallClock, ClockType
 from rclpy.duration import Duration
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -52,7 +51,7 @@ from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.params import (declare_float, declare_scenario, describe,
                                        scenario_overrides, values_of)
 from safe_linkage.nodes.robot_state import RobotStatePublisher
-from safe_linkage.nodes.runner import events_executor, run_node
+from safe_linkage.nodes.runner import events_executor, run_node, shutting_down_ok
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, ColorRGBA, Float64
 from std_srvs.srv import SetBool, Trigger
@@ -428,11 +427,8 @@ class ArmSim(Node):
             self._publish_guard()
 
     def _guard_tick(self) -> None:
-        try:
+        with shutting_down_ok(self):
             self._publish_guard()
-        except _rclpy.RCLError:
-            if self.context.ok():
-                raise
 
     def _publish_guard(self) -> None:
         level, message, held = self._guard
@@ -462,17 +458,13 @@ class ArmSim(Node):
     # -- the loop ---------------------------------------------------------------------
 
     def _tick(self) -> None:
-        try:
+        # SIGINT or SIGTERM shut the context down at any moment, also while a tick publishes
+        # its samples; spin ends right after.
+        with shutting_down_ok(self):
             if self._awaited and not self._subscribed():
                 return
             self._guard_step()
             self._advance()
-        except _rclpy.RCLError:
-            # SIGINT or SIGTERM shut the context down at any moment, also while a tick
-            # publishes its samples; spin ends right after. With the context valid it is an
-            # error.
-            if self.context.ok():
-                raise
 
     def _subscribed(self) -> bool:
         """Return whether every awaited node subscribes to both contact streams."""
@@ -566,7 +558,7 @@ class ArmSim(Node):
                     self.pub_motor, self.pub_motor_state, self.pub_twist):
             try:
                 pub.wait_for_all_acked(Duration(seconds=max(deadline - time.monotonic(), 0.0)))
-            except (RuntimeError, _rclpy.RCLError):  # the middleware is gone already
+            except RuntimeError:  # the middleware is gone already (rclpy's RCLError is one)
                 break
         super().destroy_node()
 

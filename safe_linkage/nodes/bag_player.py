@@ -46,7 +46,7 @@ from safe_linkage.bag.play import (format_progress, load_playback, Playback, Pla
                                    schedule)
 from safe_linkage.core.errors import BagError, SafeLinkageError
 from safe_linkage.nodes import convert, topics
-from safe_linkage.nodes.runner import run_node
+from safe_linkage.nodes.runner import run_node, shutting_down_ok
 
 __all__ = ['BagPlayer', 'PlayStats', 'build_parser', 'main', 'play', 'rclpy_qos']
 
@@ -196,15 +196,13 @@ class BagPlayer(Node):
 
     def _run(self) -> None:
         try:
-            if self._wait_for and not self._wait_for_subscribers():
-                return
-            self._play()
-            if self._running():
-                self._wait_for_acks()
-        except RuntimeError:
             # Publishing after SIGINT or SIGTERM shut the context down fails in rclpy.
-            if self.context.ok():
-                raise
+            with shutting_down_ok(self):
+                if self._wait_for and not self._wait_for_subscribers():
+                    return
+                self._play()
+                if self._running():
+                    self._wait_for_acks()
         finally:
             if self._progress:
                 sys.stdout.write('\n')

@@ -43,7 +43,6 @@ from rcl_interfaces.msg import (IntegerRange, ParameterDescriptor, ParameterType
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
@@ -52,7 +51,7 @@ from safe_linkage.bag.writer import BagWriter
 from safe_linkage.core.errors import BagError, ParameterError
 from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.params import declare
-from safe_linkage.nodes.runner import events_executor, run_node
+from safe_linkage.nodes.runner import events_executor, run_node, shutting_down_ok
 from std_srvs.srv import Trigger
 
 __all__ = ['BagRecorder', 'DEFAULT_TOPICS', 'RecorderConfig', 'SUITE_TOPICS', 'main',
@@ -310,13 +309,10 @@ class BagRecorder(Node):
         return [self.resolve_topic_name(t) for t in config.topics]
 
     def _discover_tick(self) -> None:
-        try:
+        # SIGINT or SIGTERM shut the context down while a subscription was being made; the
+        # node is on its way out (the bag is finalised then).
+        with shutting_down_ok(self):
             self._discover()
-        except (RuntimeError, _rclpy.RCLError):
-            # SIGINT or SIGTERM shut the context down while a subscription was being made;
-            # the node is on its way out (the bag is finalised then). Otherwise an error.
-            if self.context.ok():
-                raise
 
     def _discover(self) -> None:
         with self._lock:

@@ -31,7 +31,7 @@ import struct
 import threading
 from typing import Any, Dict, Optional, Sequence, Tuple
 
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy
 from safe_linkage import frames
@@ -41,6 +41,7 @@ from safe_linkage.core.scenario import load_scenario
 from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.bag_recorder import subscription_qos
 from safe_linkage.nodes.robot_state import TF_AVAILABLE
+from safe_linkage.nodes.runner import shutting_down_ok
 from sensor_msgs.msg import JointState
 
 __all__ = ['DEFAULT_ADDRESS', 'add_foxglove_argument', 'parse_address', 'FoxgloveLive',
@@ -208,13 +209,8 @@ class FoxgloveLive:
               'Open connection, Foxglove WebSocket)', flush=True)
 
     def _spin(self) -> None:
-        try:
+        with shutting_down_ok(self.node):
             self._executor.spin()
-        except ExternalShutdownException:
-            pass
-        except RuntimeError:
-            if self.node.context.ok():
-                raise
 
     def close(self) -> None:
         """Stop the node and the server."""

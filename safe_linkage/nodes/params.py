@@ -35,7 +35,7 @@ from safe_linkage.core.errors import ParameterError
 from safe_linkage.core.scenario import load_scenario, Scenario, SECTIONS
 
 __all__ = ['describe', 'declare', 'declare_float', 'declare_scenario', 'scenario_overrides',
-           'scenario_keys', 'values_of']
+           'scenario_keys', 'start_up_override', 'values_of']
 
 _TYPES = {float: ParameterType.PARAMETER_DOUBLE, bool: ParameterType.PARAMETER_BOOL,
           str: ParameterType.PARAMETER_STRING, int: ParameterType.PARAMETER_INTEGER}
@@ -93,14 +93,29 @@ def declare(node: Node, name: str, default: Any, descriptor: ParameterDescriptor
         ranges = descriptor.floating_point_range or descriptor.integer_range
         valid = (f'[{ranges[0].from_value:g}, {ranges[0].to_value:g}]' if ranges
                  else 'see the parameter description')
-        value = node._parameter_overrides.get(name)
-        raise ParameterError(name, unit, getattr(value, 'value', value), valid,
+        raise ParameterError(name, unit, _value_of(start_up_override(node, name)), valid,
                              descriptor.additional_constraints or None) from exc
     except InvalidParameterTypeException as exc:
         kind = {v: k.__name__ for k, v in _TYPES.items()}.get(descriptor.type, 'other')
-        value = node._parameter_overrides.get(name)
-        raise ParameterError(name, unit, getattr(value, 'value', value),
+        raise ParameterError(name, unit, _value_of(start_up_override(node, name)),
                              f'a value of type {kind}') from exc
+
+
+def start_up_override(node: Node, name: str) -> Optional[Parameter]:
+    """
+    Return the parameter given at start-up (``-p``, a file, the constructor), or None.
+
+    For a parameter the node does not declare, or whose declaration refused that value.
+    """
+    # The one private rclpy name in the package: Jazzy has no public read of a node's
+    # start-up overrides. Declaring the parameter only to read it would announce it on
+    # /parameter_events and run the on-set callbacks, and after a refused declaration the
+    # value is only in the exception's text.
+    return node._parameter_overrides.get(name)
+
+
+def _value_of(parameter: Optional[Parameter]) -> Any:
+    return None if parameter is None else parameter.value
 
 
 def declare_float(node: Node, name: str, default: float, description: str, unit: str,

@@ -37,7 +37,6 @@ from typing import List, Optional
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -51,8 +50,8 @@ from safe_linkage.core.preload import (check_linkage, check_manual, ERROR, fuse_
                                        threshold_for_preload, WARN)
 from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.params import (declare_float, declare_scenario, describe,
-                                       scenario_overrides, values_of)
-from safe_linkage.nodes.runner import events_executor, run_node
+                                       scenario_overrides, start_up_override, values_of)
+from safe_linkage.nodes.runner import events_executor, run_node, shutting_down_ok
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
 from trajectory_msgs.msg import JointTrajectory
@@ -77,7 +76,7 @@ class PreloadController(Node):
         # One payload parameter: payload_mass. arm.payload is not declared; given at start-up
         # it is the same quantity and must agree.
         self.scenario = declare_scenario(self, skip=('arm.payload',))
-        given = self._parameter_overrides.get('arm.payload')
+        given = start_up_override(self, 'arm.payload')
         default = self.scenario.arm.payload if given is None else float(given.value)
         link = self.scenario.linkage
         payload = declare_float(self, 'payload_mass', default,
@@ -273,13 +272,10 @@ class PreloadController(Node):
     # -- inputs -------------------------------------------------------------------------
 
     def _on_joints(self, msg: JointState) -> None:
-        try:
+        # SIGINT or SIGTERM shut the context down while the control step published; spin
+        # ends right after.
+        with shutting_down_ok(self):
             self._take_joints(msg)
-        except _rclpy.RCLError:
-            # SIGINT or SIGTERM shut the context down while the control step published;
-            # spin ends right after. With the context valid it is an error.
-            if self.context.ok():
-                raise
 
     def _take_joints(self, msg: JointState) -> None:
         t = convert.seconds(msg.header.stamp)
@@ -372,21 +368,13 @@ class PreloadController(Node):
     # -- the loop -----------------------------------------------------------------------
 
     def _tick(self) -> None:
-        try:
+        with shutting_down_ok(self):
             self._watch_input()
-        except _rclpy.RCLError:
-            # SIGINT or SIGTERM shut the context down while this tick published; spin ends
-            # right after. With the context valid it is an error.
-            if self.context.ok():
-                raise
 
     def _diag_tick(self) -> None:
-        try:
+        with shutting_down_ok(self):
             self._publish_diagnostics()
             self._publish_ready(force=True)
-        except _rclpy.RCLError:
-            if self.context.ok():
-                raise
 
     def _watch_input(self) -> None:
         """Wall clock: stale joint_states hold the last setpoint and report ERROR."""

@@ -13,19 +13,28 @@
 # limitations under the License.
 
 """
-The Jazzy ``main()`` pattern, once for every node.
+A node process's lifetime, once for every node and ``bringup``.
 
-``rclpy.init`` with rclpy's handlers for SIGINT and SIGTERM (either shuts rclpy down, so
-``spin`` returns), the node built and spun, and on the way out, whatever happened, the node
-destroyed (the recorder finalises its bag there) and rclpy shut down. Ctrl-C and SIGTERM
-exit with status 0 and no traceback; a start-up value a node refuses (out of range, wrong
-type, inconsistent) prints one ``error:`` line and exits with status 2.
+:func:`run_node` is the Jazzy ``main()`` pattern: ``rclpy.init`` with rclpy's handlers for
+SIGINT and SIGTERM (either shuts rclpy down, so ``spin`` returns), the node built and spun,
+and on the way out, whatever happened, the node destroyed (the recorder finalises its bag
+there) and rclpy shut down. Ctrl-C and SIGTERM exit with status 0 and no traceback; a
+start-up value a node refuses (out of range, wrong type, inconsistent) prints one
+``error:`` line and exits with status 2.
+
+:func:`shutting_down_ok` is the one guard for an rclpy call that SIGINT or SIGTERM cuts
+short by shutting the context down while it is in flight (a timer publishing, a
+subscription being made, the executor taking a message): that is the process ending, not
+an error; with the context still valid the same failure is raised. :func:`events_executor`
+is the executor for the suite's message rates.
 """
 
+from contextlib import contextmanager
 import sys
-from typing import Callable, List, Optional
+from typing import Callable, Iterator, List, Optional, Union
 
 import rclpy
+from rclpy.context import Context
 from rclpy.exceptions import ParameterException
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -33,7 +42,44 @@ from rclpy.signals import SignalHandlerOptions
 from safe_linkage.core.errors import SafeLinkageError
 from safe_linkage.nodes.signals import interrupted, sigint_as_shutdown, stop_signals_noted
 
-__all__ = ['events_executor', 'run_node']
+__all__ = ['events_executor', 'run_node', 'shutting_down_ok']
+
+
+@contextmanager
+def shutting_down_ok(owner: Union[Node, Context, None] = None) -> Iterator[None]:
+    """
+    Let the rclpy calls inside fail quietly when the context went down during them.
+
+    SIGINT or SIGTERM shut the context down at any moment, also while a callback publishes
+    or ``spin_once`` takes a message; the call then fails with a ``RuntimeError``
+    (rclpy's ``RCLError`` is one, as is the error a ``KeyboardInterrupt`` becomes inside an
+    rclpy call), or ``spin`` raises ``ExternalShutdownException``. Catching the base class
+    is also what keeps this public: Jazzy exports ``RCLError`` only from its private
+    ``rclpy.impl.implementation_singleton``.
+
+    Parameters
+    ----------
+    owner
+        The node (or context) whose context is checked; ``None`` for rclpy's default one.
+
+    Raises
+    ------
+    RuntimeError
+        The failure, when the context is still valid (then it is an error).
+
+    """
+    try:
+        yield
+    except (RuntimeError, ExternalShutdownException):
+        if _context_ok(owner):
+            raise
+
+
+def _context_ok(owner: Union[Node, Context, None]) -> bool:
+    if owner is None:
+        return rclpy.ok()
+    context = owner.context if isinstance(owner, Node) else owner
+    return context.ok()
 
 
 def events_executor() -> Executor:
@@ -86,38 +132,30 @@ def run_node(factory: Callable[[], Node], args: Optional[List[str]] = None,
     if interrupted():  # Ctrl-C before rclpy's handler was there
         rclpy.try_shutdown()
     try:
-        try:
-            node = factory()
-        except (SafeLinkageError, ParameterException) as exc:
-            # A start-up value the node refuses: one line, status 2. Later, such an error is
-            # a bug and ends the node with its traceback.
-            print(f'error: {exc}', file=sys.stderr)
-            status = 2
-            return
-        if not node.context.ok():
-            return  # SIGINT or SIGTERM while the node was being built
-        spinner = executor() if executor is not None else SingleThreadedExecutor()
-        spinner.add_node(node)
-        try:
-            # Back in Python every 0.1 s: a C++ spin() never returns to the interpreter,
-            # so rclpy's shutdown and Python's signal handlers would not be seen.
-            while node.context.ok() and not (before_destroy and interrupted()):
-                try:
+        # SIGINT or SIGTERM shut the context down while the node was being built, spun or an
+        # rclpy call was in flight: the end of the process; anything else is an error.
+        with shutting_down_ok():
+            try:
+                node = factory()
+            except (SafeLinkageError, ParameterException) as exc:
+                # A start-up value the node refuses: one line, status 2. Later, such an
+                # error is a bug and ends the node with its traceback.
+                print(f'error: {exc}', file=sys.stderr)
+                status = 2
+                return
+            if not node.context.ok():
+                return  # SIGINT or SIGTERM while the node was being built
+            spinner = executor() if executor is not None else SingleThreadedExecutor()
+            spinner.add_node(node)
+            try:
+                # Back in Python every 0.1 s: a C++ spin() never returns to the interpreter,
+                # so rclpy's shutdown and Python's signal handlers would not be seen.
+                while node.context.ok() and not (before_destroy and interrupted()):
                     spinner.spin_once(timeout_sec=0.1)
-                except RuntimeError:
-                    # Taking a message that was queued when SIGINT or SIGTERM shut the
-                    # context down fails in rclpy; the node is on its way out then.
-                    if node.context.ok():
-                        raise
-        finally:
-            spinner.shutdown()
-    except (KeyboardInterrupt, ExternalShutdownException):
+            finally:
+                spinner.shutdown()
+    except KeyboardInterrupt:
         pass
-    except RuntimeError:
-        # SIGINT or SIGTERM shut the context down while the node was being built or an rclpy
-        # call was in flight; anything else is an error.
-        if rclpy.ok():
-            raise
     finally:
         if node is not None:
             try:
