@@ -21,14 +21,17 @@ and sets parameters, as a user's tools would. The expectations come from the off
 (``simulate()``) and from the measured topics themselves, never from the node under test.
 """
 
+import json
+import math
 import signal
+import subprocess
 
 import pytest
 
 rclpy = pytest.importorskip('rclpy')
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402, I100
-from graph_support import (describe_gaps, Graph, grid_gaps, NodeProcess,  # noqa: E402
-                           pair_by_stamp, RESEND, stream_holes)
+from graph_support import (BIN, describe_gaps, Graph, grid_gaps,  # noqa: E402
+                           NodeProcess, pair_by_stamp, RESEND, stream_holes, TIMEOUT)
 from safe_linkage.core.impact import simulate  # noqa: E402
 from safe_linkage.core.motion import MotionSettings  # noqa: E402
 from safe_linkage.core.preload import linkage_load  # noqa: E402
@@ -426,3 +429,55 @@ def test_monitor_refuses_inconsistent_force_thresholds_by_their_names(tmp_path, 
     assert reason.startswith('force_on = 1.0 N is invalid') and '[2, 1e+06] N' in reason
     assert graph.get_parameters('impact_monitor', 'force_on', 'force_off') == {
         'force_on': 5.0, 'force_off': 2.0}
+
+
+def test_bringup_stopped_during_a_contact_reports_the_impact_as_cut_short(tmp_path, graph):
+    """
+    ``safe-linkage run`` interrupted (SIGINT) in contact: the open impact is reported.
+
+    As the monitor node alone does on a stop: the report (stdout and ``--report``) has the
+    impact, marked truncated, with the stop among its problems. The arm reaches the head
+    0.01 s of simulated time after the start (no rest, no cruise, the shortest
+    acceleration) and runs at a thousandth of real time, so a contact (about 13 ms of
+    simulated time) lasts seconds of wall time, long enough to signal it in contact on a
+    busy machine; the test signals once it has received a contact force above the
+    monitor's ``force_on`` (5 N), and the stamps say how far in the contact that was.
+    """
+    force_on = 5.0   # N, the monitor's default
+    forces = graph.collect(WrenchStamped, topics.CONTACT_WRENCH, topics.MEASUREMENT_QOS,
+                           lambda m: (stamp_ns(m.header), math.hypot(
+                               m.wrench.force.x, m.wrench.force.y, m.wrench.force.z)))
+    report = tmp_path / 'report.json'
+    log = tmp_path / 'run.log'
+    with open(log, 'w') as out:
+        proc = subprocess.Popen(
+            [str(BIN / 'safe-linkage'), 'run', '--no-controller', '--duration', '1000',
+             '--real-time-factor', '0.001', '--report', str(report), '--ros-args',
+             '-p', 'motion.rest_time:=0.0', '-p', 'motion.accel_time:=0.01',
+             '-p', 'motion.cruise_time:=0.0'],
+            cwd=tmp_path, stdout=out, stderr=subprocess.STDOUT)
+    try:
+        in_contact = graph.spin_until(lambda: forces and forces[-1][1] > force_on,
+                                      timeout=120.0)
+        seen = list(forces)
+        proc.send_signal(signal.SIGINT)
+        status = proc.wait(timeout=TIMEOUT)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=TIMEOUT)
+    text = log.read_text()
+    above = [t for t, f in seen if f > force_on]
+    assert in_contact, (f'no contact force above {force_on} N received '
+                        f'({len(seen)} samples, last {seen[-1:]})\n{text}')
+    print(f'signalled at stamp {seen[-1][0] * 1e-9:.6f} s, {len(above)} samples above '
+          f'{force_on} N since {above[0] * 1e-9:.6f} s')
+    assert status == 130, f'exit status {status}\n{text}'
+    assert 'Traceback' not in text, text
+    impacts = json.loads(report.read_text())['impacts']
+    assert len(impacts) == 1, (impacts, text)
+    impact = impacts[0]
+    assert impact['truncated'] is True, (impact, text)
+    assert 'monitor stopped during the impact' in impact['problems'], impact
+    assert impact['peak_force_n'] > force_on, impact
+    assert '1 impact(s):' in text and '(truncated)' in text, text

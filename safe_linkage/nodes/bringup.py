@@ -21,27 +21,31 @@ a process of its own (the ``bag_recorder`` node, on simulated time), so that rec
 not share this interpreter's lock with the simulation; the simulation waits until it has
 subscribed to every topic the simulator publishes, and at the end until the bag holds every
 contact sample published. The run ends by itself after ``--duration`` seconds of simulated
-time (or on Ctrl-C / SIGTERM, the bag finalised either way) and prints each impact's report.
+time, or on Ctrl-C / SIGTERM (exit status 130), when an impact under way is reported as cut
+short (truncated), as the monitor node does; the bag is finalised either way. It prints each
+impact's report, and errors on stderr.
 """
 
 import argparse
 import ctypes
 import json
+import math
 import os
 import signal
 import subprocess
 import sys
 import time
-from typing import List, Optional
+from typing import Callable, List, Optional, Tuple
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 from safe_linkage.core.errors import SafeLinkageError
 from safe_linkage.nodes import topics
 from safe_linkage.nodes.foxglove_live import add_foxglove_argument, foxglove_view
-from safe_linkage.nodes.signals import interrupted, sigint_as_shutdown
+from safe_linkage.nodes.runner import events_executor, shutting_down_ok
+from safe_linkage.nodes.signals import interrupted, stop_signals_noted
 
 __all__ = ['build_parser', 'run', 'main']
 
@@ -89,124 +93,197 @@ def run(argv: Optional[List[str]] = None, prog: str = 'safe-linkage run') -> int
     Returns
     -------
     int
-        0 on success, 2 on a user's mistake.
+        0 on success, 2 on a user's mistake, 130 when stopped by SIGINT or SIGTERM, 1 when
+        the recorder failed.
 
     """
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser(prog).parse_args(remove_ros_args(['x'] + argv)[1:])
-    if args.bag and os.path.exists(args.bag):
-        print(f'error: bag folder {args.bag!r} exists already; a bag is never overwritten',
-              file=sys.stderr)
-        return 2
-    if args.duration <= 0 or args.duration > 1e6:
-        print(f'error: --duration = {args.duration!r} s is invalid; valid range: (0, 1e6] s',
-              file=sys.stderr)
-        return 2
-    if not 0 <= args.real_time_factor <= 100:
-        print(f'error: --real-time-factor = {args.real_time_factor!r} is invalid; valid range:'
-              ' [0, 100]', file=sys.stderr)
-        return 2
     try:
+        _check_arguments(args)
         live = foxglove_view(args)
     except SafeLinkageError as exc:
-        print(f'error: {exc}')
+        print(f'error: {exc}', file=sys.stderr)
         return 2
-    from safe_linkage.nodes.arm_sim import ArmSim
-    from safe_linkage.nodes.impact_monitor import ImpactMonitor
-    from safe_linkage.nodes.preload_controller import PreloadController
-
-    # rclpy's handler (installed by init) shuts the context down on SIGINT, then calls this
-    # one: no KeyboardInterrupt lands inside a callback, which the events executor would
-    # log as FATAL; spin_once then raises ExternalShutdownException as for SIGTERM.
-    previous_sigint = signal.getsignal(signal.SIGINT)
-    sigint_as_shutdown()
-    rclpy.init(args=['bringup'] + argv)
-    if interrupted():  # Ctrl-C before rclpy's handler was there
-        rclpy.try_shutdown()
-    nodes = []
-    recorder = None
-    monitor = None
+    # SIGINT and SIGTERM are only noted, as for a node with a last word (runner.run_node):
+    # the context stays valid after a stop, so the monitor can still report the impact
+    # under way as cut short, and the recorder can still record it, before the nodes go.
+    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    stop_signals_noted()
+    rclpy.init(args=['bringup'] + argv, signal_handler_options=SignalHandlerOptions.NO)
+    suite = _Suite(live)
     status = 0
     try:
-        if live is not None:
-            live.start()
-        common = [Parameter('scenario', value=args.scenario)]
-        sim_params = common + [Parameter('real_time_factor', value=args.real_time_factor),
-                               Parameter('cycle_sequence', value=args.cycles)]
-        ctl_params = common + [Parameter('use_sim_time', value=True)]
-        if args.payload is not None:
-            sim_params.append(Parameter('arm.payload', value=float(args.payload)))
-            ctl_params.append(Parameter('payload_mass', value=float(args.payload)))
-            ctl_params.append(Parameter('arm.payload', value=float(args.payload)))
-        if args.bag:
-            recorder = _start_recorder(args.bag, argv)
-        monitor = ImpactMonitor(parameter_overrides=[Parameter('use_sim_time', value=True)])
-        nodes.append(monitor)
-        if not args.no_controller:
-            nodes.append(PreloadController(parameter_overrides=ctl_params))
-        executor = _executor()
-        for node in nodes:
-            executor.add_node(node)
-        sim = ArmSim(parameter_overrides=sim_params)
-        nodes.append(sim)
-        executor.add_node(sim)
-        if recorder is not None:
-            # Hold the simulation until the recorder has subscribed to every topic the
-            # simulator publishes, so the bag starts with the first sample.
-            sim.timer.cancel()
-            _wait_for_recorder(executor, sim, recorder)
-            sim.timer.reset()
-        while rclpy.ok() and sim.sim.t < args.duration:
-            executor.spin_once(timeout_sec=0.1)
-        sim.timer.cancel()
-        # Let the monitor (and the recorder) take what is still queued: every contact-force
-        # sample published, then a little more for the recorder.
-        deadline = time.monotonic() + 60.0
-        while rclpy.ok() and time.monotonic() < deadline and _seen(monitor) < sim.published:
-            executor.spin_once(timeout_sec=0.05)
-        if recorder is not None:
-            _wait_for_bag(executor, args.bag, sim.resolve_topic_name(topics.CONTACT_WRENCH),
-                          sim.published, recorder)
-        deadline = time.monotonic() + 0.5
-        while rclpy.ok() and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.05)
-        for event in monitor.close():
-            pass
-    except (KeyboardInterrupt, ExternalShutdownException):
-        status = 130
-    except RuntimeError:
-        # SIGINT and SIGTERM shut the context down at once; an rclpy call in flight then
-        # fails before KeyboardInterrupt or ExternalShutdownException: that is the shutdown.
-        if rclpy.ok():
-            raise
+        with shutting_down_ok():
+            _start(suite, args, argv)
+            _simulate(suite, args)
     except SafeLinkageError as exc:
         print(f'error: {exc}', file=sys.stderr)
         status = 2
     finally:
-        if recorder is not None and _stop_recorder(recorder) != 0 and not status:
-            print(f'error: the recorder ended with status {recorder.returncode}; see its '
-                  'log above', file=sys.stderr)
-            status = 1
-        reports = list(monitor.recent_reports) if monitor is not None else []
-        if live is not None:
-            live.close()
-        for node in nodes:
-            node.destroy_node()
+        if interrupted() and not status:
+            status = 130
+        recorder_status = _stop(suite)
         rclpy.try_shutdown()
-        signal.signal(signal.SIGINT, previous_sigint)
-    _print_reports(reports)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    if recorder_status and not status:
+        print(f'error: the recorder ended with status {recorder_status}; see its log above',
+              file=sys.stderr)
+        status = 1
+    _print_reports(suite.reports)
     if args.report:
-        with open(args.report, 'w', encoding='utf-8') as stream:
-            json.dump({'scenario': args.scenario, 'duration_s': args.duration,
-                       'payload_kg': args.payload, 'bag': args.bag,
-                       'impacts': [dict(r['values'], level=r['level']) for r in reports]},
-                      stream, indent=2, default=_jsonable)
-            stream.write('\n')
+        _write_report(args, suite.reports)
     if args.bag:
         print(f'bag: {args.bag}')
     if args.report:
         print(f'report: {args.report}')
     return status
+
+
+class _Suite:
+    """What a run has started, so that whatever happened it is all ended."""
+
+    def __init__(self, live) -> None:
+        self.live = live
+        self.nodes: list = []
+        self.executor = None
+        self.recorder: Optional[subprocess.Popen] = None
+        self.monitor = None
+        self.sim = None
+        self.reports: List[dict] = []
+
+
+def _check_arguments(args: argparse.Namespace) -> None:
+    """Refuse what cannot run, naming the option, its unit, the value and the valid range."""
+    if args.bag and os.path.exists(args.bag):
+        raise SafeLinkageError(f'bag folder {args.bag!r} exists already; a bag is never '
+                               'overwritten')
+    if args.duration <= 0 or args.duration > 1e6:
+        raise SafeLinkageError(f'--duration = {args.duration!r} s is invalid; valid range: '
+                               '(0, 1e6] s')
+    if not 0 <= args.real_time_factor <= 100:
+        raise SafeLinkageError(f'--real-time-factor = {args.real_time_factor!r} is invalid; '
+                               'valid range: [0, 100]')
+
+
+def _node_parameters(args: argparse.Namespace) -> Tuple[list, list]:
+    """Return the parameters of ``arm_sim`` and of ``preload_controller`` for this run."""
+    common = [Parameter('scenario', value=args.scenario)]
+    sim = common + [Parameter('real_time_factor', value=args.real_time_factor),
+                    Parameter('cycle_sequence', value=args.cycles)]
+    controller = common + [Parameter('use_sim_time', value=True)]
+    if args.payload is not None:
+        sim.append(Parameter('arm.payload', value=float(args.payload)))
+        controller.append(Parameter('payload_mass', value=float(args.payload)))
+        controller.append(Parameter('arm.payload', value=float(args.payload)))
+    return sim, controller
+
+
+def _start(suite: _Suite, args: argparse.Namespace, argv: List[str]) -> None:
+    """Start the live view, the recorder and the nodes; the simulation waits for the bag."""
+    from safe_linkage.nodes.arm_sim import ArmSim
+    from safe_linkage.nodes.impact_monitor import ImpactMonitor
+    from safe_linkage.nodes.preload_controller import PreloadController
+
+    if interrupted():  # Ctrl-C before anything started
+        return
+    if suite.live is not None:
+        suite.live.start()
+    sim_params, ctl_params = _node_parameters(args)
+    if args.bag:
+        suite.recorder = _start_recorder(args.bag, argv)
+    suite.executor = events_executor()
+    suite.monitor = ImpactMonitor(parameter_overrides=[Parameter('use_sim_time', value=True)])
+    _add(suite, suite.monitor)
+    if not args.no_controller:
+        _add(suite, PreloadController(parameter_overrides=ctl_params))
+    suite.sim = ArmSim(parameter_overrides=sim_params)
+    _add(suite, suite.sim)
+    if suite.recorder is not None:
+        # Hold the simulation until the recorder has subscribed to every topic the
+        # simulator publishes, so the bag starts with the first sample.
+        suite.sim.timer.cancel()
+        _wait_for_recorder(suite.executor, suite.sim, suite.recorder)
+        suite.sim.timer.reset()
+
+
+def _add(suite: _Suite, node) -> None:
+    suite.nodes.append(node)
+    suite.executor.add_node(node)
+
+
+def _simulate(suite: _Suite, args: argparse.Namespace) -> None:
+    """Run to ``--duration`` of simulated time, then let the monitor and the bag catch up."""
+    sim, monitor, executor = suite.sim, suite.monitor, suite.executor
+    if sim is None:
+        return
+    _spin_until(executor, lambda: sim.sim.t >= args.duration, step=0.1)
+    sim.timer.cancel()
+    if interrupted():
+        return  # _stop reports the impact under way as cut short
+    # Let the monitor (and the recorder) take what is still queued: every contact-force
+    # sample published, then a little more for the recorder.
+    _spin_until(executor, lambda: _seen(monitor) >= sim.published, timeout=60.0)
+    if suite.recorder is not None:
+        _wait_for_bag(executor, args.bag, sim.resolve_topic_name(topics.CONTACT_WRENCH),
+                      sim.published, suite.recorder)
+    _spin_until(executor, lambda: False, timeout=0.5)
+    monitor.close()
+
+
+def _stop(suite: _Suite) -> int:
+    """
+    End what the run started; return the recorder's exit status (0 without one).
+
+    The monitor first: an impact still open is reported (cut short if in contact) while
+    the recorder still records; then the recorder finalises its bag.
+    """
+    status = 0
+    monitor = suite.monitor
+    try:
+        if monitor is not None and interrupted():
+            with shutting_down_ok(monitor):
+                monitor.stop()   # as the monitor node does on a stop
+        if suite.recorder is not None:
+            status = _stop_recorder(suite.recorder)
+    finally:
+        suite.reports = list(monitor.recent_reports) if monitor is not None else []
+        if suite.live is not None:
+            suite.live.close()
+        for node in suite.nodes:
+            node.destroy_node()
+    return status
+
+
+def _spin_until(executor, done: Callable[[], bool], timeout: float = math.inf,
+                step: float = 0.05) -> bool:
+    """
+    Spin until ``done()``, a stop (SIGINT, SIGTERM) or ``timeout`` [s, wall clock].
+
+    Returns
+    -------
+    bool
+        Whether ``done()`` came true.
+
+    """
+    deadline = time.monotonic() + timeout
+    while rclpy.ok() and not interrupted():
+        if done():
+            return True
+        if time.monotonic() >= deadline:
+            return False
+        executor.spin_once(timeout_sec=step)
+    return False
+
+
+def _write_report(args: argparse.Namespace, reports: List[dict]) -> None:
+    with open(args.report, 'w', encoding='utf-8') as stream:
+        json.dump({'scenario': args.scenario, 'duration_s': args.duration,
+                   'payload_kg': args.payload, 'bag': args.bag,
+                   'impacts': [dict(r['values'], level=r['level']) for r in reports]},
+                  stream, indent=2, default=_jsonable)
+        stream.write('\n')
 
 
 def _start_recorder(bag: str, argv: List[str]) -> subprocess.Popen:
@@ -252,15 +329,16 @@ def _recorder_subscribed(sim) -> bool:
 def _wait_for_recorder(executor, sim, recorder: subprocess.Popen,
                        timeout: float = 60.0) -> None:
     """Spin until the recorder has subscribed (discovery takes seconds on a busy machine)."""
-    deadline = time.monotonic() + timeout
-    while not _recorder_subscribed(sim):
-        if recorder.poll() is not None:
+    def ended() -> bool:
+        return recorder.poll() is not None
+
+    if _spin_until(executor, lambda: _recorder_subscribed(sim) or ended(), timeout):
+        if not _recorder_subscribed(sim):
             raise SafeLinkageError(f'the recorder ended at start with status '
                                    f'{recorder.returncode}; see its log above')
-        if time.monotonic() > deadline:
-            raise SafeLinkageError(f"the recorder did not subscribe to the simulator's "
-                                   f'topics within {timeout:g} s')
-        executor.spin_once(timeout_sec=0.05)
+    elif rclpy.ok() and not interrupted():
+        raise SafeLinkageError(f"the recorder did not subscribe to the simulator's "
+                               f'topics within {timeout:g} s')
 
 
 def _recorded(bag: str, topic: str) -> int:
@@ -275,14 +353,17 @@ def _recorded(bag: str, topic: str) -> int:
 def _wait_for_bag(executor, bag: str, topic: str, count: int, recorder: subprocess.Popen,
                   timeout: float = 60.0) -> None:
     """Spin until the bag holds ``count`` messages of ``topic`` (it flushes every second)."""
-    deadline = time.monotonic() + timeout
-    next_look = 0.0
-    while rclpy.ok() and recorder.poll() is None and time.monotonic() < deadline:
-        if time.monotonic() >= next_look:
-            if _recorded(bag, topic) >= count:
-                return
-            next_look = time.monotonic() + 0.5
-        executor.spin_once(timeout_sec=0.05)
+    next_look = [0.0]
+
+    def done() -> bool:
+        if recorder.poll() is not None:
+            return True   # it ended: _stop reports its status
+        if time.monotonic() < next_look[0]:
+            return False
+        next_look[0] = time.monotonic() + 0.5   # reading the bag so far costs; not too often
+        return _recorded(bag, topic) >= count
+
+    _spin_until(executor, done, timeout)
 
 
 def _stop_recorder(recorder: subprocess.Popen, timeout: float = 60.0) -> int:
@@ -303,25 +384,6 @@ def _seen(monitor) -> int:
 
 def _jsonable(value):
     return str(value)
-
-
-def _executor():
-    """
-    Return rclpy's C++ events executor where it exists, else a multi-threaded one.
-
-    At the simulator's message rates it has many times the throughput of the Python ones.
-    """
-    try:
-        from rclpy.experimental import EventsExecutor
-        return EventsExecutor()
-    except ImportError:
-        return MultiThreadedExecutor(num_threads=4)
-
-
-def _spin_for(executor, seconds: float) -> None:
-    deadline = time.monotonic() + seconds
-    while time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.05)
 
 
 def _print_reports(reports: list) -> None:
