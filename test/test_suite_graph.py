@@ -481,3 +481,21 @@ def test_bringup_stopped_during_a_contact_reports_the_impact_as_cut_short(tmp_pa
     assert 'monitor stopped during the impact' in impact['problems'], impact
     assert impact['peak_force_n'] > force_on, impact
     assert '1 impact(s):' in text and '(truncated)' in text, text
+
+
+@pytest.mark.parametrize('param, text', [
+    ('force_off:=10.0', 'force_off = 10.0 N is invalid; valid range: [0, 5] N'),
+    ('hic36_warn:=200.0', 'hic36_warn = 200.0 is invalid; valid range: [0, hic36_error = '
+                          '100.0]'),
+    ('peak_force_error:=400.0', 'peak_force_warn = 500.0 N is invalid; valid range: [0, '
+                                'peak_force_error = 400.0] N')])
+def test_monitor_refuses_inconsistent_start_up_values_by_their_names(tmp_path, param, text):
+    """At start-up as at run time: one ``error:`` line naming the parameter, status 2."""
+    proc = NodeProcess(tmp_path, 'impact_monitor', param)
+    try:
+        proc.proc.wait(timeout=TIMEOUT)   # a node that accepts them runs on: the wait fails
+    finally:
+        status = proc.stop()
+    out = proc.output()
+    assert status == 2, out
+    assert f'error: {text}' in out and 'Traceback' not in out, out

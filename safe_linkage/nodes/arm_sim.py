@@ -44,7 +44,7 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from safe_linkage import cdr, frames
 from safe_linkage.core.dynamics import ArmDynamics
-from safe_linkage.core.errors import SafeLinkageError
+from safe_linkage.core.errors import ParameterError, SafeLinkageError
 from safe_linkage.core.live import LiveSimulator, SAMPLE_FIELDS, SampleBlock, SamplingSettings
 from safe_linkage.core.motion import MotionSettings
 from safe_linkage.nodes import convert, topics
@@ -232,19 +232,20 @@ class ArmSim(Node):
         changes = values_of(parameters)
         try:
             scenario = self.scenario.with_overrides(scenario_overrides(parameters))
+            # What the simulator's set_target and set_scenario would refuse, checked before
+            # anything changes (they change the simulator as they check).
+            link = scenario.linkage
             preload = changes.get('preload', self.sim.target)
-            if preload > scenario.linkage.max_preload:
-                raise SafeLinkageError(
-                    f'preload = {preload!r} m is invalid; valid range: [0, '
-                    f'{scenario.linkage.max_preload:g}] m (the usable compression of the spring, '
-                    'linkage.max_preload)')
+            if preload > link.max_preload:
+                raise ParameterError('preload', 'm', preload, f'[0, {link.max_preload:g}]',
+                                     'the usable compression of the spring, '
+                                     'linkage.max_preload')
             # The motor may still be on its way from a higher preload: the spring holds that.
             held = self.sim.preload
-            if 'linkage.max_preload' in changes and scenario.linkage.max_preload < held:
-                raise SafeLinkageError(
-                    f'linkage.max_preload = {scenario.linkage.max_preload!r} m is invalid; '
-                    f'valid range: [{held:g}, {scenario.linkage.spring_free_length:g}) m '
-                    '(at least the preload the spring holds now)')
+            if 'linkage.max_preload' in changes and link.max_preload < held:
+                raise ParameterError('linkage.max_preload', 'm', link.max_preload,
+                                     f'[{held:g}, {link.spring_free_length:g})',
+                                     'at least the preload the spring holds now')
             self._motion(changes).start_angle(scenario.arm.l1 + scenario.arm.l2)
             if 'cycle_sequence' in changes:
                 self._parse_sequence(changes['cycle_sequence'])

@@ -123,10 +123,12 @@ def run(argv: Optional[List[str]] = None, prog: str = 'safe-linkage run') -> int
     finally:
         if interrupted() and not status:
             status = 130
-        recorder_status = _stop(suite)
-        rclpy.try_shutdown()
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+        try:
+            recorder_status = _stop(suite)
+        finally:
+            rclpy.try_shutdown()
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
     if recorder_status and not status:
         print(f'error: the recorder ended with status {recorder_status}; see its log above',
               file=sys.stderr)

@@ -27,6 +27,7 @@ open event as truncated before it goes.
 """
 
 from collections import deque
+from dataclasses import dataclass
 import math
 import sys
 import time
@@ -40,7 +41,7 @@ from rclpy.duration import Duration
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from safe_linkage.core.errors import ParameterError, SafeLinkageError
+from safe_linkage.core.errors import check_range, ParameterError
 from safe_linkage.core.events import DetectorSettings, EventDetector, ImpactEvent
 from safe_linkage.core.scenario import GRAVITY
 from safe_linkage.nodes import convert, topics
@@ -48,7 +49,7 @@ from safe_linkage.nodes.params import declare, declare_float, describe, values_o
 from safe_linkage.nodes.runner import events_executor, run_node
 from std_msgs.msg import Bool, Float64
 
-__all__ = ['ImpactMonitor', 'main', 'event_level', 'event_values']
+__all__ = ['ImpactLimits', 'ImpactMonitor', 'main', 'event_level', 'event_values']
 
 _LEVELS = {DiagnosticStatus.OK: 'OK', DiagnosticStatus.WARN: 'WARN',
            DiagnosticStatus.ERROR: 'ERROR'}
@@ -56,9 +57,44 @@ _UNITS = {'mps2': 1.0, 'g': GRAVITY}
 _DIAGNOSTICS_PERIOD = 1.0  # s of wall time between /diagnostics statuses at a steady level
 _CHECK_PERIOD = 0.1  # s of wall time between checks of the streams
 _RESTART_KEYS = ('force_on', 'force_off', 'merge_window', 'max_delay', 'min_accel_rate')
+# The ROS parameter of each DetectorSettings field: the core names the quantity, a refusal
+# names the parameter the user set.
+_DETECTOR_PARAMETERS = {'on_threshold': 'force_on', 'off_threshold': 'force_off',
+                        'merge_window': 'merge_window', 'max_delay': 'max_delay',
+                        'min_accel_rate': 'min_accel_rate', 'cfc': 'cfc'}
 
 
-def event_level(event: ImpactEvent, limits: dict) -> bytes:
+@dataclass(frozen=True)
+class ImpactLimits:
+    """
+    The HIC36 and peak-force limits an impact's level is judged by, checked.
+
+    Parameters
+    ----------
+    hic36_warn, hic36_error
+        HIC36 above which an impact is WARN, ERROR; the first at most the second.
+    peak_force_warn, peak_force_error
+        Peak contact force above which an impact is WARN, ERROR [N]; the first at most the
+        second.
+
+    """
+
+    hic36_warn: float = 10.0
+    hic36_error: float = 100.0
+    peak_force_warn: float = 500.0
+    peak_force_error: float = 1000.0
+
+    def __post_init__(self) -> None:
+        """Refuse a WARN limit above its ERROR limit, naming both parameters."""
+        for kind, unit in (('hic36', ''), ('peak_force', 'N')):
+            warn, error = getattr(self, f'{kind}_warn'), getattr(self, f'{kind}_error')
+            check_range(f'{kind}_error', unit, error, 0.0)
+            if not 0.0 <= warn <= error:
+                raise ParameterError(f'{kind}_warn', unit, warn,
+                                     f'[0, {kind}_error = {error!r}]')
+
+
+def event_level(event: ImpactEvent, limits: ImpactLimits) -> bytes:
     """
     Return OK, WARN or ERROR for an event against HIC36 and peak-force limits.
 
@@ -67,9 +103,9 @@ def event_level(event: ImpactEvent, limits: dict) -> bytes:
     """
     if not event.measured:
         return DiagnosticStatus.ERROR
-    if event.hic36 > limits['hic36_error'] or event.peak_force_n > limits['peak_force_error']:
+    if event.hic36 > limits.hic36_error or event.peak_force_n > limits.peak_force_error:
         return DiagnosticStatus.ERROR
-    if (event.hic36 > limits['hic36_warn'] or event.peak_force_n > limits['peak_force_warn']
+    if (event.hic36 > limits.hic36_warn or event.peak_force_n > limits.peak_force_warn
             or event.problems or event.truncated):
         return DiagnosticStatus.WARN
     return DiagnosticStatus.OK
@@ -175,6 +211,7 @@ class ImpactMonitor(Node):
         units = self._choice('units', 'mps2', _UNITS, 'unit of the head acceleration: mps2 '
                              '(m/s²) or g')
         self._scale = _UNITS[units]
+        self.limits()   # consistent limits from the start, as at every change
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
         self.detector = EventDetector(self._settings())
@@ -231,46 +268,58 @@ class ImpactMonitor(Node):
             raise ParameterError(name, '', value, f'one of {names}')
         return value
 
-    def _settings(self, changes: dict = None) -> DetectorSettings:
-        changes = changes or {}
+    def _settings(self, changes: Optional[dict] = None) -> DetectorSettings:
+        """
+        Return the detector's settings with ``changes``; a refusal names the parameter.
+
+        ``None``: the parameters as they are (at start-up, where both thresholds may have
+        been given, force_off is the one said to be outside its range).
+        """
+        start_up, changes = changes is None, changes or {}
 
         def get(name):
             return changes.get(name, self.get_parameter(name).value)
 
-        cfc = self.get_parameter('cfc').value
-        return DetectorSettings(on_threshold=get('force_on'), off_threshold=get('force_off'),
-                                merge_window=get('merge_window'), max_delay=get('max_delay'),
-                                min_accel_rate=get('min_accel_rate'),
-                                cfc=cfc if cfc > 0.0 else None)
+        cfc = get('cfc')
+        try:
+            return DetectorSettings(on_threshold=get('force_on'),
+                                    off_threshold=get('force_off'),
+                                    merge_window=get('merge_window'),
+                                    max_delay=get('max_delay'),
+                                    min_accel_rate=get('min_accel_rate'),
+                                    cfc=cfc if cfc > 0.0 else None)
+        except ParameterError as exc:
+            raise self._as_parameter(exc, get('force_on'), get('force_off'),
+                                     start_up or 'force_off' in changes) from None
 
-    def limits(self) -> dict:
-        """Return the HIC36 and peak-force limits in force."""
-        return {k: self.get_parameter(k).value for k in
-                ('hic36_warn', 'hic36_error', 'peak_force_warn', 'peak_force_error')}
+    def _as_parameter(self, exc: ParameterError, on: float, off: float,
+                      off_set: bool) -> ParameterError:
+        """Return the core's refusal of a settings field as the refusal of its parameter."""
+        if exc.quantity == 'on_threshold' or (exc.quantity == 'off_threshold' and not off_set):
+            # The core checks force_off against force_on; set alone (or to 0), force_on is the
+            # one refused, from force_off (above 0) to the top of its descriptor's range.
+            top = self.describe_parameter('force_on').floating_point_range[0].to_value
+            if off > 0.0:
+                return ParameterError('force_on', 'N', on, f'[{off:g}, {top:g}]',
+                                      'at least force_off')
+            return ParameterError('force_on', 'N', on, f'(0, {top:g}]')
+        reason = exc.reason or ('at most force_on' if exc.quantity == 'off_threshold' else None)
+        return ParameterError(_DETECTOR_PARAMETERS.get(exc.quantity, exc.quantity), exc.unit,
+                              exc.value, exc.valid_range, reason)
+
+    def limits(self, changes: Optional[dict] = None) -> ImpactLimits:
+        """Return the HIC36 and peak-force limits in force (with ``changes``)."""
+        changes = changes or {}
+        return ImpactLimits(**{k: changes.get(k, self.get_parameter(k).value) for k in
+                               ('hic36_warn', 'hic36_error', 'peak_force_warn',
+                                'peak_force_error')})
 
     def _validate(self, parameters: List[Parameter]) -> SetParametersResult:
         changes = values_of(parameters)
         try:
-            on = changes.get('force_on', self.get_parameter('force_on').value)
-            off = changes.get('force_off', self.get_parameter('force_off').value)
-            if off > on and 'force_off' not in changes:
-                raise SafeLinkageError(f'force_on = {on!r} N is invalid; valid range: '
-                                       f'[{off:g}, 1e+06] N (at least force_off)')
-            if off > on:
-                raise SafeLinkageError(f'force_off = {off!r} N is invalid; valid range: [0, '
-                                       f'{on:g}] N (at most force_on)')
-            if on <= 0.0:
-                raise SafeLinkageError(f'force_on = {on!r} N is invalid; valid range: '
-                                       '(0, 1e+06] N')
             self._settings(changes)
-            limits = self.limits()
-            limits.update({k: v for k, v in changes.items() if k in limits})
-            for kind, unit in (('hic36', ''), ('peak_force', ' N')):
-                if limits[f'{kind}_warn'] > limits[f'{kind}_error']:
-                    raise SafeLinkageError(
-                        f'{kind}_warn = {limits[kind + "_warn"]!r}{unit} is invalid; valid '
-                        f'range: [0, {kind}_error = {limits[kind + "_error"]!r}]{unit}')
-        except (SafeLinkageError, ValueError) as exc:
+            self.limits(changes)
+        except ParameterError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
 
