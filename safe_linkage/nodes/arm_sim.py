@@ -39,20 +39,19 @@ import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock as WallClock, ClockType
 from rclpy.duration import Duration
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from safe_linkage import cdr, frames
 from safe_linkage.core.dynamics import ArmDynamics
-from safe_linkage.core.errors import SafeLinkageError
+from safe_linkage.core.errors import ParameterError, SafeLinkageError
 from safe_linkage.core.live import LiveSimulator, SAMPLE_FIELDS, SampleBlock, SamplingSettings
 from safe_linkage.core.motion import MotionSettings
 from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.params import (declare_float, declare_scenario, describe,
                                        scenario_overrides, values_of)
 from safe_linkage.nodes.robot_state import RobotStatePublisher
-from safe_linkage.nodes.runner import events_executor, run_node
+from safe_linkage.nodes.runner import events_executor, run_node, shutting_down_ok
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, ColorRGBA, Float64
 from std_srvs.srv import SetBool, Trigger
@@ -233,19 +232,20 @@ class ArmSim(Node):
         changes = values_of(parameters)
         try:
             scenario = self.scenario.with_overrides(scenario_overrides(parameters))
+            # What the simulator's set_target and set_scenario would refuse, checked before
+            # anything changes (they change the simulator as they check).
+            link = scenario.linkage
             preload = changes.get('preload', self.sim.target)
-            if preload > scenario.linkage.max_preload:
-                raise SafeLinkageError(
-                    f'preload = {preload!r} m is invalid; valid range: [0, '
-                    f'{scenario.linkage.max_preload:g}] m (the usable compression of the spring, '
-                    'linkage.max_preload)')
+            if preload > link.max_preload:
+                raise ParameterError('preload', 'm', preload, f'[0, {link.max_preload:g}]',
+                                     'the usable compression of the spring, '
+                                     'linkage.max_preload')
             # The motor may still be on its way from a higher preload: the spring holds that.
             held = self.sim.preload
-            if 'linkage.max_preload' in changes and scenario.linkage.max_preload < held:
-                raise SafeLinkageError(
-                    f'linkage.max_preload = {scenario.linkage.max_preload!r} m is invalid; '
-                    f'valid range: [{held:g}, {scenario.linkage.spring_free_length:g}) m '
-                    '(at least the preload the spring holds now)')
+            if 'linkage.max_preload' in changes and link.max_preload < held:
+                raise ParameterError('linkage.max_preload', 'm', link.max_preload,
+                                     f'[{held:g}, {link.spring_free_length:g})',
+                                     'at least the preload the spring holds now')
             self._motion(changes).start_angle(scenario.arm.l1 + scenario.arm.l2)
             if 'cycle_sequence' in changes:
                 self._parse_sequence(changes['cycle_sequence'])
@@ -428,11 +428,8 @@ class ArmSim(Node):
             self._publish_guard()
 
     def _guard_tick(self) -> None:
-        try:
+        with shutting_down_ok(self):
             self._publish_guard()
-        except _rclpy.RCLError:
-            if self.context.ok():
-                raise
 
     def _publish_guard(self) -> None:
         level, message, held = self._guard
@@ -462,17 +459,13 @@ class ArmSim(Node):
     # -- the loop ---------------------------------------------------------------------
 
     def _tick(self) -> None:
-        try:
+        # SIGINT or SIGTERM shut the context down at any moment, also while a tick publishes
+        # its samples; spin ends right after.
+        with shutting_down_ok(self):
             if self._awaited and not self._subscribed():
                 return
             self._guard_step()
             self._advance()
-        except _rclpy.RCLError:
-            # SIGINT or SIGTERM shut the context down at any moment, also while a tick
-            # publishes its samples; spin ends right after. With the context valid it is an
-            # error.
-            if self.context.ok():
-                raise
 
     def _subscribed(self) -> bool:
         """Return whether every awaited node subscribes to both contact streams."""
@@ -566,7 +559,7 @@ class ArmSim(Node):
                     self.pub_motor, self.pub_motor_state, self.pub_twist):
             try:
                 pub.wait_for_all_acked(Duration(seconds=max(deadline - time.monotonic(), 0.0)))
-            except (RuntimeError, _rclpy.RCLError):  # the middleware is gone already
+            except RuntimeError:  # the middleware is gone already (rclpy's RCLError is one)
                 break
         super().destroy_node()
 
