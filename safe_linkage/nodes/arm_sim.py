@@ -45,6 +45,7 @@ from rosgraph_msgs.msg import Clock
 from safe_linkage import cdr, frames
 from safe_linkage.core.dynamics import ArmDynamics
 from safe_linkage.core.errors import ParameterError, SafeLinkageError
+from safe_linkage.core.linkage import preload_force
 from safe_linkage.core.live import LiveSimulator, SAMPLE_FIELDS, SampleBlock, SamplingSettings
 from safe_linkage.core.motion import MotionSettings
 from safe_linkage.nodes import convert, topics
@@ -194,6 +195,7 @@ class ArmSim(Node):
         self.published = 0
         # Messages published per topic (absolute names): what a subscriber should have.
         self.counts = collections.Counter()
+        self._flushed = False
         self._publish_state()
         self._publish_plan()
         self.robot_state.publish_model(self.sim.t)
@@ -544,16 +546,15 @@ class ArmSim(Node):
                 counts[self.pub_markers.topic_name] += 1
         counts['contact_samples'] += int(np.count_nonzero(block.column('contact_force') > 0.0))
 
-    def destroy_node(self) -> None:
-        """Say how many messages went out on each measurement topic, then destroy the node."""
-        line = 'arm_sim: published ' + ', '.join(
-            f'{topic} {count}' for topic, count in sorted(self.counts.items()))
-        if self.context.ok():
-            self.get_logger().info(line)
-        else:  # after SIGINT/SIGTERM rclpy is shut down and /rosout is gone
-            print(f'[arm_sim] {line}', file=sys.stderr, flush=True)
-        # What was published but not yet acknowledged by a reliable reader would go with the
-        # publishers: give the readers up to 10 s in all to take it.
+    def flush(self) -> None:
+        """
+        Wait (up to 10 s in all) until every reliable reader has what was published.
+
+        What was published but not yet acknowledged would go with the publishers. Called
+        after a stop, before the node is destroyed, while rclpy is still up (run_node's
+        ``before_destroy``; bringup keeps its context up too): once rclpy is shut down the
+        wait cannot be made.
+        """
         deadline = time.monotonic() + 10.0
         for pub in (self.pub_accel, self.pub_wrench, self.pub_joints, self.pub_threshold,
                     self.pub_motor, self.pub_motor_state, self.pub_twist):
@@ -561,6 +562,18 @@ class ArmSim(Node):
                 pub.wait_for_all_acked(Duration(seconds=max(deadline - time.monotonic(), 0.0)))
             except RuntimeError:  # the middleware is gone already (rclpy's RCLError is one)
                 break
+        self._flushed = True
+
+    def destroy_node(self) -> None:
+        """Say how many messages went out on each measurement topic, then destroy the node."""
+        line = 'arm_sim: published ' + ', '.join(
+            f'{topic} {count}' for topic, count in sorted(self.counts.items()))
+        if self.context.ok():
+            self.get_logger().info(line)
+        else:  # rclpy is shut down and /rosout is gone
+            print(f'[arm_sim] {line}', file=sys.stderr, flush=True)
+        if not self._flushed and self.context.ok():
+            self.flush()
         super().destroy_node()
 
     def _encode(self, block: SampleBlock) -> dict:
@@ -592,7 +605,7 @@ class ArmSim(Node):
             'threshold': cdr.float64(np.where(np.isfinite(threshold), threshold, np.inf)),
             'motor': cdr.float64(preload),
             'motor_state': self._cdr['motor'].encode(tc, position=preload[:, None],
-                                                     effort=spring * preload[:, None]),
+                                                     effort=preload_force(spring, preload[:, None])),
             'twist': self._cdr['twist'].encode(
                 tc, np.column_stack((vx, vy, vz + zc, zc, zc, zc))),
         }
@@ -662,7 +675,7 @@ class ArmSim(Node):
 
 def main(args=None) -> None:
     """Run the arm simulator (the Jazzy node pattern)."""
-    run_node(ArmSim, args, executor=events_executor)
+    run_node(ArmSim, args, executor=events_executor, before_destroy=ArmSim.flush)
 
 
 if __name__ == '__main__':
