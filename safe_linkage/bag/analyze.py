@@ -39,7 +39,7 @@ import math
 import os
 from pathlib import Path
 import sys
-from typing import Any, Dict, Iterable, List, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -51,7 +51,7 @@ from safe_linkage.core.injury import cfc_filter
 from safe_linkage.core.scenario import GRAVITY
 
 __all__ = ['ACCEL_TYPES', 'FORCE_TYPES', 'AnalyzeSettings', 'ImpactSeries', 'ImpactAnalysis',
-           'BagAnalysis', 'ComparisonRow', 'Comparison', 'analyze_bag', 'analyze_bags',
+           'BagAnalysis', 'ComparisonRow', 'Comparison', 'analyze_bag',
            'compare', 'parse_report', 'PROGRESS_MIN_MESSAGES']
 
 ACCEL_TYPES = ACCEL_FIELDS
@@ -691,13 +691,6 @@ def _impact(event: ImpactEvent, detection: str, ctx: Dict[str, Tuple[np.ndarray,
         payload_kg=_at(*ctx['payload'], event.start_s),
         locked=None if locked is None else bool(locked),
         max_linkage_angle_rad=beta, monitor=monitor, problems=event.problems, series=series)
-
-
-def analyze_bags(paths: Iterable[os.PathLike], settings: AnalyzeSettings = AnalyzeSettings(),
-                 *, progress: bool = False, keep_series: bool = True) -> List[BagAnalysis]:
-    """Return :func:`analyze_bag` of each path, in order."""
-    return [analyze_bag(p, settings, progress=progress, keep_series=keep_series)
-            for p in paths]
 
 
 # -- comparison -----------------------------------------------------------------------

@@ -158,11 +158,6 @@ class BagWriter:
         return self._path
 
     @property
-    def file_path(self) -> Path:
-        """Return the MCAP file."""
-        return self._path / self._file_name
-
-    @property
     def closed(self) -> bool:
         """Whether :meth:`close` has run."""
         return self._closed
@@ -176,10 +171,6 @@ class BagWriter:
         """Return messages written so far per topic."""
         with self._lock:
             return {name: t.count for name, t in self._topics.items()}
-
-    def has_topic(self, name: str) -> bool:
-        """Whether ``name`` was added."""
-        return name in self._topics
 
     def add_topic(self, name: str, msg_type: str, *,
                   offered_qos_profiles: Sequence[QosProfile] = (),

@@ -33,19 +33,7 @@ import numpy as np
 
 from safe_linkage.core.scenario import Cover
 
-__all__ = ['foam_stress', 'foam_stress_derivative', 'ContactLaw', 'BatchContact']
-
-
-def foam_stress(strain: float, cover: Cover) -> float:
-    """
-    Return the Avalle compressive stress [Pa] of the cover foam at ``strain`` in [0, 1).
-
-    ``sigma = A (1 - exp(-(E/A) e (1-e)^m)) + B (e / (1-e))^n``.
-    """
-    a, b, e_mod = cover.plateau_stress, cover.densification_stress, cover.modulus
-    rest = 1.0 - strain
-    return (a * (1.0 - math.exp(-(e_mod / a) * strain * rest ** cover.exponent_m))
-            + b * (strain / rest) ** cover.exponent_n)
+__all__ = ['foam_stress_derivative', 'ContactLaw', 'BatchContact']
 
 
 def foam_stress_derivative(strain: float, cover: Cover) -> float:

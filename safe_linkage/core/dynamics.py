@@ -35,10 +35,7 @@ from safe_linkage.core.linkage import (axial_separating_force, effective_preload
                                        restoring_torque, stop_opening)
 from safe_linkage.core.scenario import Scenario
 
-__all__ = ['ArmDynamics', 'BatchDynamics', 'build_rhs', 'EXTRA_NAMES', 'STATE_NAMES']
-
-STATE_NAMES = ('theta', 'beta', 'x_h', 'theta_dot', 'beta_dot', 'x_h_dot')
-"""Names of the state components [rad, rad, m, rad/s, rad/s, m/s]."""
+__all__ = ['ArmDynamics', 'BatchDynamics', 'build_rhs', 'EXTRA_NAMES']
 
 EXTRA_NAMES = ('contact_force', 'linkage_torque', 'threshold', 'penetration', 'base_torque')
 """Quantities the derivative function returns after the six derivatives [N, N·m, N·m, m, N·m]."""

@@ -32,8 +32,6 @@ from safe_linkage.core.scenario import Linkage, Motor
 __all__ = [
     'preload_force',
     'threshold_torque',
-    'extra_compression',
-    'cable_tension',
     'holding_torque',
     'post_threshold_stiffness',
     'effective_preload_force',
@@ -56,17 +54,6 @@ def preload_force(spring_stiffness: float, preload: float) -> float:
 def threshold_torque(radius: float, preload_force_n: float) -> float:
     """Return the torque threshold ``T_i = r F_si`` [N·m], equation (2); never negative."""
     return radius * max(preload_force_n, 0.0)
-
-
-def extra_compression(radius: float, beta: float) -> float:
-    """Return the extra spring compression ``2 r sin(beta/2)`` [m] at rotation beta, eq. (3)."""
-    return 2.0 * radius * math.sin(0.5 * beta)
-
-
-def cable_tension(preload_force_n: float, spring_stiffness: float, radius: float,
-                  beta: float) -> float:
-    """Return the cable tension ``F_si + 2 K_s r sin(beta/2)`` [N], equation (4)."""
-    return preload_force_n + 2.0 * spring_stiffness * radius * math.sin(0.5 * beta)
 
 
 def holding_torque(preload_force_n: float, spring_stiffness: float, radius: float,
