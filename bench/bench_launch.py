@@ -44,6 +44,8 @@ import subprocess
 import sys
 import time
 
+from safe_linkage import names
+
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
 NODES = ('bag_recorder', 'impact_monitor', 'preload_controller', 'arm_sim')
@@ -85,7 +87,7 @@ def bag_counts(bag):
     reader = open_bag(bag)
     counts = {name: info.message_count for name, info in reader.topics.items()}
     contact = 0
-    for message in reader.messages(['/contact/wrench']):
+    for message in reader.messages(['/' + names.CONTACT_WRENCH]):
         if reader.decode(message).wrench.force.y > 0.0:
             contact += 1
     return counts, contact

@@ -41,9 +41,11 @@ import subprocess
 import sys
 import time
 
+from safe_linkage import names
+
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
-TOPICS = ('/contact/wrench', '/head/accel')
+TOPICS = ('/' + names.CONTACT_WRENCH, '/' + names.HEAD_ACCEL)
 PERIOD_NS = 50_000  # 20 kHz
 IDLE_S = 10.0
 _SUMMARY = re.compile(r'played (\d+) messages .* in ([\d.]+) s of wall time .*latest '

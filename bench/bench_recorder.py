@@ -37,18 +37,20 @@ import subprocess
 import sys
 import time
 
+from safe_linkage import names
+
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
 # (topic, share of the total rate, burst size): the contact wrench comes in bursts, as the
 # simulator sends its 20 kHz contact samples.
 STREAMS = [
-    ('joint_states', 0.2, 1),
-    ('contact/wrench', 0.4, 200),
-    ('head/accel', 0.2, 1),
-    ('linkage/threshold', 0.05, 1),
-    ('tensor_motor/position', 0.05, 1),
-    ('tensor_motor/setpoint', 0.05, 1),
-    ('preload_controller/predicted_hic36', 0.05, 1),
+    (names.JOINT_STATES, 0.2, 1),
+    (names.CONTACT_WRENCH, 0.4, 200),
+    (names.HEAD_ACCEL, 0.2, 1),
+    (names.LINKAGE_THRESHOLD, 0.05, 1),
+    (names.MOTOR_POSITION, 0.05, 1),
+    (names.MOTOR_SETPOINT, 0.05, 1),
+    (names.private(names.PRELOAD_CONTROLLER, names.PREDICTED_HIC36), 0.05, 1),
 ]
 
 
@@ -56,8 +58,8 @@ def _types():
     from geometry_msgs.msg import AccelStamped, WrenchStamped
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64
-    return {'joint_states': JointState, 'contact/wrench': WrenchStamped,
-            'head/accel': AccelStamped}, Float64
+    return {names.JOINT_STATES: JointState, names.CONTACT_WRENCH: WrenchStamped,
+            names.HEAD_ACCEL: AccelStamped}, Float64
 
 
 def _qos():
@@ -99,9 +101,9 @@ def role_publish(args):
             if due - counts[topic] >= burst or (burst == 1 and due > counts[topic]):
                 msg = msgs[topic]
                 for _ in range(due - counts[topic]):
-                    if topic == 'contact/wrench':
+                    if topic == names.CONTACT_WRENCH:
                         msg.wrench.force.x = float(counts[topic])
-                    elif topic in ('joint_states', 'head/accel'):
+                    elif topic in (names.JOINT_STATES, names.HEAD_ACCEL):
                         msg.header.stamp.nanosec = counts[topic] % 1_000_000_000
                     else:
                         msg.data = float(counts[topic])

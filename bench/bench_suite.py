@@ -43,6 +43,8 @@ import subprocess
 import sys
 import time
 
+from safe_linkage import names
+
 BIN = Path(sys.executable).parent
 CYCLE_S = 4.1
 
@@ -130,7 +132,7 @@ def main() -> None:
         while time.monotonic() < deadline and len(wanted) < 10:
             executor.spin_once(timeout_sec=0.2)
             for name, types in node.get_topic_names_and_types():
-                if name in wanted or name in ('/parameter_events', '/rosout'):
+                if name in wanted or name in (names.PARAMETER_EVENTS, names.ROSOUT):
                     continue
                 infos = node.get_publishers_info_by_topic(name)
                 if not infos:
@@ -140,10 +142,10 @@ def main() -> None:
                 offered = infos[0].qos_profile
                 qos = QoSProfile(depth=10000, reliability=offered.reliability,
                                  durability=offered.durability)
-                if name == '/clock':
+                if name == names.CLOCK:
                     node.create_subscription(Clock, name, lambda m: clock.append(
                         (time.perf_counter(), seconds(m.clock))), qos)
-                elif name.endswith('contact/wrench'):
+                elif name.endswith(names.CONTACT_WRENCH):
                     node.create_subscription(msg_type, name, lambda m: contact.append(
                         (seconds(m.header.stamp), m.wrench.force.y)), qos)
                 else:
@@ -156,7 +158,8 @@ def main() -> None:
         for _ in range(20):
             executor.spin_once(timeout_sec=0.05)
         from std_srvs.srv import Trigger
-        client = node.create_client(Trigger, '/arm_sim/start_impact')
+        client = node.create_client(
+            Trigger, '/' + names.private(names.ARM_SIM, names.START_IMPACT))
         client.wait_for_service(timeout_sec=30.0)
         # auto_cycle on from the first cycle: every cycle is timed from its start.
         from rcl_interfaces.srv import SetParameters

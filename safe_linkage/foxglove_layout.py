@@ -27,22 +27,29 @@ import json
 import sys
 from typing import List, Optional, Sequence
 
+from safe_linkage import names
+
 __all__ = ['LAYOUT_PATHS', 'layout_json', 'main']
 
+_WRENCH = '/' + names.CONTACT_WRENCH
+_ACCEL = '/' + names.HEAD_ACCEL
+_THRESHOLD = '/' + names.LINKAGE_THRESHOLD
+_REQUIRED = '/' + names.private(names.PRELOAD_CONTROLLER, names.REQUIRED_THRESHOLD)
+
 LAYOUT_PATHS = {
-    'force': ('/contact/wrench.wrench.force.y', '/contact/wrench.wrench.force.x'),
-    'accel': ('/head/accel.accel.linear.y',),
-    'threshold': ('/linkage/threshold.data', '/preload_controller/required_threshold.data'),
-    'reports': ('/impact/report.status',),
+    'force': (f'{_WRENCH}.wrench.force.y', f'{_WRENCH}.wrench.force.x'),
+    'accel': (f'{_ACCEL}.accel.linear.y',),
+    'threshold': (f'{_THRESHOLD}.data', f'{_REQUIRED}.data'),
+    'reports': (f'/{names.IMPACT_REPORT}.status',),
 }
 """Every message path the layout plots or tabulates, by panel."""
 
 _LABELS = {
-    '/contact/wrench.wrench.force.y': 'contact force, tip y [N]',
-    '/contact/wrench.wrench.force.x': 'contact force, tip x [N]',
-    '/head/accel.accel.linear.y': 'head acceleration along the head axis [m/s²]',
-    '/linkage/threshold.data': 'linkage threshold [N·m]',
-    '/preload_controller/required_threshold.data': 'required threshold [N·m]',
+    f'{_WRENCH}.wrench.force.y': 'contact force, tip y [N]',
+    f'{_WRENCH}.wrench.force.x': 'contact force, tip x [N]',
+    f'{_ACCEL}.accel.linear.y': 'head acceleration along the head axis [m/s²]',
+    f'{_THRESHOLD}.data': 'linkage threshold [N·m]',
+    f'{_REQUIRED}.data': 'required threshold [N·m]',
 }
 
 
@@ -60,17 +67,17 @@ def layout_json() -> str:
     import foxglove.layouts as fl
 
     three_d = fl.ThreeDeePanel(title='arm and head', config=fl.ThreeDeeConfig(
-        follow_tf='world',
+        follow_tf=names.WORLD,
         layers={'robot': fl.BaseRendererUrdfLayerSettings(
             instance_id='robot', layer_id='foxglove.Urdf', label='safe_linkage',
-            source_type='topic', topic='/robot_description', control_mode='jointStates',
-            joint_states_topic='/joint_states', display_mode='visual')},
+            source_type='topic', topic='/' + names.ROBOT_DESCRIPTION, control_mode='jointStates',
+            joint_states_topic='/' + names.JOINT_STATES, display_mode='visual')},
     ))
     table = fl.TablePanel(title='impact reports',
                           config=fl.TableConfig(topic_path=LAYOUT_PATHS['reports'][0]))
     diagnostics = fl.DiagnosticsSummaryPanel(
         title='diagnostics', config=fl.DiagnosticsSummaryConfig(
-            topic_to_render='/diagnostics', sort_by_level=True))
+            topic_to_render=names.DIAGNOSTICS, sort_by_level=True))
     left = fl.SplitContainer(direction='column', items=[
         fl.SplitItem(proportion=3, content=three_d),
         fl.SplitItem(proportion=2, content=table)])

@@ -27,35 +27,20 @@ joint axes), so joint angles are the core's ``theta`` and ``beta`` unchanged.
   direction of impact) -> world +x, core z -> world -y;
 - horizontal plane: no gravity; core x, y, z are world x, y, z (z up, the joint axes).
 
-Nothing here imports ROS.
+The frame names live in :mod:`safe_linkage.names` (imported here). Nothing here imports
+ROS.
 """
 
 import math
 from typing import Dict, List, NamedTuple, Sequence, Tuple
 
 from safe_linkage.core.scenario import Scenario
+from safe_linkage.names import BASE, DISTAL, FRAMES, HEAD, HEAD_MOUNT, PROXIMAL, TIP, WORLD
 
 __all__ = ['WORLD', 'BASE', 'PROXIMAL', 'DISTAL', 'TIP', 'HEAD_MOUNT', 'HEAD', 'FRAMES',
            'HEAD_RADIUS', 'Transform', 'plane_rotation', 'to_world', 'matrix_rpy',
            'matrix_quaternion', 'z_quaternion', 'static_transforms', 'moving_transforms',
            'tip_in_tip_frame', 'parents']
-
-WORLD = 'world'
-"""Fixed world frame (REP 105), z up."""
-BASE = 'base_link'
-"""The arm's base, at the base joint; same axes as ``world``."""
-PROXIMAL = 'proximal_link'
-"""The link from the base joint to the linkage; x along it, z the base joint axis."""
-DISTAL = 'distal_link'
-"""The link from the linkage to the tip; x along it, z the linkage axis."""
-TIP = 'tip'
-"""The distal tip, where the cover meets the head; the contact wrench's frame."""
-HEAD_MOUNT = 'head_mount'
-"""Where the neck spring is fixed, at the head's rest position; y is the head axis."""
-HEAD = 'head'
-"""The head dummy's contact point, moving along the head axis; the accelerometer's frame."""
-FRAMES = (WORLD, BASE, PROXIMAL, DISTAL, TIP, HEAD_MOUNT, HEAD)
-"""Every frame of the robot model, parents first."""
 
 HEAD_RADIUS = 0.08
 """Radius of the head's sphere in the robot model [m] (display only; the model is 1-D)."""

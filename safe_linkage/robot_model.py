@@ -34,12 +34,10 @@ import numpy as np
 
 from safe_linkage import frames
 from safe_linkage.core.scenario import Scenario
+from safe_linkage.names import JOINT_NAMES
 
 __all__ = ['JOINT_NAMES', 'LINK_RADIUS', 'HEAD_TRAVEL', 'urdf_text', 'write_urdf',
            'link_poses']
-
-JOINT_NAMES = ('base_joint', 'linkage_joint', 'head_joint')
-"""The moving joints, in the order of ``joint_states``: θ [rad], β [rad], x_h [m]."""
 
 LINK_RADIUS = 0.02
 """Radius of the links' cylinders in the model [m] (display only)."""

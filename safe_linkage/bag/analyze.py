@@ -49,6 +49,9 @@ from safe_linkage.core.events import (ACCEL_FIELDS, detect_events, DetectorSetti
                                       FORCE_FIELDS, ImpactEvent)
 from safe_linkage.core.injury import cfc_filter
 from safe_linkage.core.scenario import GRAVITY
+from safe_linkage.names import (ARM_PAYLOAD, CLOCK, CONTACT_WRENCH, HEAD_ACCEL, IMPACT_REPORT,
+                                JOINT_STATES, LINKAGE_JOINT, LINKAGE_LOCKED,
+                                LINKAGE_THRESHOLD, MOTOR_POSITION, TIP_TWIST)
 
 __all__ = ['ACCEL_TYPES', 'FORCE_TYPES', 'AnalyzeSettings', 'ImpactSeries', 'ImpactAnalysis',
            'BagAnalysis', 'ComparisonRow', 'Comparison', 'analyze_bag',
@@ -64,10 +67,12 @@ PROGRESS_MIN_MESSAGES = 200_000
 """Bags with fewer messages to read than this show no progress bar."""
 
 _REPORT_TYPE = 'diagnostic_msgs/msg/DiagnosticArray'
-_CLOCK_TOPIC = '/clock'
+_CLOCK_TOPIC = CLOCK
 _CLOCK_TYPE = 'rosgraph_msgs/msg/Clock'
 _UNITS = {'mps2': 1.0, 'g': GRAVITY}
 _BETA_HORIZON = 0.5  # s after the last contact of an event within which max |beta| counts
+_CONTEXT_TOPICS = (TIP_TWIST, LINKAGE_THRESHOLD, MOTOR_POSITION, ARM_PAYLOAD, LINKAGE_LOCKED,
+                   JOINT_STATES)
 
 
 @dataclass(frozen=True)
@@ -351,7 +356,7 @@ def _resolve_topics(reader: BagReader, settings: AnalyzeSettings
                     ) -> Tuple[str, str, Optional[str], Optional[str]]:
     topics = {name: info.topic_metadata.type for name, info in reader.topics.items()}
     path = reader.path
-    accel = _absolute(settings.accel_topic) if settings.accel_topic else '/head/accel'
+    accel = _absolute(settings.accel_topic or HEAD_ACCEL)
     usable = sorted(n for n, t in topics.items() if t in ACCEL_TYPES)
     if accel not in topics:
         raise BagError(f'{path}: no acceleration topic {accel} in the bag (topics of an '
@@ -376,10 +381,10 @@ def _resolve_topics(reader: BagReader, settings: AnalyzeSettings
             raise BagError(f'{path}: {force} is a {topics[force]}, not one of '
                            f'{", ".join(sorted(FORCE_TYPES))}')
     else:
-        default = accel[:-len('head/accel')] + 'contact/wrench' \
-            if accel.endswith('/head/accel') else '/contact/wrench'
+        default = accel[:-len(HEAD_ACCEL)] + CONTACT_WRENCH \
+            if accel.endswith('/' + HEAD_ACCEL) else '/' + CONTACT_WRENCH
         force = default if topics.get(default) in FORCE_TYPES else None
-    namespace = accel[:-len('head/accel')] if accel.endswith('/head/accel') else '/'
+    namespace = accel[:-len(HEAD_ACCEL)] if accel.endswith('/' + HEAD_ACCEL) else '/'
     return accel, topics[accel], force, namespace
 
 
@@ -520,9 +525,7 @@ def analyze_bag(path: os.PathLike, settings: AnalyzeSettings = AnalyzeSettings()
     warnings = list(reader.warnings)
     accel_topic, accel_type, force_topic, ns = _resolve_topics(reader, settings)
     topics = {name: info.topic_metadata.type for name, info in reader.topics.items()}
-    context = {key: ns + key for key in ('tip/twist', 'linkage/threshold',
-                                         'tensor_motor/position', 'arm/payload',
-                                         'linkage/locked', 'joint_states')}
+    context = {key: ns + key for key in _CONTEXT_TOPICS}
     wanted = {accel_topic: accel_type}
     if force_topic:
         wanted[force_topic] = topics[force_topic]
@@ -531,7 +534,7 @@ def analyze_bag(path: os.PathLike, settings: AnalyzeSettings = AnalyzeSettings()
             wanted[topic] = topics[topic]
     if topics.get(_CLOCK_TOPIC) == _CLOCK_TYPE:
         wanted[_CLOCK_TOPIC] = _CLOCK_TYPE
-    reports = [n for n, t in topics.items() if t == _REPORT_TYPE and n.endswith('impact/report')]
+    reports = [n for n, t in topics.items() if t == _REPORT_TYPE and n.endswith(IMPACT_REPORT)]
     for topic in reports:
         wanted[topic] = _REPORT_TYPE
     data = _read(reader, wanted, progress, warnings)
@@ -581,9 +584,7 @@ def analyze_bag(path: os.PathLike, settings: AnalyzeSettings = AnalyzeSettings()
         detection = 'acceleration'
 
     ctx = _context_series(data, context, clock)
-    missing = [context[k] for k in ('tip/twist', 'linkage/threshold', 'tensor_motor/position',
-                                    'arm/payload', 'linkage/locked', 'joint_states')
-               if not data.get(context[k])]
+    missing = [context[k] for k in _CONTEXT_TOPICS if not data.get(context[k])]
     if missing and detection == 'force':
         warnings.append(f'{reader.path.name}: no message on {", ".join(missing)}: the '
                         f'context figures from them are left empty')
@@ -633,7 +634,7 @@ def _context_series(data: Dict[str, List[Tuple[int, Any]]], context: Dict[str, s
         v = m.twist.linear
         return math.sqrt(v.x * v.x + v.y * v.y + v.z * v.z)
 
-    twist = data.get(context['tip/twist'], [])
+    twist = data.get(context[TIP_TWIST], [])
 
     def sampled(key: str):
         # arm_sim publishes linkage/threshold, tensor_motor/position and tip/twist (stamped)
@@ -649,12 +650,12 @@ def _context_series(data: Dict[str, List[Tuple[int, Any]]], context: Dict[str, s
         return get(key, lambda m: m.data, True)
 
     return {
-        'speed': get('tip/twist', speed, False),
-        'threshold': sampled('linkage/threshold'),
-        'preload': sampled('tensor_motor/position'),
-        'payload': get('arm/payload', lambda m: m.data, True),
-        'locked': get('linkage/locked', lambda m: 1.0 if m.data else 0.0, True),
-        'beta': get('joint_states', _joint_extractor('linkage_joint'), False),
+        'speed': get(TIP_TWIST, speed, False),
+        'threshold': sampled(LINKAGE_THRESHOLD),
+        'preload': sampled(MOTOR_POSITION),
+        'payload': get(ARM_PAYLOAD, lambda m: m.data, True),
+        'locked': get(LINKAGE_LOCKED, lambda m: 1.0 if m.data else 0.0, True),
+        'beta': get(JOINT_STATES, _joint_extractor(LINKAGE_JOINT), False),
     }
 
 

@@ -34,12 +34,13 @@ from typing import Iterator, List, NamedTuple, Optional, Sequence, Tuple
 from safe_linkage.bag.metadata import QosProfile
 from safe_linkage.bag.reader import BagReader, open_bag
 from safe_linkage.core.errors import BagError, check_range
+from safe_linkage.names import CLOCK
 
 __all__ = ['CLOCK_TOPIC', 'DEFAULT_DEPTH', 'MAX_DEPTH', 'PlayEvent', 'PlaySettings', 'PlayTopic',
            'Playback', 'clock_value', 'format_progress', 'load_playback', 'playback_qos',
            'schedule']
 
-CLOCK_TOPIC = '/clock'
+CLOCK_TOPIC = CLOCK
 #: History depth [messages] of a topic whose offers the bag does not hold; deep enough for
 #: a contact burst at 20 kHz, as the suite's measurement topics are.
 DEFAULT_DEPTH = 10000

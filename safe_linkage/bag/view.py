@@ -27,7 +27,7 @@ from typing import Dict, List, Tuple
 
 import numpy as np
 
-from safe_linkage import frames
+from safe_linkage import frames, names
 from safe_linkage.bag.reader import open_bag
 from safe_linkage.core.errors import BagError, DataError
 from safe_linkage.robot_model import link_poses
@@ -80,15 +80,15 @@ def render_view(bag: os.PathLike, out: os.PathLike, impact: int = 1) -> Dict[str
     import matplotlib.pyplot as plt
 
     reader = open_bag(bag)
-    descriptions = [m.data for _, m in reader.decoded(['/robot_description'])]
+    descriptions = [m.data for _, m in reader.decoded(['/' + names.ROBOT_DESCRIPTION])]
     if not descriptions:
         raise BagError(f'{bag}: no /robot_description (record with safe-linkage run --bag)')
     urdf = descriptions[-1]
-    t_j, joints = _series(reader, '/joint_states',
+    t_j, joints = _series(reader, '/' + names.JOINT_STATES,
                           lambda m: dict(zip(m.name, m.position)))
-    t_f, force = _series(reader, '/contact/wrench', lambda m: math.sqrt(
+    t_f, force = _series(reader, '/' + names.CONTACT_WRENCH, lambda m: math.sqrt(
         m.wrench.force.x ** 2 + m.wrench.force.y ** 2 + m.wrench.force.z ** 2))
-    t_a, accel = _series(reader, '/head/accel', lambda m: m.accel.linear.y)
+    t_a, accel = _series(reader, '/' + names.HEAD_ACCEL, lambda m: m.accel.linear.y)
     if not len(t_j) or not len(t_f):
         raise BagError(f'{bag}: no /joint_states or /contact/wrench messages')
     force = np.array(force)
@@ -153,8 +153,9 @@ def render_view(bag: os.PathLike, out: os.PathLike, impact: int = 1) -> Dict[str
     ax_a.plot(1e3 * (accel_t[sel_a] - t0), np.array(accel)[sel_a], 'b')
     ax_a.set_ylabel('head accel [m/s²]')
     ax_t = fig.add_subplot(grid[2, 1], sharex=ax_f)
-    for topic, label in (('/linkage/threshold', 'threshold'),
-                         ('/preload_controller/required_threshold', 'required')):
+    required = names.private(names.PRELOAD_CONTROLLER, names.REQUIRED_THRESHOLD)
+    for topic, label in (('/' + names.LINKAGE_THRESHOLD, 'threshold'),
+                         ('/' + required, 'required')):
         if topic in reader.topics:
             t, v = _log_series(reader, topic)
             keep = (t >= window[0] - 0.05) & (t <= window[1]) & np.isfinite(v)

@@ -45,6 +45,7 @@ from safe_linkage.bag.metadata import QosProfile
 from safe_linkage.bag.play import (format_progress, load_playback, Playback, PlaySettings,
                                    schedule)
 from safe_linkage.core.errors import BagError, SafeLinkageError
+from safe_linkage.names import BAG_PLAYER
 from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.runner import run_node
 
@@ -146,7 +147,7 @@ class BagPlayer(Node):
     def __init__(self, playback: Playback, wait_for_subscribers: int = 0,
                  progress: bool = False, shutdown_when_done: bool = False,
                  **kwargs: Any) -> None:
-        super().__init__('rosbag2_player', **kwargs)
+        super().__init__(BAG_PLAYER, **kwargs)
         self.playback = playback
         self.stats = PlayStats()
         self._wait_for = int(wait_for_subscribers)

@@ -50,6 +50,7 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityP
 from safe_linkage.bag.metadata import QosProfile
 from safe_linkage.bag.writer import BagWriter
 from safe_linkage.core.errors import BagError, ParameterError
+from safe_linkage.names import BAG_RECORDER, RECORDED_TOPICS
 from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.params import declare
 from safe_linkage.nodes.runner import events_executor, run_node
@@ -58,9 +59,9 @@ from std_srvs.srv import Trigger
 __all__ = ['BagRecorder', 'DEFAULT_TOPICS', 'RecorderConfig', 'SUITE_TOPICS', 'main',
            'offered_profile', 'subscription_qos']
 
-#: The suite's topics, relative names (one list, in ``topics``).
+#: The suite's topics, relative names (one list, in ``safe_linkage.names``).
 SUITE_TOPICS = topics.SUITE_TOPICS
-DEFAULT_TOPICS = SUITE_TOPICS + ('/clock', '/diagnostics', '/parameter_events', '/rosout')
+DEFAULT_TOPICS = RECORDED_TOPICS
 GRAPH_POLL_PERIOD_S = 0.5
 
 
@@ -163,7 +164,7 @@ class BagRecorder(Node):
 
     """
 
-    def __init__(self, node_name: str = 'bag_recorder', **kwargs: Any) -> None:
+    def __init__(self, node_name: str = BAG_RECORDER, **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
         self._declare()
         self._lock = threading.RLock()

@@ -21,6 +21,7 @@ from typing import Any, Sequence
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import AccelStamped, TwistStamped, Vector3Stamped, WrenchStamped
+from safe_linkage import names
 from safe_linkage.core.errors import BagError
 from safe_linkage.core.events import ACCEL_FIELDS, FORCE_FIELDS
 from sensor_msgs.msg import Imu, JointState
@@ -31,10 +32,10 @@ __all__ = ['JOINT_NAMES', 'MOTOR_JOINT', 'ACCEL_MESSAGES', 'FORCE_MESSAGES', 've
            'twist_vector', 'plan_message', 'plan_points', 'key_values', 'status',
            'message_class']
 
-JOINT_NAMES = ['base_joint', 'linkage_joint', 'head_joint']
+JOINT_NAMES = list(names.JOINT_NAMES)
 """Joint names of ``joint_states``: theta [rad], beta [rad], x_h [m]."""
 
-MOTOR_JOINT = ['tensor_motor']
+MOTOR_JOINT = [names.MOTOR_JOINT]
 """Joint name of ``tensor_motor/joint_states``: the spring's compression x_so [m]."""
 
 ACCEL_MESSAGES = {
@@ -137,7 +138,7 @@ def plan_message(t_now: float, points: Sequence[Sequence[float]]) -> JointTrajec
     """
     msg = JointTrajectory()
     msg.header.stamp = stamp(t_now)
-    msg.joint_names = ['base_joint']
+    msg.joint_names = [names.BASE_JOINT]
     for t, p, v, a in points:
         point = JointTrajectoryPoint()
         point.positions = [float(p)]

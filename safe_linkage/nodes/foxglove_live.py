@@ -34,7 +34,7 @@ from typing import Any, Dict, Optional, Sequence, Tuple
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy
-from safe_linkage import frames
+from safe_linkage import frames, names
 from safe_linkage.bag.typedefs import message_definition
 from safe_linkage.core.errors import ParameterError, SafeLinkageError
 from safe_linkage.core.scenario import load_scenario
@@ -195,7 +195,7 @@ class FoxgloveLive:
             raise SafeLinkageError(f'--foxglove {self.host}:{self.requested_port}: cannot '
                                    f'listen: {exc}') from None
         self.port = self.server.port
-        self.node = Node('foxglove_live')
+        self.node = Node(names.FOXGLOVE_LIVE)
         self.node.create_timer(0.1, self._discover)
         if not TF_AVAILABLE:
             self.node.create_subscription(JointState, topics.JOINT_STATES, self._on_joints,
@@ -327,8 +327,8 @@ class FoxgloveLive:
         self._next_tf = stamp + _TF_PERIOD_NS
         q = dict(zip(msg.name, msg.position))
         try:
-            moving = frames.moving_transforms(self.scenario, q['base_joint'],
-                                              q['linkage_joint'], q['head_joint'])
+            moving = frames.moving_transforms(self.scenario, q[names.BASE_JOINT],
+                                              q[names.LINKAGE_JOINT], q[names.HEAD_JOINT])
         except KeyError as exc:
             self.node.get_logger().warn(f'foxglove: joint_states without {exc}', once=True)
             return
