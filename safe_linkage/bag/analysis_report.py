@@ -24,6 +24,7 @@ import numpy as np
 
 from safe_linkage.bag.analyze import BagAnalysis, Comparison, ImpactAnalysis
 from safe_linkage.core.errors import DataError
+from safe_linkage.core.export import export_value
 
 __all__ = ['format_analysis', 'format_comparison', 'write_csv', 'output_names',
            'ensure_folder', 'IMPACT_CSV_FIELDS']
@@ -158,16 +159,6 @@ def output_names(analyses: Sequence[BagAnalysis]) -> List[str]:
     return names
 
 
-def _cell(value: Any) -> Any:
-    if value is None:
-        return ''
-    if isinstance(value, bool):
-        return 'true' if value else 'false'
-    if isinstance(value, float):
-        return repr(value)
-    return value
-
-
 def write_csv(analyses: Sequence[BagAnalysis], folder: os.PathLike) -> List[Path]:
     """
     Write ``impacts.csv`` (one row per impact) and each impact's samples into a folder.
@@ -201,7 +192,8 @@ def write_csv(analyses: Sequence[BagAnalysis], folder: os.PathLike) -> List[Path
                 monitor = i.monitor or {}
                 for key in ('hic36', 'hic15', 'peak_force_n', 'peak_accel_mps2'):
                     values[f'monitor_{key}'] = monitor.get(key)
-                writer.writerow([_cell(values.get(k)) for k in IMPACT_CSV_FIELDS])
+                writer.writerow([export_value(values.get(k), text=True)
+                                 for k in IMPACT_CSV_FIELDS])
     written.append(summary)
     for name, a in zip(output_names(analyses), analyses):
         for i in a.impacts:
@@ -216,7 +208,8 @@ def write_csv(analyses: Sequence[BagAnalysis], folder: os.PathLike) -> List[Path
                 writer = csv.writer(stream)
                 writer.writerow(('t_s', 'force_n', 'accel_mps2'))
                 for t in times.tolist():
-                    writer.writerow((repr(t), _cell(force.get(t)), _cell(accel.get(t))))
+                    writer.writerow([export_value(v, text=True)
+                                     for v in (t, force.get(t), accel.get(t))])
             written.append(path)
     return written
 

@@ -47,6 +47,7 @@ from safe_linkage.bag.reader import BagReader, open_bag
 from safe_linkage.core.errors import BagError, check_range, DataError, ParameterError
 from safe_linkage.core.events import (ACCEL_FIELDS, detect_events, DetectorSettings,
                                       FORCE_FIELDS, ImpactEvent)
+from safe_linkage.core.export import export_value
 from safe_linkage.core.injury import cfc_filter
 from safe_linkage.core.scenario import GRAVITY
 from safe_linkage.names import (ARM_PAYLOAD, CLOCK, CONTACT_WRENCH, HEAD_ACCEL, IMPACT_REPORT,
@@ -229,8 +230,8 @@ class ImpactAnalysis:
             if f.name == 'series':
                 continue
             value = getattr(self, f.name)
-            out[f.name] = list(value) if f.name == 'problems' else _jsonable(value)
-        out['peak_accel_g'] = _jsonable(self.peak_accel_g)
+            out[f.name] = list(value) if f.name == 'problems' else export_value(value)
+        out['peak_accel_g'] = export_value(self.peak_accel_g)
         return out
 
 
@@ -296,20 +297,10 @@ class BagAnalysis:
             'units': self.units, 'cfc': self.cfc, 'time_base': self.time_base,
             'accel_samples': self.accel_samples, 'force_samples': self.force_samples,
             'impacts': [i.to_dict() for i in self.impacts],
-            'monitor_reports': [{k: _jsonable(v) for k, v in r.items()}
+            'monitor_reports': [{k: export_value(v) for k, v in r.items()}
                                 for r in self.monitor_reports],
             'warnings': list(self.warnings),
         }
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, Path):
-        return str(value)
-    return value
 
 
 # -- reading --------------------------------------------------------------------------
@@ -753,10 +744,10 @@ class Comparison:
         """Return the comparison as JSON-ready values."""
         return {'names': list(self.names), 'impact': self.impact,
                 'rows': [{'key': r.key, 'label': r.label, 'unit': r.unit,
-                          'values': [_jsonable(v) for v in r.values],
-                          'reduction_pct': [_jsonable(v) for v in r.reduction_pct]}
+                          'values': [export_value(v) for v in r.values],
+                          'reduction_pct': [export_value(v) for v in r.reduction_pct]}
                          for r in self.rows],
-                'context': {k: [_jsonable(v) for v in vs] for k, vs in self.context.items()}}
+                'context': {k: [export_value(v) for v in vs] for k, vs in self.context.items()}}
 
 
 def compare(analyses: Sequence[BagAnalysis], impact: int = 1) -> Comparison:

@@ -40,6 +40,7 @@ import numpy as np
 
 from safe_linkage.core.errors import (DataError, ParameterError, SafeLinkageError,
                                       ScenarioError, SolverError)
+from safe_linkage.core.export import export_value
 from safe_linkage.core.impact import DEFAULT_BATCH_SIZE, ImpactSummary, simulate_batch
 from safe_linkage.core.integrate import SolverOptions
 from safe_linkage.core.scenario import field_catalogue, Scenario
@@ -237,17 +238,7 @@ def _run_chunk(job) -> List[Dict[str, Any]]:
 
 
 def _describe(keys: Sequence[str], combo: Sequence[Any]) -> str:
-    return ', '.join(f'{k}={_encode(v)}' for k, v in zip(keys, combo))
-
-
-def _encode(value: Any) -> str:
-    if value is None:
-        return ''
-    if isinstance(value, bool):
-        return 'true' if value else 'false'
-    if isinstance(value, float):
-        return repr(value)
-    return str(value)
+    return ', '.join(f'{k}={export_value(v, text=True)}' for k, v in zip(keys, combo))
 
 
 def _decoder(column: str, grid: Mapping[str, Sequence[Any]]):
@@ -350,7 +341,7 @@ class _CsvStore:
         buffer = io.StringIO()
         writer = csv.writer(buffer, lineterminator='\n')
         for row in rows:
-            cells = [_encode(row[c]) for c in self.columns]
+            cells = [export_value(row[c], text=True) for c in self.columns]
             writer.writerow(cells)
             self.rows[row['case']] = cells
         try:
