@@ -34,6 +34,7 @@ import time
 import numpy as np
 from safe_linkage import load_scenario, simulate, sweep
 from safe_linkage.core.impact import ImpactSummary
+from safe_linkage.core.injury import FIGURE_NAMES
 from safe_linkage.studies.sweep import grid_cases, grid_size
 
 FULL = 100_000
@@ -50,7 +51,8 @@ def axis_counts(cases: int):
 
 def figures():
     """Return the float fields of the summary, the figures compared."""
-    return [name for name, kind in ImpactSummary.__annotations__.items() if kind is float]
+    return [*FIGURE_NAMES,
+            *(name for name, kind in ImpactSummary.__annotations__.items() if kind is float)]
 
 
 def _cpu_seconds() -> float:

@@ -29,6 +29,7 @@ import time
 import pytest
 from safe_linkage import load_scenario, simulate, SolverOptions, sweep
 from safe_linkage.core.impact import ImpactSummary
+from safe_linkage.core.injury import ImpactFigures
 from safe_linkage.studies.sweep import parse_grid
 
 EXE = str(Path(sys.executable).parent / 'safe-linkage')
@@ -221,4 +222,5 @@ def test_the_dask_path_gives_the_same_rows_as_the_local_one(tmp_path):
     with open(out, newline='', encoding='utf-8') as stream:
         header = next(csv.reader(stream))
     assert header[:5] == ['case', 'case_key', *grid]
-    assert {f.name for f in fields(ImpactSummary)} <= set(header)
+    summary = {f.name for f in fields(ImpactSummary) if f.name != 'figures'}
+    assert summary | {f.name for f in fields(ImpactFigures)} <= set(header)

@@ -34,7 +34,7 @@ gives the same answer; without ``/clock`` the acceleration topic's own (log time
 pairs serve as the clock. Nothing here imports rclpy.
 """
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, replace
 import math
 import os
 from pathlib import Path
@@ -48,7 +48,7 @@ from safe_linkage.core.errors import BagError, check_range, DataError, Parameter
 from safe_linkage.core.events import (ACCEL_FIELDS, detect_events, DetectorSettings,
                                       FORCE_FIELDS, ImpactEvent)
 from safe_linkage.core.export import export_value
-from safe_linkage.core.injury import cfc_filter
+from safe_linkage.core.injury import cfc_filter, HasImpactFigures, ImpactFigures
 from safe_linkage.core.scenario import GRAVITY
 from safe_linkage.names import (ARM_PAYLOAD, CLOCK, CONTACT_WRENCH, HEAD_ACCEL, IMPACT_REPORT,
                                 JOINT_STATES, LINKAGE_JOINT, LINKAGE_LOCKED,
@@ -147,7 +147,7 @@ class ImpactSeries:
 
 
 @dataclass(frozen=True)
-class ImpactAnalysis:
+class ImpactAnalysis(HasImpactFigures):
     """
     One impact found in a bag, with its context at impact.
 
@@ -157,15 +157,13 @@ class ImpactAnalysis:
         Running number in the bag, from 1.
     start_s, end_s, duration_s
         First and last sample above the on-threshold, and the time between [s].
-    hic36, hic36_t1_s, hic36_t2_s
-        HIC over a 36 ms window and its window [-, s, s].
-    hic15, hic15_t1_s, hic15_t2_s
-        The same over 15 ms.
-    peak_force_n, peak_force_time_s
-        Largest contact force [N] and when [s]; None when impacts were found from the
-        acceleration.
-    peak_accel_mps2
-        Largest resultant head acceleration [m/s²].
+    figures
+        HIC36 and HIC15 with their windows [-, s, s], the largest contact force [N] (None
+        when impacts were found from the acceleration) and the largest resultant head
+        acceleration [m/s²]; each is an attribute of the impact too (``impact.hic36``).
+    peak_force_time_s
+        When the largest contact force occurred [s]; None when impacts were found from
+        the acceleration.
     contacts
         Contacts merged into the impact (rebounds within the merge window).
     truncated
@@ -197,15 +195,8 @@ class ImpactAnalysis:
     start_s: float
     end_s: float
     duration_s: float
-    hic36: float
-    hic36_t1_s: float
-    hic36_t2_s: float
-    hic15: float
-    hic15_t1_s: float
-    hic15_t2_s: float
-    peak_force_n: Optional[float]
+    figures: ImpactFigures
     peak_force_time_s: Optional[float]
-    peak_accel_mps2: float
     contacts: int
     truncated: bool
     impact_speed_mps: Optional[float]
@@ -226,13 +217,19 @@ class ImpactAnalysis:
     def to_dict(self) -> Dict[str, Any]:
         """Return the figures as JSON-ready values (non-finite numbers become None)."""
         out: Dict[str, Any] = {}
-        for f in fields(self):
-            if f.name == 'series':
-                continue
-            value = getattr(self, f.name)
-            out[f.name] = list(value) if f.name == 'problems' else export_value(value)
+        for name in _ANALYSIS_KEYS:
+            value = getattr(self, name)
+            out[name] = list(value) if name == 'problems' else export_value(value)
         out['peak_accel_g'] = export_value(self.peak_accel_g)
         return out
+
+
+_ANALYSIS_KEYS = ('index', 'start_s', 'end_s', 'duration_s', 'hic36', 'hic36_t1_s',
+                  'hic36_t2_s', 'hic15', 'hic15_t1_s', 'hic15_t2_s', 'peak_force_n',
+                  'peak_force_time_s', 'peak_accel_mps2', 'contacts', 'truncated',
+                  'impact_speed_mps', 'threshold_nm', 'preload_m', 'payload_kg', 'locked',
+                  'max_linkage_angle_rad', 'monitor', 'problems')
+"""The keys of :meth:`ImpactAnalysis.to_dict` before ``peak_accel_g``, in order."""
 
 
 @dataclass(frozen=True)
@@ -670,12 +667,10 @@ def _impact(event: ImpactEvent, detection: str, ctx: Dict[str, Tuple[np.ndarray,
     by_force = detection == 'force'
     return ImpactAnalysis(
         index=event.index, start_s=event.start_s, end_s=event.end_s,
-        duration_s=event.duration_s, hic36=event.hic36, hic36_t1_s=event.hic36_t1_s,
-        hic36_t2_s=event.hic36_t2_s, hic15=event.hic15, hic15_t1_s=event.hic15_t1_s,
-        hic15_t2_s=event.hic15_t2_s,
-        peak_force_n=event.peak_force_n if by_force else None,
+        duration_s=event.duration_s,
+        figures=event.figures if by_force else replace(event.figures, peak_force_n=None),
         peak_force_time_s=event.peak_force_time_s if by_force else None,
-        peak_accel_mps2=event.peak_accel_mps2, contacts=event.contacts,
+        contacts=event.contacts,
         truncated=event.truncated,
         impact_speed_mps=_at(*ctx['speed'], event.start_s),
         threshold_nm=_at(*ctx['threshold'], event.start_s),

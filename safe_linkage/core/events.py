@@ -32,6 +32,9 @@ from typing import Deque, List, Optional, Tuple
 
 import numpy as np
 
+from safe_linkage.core.injury import (cfc_filter, HasImpactFigures, hic36_hic15, HicResult,
+                                      ImpactFigures)
+
 __all__ = ['ContactPhase', 'contact_phases', 'ImpactEvent', 'DetectorSettings', 'SampleCounts',
            'StreamQuality', 'EventDetector', 'detect_events', 'ACCEL_FIELDS', 'FORCE_FIELDS',
            'GAP_FACTOR']
@@ -166,7 +169,7 @@ class StreamQuality:
 
 
 @dataclass(frozen=True)
-class ImpactEvent:
+class ImpactEvent(HasImpactFigures):
     """
     One impact as the monitor and the bag analysis see it: a contact and its rebounds.
 
@@ -176,17 +179,14 @@ class ImpactEvent:
         Running number of the event, from 1.
     start_s, end_s
         First and last force sample above the on-threshold [s].
-    hic36, hic36_t1_s, hic36_t2_s
-        HIC with a 36 ms window over the event's acceleration, and its window [-, s, s];
-        NaN when the acceleration does not cover the contacts (see ``problems``).
-    hic15, hic15_t1_s, hic15_t2_s
-        The same with a 15 ms window.
-    peak_force_n
-        Largest contact force [N].
+    figures
+        Peak contact force [N] (NaN without force samples), peak head acceleration
+        magnitude [m/s²] (NaN without acceleration), HIC36 and HIC15 over the event's
+        acceleration with their windows [-, s, s], NaN when the acceleration does not
+        cover the contacts (see ``problems``); each is an attribute of the event too
+        (``event.hic36``).
     peak_force_time_s
-        When it occurred [s].
-    peak_accel_mps2
-        Largest head acceleration magnitude [m/s²] (NaN without acceleration).
+        When the peak force occurred [s].
     contacts
         Number of separate contacts merged into the event (rebounds inside the window).
     truncated
@@ -207,15 +207,8 @@ class ImpactEvent:
     index: int
     start_s: float
     end_s: float
-    hic36: float
-    hic36_t1_s: float
-    hic36_t2_s: float
-    hic15: float
-    hic15_t1_s: float
-    hic15_t2_s: float
-    peak_force_n: float
+    figures: ImpactFigures
     peak_force_time_s: float
-    peak_accel_mps2: float
     contacts: int
     truncated: bool = False
     force: Optional[StreamQuality] = None
@@ -561,7 +554,6 @@ class EventDetector:
 
     def _close(self, p: _Pending) -> ImpactEvent:
         from safe_linkage.core.errors import SafeLinkageError
-        from safe_linkage.core.injury import cfc_filter, hic
 
         s = self.settings
         t0, t1 = p.start, p.end
@@ -571,7 +563,7 @@ class EventDetector:
         ta, a = self._accel.window(t0 - s.accel_context, t1 + s.accel_context)
         self._count += 1
         nan = math.nan
-        figures = (nan, nan, nan, nan, nan, nan)
+        h36 = h15 = HicResult(nan, nan, nan, 0.036)
         hic36_gap = 0.0
         if s.cfc is not None and len(ta) >= 3:
             try:
@@ -594,15 +586,13 @@ class EventDetector:
                             f'the contact {t0:.6f}-{t1:.6f} s: HIC not measured')
         else:
             try:
-                h36 = hic(ta, a, 0.036)
-                h15 = h36 if h36.t2 - h36.t1 <= 0.015 else hic(ta, a, 0.015)
-                figures = (h36.value, h36.t1, h36.t2, h15.value, h15.t1, h15.t2)
+                h36, h15 = hic36_hic15(ta, a)
                 inside = (ta[1:] > h36.t1) & (ta[:-1] < h36.t2)
                 if np.any(inside):
                     hic36_gap = float(np.max(np.diff(ta)[inside]))
             except SafeLinkageError as exc:
                 problems.append(f'head acceleration: HIC not computed: {exc}')
-        if figures[0] == figures[0]:
+        if h36.value == h36.value:
             if aq.rate_hz < s.min_accel_rate * (1.0 - RATE_TOLERANCE):
                 problems.append(f'head acceleration at {aq.rate_hz:.6g} Hz, below '
                                 f'min_accel_rate = {s.min_accel_rate:g} Hz')
@@ -616,11 +606,11 @@ class EventDetector:
                                 f'of order, {q.duplicated} duplicated, {q.not_finite} not '
                                 f'finite in the impact')
         k = int(np.argmax(f[:, 0])) if len(f) else 0
+        figures = ImpactFigures.of(float(f[k, 0]) if len(f) else nan,
+                                   float(np.max(mag)) if len(mag) else nan, h36, h15)
         event = ImpactEvent(
-            self._count, t0, t1, *figures,
-            peak_force_n=float(f[k, 0]) if len(f) else nan,
+            self._count, t0, t1, figures,
             peak_force_time_s=float(tf[k]) if len(tf) else t0,
-            peak_accel_mps2=float(np.max(mag)) if len(mag) else nan,
             contacts=len(p.spans), truncated=p.truncated, force=fq, accel=aq,
             hic36_gap_s=hic36_gap, problems=tuple(problems),
             contact_spans=tuple((float(x), float(y)) for x, y in p.spans))

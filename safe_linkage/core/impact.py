@@ -33,7 +33,8 @@ import numpy as np
 from safe_linkage.core.dynamics import ArmDynamics, BatchDynamics
 from safe_linkage.core.errors import check_range, SolverError
 from safe_linkage.core.events import contact_phases, ContactPhase
-from safe_linkage.core.injury import hic
+from safe_linkage.core.injury import (FIGURE_NAMES, HasImpactFigures, hic36_hic15,
+                                      ImpactFigures)
 from safe_linkage.core.integrate import (budget_message, integrate_batch, Integrator,
                                          SolverOptions, SolverStats)
 from safe_linkage.core.linkage import LinkageLaw, spring_compression
@@ -41,7 +42,7 @@ from safe_linkage.core.scenario import Scenario
 
 __all__ = ['TimeSeries', 'ImpactSummary', 'ImpactResult', 'simulate', 'simulate_batch',
            'likely_cause', 'DEFAULT_CONTACT_MAX_STEP', 'DEFAULT_CONTACT_SUBSTEPS',
-           'DEFAULT_BATCH_SIZE']
+           'DEFAULT_BATCH_SIZE', 'SUMMARY_FIELDS']
 
 DEFAULT_CONTACT_MAX_STEP = 2e-4
 """Step limit while the tip is within reach of the head [s]."""
@@ -116,20 +117,16 @@ class TimeSeries:
 
 
 @dataclass(frozen=True)
-class ImpactSummary:
+class ImpactSummary(HasImpactFigures):
     """
     Summary figures of one impact (the fields of ``safe-linkage simulate --json``).
 
     Attributes
     ----------
-    peak_force_n
-        Largest contact force [N].
-    peak_accel_mps2
-        Largest head acceleration magnitude [m/s²].
-    hic36, hic36_t1_s, hic36_t2_s
-        HIC with a 36 ms window, and its window [s].
-    hic15, hic15_t1_s, hic15_t2_s
-        HIC with a 15 ms window, and its window [s].
+    figures
+        Peak contact force [N], peak head acceleration magnitude [m/s²], HIC36 and HIC15
+        with their windows [s] over the whole run; each is an attribute of the summary too
+        (``summary.hic36``).
     max_linkage_angle_rad
         Largest linkage rotation magnitude [rad].
     contact_phases
@@ -159,14 +156,7 @@ class ImpactSummary:
 
     """
 
-    peak_force_n: float
-    peak_accel_mps2: float
-    hic36: float
-    hic36_t1_s: float
-    hic36_t2_s: float
-    hic15: float
-    hic15_t1_s: float
-    hic15_t2_s: float
+    figures: ImpactFigures
     max_linkage_angle_rad: float
     contact_phases: int
     first_impact_peak_force_n: float
@@ -181,9 +171,14 @@ class ImpactSummary:
     stop_cause: Optional[str] = None
 
     def to_dict(self) -> Dict[str, object]:
-        """Return the summary as a plain dictionary (JSON-ready)."""
+        """Return the summary as a plain dictionary (JSON-ready); keys: :data:`SUMMARY_FIELDS`."""
         # Every field is a plain value: no deep copy (asdict's) is needed.
-        return {f.name: getattr(self, f.name) for f in fields(self)}
+        return {name: getattr(self, name) for name in SUMMARY_FIELDS}
+
+
+SUMMARY_FIELDS = FIGURE_NAMES + tuple(f.name for f in fields(ImpactSummary)
+                                      if f.name != 'figures')
+"""The keys of :meth:`ImpactSummary.to_dict`, in order: the figures, then the rest."""
 
 
 @dataclass(frozen=True)
@@ -348,9 +343,7 @@ def summarise(scenario: Scenario, series: TimeSeries,
               phases: Iterable[ContactPhase]) -> ImpactSummary:
     """Return the summary figures of a simulated time series."""
     phases = list(phases)
-    h36 = hic(series.t, series.head_accel, 0.036)
-    # HIC15 <= HIC36 always; when the HIC36 window fits in 15 ms they are the same window.
-    h15 = h36 if h36.t2 - h36.t1 <= 0.015 else hic(series.t, series.head_accel, 0.015)
+    h36, h15 = hic36_hic15(series.t, series.head_accel)
     first = phases[0] if phases else None
     locked = scenario.linkage.locked
     law = LinkageLaw(scenario.linkage)
@@ -368,10 +361,8 @@ def summarise(scenario: Scenario, series: TimeSeries,
         stop_index = int(at_stop[0]) if at_stop.shape[0] else None
         cause = law.stop_cause
     return ImpactSummary(
-        peak_force_n=float(np.max(series.contact_force)),
-        peak_accel_mps2=float(np.max(np.abs(series.head_accel))),
-        hic36=h36.value, hic36_t1_s=h36.t1, hic36_t2_s=h36.t2,
-        hic15=h15.value, hic15_t1_s=h15.t1, hic15_t2_s=h15.t2,
+        figures=ImpactFigures.of(float(np.max(series.contact_force)),
+                                 float(np.max(np.abs(series.head_accel))), h36, h15),
         max_linkage_angle_rad=float(np.max(np.abs(series.beta))),
         contact_phases=len(phases),
         first_impact_peak_force_n=first.peak_force_n if first else 0.0,

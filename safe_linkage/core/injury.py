@@ -32,16 +32,17 @@ Listing every candidate of each kind is exhaustive, and costs about linear time 
 number of samples for pulses (each level is crossed a few times only).
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 import math
-from typing import Tuple
+from typing import Dict, Optional, Tuple
 
 import numpy as np
 
 from safe_linkage.core.errors import check_range, DataError, ParameterError
 from safe_linkage.core.scenario import GRAVITY
 
-__all__ = ['HicResult', 'hic', 'cfc_filter', 'resultant', 'with_zero_crossings', 'GRAVITY',
+__all__ = ['HicResult', 'ImpactFigures', 'HasImpactFigures', 'FIGURE_NAMES', 'hic',
+           'hic36_hic15', 'cfc_filter', 'resultant', 'with_zero_crossings', 'GRAVITY',
            'MAX_ACCEL_G', 'MIN_SAMPLE_SPACING', 'MAX_ABS_TIME']
 
 MAX_ACCEL_G = 1.0e6
@@ -74,6 +75,78 @@ class HicResult:
     t1: float
     t2: float
     window: float
+
+
+@dataclass(frozen=True)
+class ImpactFigures:
+    """
+    The injury figures of one impact: the record that every kind of impact embeds.
+
+    A simulated impact (:class:`~safe_linkage.core.impact.ImpactSummary`), an event the
+    monitor finds (:class:`~safe_linkage.core.events.ImpactEvent`) and an impact found in a
+    bag (:class:`~safe_linkage.bag.analyze.ImpactAnalysis`) each hold one, as ``figures``,
+    and show its fields as attributes of their own (:class:`HasImpactFigures`).
+
+    Attributes
+    ----------
+    peak_force_n
+        Largest contact force [N]; NaN when no force sample covers the impact, None where
+        no force was measured at all (a bag's impacts found from the acceleration).
+    peak_accel_mps2
+        Largest head acceleration magnitude [m/s²] (NaN without acceleration).
+    hic36, hic36_t1_s, hic36_t2_s
+        HIC with a 36 ms window, and its window [-, s, s]; NaN when not measured.
+    hic15, hic15_t1_s, hic15_t2_s
+        The same with a 15 ms window.
+
+    """
+
+    peak_force_n: Optional[float]
+    peak_accel_mps2: float
+    hic36: float
+    hic36_t1_s: float
+    hic36_t2_s: float
+    hic15: float
+    hic15_t1_s: float
+    hic15_t2_s: float
+
+    @classmethod
+    def of(cls, peak_force_n: Optional[float], peak_accel_mps2: float, h36: HicResult,
+           h15: HicResult) -> 'ImpactFigures':
+        """Return the figures from the peaks and the two HIC results."""
+        return cls(peak_force_n, peak_accel_mps2, h36.value, h36.t1, h36.t2, h15.value,
+                   h15.t1, h15.t2)
+
+    def to_dict(self) -> Dict[str, Optional[float]]:
+        """Return the figures as a plain dictionary, in the order of the fields."""
+        return {name: getattr(self, name) for name in FIGURE_NAMES}
+
+
+FIGURE_NAMES = tuple(f.name for f in fields(ImpactFigures))
+"""The fields of :class:`ImpactFigures`, in order."""
+
+
+def _figure(name: str, doc: str) -> property:
+    return property(lambda self: getattr(self.figures, name), doc=doc)
+
+
+class HasImpactFigures:
+    """
+    The fields of an :class:`ImpactFigures` attribute ``figures``, as attributes of their own.
+
+    A record that embeds the figures inherits from this, so ``record.hic36`` is
+    ``record.figures.hic36`` (read-only).
+    """
+
+    figures: ImpactFigures
+    peak_force_n = _figure('peak_force_n', 'Largest contact force [N] (see ImpactFigures).')
+    peak_accel_mps2 = _figure('peak_accel_mps2', 'Largest head acceleration [m/s²].')
+    hic36 = _figure('hic36', 'HIC over a 36 ms window [-].')
+    hic36_t1_s = _figure('hic36_t1_s', 'Start of the HIC36 window [s].')
+    hic36_t2_s = _figure('hic36_t2_s', 'End of the HIC36 window [s].')
+    hic15 = _figure('hic15', 'HIC over a 15 ms window [-].')
+    hic15_t1_s = _figure('hic15_t1_s', 'Start of the HIC15 window [s].')
+    hic15_t2_s = _figure('hic15_t2_s', 'End of the HIC15 window [s].')
 
 
 def resultant(accel: np.ndarray) -> np.ndarray:
@@ -156,6 +229,18 @@ def hic(time: np.ndarray, accel: np.ndarray, window: float = 0.036,
         # are inserted before taking |a|.
         t, a = with_zero_crossings(t, a)
     return _hic(t, resultant(a), float(window))
+
+
+def hic36_hic15(time: np.ndarray, accel: np.ndarray) -> Tuple[HicResult, HicResult]:
+    """
+    Return HIC36 and HIC15 of a sampled acceleration [m/s²] (see :func:`hic`).
+
+    HIC15 <= HIC36 always; when the HIC36 window fits in 15 ms it is the HIC15 window too,
+    and HIC15 is not computed again.
+    """
+    h36 = hic(time, accel, 0.036)
+    h15 = h36 if h36.t2 - h36.t1 <= 0.015 else hic(time, accel, 0.015)
+    return h36, h15
 
 
 def with_zero_crossings(time: np.ndarray, signal: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:

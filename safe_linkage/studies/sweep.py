@@ -25,7 +25,6 @@ order, so an interrupted and resumed sweep leaves the same file as an uninterrup
 """
 
 import csv
-from dataclasses import fields
 import hashlib
 import io
 import json
@@ -41,7 +40,7 @@ import numpy as np
 from safe_linkage.core.errors import (DataError, ParameterError, SafeLinkageError,
                                       ScenarioError, SolverError)
 from safe_linkage.core.export import export_value
-from safe_linkage.core.impact import DEFAULT_BATCH_SIZE, ImpactSummary, simulate_batch
+from safe_linkage.core.impact import DEFAULT_BATCH_SIZE, simulate_batch, SUMMARY_FIELDS
 from safe_linkage.core.integrate import SolverOptions
 from safe_linkage.core.scenario import field_catalogue, Scenario
 
@@ -51,7 +50,7 @@ __all__ = ['parse_grid_axis', 'parse_grid', 'check_grid', 'grid_size', 'grid_cas
 DEFAULT_CHUNK = DEFAULT_BATCH_SIZE
 """Cases per chunk: one lockstep batch, and the unit of resumption."""
 
-_SUMMARY_FIELDS = tuple(f.name for f in fields(ImpactSummary))
+_SUMMARY_FIELDS = SUMMARY_FIELDS
 _SOLVER_FIELDS = ('solver.steps', 'solver.rejected', 'solver.evaluations', 'solver.rtol',
                   'solver.atol')
 _INT_FIELDS = {'contact_phases', 'solver.steps', 'solver.rejected', 'solver.evaluations',
