@@ -189,6 +189,12 @@ def _parse(opcode: int, body: bytes) -> List[McapRecord]:
         return []  # MCAP allows unknown records; readers skip them
     record = parser(ReadDataStream(BytesIO(body)), len(body))
     if isinstance(record, Chunk):
+        # The one private call: breakup_chunk is not in mcap.stream_reader's __all__
+        # (mcap 1.6). The public readers (StreamReader, make_reader) open chunks only while
+        # reading a whole stream from its magic on, and raise at the first cut or damaged
+        # record without saying where each record starts; this walk needs those offsets to
+        # keep every complete record of a crashed bag and to say where it stopped.
+        # mcap's own readers open their chunks with this function.
         return list(breakup_chunk(record, validate_crc=True))
     return [record]
 
