@@ -21,7 +21,21 @@ The public API for scripts and notebooks::
     result = simulate(load_scenario('reference_arm', overrides={'linkage.locked': True}))
     print(result.summary.peak_force_n, result.summary.hic36)
 
-Everything here is ROS-free; the ROS 2 nodes live in ``safe_linkage.nodes``.
+What the package holds:
+
+- ``core``: the ROS-free physics and analysis (scenarios, linkage, contact, dynamics, the
+  integrator, impacts, HIC, contact events, the live simulation, preload planning).
+- ``bag``: rosbag2 MCAP bags without ROS (write, read, reindex, info, play schedule) and
+  the offline analysis of recorded impacts (``analyze``, its text, CSV and plots).
+- ``studies``: the paper's studies, the reference table, sweeps, the safe speed and the
+  minimum preload.
+- ``nodes``: the ROS 2 nodes (rclpy glue over the core) and ``bringup``.
+- ``cli``: the ``safe-linkage`` command line (``__main__``: ``python -m safe_linkage``).
+- ``names``: topic, service, node, joint and frame names; ``frames``: the frames and the
+  transforms from the core's plane; ``robot_model``: the URDF; ``cdr``: the simulator's
+  messages as CDR bytes; ``foxglove_layout``: the shipped Foxglove layout.
+
+Everything outside ``safe_linkage.nodes`` is ROS-free.
 """
 
 from safe_linkage.core import (

@@ -15,12 +15,22 @@
 """
 rosbag2 bags (MCAP storage, ``metadata.yaml`` version 9) without ROS.
 
-Modules: ``writer`` (:class:`BagWriter`: raw CDR bytes into a bag folder as Jazzy's rosbag2
-lays it out, crash-safe), ``reader`` (:func:`open_bag` / :class:`BagReader`: topics, counts,
-QoS, messages and their decoding, also from a bag a crash left), ``reindex``
-(:func:`reindex`: finalise such a bag), ``info`` (:func:`format_info`: the ``ros2 bag info``
-text), ``metadata`` (the ``metadata.yaml`` dataclasses) and ``typedefs`` (message
-definitions and type hashes of installed interfaces). Nothing here imports rclpy.
+Modules:
+
+- ``writer``: :class:`BagWriter`, raw CDR bytes into a bag folder as Jazzy's rosbag2 lays
+  it out, crash-safe.
+- ``reader``: :func:`open_bag` / :class:`BagReader`, topics, counts, QoS, messages and
+  their decoding, also from a bag a crash left.
+- ``reindex``: :func:`reindex`, finalise such a bag.
+- ``info``: :func:`format_info`, the ``ros2 bag info`` text.
+- ``metadata``: the ``metadata.yaml`` dataclasses.
+- ``typedefs``: message definitions and type hashes of installed interfaces.
+- ``play``: the schedule of a bag played back (``nodes/bag_player`` publishes it).
+- ``analyze``: the impacts of a bag with the monitor's detector, and their context;
+  ``analysis_report`` (text and CSV), ``analysis_plots`` (plots).
+- ``view``: the robot model and one impact's plots from a bag, as a picture.
+
+Nothing here imports rclpy.
 """
 
 from safe_linkage.bag.info import format_info

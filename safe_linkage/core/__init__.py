@@ -15,11 +15,24 @@
 """
 The ROS-free core: every piece of physics and analysis, once.
 
-Modules: ``errors`` (exception hierarchy), ``scenario`` (validated parameter sets),
-``linkage`` (equations (1)-(6), torque law, tensor motor), ``contact`` (foam cover in series
-with the skull), ``dynamics`` (3-DOF equations of motion), ``integrate`` (the adaptive
-integrator), ``impact`` (whole runs and batches), ``injury`` (HIC, CFC filter) and
-``events`` (contact phases). Nothing here imports rclpy.
+Modules:
+
+- ``errors``: the exception hierarchy (quantity, unit, value, valid range).
+- ``scenario``: frozen, validated parameter sets, loaded from YAML with overrides.
+- ``linkage``: equations (1)-(6), the torque law with its stop, the tensor motor.
+- ``contact``: the Avalle foam cover in series with the skull spring.
+- ``dynamics``: the 3-DOF equations of motion, on floats or on arrays (``elementwise``).
+- ``integrate``: the adaptive Dormand-Prince integrator, whole runs and step by step.
+- ``impact``: ``simulate`` and ``simulate_batch``, the time series and the summary.
+- ``injury``: HIC (any window, t1/t2), the SAE J211 CFC filter, and ``ImpactFigures``,
+  the one record of an impact's figures.
+- ``events``: contact phases, and the event detector the monitor and the bag analysis share.
+- ``live``: the impact model stepped on with a motion cycle and run-time inputs (arm_sim).
+- ``motion``: the base joint's motion cycle.
+- ``preload``: the loads on the linkage, the threshold that holds them and the preload.
+- ``export``: the one way a figure is written to JSON or CSV.
+
+Nothing here imports rclpy.
 """
 
 from safe_linkage.core.errors import DataError, ParameterError, SafeLinkageError, ScenarioError

@@ -15,12 +15,21 @@
 """
 The ROS 2 nodes: thin rclpy glue over the core.
 
-``arm_sim`` (the simulated arm, linkage, tensor motor and head, owning time),
-``preload_controller`` (keeps the threshold just above the loads), ``impact_monitor``
-(HIC36 and peak force per impact, live), ``bag_recorder`` (rosbag2 MCAP bags) and
-``bringup`` (all of them in one process). Names and QoS are in ``topics``; message
-conversions in ``convert``; parameter descriptors and the scenario as parameters in
-``params``; how Ctrl-C ends a node in ``signals``.
+Nodes (one executable each):
+
+- ``arm_sim``: the simulated arm, linkage, tensor motor and head; owns time.
+- ``preload_controller``: keeps the threshold just above the loads.
+- ``impact_monitor``: HIC36, HIC15 and peak force of every impact, live.
+- ``bag_recorder``: records topics into rosbag2 MCAP bags.
+- ``bag_player``: plays a bag back onto the graph.
+- ``bringup``: the whole suite in one process (``safe-linkage run``);
+  ``foxglove_live`` serves it to Foxglove.
+
+Their parts: ``topics`` (the QoS of every topic, with the names of
+:mod:`safe_linkage.names`), ``convert`` (messages from and to core types), ``params``
+(parameter descriptors and the scenario as parameters), ``runner`` (the ``main()``
+pattern), ``signals`` (how Ctrl-C ends a node), ``robot_state`` (the robot model and its
+frames for viewers).
 """
 
 __all__ = []

@@ -15,10 +15,15 @@
 """
 Studies built on the core: the paper's, sweeps, the safe speed and the minimum preload.
 
-``reproduce`` holds the reference table (locked and free reference arm beside the published
-figures); ``paper_studies`` defines the paper's studies as cases of the model,
-``paper_figures`` draws them and ``paper_report`` runs them all into a Markdown report;
-``sweep``, ``safe_speed`` and ``min_preload`` answer design questions.
+Modules:
+
+- ``reproduce``: the reference table (the reference arm locked and free, beside the
+  published figures).
+- ``paper_studies``: the paper's studies as cases of the model; ``paper_figures`` draws
+  them; ``paper_report`` runs them all into a Markdown report.
+- ``sweep``: a grid over any scenario fields into a resumable CSV, local or on Dask.
+- ``safe_speed``: the highest impact speed within an injury limit.
+- ``min_preload``: the lowest preload that holds a payload through a motion cycle.
 """
 
 from safe_linkage.studies.min_preload import min_preload, MinPreload
