@@ -1,0 +1,105 @@
+# Copyright 2026 The safe_linkage Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Written figures: the JSON and CSV forms of a value, and the keys the records write."""
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+from safe_linkage import names
+from safe_linkage.bag.analyze import ImpactAnalysis
+from safe_linkage.core.export import export_value
+from safe_linkage.core.impact import simulate
+from safe_linkage.core.injury import ImpactFigures
+from safe_linkage.core.scenario import load_scenario
+
+# The keys of ``safe-linkage simulate --json``, in the order the command has always written
+# them (the order of the summary's fields before the figures became one record).
+SIMULATE_KEYS = ['peak_force_n', 'peak_accel_mps2', 'hic36', 'hic36_t1_s', 'hic36_t2_s',
+                 'hic15', 'hic15_t1_s', 'hic15_t2_s', 'max_linkage_angle_rad',
+                 'contact_phases', 'first_impact_peak_force_n', 'first_impact_peak_accel_mps2',
+                 'threshold_nm', 'preload_m', 'locked', 'contact_truncated',
+                 'max_spring_compression_m', 'stop_reached', 'stop_time_s', 'stop_cause']
+
+# The keys of one impact of ``safe-linkage analyze --json``, in the order written so far.
+ANALYZE_KEYS = ['index', 'start_s', 'end_s', 'duration_s', 'hic36', 'hic36_t1_s',
+                'hic36_t2_s', 'hic15', 'hic15_t1_s', 'hic15_t2_s', 'peak_force_n',
+                'peak_force_time_s', 'peak_accel_mps2', 'contacts', 'truncated',
+                'impact_speed_mps', 'threshold_nm', 'preload_m', 'payload_kg', 'locked',
+                'max_linkage_angle_rad', 'monitor', 'problems', 'peak_accel_g']
+
+
+@pytest.mark.parametrize('value, json_value, cell', [
+    (None, None, ''),
+    (True, True, 'true'),
+    (False, False, 'false'),
+    (0.1, 0.1, '0.1'),
+    (1e-300, 1e-300, '1e-300'),
+    (math.nan, None, 'nan'),
+    (math.inf, None, 'inf'),
+    (-math.inf, None, '-inf'),
+    (3, 3, '3'),
+    ('free', 'free', 'free'),
+    (Path('/a/b'), '/a/b', '/a/b'),
+])
+def test_a_value_has_one_json_form_and_one_cell_form(value, json_value, cell):
+    assert export_value(value) == json_value
+    assert export_value(value, text=True) == cell
+
+
+def test_a_float_cell_reads_back_exactly():
+    # repr is the shortest text that reads back to the same double.
+    for x in (0.1 + 0.2, 1.0 / 3.0, 2.0 ** -1074, 1.7976931348623157e308):
+        assert float(export_value(x, text=True)) == x
+
+
+def test_json_form_converts_inside_a_dict_and_dumps_strictly():
+    out = export_value({'hic36': math.nan, 'path': Path('x'), 'n': 2})
+    assert out == {'hic36': None, 'path': 'x', 'n': 2}
+    json.dumps(out, allow_nan=False)  # raises if a NaN or infinity were left
+
+
+def test_the_simulation_summary_writes_its_keys_in_the_documented_order():
+    summary = simulate(load_scenario('reference_arm', {'linkage.locked': True,
+                                                       'impact.duration': 0.02})).summary
+    out = summary.to_dict()
+    assert list(out) == SIMULATE_KEYS
+    # The embedded record and the summary's own attributes are the same figures.
+    assert out['hic36'] == summary.figures.hic36 == summary.hic36
+    assert out['peak_force_n'] == summary.figures.peak_force_n == summary.peak_force_n
+
+
+def test_an_analysed_impact_writes_its_keys_in_the_documented_order():
+    impact = ImpactAnalysis(
+        index=1, start_s=1.0, end_s=1.01, duration_s=0.01,
+        figures=ImpactFigures(None, 100.0, 2.0, 1.001, 1.004, 2.0, 1.001, 1.004),
+        peak_force_time_s=None, contacts=1, truncated=False, impact_speed_mps=2.0,
+        threshold_nm=math.inf, preload_m=None, payload_kg=1.0, locked=True,
+        max_linkage_angle_rad=None)
+    out = impact.to_dict()
+    assert list(out) == ANALYZE_KEYS
+    assert out['peak_force_n'] is None and impact.peak_force_n is None
+    assert out['threshold_nm'] is None  # inf has no JSON form
+    assert out['hic15_t2_s'] == 1.004
+    # g is standard gravity, 9.80665 m/s² by definition; one IEEE division, so exact.
+    assert out['peak_accel_g'] == 100.0 / 9.80665
+
+
+def test_a_private_name_is_spelled_out_under_its_node():
+    assert names.private(names.PRELOAD_CONTROLLER, names.REQUIRED_THRESHOLD) == \
+        'preload_controller/required_threshold'
+    with pytest.raises(ValueError, match='not a private name'):
+        names.private(names.ARM_SIM, names.JOINT_STATES)
