@@ -34,12 +34,12 @@ gives the same answer; without ``/clock`` the acceleration topic's own (log time
 pairs serve as the clock. Nothing here imports rclpy.
 """
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, replace
 import math
 import os
 from pathlib import Path
 import sys
-from typing import Any, Dict, Iterable, List, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -47,11 +47,15 @@ from safe_linkage.bag.reader import BagReader, open_bag
 from safe_linkage.core.errors import BagError, check_range, DataError, ParameterError
 from safe_linkage.core.events import (ACCEL_FIELDS, detect_events, DetectorSettings,
                                       FORCE_FIELDS, ImpactEvent)
-from safe_linkage.core.injury import cfc_filter
+from safe_linkage.core.export import export_value
+from safe_linkage.core.injury import cfc_filter, HasImpactFigures, ImpactFigures
 from safe_linkage.core.scenario import GRAVITY
+from safe_linkage.names import (ARM_PAYLOAD, CLOCK, CONTACT_WRENCH, HEAD_ACCEL, IMPACT_REPORT,
+                                JOINT_STATES, LINKAGE_JOINT, LINKAGE_LOCKED,
+                                LINKAGE_THRESHOLD, MOTOR_POSITION, TIP_TWIST)
 
 __all__ = ['ACCEL_TYPES', 'FORCE_TYPES', 'AnalyzeSettings', 'ImpactSeries', 'ImpactAnalysis',
-           'BagAnalysis', 'ComparisonRow', 'Comparison', 'analyze_bag', 'analyze_bags',
+           'BagAnalysis', 'ComparisonRow', 'Comparison', 'analyze_bag',
            'compare', 'parse_report', 'PROGRESS_MIN_MESSAGES']
 
 ACCEL_TYPES = ACCEL_FIELDS
@@ -64,10 +68,12 @@ PROGRESS_MIN_MESSAGES = 200_000
 """Bags with fewer messages to read than this show no progress bar."""
 
 _REPORT_TYPE = 'diagnostic_msgs/msg/DiagnosticArray'
-_CLOCK_TOPIC = '/clock'
+_CLOCK_TOPIC = CLOCK
 _CLOCK_TYPE = 'rosgraph_msgs/msg/Clock'
 _UNITS = {'mps2': 1.0, 'g': GRAVITY}
 _BETA_HORIZON = 0.5  # s after the last contact of an event within which max |beta| counts
+_CONTEXT_TOPICS = (TIP_TWIST, LINKAGE_THRESHOLD, MOTOR_POSITION, ARM_PAYLOAD, LINKAGE_LOCKED,
+                   JOINT_STATES)
 
 
 @dataclass(frozen=True)
@@ -141,7 +147,7 @@ class ImpactSeries:
 
 
 @dataclass(frozen=True)
-class ImpactAnalysis:
+class ImpactAnalysis(HasImpactFigures):
     """
     One impact found in a bag, with its context at impact.
 
@@ -151,15 +157,13 @@ class ImpactAnalysis:
         Running number in the bag, from 1.
     start_s, end_s, duration_s
         First and last sample above the on-threshold, and the time between [s].
-    hic36, hic36_t1_s, hic36_t2_s
-        HIC over a 36 ms window and its window [-, s, s].
-    hic15, hic15_t1_s, hic15_t2_s
-        The same over 15 ms.
-    peak_force_n, peak_force_time_s
-        Largest contact force [N] and when [s]; None when impacts were found from the
-        acceleration.
-    peak_accel_mps2
-        Largest resultant head acceleration [m/s²].
+    figures
+        HIC36 and HIC15 with their windows [-, s, s], the largest contact force [N] (None
+        when impacts were found from the acceleration) and the largest resultant head
+        acceleration [m/s²]; each is an attribute of the impact too (``impact.hic36``).
+    peak_force_time_s
+        When the largest contact force occurred [s]; None when impacts were found from
+        the acceleration.
     contacts
         Contacts merged into the impact (rebounds within the merge window).
     truncated
@@ -191,15 +195,8 @@ class ImpactAnalysis:
     start_s: float
     end_s: float
     duration_s: float
-    hic36: float
-    hic36_t1_s: float
-    hic36_t2_s: float
-    hic15: float
-    hic15_t1_s: float
-    hic15_t2_s: float
-    peak_force_n: Optional[float]
+    figures: ImpactFigures
     peak_force_time_s: Optional[float]
-    peak_accel_mps2: float
     contacts: int
     truncated: bool
     impact_speed_mps: Optional[float]
@@ -220,13 +217,19 @@ class ImpactAnalysis:
     def to_dict(self) -> Dict[str, Any]:
         """Return the figures as JSON-ready values (non-finite numbers become None)."""
         out: Dict[str, Any] = {}
-        for f in fields(self):
-            if f.name == 'series':
-                continue
-            value = getattr(self, f.name)
-            out[f.name] = list(value) if f.name == 'problems' else _jsonable(value)
-        out['peak_accel_g'] = _jsonable(self.peak_accel_g)
+        for name in _ANALYSIS_KEYS:
+            value = getattr(self, name)
+            out[name] = list(value) if name == 'problems' else export_value(value)
+        out['peak_accel_g'] = export_value(self.peak_accel_g)
         return out
+
+
+_ANALYSIS_KEYS = ('index', 'start_s', 'end_s', 'duration_s', 'hic36', 'hic36_t1_s',
+                  'hic36_t2_s', 'hic15', 'hic15_t1_s', 'hic15_t2_s', 'peak_force_n',
+                  'peak_force_time_s', 'peak_accel_mps2', 'contacts', 'truncated',
+                  'impact_speed_mps', 'threshold_nm', 'preload_m', 'payload_kg', 'locked',
+                  'max_linkage_angle_rad', 'monitor', 'problems')
+"""The keys of :meth:`ImpactAnalysis.to_dict` before ``peak_accel_g``, in order."""
 
 
 @dataclass(frozen=True)
@@ -291,20 +294,10 @@ class BagAnalysis:
             'units': self.units, 'cfc': self.cfc, 'time_base': self.time_base,
             'accel_samples': self.accel_samples, 'force_samples': self.force_samples,
             'impacts': [i.to_dict() for i in self.impacts],
-            'monitor_reports': [{k: _jsonable(v) for k, v in r.items()}
+            'monitor_reports': [{k: export_value(v) for k, v in r.items()}
                                 for r in self.monitor_reports],
             'warnings': list(self.warnings),
         }
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, Path):
-        return str(value)
-    return value
 
 
 # -- reading --------------------------------------------------------------------------
@@ -351,7 +344,7 @@ def _resolve_topics(reader: BagReader, settings: AnalyzeSettings
                     ) -> Tuple[str, str, Optional[str], Optional[str]]:
     topics = {name: info.topic_metadata.type for name, info in reader.topics.items()}
     path = reader.path
-    accel = _absolute(settings.accel_topic) if settings.accel_topic else '/head/accel'
+    accel = _absolute(settings.accel_topic or HEAD_ACCEL)
     usable = sorted(n for n, t in topics.items() if t in ACCEL_TYPES)
     if accel not in topics:
         raise BagError(f'{path}: no acceleration topic {accel} in the bag (topics of an '
@@ -376,10 +369,10 @@ def _resolve_topics(reader: BagReader, settings: AnalyzeSettings
             raise BagError(f'{path}: {force} is a {topics[force]}, not one of '
                            f'{", ".join(sorted(FORCE_TYPES))}')
     else:
-        default = accel[:-len('head/accel')] + 'contact/wrench' \
-            if accel.endswith('/head/accel') else '/contact/wrench'
+        default = accel[:-len(HEAD_ACCEL)] + CONTACT_WRENCH \
+            if accel.endswith('/' + HEAD_ACCEL) else '/' + CONTACT_WRENCH
         force = default if topics.get(default) in FORCE_TYPES else None
-    namespace = accel[:-len('head/accel')] if accel.endswith('/head/accel') else '/'
+    namespace = accel[:-len(HEAD_ACCEL)] if accel.endswith('/' + HEAD_ACCEL) else '/'
     return accel, topics[accel], force, namespace
 
 
@@ -520,9 +513,7 @@ def analyze_bag(path: os.PathLike, settings: AnalyzeSettings = AnalyzeSettings()
     warnings = list(reader.warnings)
     accel_topic, accel_type, force_topic, ns = _resolve_topics(reader, settings)
     topics = {name: info.topic_metadata.type for name, info in reader.topics.items()}
-    context = {key: ns + key for key in ('tip/twist', 'linkage/threshold',
-                                         'tensor_motor/position', 'arm/payload',
-                                         'linkage/locked', 'joint_states')}
+    context = {key: ns + key for key in _CONTEXT_TOPICS}
     wanted = {accel_topic: accel_type}
     if force_topic:
         wanted[force_topic] = topics[force_topic]
@@ -531,7 +522,7 @@ def analyze_bag(path: os.PathLike, settings: AnalyzeSettings = AnalyzeSettings()
             wanted[topic] = topics[topic]
     if topics.get(_CLOCK_TOPIC) == _CLOCK_TYPE:
         wanted[_CLOCK_TOPIC] = _CLOCK_TYPE
-    reports = [n for n, t in topics.items() if t == _REPORT_TYPE and n.endswith('impact/report')]
+    reports = [n for n, t in topics.items() if t == _REPORT_TYPE and n.endswith(IMPACT_REPORT)]
     for topic in reports:
         wanted[topic] = _REPORT_TYPE
     data = _read(reader, wanted, progress, warnings)
@@ -582,9 +573,7 @@ def analyze_bag(path: os.PathLike, settings: AnalyzeSettings = AnalyzeSettings()
         detection = 'acceleration'
 
     ctx = _context_series(data, context, clock)
-    missing = [context[k] for k in ('tip/twist', 'linkage/threshold', 'tensor_motor/position',
-                                    'arm/payload', 'linkage/locked', 'joint_states')
-               if not data.get(context[k])]
+    missing = [context[k] for k in _CONTEXT_TOPICS if not data.get(context[k])]
     if missing and detection == 'force':
         warnings.append(f'{reader.path.name}: no message on {", ".join(missing)}: the '
                         f'context figures from them are left empty')
@@ -634,7 +623,7 @@ def _context_series(data: Dict[str, List[Tuple[int, Any]]], context: Dict[str, s
         v = m.twist.linear
         return math.sqrt(v.x * v.x + v.y * v.y + v.z * v.z)
 
-    twist = data.get(context['tip/twist'], [])
+    twist = data.get(context[TIP_TWIST], [])
 
     def sampled(key: str):
         # arm_sim publishes linkage/threshold, tensor_motor/position and tip/twist (stamped)
@@ -650,12 +639,12 @@ def _context_series(data: Dict[str, List[Tuple[int, Any]]], context: Dict[str, s
         return get(key, lambda m: m.data, True)
 
     return {
-        'speed': get('tip/twist', speed, False),
-        'threshold': sampled('linkage/threshold'),
-        'preload': sampled('tensor_motor/position'),
-        'payload': get('arm/payload', lambda m: m.data, True),
-        'locked': get('linkage/locked', lambda m: 1.0 if m.data else 0.0, True),
-        'beta': get('joint_states', _joint_extractor('linkage_joint'), False),
+        'speed': get(TIP_TWIST, speed, False),
+        'threshold': sampled(LINKAGE_THRESHOLD),
+        'preload': sampled(MOTOR_POSITION),
+        'payload': get(ARM_PAYLOAD, lambda m: m.data, True),
+        'locked': get(LINKAGE_LOCKED, lambda m: 1.0 if m.data else 0.0, True),
+        'beta': get(JOINT_STATES, _joint_extractor(LINKAGE_JOINT), False),
     }
 
 
@@ -679,12 +668,10 @@ def _impact(event: ImpactEvent, detection: str, ctx: Dict[str, Tuple[np.ndarray,
     by_force = detection == 'force'
     return ImpactAnalysis(
         index=event.index, start_s=event.start_s, end_s=event.end_s,
-        duration_s=event.duration_s, hic36=event.hic36, hic36_t1_s=event.hic36_t1_s,
-        hic36_t2_s=event.hic36_t2_s, hic15=event.hic15, hic15_t1_s=event.hic15_t1_s,
-        hic15_t2_s=event.hic15_t2_s,
-        peak_force_n=event.peak_force_n if by_force else None,
+        duration_s=event.duration_s,
+        figures=event.figures if by_force else replace(event.figures, peak_force_n=None),
         peak_force_time_s=event.peak_force_time_s if by_force else None,
-        peak_accel_mps2=event.peak_accel_mps2, contacts=event.contacts,
+        contacts=event.contacts,
         truncated=event.truncated,
         impact_speed_mps=_at(*ctx['speed'], event.start_s),
         threshold_nm=_at(*ctx['threshold'], event.start_s),
@@ -692,13 +679,6 @@ def _impact(event: ImpactEvent, detection: str, ctx: Dict[str, Tuple[np.ndarray,
         payload_kg=_at(*ctx['payload'], event.start_s),
         locked=None if locked is None else bool(locked),
         max_linkage_angle_rad=beta, monitor=monitor, problems=event.problems, series=series)
-
-
-def analyze_bags(paths: Iterable[os.PathLike], settings: AnalyzeSettings = AnalyzeSettings(),
-                 *, progress: bool = False, keep_series: bool = True) -> List[BagAnalysis]:
-    """Return :func:`analyze_bag` of each path, in order."""
-    return [analyze_bag(p, settings, progress=progress, keep_series=keep_series)
-            for p in paths]
 
 
 # -- comparison -----------------------------------------------------------------------
@@ -760,10 +740,10 @@ class Comparison:
         """Return the comparison as JSON-ready values."""
         return {'names': list(self.names), 'impact': self.impact,
                 'rows': [{'key': r.key, 'label': r.label, 'unit': r.unit,
-                          'values': [_jsonable(v) for v in r.values],
-                          'reduction_pct': [_jsonable(v) for v in r.reduction_pct]}
+                          'values': [export_value(v) for v in r.values],
+                          'reduction_pct': [export_value(v) for v in r.reduction_pct]}
                          for r in self.rows],
-                'context': {k: [_jsonable(v) for v in vs] for k, vs in self.context.items()}}
+                'context': {k: [export_value(v) for v in vs] for k, vs in self.context.items()}}
 
 
 def compare(analyses: Sequence[BagAnalysis], impact: int = 1) -> Comparison:
