@@ -13,15 +13,24 @@
 # limitations under the License.
 
 """
-Test isolation: DDS traffic stays on this machine, on a domain of this session's own.
+Test isolation and the fixtures of the graph tests.
 
-Set before anything imports rclpy, so every node and every child process a test starts
-inherits it.
+DDS traffic stays on this machine, on a domain of this session's own: set before anything
+imports rclpy, so every node and every child process a test starts inherits it. pytest puts
+this folder on ``sys.path`` (rootdir conftest, "prepend" import mode), so every test module
+imports the helpers as ``support`` (``test/support/``, a package; its modules are not
+named ``test_*`` and are never collected).
+
+Fixtures: ``graph``, a :class:`support.graph.Graph` of the test's own, closed after it;
+``procs``, the list the processes a test starts go to, each stopped with SIGINT after the
+test (the last started first).
 """
 
 import os
+import signal
 
 from hypothesis import settings
+import pytest
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 # Domain ids 1..100 are safe for any number of participants; derive one from the process
@@ -39,3 +48,26 @@ os.environ.setdefault('MPLBACKEND', 'Agg')
 settings.register_profile('default', max_examples=50, derandomize=True, database=None)
 settings.register_profile('thorough', max_examples=1000)
 settings.load_profile(os.environ.get('SAFE_LINKAGE_HYPOTHESIS', 'default'))
+
+
+@pytest.fixture
+def graph(request):
+    """Give the test a context, node and executor of its own on the isolated graph."""
+    from support.graph import Graph  # imports rclpy: only where a test asks for a graph
+    g = Graph(request.module.__name__.rpartition('.')[2])
+    yield g
+    g.close()
+
+
+@pytest.fixture
+def procs():
+    """
+    Collect the processes a test starts; stop each with SIGINT after the test.
+
+    A process that does not end within its timeout is killed, the others stopped all the
+    same, and the test fails naming it.
+    """
+    started = []
+    yield started
+    hung = [p.name for p in reversed(started) if p.stop(signal.SIGINT) is None]
+    assert not hung, f'killed, as they did not end after SIGINT: {hung}'

@@ -28,7 +28,6 @@ closed form. Every bad input goes through the real command-line process.
 
 import json
 import math
-from pathlib import Path
 import shutil
 import subprocess
 import sys
@@ -43,6 +42,7 @@ from safe_linkage.core.live import LiveSimulator, SAMPLE_FIELDS
 from safe_linkage.core.motion import MotionSettings
 from safe_linkage.core.scenario import load_scenario
 from scipy.optimize import brentq
+from support import BIN
 
 rclpy = pytest.importorskip('rclpy')
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402, I100
@@ -55,7 +55,6 @@ from safe_linkage.nodes.impact_monitor import ImpactMonitor  # noqa: E402
 from sensor_msgs.msg import Imu, JointState  # noqa: E402
 from std_msgs.msg import Bool, Float64  # noqa: E402
 
-BIN = Path(sys.executable).parent
 G = 9.80665
 WALL0 = 1_760_000_000_000_000_000  # ns, a wall-clock epoch time
 CHUNK = 0.02  # s of simulated time per burst, as arm_sim's tick

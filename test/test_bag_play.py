@@ -25,19 +25,16 @@ bag recorded from the real suite into a fresh ``impact_monitor`` and compares it
 with ``safe-linkage analyze`` of the same bag.
 """
 
-import os
-from pathlib import Path
 import signal
 import subprocess
-import sys
 
 import pytest
 from safe_linkage.bag import BagError, BagWriter, QosProfile
 from safe_linkage.bag.play import (DEFAULT_DEPTH, load_playback, MAX_DEPTH, playback_qos,
                                    PlaySettings, schedule)
 from safe_linkage.core.errors import ParameterError
+from support import BIN, NodeProcess, Process
 
-BIN = Path(sys.executable).parent
 T0 = 1_000_000_000  # bag start [ns]
 BURST_PERIOD_NS = 50_000  # 20 kHz
 BURST = 4000  # 0.2 s at 20 kHz
@@ -187,8 +184,7 @@ def test_qos_follows_the_offers_as_ros2_bag_play_does():
 # -- real plays -----------------------------------------------------------------------------
 
 rclpy = pytest.importorskip('rclpy')
-from graph_support import Graph  # noqa: E402, I100
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,  # noqa: E402
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,  # noqa: E402, I100
                        ReliabilityPolicy)
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
@@ -198,23 +194,12 @@ DEEP = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100_000,
 
 
 def _player(tmp_path, *args, name='player'):
-    log = open(tmp_path / f'{name}.log', 'w')
-    proc = subprocess.Popen([str(BIN / 'bag_player'), *map(str, args)], cwd=tmp_path,
-                            stdout=log, stderr=subprocess.STDOUT)
-    return proc, log
+    return Process([BIN / 'bag_player', *args], name=name, logs=tmp_path)
 
 
-def _finish(proc, log, sig=None):
-    if sig is not None and proc.poll() is None:
-        os.kill(proc.pid, sig)
-    try:
-        status = proc.wait(timeout=HANG_S)
-    finally:
-        if proc.poll() is None:
-            os.kill(proc.pid, signal.SIGKILL)
-            proc.wait(timeout=HANG_S)
-        log.close()
-    return status, Path(log.name).read_text()
+def _finish(player, sig=None):
+    """End the player with ``sig`` (None: wait for its own end); return status and output."""
+    return player.stop(sig, timeout=HANG_S), player.output()
 
 
 def _missing(topic, got, want):
@@ -223,13 +208,6 @@ def _missing(topic, got, want):
         if a != b:
             return f'{topic}: message {i} of {len(want)} differs ({a!r} != {b!r})'
     return f'{topic}: {len(got)} of {len(want)} messages arrived'
-
-
-@pytest.fixture
-def graph():
-    g = Graph('play_test')
-    yield g
-    g.close()
 
 
 def _raw(graph, topic, msg_type=Float64):
@@ -242,11 +220,11 @@ def test_every_message_arrives_in_order_with_the_bags_bytes(graph, small_bag, tm
     path, written = small_bag
     got = {t: _raw(graph, t) for t in ('/burst', '/slow')}
     want = {t: _expected(written, t) for t in got}
-    proc, log = _player(tmp_path, path, '--wait-for-subscribers', '1')
+    proc = _player(tmp_path, path, '--wait-for-subscribers', '1')
     try:
         graph.spin_until(lambda: all(len(got[t]) >= len(want[t]) for t in got), HANG_S)
     finally:
-        status, text = _finish(proc, log)
+        status, text = _finish(proc)
     for t in got:
         assert got[t] == want[t], _missing(t, got[t], want[t])
     assert status == 0, text
@@ -257,13 +235,13 @@ def test_topics_plays_only_those(graph, small_bag, tmp_path):
     path, written = small_bag
     slow, burst = _raw(graph, '/slow'), _raw(graph, '/burst')
     want = _expected(written, '/slow')
-    proc, log = _player(tmp_path, path, '--topics', 'slow', '--wait-for-subscribers', '1')
+    proc = _player(tmp_path, path, '--topics', 'slow', '--wait-for-subscribers', '1')
     try:
         graph.spin_until(lambda: len(slow) >= len(want), HANG_S)
         # The player has no publisher on /burst at all (it is up: /slow is arriving).
         assert not graph.node.get_publishers_info_by_topic('/burst')
     finally:
-        status, text = _finish(proc, log)
+        status, text = _finish(proc)
     assert slow == want, _missing('/slow', slow, want)
     assert status == 0, text
     graph.spin_for(0.2)
@@ -281,13 +259,13 @@ def test_rate_scales_the_clock_and_start_offset_moves_its_start(graph, small_bag
                           lambda m: m.clock.sec * 1_000_000_000 + m.clock.nanosec)
     burst = _raw(graph, '/burst')
     want = _expected(written, '/burst', first)
-    proc, log = _player(tmp_path, path, '--rate', rate, '--clock', hz, '--start-offset',
-                        offset, '--topics', '/burst', '--wait-for-subscribers', '1')
+    proc = _player(tmp_path, path, '--rate', rate, '--clock', hz, '--start-offset',
+                   offset, '--topics', '/burst', '--wait-for-subscribers', '1')
     try:
         graph.spin_until(lambda: len(burst) >= len(want) and ticks and ticks[-1] == last,
                          HANG_S)
     finally:
-        status, text = _finish(proc, log)
+        status, text = _finish(proc)
     assert status == 0, text
     assert burst == want, _missing('/burst', burst, want)
     # /clock may have ticked before this subscription matched; what arrived is in order,
@@ -306,13 +284,13 @@ def test_loop_repeats_until_ctrl_c_and_exits_cleanly(graph, small_bag, tmp_path,
     path, written = small_bag
     slow = _raw(graph, '/slow')
     one = _expected(written, '/slow')
-    proc, log = _player(tmp_path, path, '--topics', '/slow', '--loop', '--rate', '10',
-                        '--wait-for-subscribers', '1')
+    proc = _player(tmp_path, path, '--topics', '/slow', '--loop', '--rate', '10',
+                   '--wait-for-subscribers', '1')
     try:
         graph.spin_until(lambda: len(slow) >= 3 * len(one), HANG_S)
-        assert proc.poll() is None, 'the player ended although --loop was given'
+        assert proc.running(), 'the player ended although --loop was given'
     finally:
-        status, text = _finish(proc, log, sig)
+        status, text = _finish(proc, sig)
     assert len(slow) >= 3 * len(one), _missing('/slow', slow, one * 3)
     passes = [slow[i:i + len(one)] for i in range(0, 3 * len(one), len(one))]
     for n, chunk in enumerate(passes):
@@ -363,7 +341,6 @@ def _report_values(msg):
 def test_a_suite_bag_played_into_a_fresh_monitor_reports_what_analyze_finds(
         graph, suite_bag, tmp_path):
     from diagnostic_msgs.msg import DiagnosticArray
-    from graph_support import NodeProcess
     from rclpy._rclpy_pybind11 import NodeNameNonExistentError
     from safe_linkage.bag.analyze import analyze_bag
     from safe_linkage.bag.reader import open_bag
@@ -389,10 +366,10 @@ def test_a_suite_bag_played_into_a_fresh_monitor_reports_what_analyze_finds(
         assert graph.spin_until(lambda: {'/head/accel', '/contact/wrench'} <= set(inputs())), \
             f'impact_monitor did not subscribe; it said:\n{monitor.output()}'
         played = [name for name in inputs() if name in recorded]
-        player, log = _player(tmp_path, suite_bag, '--clock', '--topics', *played,
-                              '--wait-for-subscribers', '1', name='suite_player')
-        graph.spin_until(lambda: player.poll() is not None, HANG_S)
-        status, text = _finish(player, log)
+        player = _player(tmp_path, suite_bag, '--clock', '--topics', *played,
+                         '--wait-for-subscribers', '1', name='suite_player')
+        graph.spin_until(lambda: not player.running(), HANG_S)
+        status, text = _finish(player)
         assert status == 0, text
         # Every report the monitor sends for the played data (none is ever sent again).
         graph.spin_until(lambda: len(reports) >= len(analysis.impacts), HANG_S)

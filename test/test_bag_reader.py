@@ -21,14 +21,13 @@ Broken bags are made by damaging a good one on purpose. The CLI runs as a real p
 """
 
 import os
-from pathlib import Path
 import shutil
 import subprocess
-import sys
 
 from mcap.reader import make_reader
 import pytest
 from safe_linkage.bag import BagError, BagWriter, format_info, open_bag, reindex
+from support import BIN
 
 rclpy = pytest.importorskip('rclpy')
 from geometry_msgs.msg import WrenchStamped  # noqa: E402, I100
@@ -38,7 +37,6 @@ from std_msgs.msg import Float64  # noqa: E402
 import yaml  # noqa: E402, I100
 
 T0 = 1_700_000_000_123_456_789
-BIN = Path(sys.executable).parent
 
 
 def wrench(i):

@@ -21,18 +21,16 @@ are read back with rosbags and compared with what was published here. One case e
 ``BagRecorder`` with a publisher node in one process on a MultiThreadedExecutor.
 """
 
-from pathlib import Path
 import signal
 import subprocess
-import sys
 import time
 
 import pytest
 from safe_linkage.bag import open_bag
+from support import BIN, NodeProcess
 
 rclpy = pytest.importorskip('rclpy')
 from geometry_msgs.msg import WrenchStamped  # noqa: E402, I100
-from graph_support import Graph, NodeProcess, RESEND  # noqa: E402
 from rclpy.executors import MultiThreadedExecutor  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rosbags.rosbag2 import Reader as RosbagsReader  # noqa: E402
@@ -41,28 +39,15 @@ from rosgraph_msgs.msg import Clock  # noqa: E402
 from safe_linkage.nodes.bag_recorder import BagRecorder  # noqa: E402
 from std_msgs.msg import Float64, String  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
+from support.graph import RESEND  # noqa: E402
 
-BIN = Path(sys.executable).parent
 STORE = get_typestore(Stores.ROS2_JAZZY)
 TIMEOUT = 30.0
 
 
-@pytest.fixture
-def graph():
-    g = Graph('bag_test_publisher')
-    yield g
-    g.close()
-
-
-class Recorder(NodeProcess):
-    """A ``bag_recorder`` process, ended by its pid."""
-
-    def __init__(self, tmp_path, *params, name='bag_recorder'):
-        super().__init__(tmp_path, 'bag_recorder', *params, name=name)
-
-    def end(self, sig=signal.SIGINT):
-        """End the process with ``sig``; return its exit status."""
-        return self.stop(sig)
+def start_recorder(tmp_path, *params):
+    """Start a ``bag_recorder`` process."""
+    return NodeProcess(tmp_path, 'bag_recorder', *params, name='bag_recorder')
 
 
 def recorded(bag, topic):
@@ -113,7 +98,7 @@ def test_records_best_effort_latched_and_late_topics_then_sigint(tmp_path, graph
     fast = node.create_publisher(WrenchStamped, 'contact/wrench', QoSProfile(
         depth=100, reliability=ReliabilityPolicy.BEST_EFFORT))
     bag = tmp_path / 'run'
-    rec = Recorder(tmp_path, f'bag_path:={bag}')
+    rec = start_recorder(tmp_path, f'bag_path:={bag}')
     try:
         assert graph.spin_until(lambda: graph.subscribed('/contact/wrench')
                                 and graph.subscribed('/linkage/threshold'))
@@ -129,7 +114,7 @@ def test_records_best_effort_latched_and_late_topics_then_sigint(tmp_path, graph
         # if it never does, the comparisons below say what is missing.
         wait_recorded(graph, bag, {'/contact/wrench': 200, '/impact/report': 20})
     finally:
-        code = rec.end(signal.SIGINT)
+        code = rec.stop(signal.SIGINT)
     assert code == 0, rec.output()
     reader = open_bag(bag)
     assert reader.warnings == () and reader.finalised
@@ -151,7 +136,7 @@ def test_records_best_effort_latched_and_late_topics_then_sigint(tmp_path, graph
 def test_sigkill_leaves_a_readable_bag_that_reindex_finalises(tmp_path, graph):
     pub = graph.node.create_publisher(Float64, 'tensor_motor/position', 100)
     bag = tmp_path / 'killed'
-    rec = Recorder(tmp_path, f'bag_path:={bag}', 'topics:=[tensor_motor/position]')
+    rec = start_recorder(tmp_path, f'bag_path:={bag}', 'topics:=[tensor_motor/position]')
     published = 0
     try:
         assert graph.spin_until(lambda: graph.subscribed('/tensor_motor/position'))
@@ -165,7 +150,7 @@ def test_sigkill_leaves_a_readable_bag_that_reindex_finalises(tmp_path, graph):
             if open_bag(bag).message_count >= 100:
                 break
     finally:
-        code = rec.end(signal.SIGKILL)
+        code = rec.stop(signal.SIGKILL)
     assert code == -signal.SIGKILL
     crashed = open_bag(bag)
     assert not crashed.finalised
@@ -185,14 +170,14 @@ def test_sigkill_leaves_a_readable_bag_that_reindex_finalises(tmp_path, graph):
 def test_sigterm_finalises_like_sigint(tmp_path, graph):
     pub = graph.node.create_publisher(Float64, 'arm/payload', 10)
     bag = tmp_path / 'term'
-    rec = Recorder(tmp_path, f'bag_path:={bag}', 'topics:=[arm/payload]')
+    rec = start_recorder(tmp_path, f'bag_path:={bag}', 'topics:=[arm/payload]')
     try:
         assert graph.spin_until(lambda: graph.subscribed('/arm/payload'))
         for i in range(10):
             pub.publish(Float64(data=0.5 * i))
         wait_recorded(graph, bag, {'/arm/payload': 10})
     finally:
-        code = rec.end(signal.SIGTERM)
+        code = rec.stop(signal.SIGTERM)
     assert code == 0, rec.output()
     values, _ = rosbags_values(bag)
     assert [m.data for m in values['/arm/payload']] == [0.5 * i for i in range(10)]
@@ -200,8 +185,8 @@ def test_sigterm_finalises_like_sigint(tmp_path, graph):
 
 def test_start_stop_services_and_never_overwrite(tmp_path, graph):
     bag = tmp_path / 'svc'
-    rec = Recorder(tmp_path, f'bag_path:={bag}', 'autostart:=false', 'topics:=[linkage/locked]',
-                   name='svc_recorder')
+    rec = NodeProcess(tmp_path, 'bag_recorder', f'bag_path:={bag}', 'autostart:=false',
+                      'topics:=[linkage/locked]', name='svc_recorder')
     pub = graph.node.create_publisher(Float64, 'linkage/locked', 10)
     try:
         # Stopping a recorder that is not recording changes nothing: safe to send twice.
@@ -224,16 +209,16 @@ def test_start_stop_services_and_never_overwrite(tmp_path, graph):
         assert not refused.success and 'already exists' in refused.message
         assert {p.name: p.read_bytes() for p in bag.iterdir()} == before
     finally:
-        code = rec.end(signal.SIGINT)
+        code = rec.stop(signal.SIGINT)
     assert code == 0, rec.output()
 
 
 def test_default_bag_path_is_timestamped_in_the_working_dir(tmp_path, graph):
-    rec = Recorder(tmp_path, 'topics:=[motion/plan]')
+    rec = start_recorder(tmp_path, 'topics:=[motion/plan]')
     try:
         assert graph.spin_until(lambda: any(tmp_path.glob('safe_linkage_*/metadata.yaml')))
     finally:
-        assert rec.end(signal.SIGINT) == 0
+        assert rec.stop(signal.SIGINT) == 0
     (bag,) = [p for p in tmp_path.iterdir() if p.is_dir()]
     assert bag.name.startswith('safe_linkage_') and len(bag.name) == len(
         'safe_linkage_2026_01_31-23_59_59')
@@ -252,8 +237,8 @@ def test_use_sim_time_takes_log_times_from_clock(tmp_path, graph):
         msg.clock.sec = sim_s
         clock.publish(msg)
 
-    rec = Recorder(tmp_path, f'bag_path:={bag}', 'use_sim_time:=true',
-                   'topics:=[/clock, tip/twist_speed]')
+    rec = start_recorder(tmp_path, f'bag_path:={bag}', 'use_sim_time:=true',
+                         'topics:=[/clock, tip/twist_speed]')
     try:
         assert graph.spin_until(lambda: graph.subscribed('/tip/twist_speed')
                                 and graph.subscribed('/clock', 2))
@@ -278,7 +263,7 @@ def test_use_sim_time_takes_log_times_from_clock(tmp_path, graph):
         assert graph.spin_until(lambda: 4.0 in recorded_data(bag, '/tip/twist_speed'),
                                 timeout=TIMEOUT, step=0.25)
     finally:
-        assert rec.end(signal.SIGINT) == 0
+        assert rec.stop(signal.SIGINT) == 0
     reader = open_bag(bag)
     messages = [(reader.decode(m).data, m.log_time_ns)
                 for m in reader.messages(['/tip/twist_speed'])]
@@ -344,9 +329,9 @@ def test_sigint_at_any_moment_of_start_up_leaves_no_unfinalised_bag(tmp_path):
     for delay in (0.2, 0.5, 0.8, 1.1, 1.4, 1.7, 2.0, 2.5):
         run = tmp_path / f'delay_{delay}'
         run.mkdir()
-        rec = Recorder(run, 'topics:=[motion/plan]')
+        rec = start_recorder(run, 'topics:=[motion/plan]')
         time.sleep(delay)
-        status = rec.end(signal.SIGINT)
+        status = rec.stop(signal.SIGINT)
         bags = list(run.glob('safe_linkage_*'))
         if status != 0:
             assert 'KeyboardInterrupt' in rec.output() and not bags, rec.output()
@@ -371,7 +356,7 @@ def test_messages_a_writer_dropped_are_said_lost_never_silently_missing(tmp_path
     pub = graph.node.create_publisher(Float64, 'arm/payload', QoSProfile(
         depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE))
     bag = tmp_path / 'burst'
-    rec = Recorder(tmp_path, f'bag_path:={bag}', 'topics:=[arm/payload]')
+    rec = start_recorder(tmp_path, f'bag_path:={bag}', 'topics:=[arm/payload]')
     published = 5000
     try:
         assert graph.spin_until(lambda: graph.subscribed('/arm/payload')
@@ -383,7 +368,7 @@ def test_messages_a_writer_dropped_are_said_lost_never_silently_missing(tmp_path
         graph.spin_until(lambda: float(published - 1) in recorded_data(bag, '/arm/payload'),
                          timeout=15.0, step=0.5)
     finally:
-        code = rec.end(signal.SIGINT)
+        code = rec.stop(signal.SIGINT)
     assert code == 0, rec.output()
     got = [m.data for m in rosbags_values(bag)[0].get('/arm/payload', [])]
     # What arrived came in order, once each.

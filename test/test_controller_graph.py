@@ -28,16 +28,17 @@ import re
 import signal
 
 import pytest
+from support import NodeProcess
 
 rclpy = pytest.importorskip('rclpy')
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402, I100
-from graph_support import BIN, Graph, NodeProcess, RESEND  # noqa: E402
 from safe_linkage.core.impact import simulate  # noqa: E402
 from safe_linkage.core.scenario import load_scenario  # noqa: E402
 from safe_linkage.nodes import topics  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Bool, Float64  # noqa: E402
 from std_srvs.srv import SetBool, Trigger  # noqa: E402
+from support.graph import RESEND  # noqa: E402
 from geometry_msgs.msg import WrenchStamped  # noqa: E402, I100
 
 pytestmark = pytest.mark.slow
@@ -45,24 +46,6 @@ pytestmark = pytest.mark.slow
 K_STRUCT = 7.4e4   # N·m/rad, the closed linkage's structural stiffness (model.md)
 D_LINK = 1.0       # N·m·s/rad, the linkage damping (model.md)
 OK, WARN, ERROR = 0, 1, 2
-
-
-class Process(NodeProcess):
-    """A node's console script with remappings too."""
-
-    def __init__(self, tmp_path, executable, *params, remaps=()):
-        super().__init__(tmp_path, executable, *params)
-        if remaps:
-            self.stop(signal.SIGKILL)
-            self.log = open(self.log_path, 'w')
-            args = [str(BIN / executable), '--ros-args']
-            for r in remaps:
-                args += ['-r', r]
-            for p in params:
-                args += ['-p', p]
-            import subprocess
-            self.proc = subprocess.Popen(args, cwd=tmp_path, stdout=self.log,
-                                         stderr=subprocess.STDOUT)
 
 
 def is_open(effort, beta, beta_rate):
@@ -85,23 +68,8 @@ def status_of(msg, name):
     return None
 
 
-@pytest.fixture
-def graph():
-    g = Graph('controller_test')
-    yield g
-    g.close()
-
-
-@pytest.fixture
-def procs():
-    started = []
-    yield started
-    for p in reversed(started):
-        p.stop(signal.SIGINT)
-
-
 def start(procs, tmp_path, executable, *params, remaps=()):
-    proc = Process(tmp_path, executable, *params, remaps=remaps)
+    proc = NodeProcess(tmp_path, executable, *params, remaps=remaps)
     procs.append(proc)
     return proc
 

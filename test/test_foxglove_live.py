@@ -29,24 +29,20 @@ message received) and one overall deadline; nothing is counted in a time window.
 
 import json
 import os
-from pathlib import Path
 import re
-import select
 import signal
 import struct
-import subprocess
-import sys
 import time
 
 import pytest
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores
+from support import BIN, Process
 from urdf_parser_py.urdf import URDF
 
 pytest.importorskip('rclpy')
 websockets_client = pytest.importorskip('websockets.sync.client')
 websockets_exceptions = pytest.importorskip('websockets.exceptions')
 pytestmark = pytest.mark.slow
-BIN = Path(sys.executable).parent
 PROTOCOLS = ['foxglove.websocket.v1', 'foxglove.sdk.v1']
 DEADLINE = 120.0  # s for the whole exchange on a busy machine; it ends on the last message
 
@@ -87,34 +83,20 @@ def schema_store(name, text):
 @pytest.fixture
 def suite(tmp_path):
     env = dict(os.environ, PYTHONUNBUFFERED='1')
-    proc = subprocess.Popen(
+    proc = Process(
         # Long enough for a loaded machine; the test ends it (SIGINT) once it has every topic.
-        [str(BIN / 'safe-linkage'), 'run', '--foxglove', '127.0.0.1:0', '--duration', '60',
-         '--real-time-factor', '1', '--cycles', 'locked'],
-        cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
-    lines = []
+        [BIN / 'safe-linkage', 'run', '--foxglove', '127.0.0.1:0', '--duration', '60',
+         '--real-time-factor', '1', '--cycles', 'locked'], name='suite', logs=tmp_path, env=env)
     url = None
     deadline = time.monotonic() + 60.0
-    while url is None and time.monotonic() < deadline and proc.poll() is None:
-        ready, _, _ = select.select([proc.stdout], [], [], 1.0)
-        if ready:
-            line = proc.stdout.readline()
-            lines.append(line)
-            found = re.search(r'serving on (ws://127\.0\.0\.1:\d+)', line)
-            url = found.group(1) if found else None
+    while url is None and time.monotonic() < deadline and proc.running():
+        found = re.search(r'serving on (ws://127\.0\.0\.1:\d+)', proc.output())
+        url = found.group(1) if found else time.sleep(0.1)
     try:
-        assert url, 'no "serving on" line:\n' + ''.join(lines)
+        assert url, 'no "serving on" line:\n' + proc.output()
         yield url
     finally:
-        if proc.poll() is None:
-            os.kill(proc.pid, signal.SIGINT)
-        try:
-            proc.wait(timeout=30)
-        finally:
-            if proc.poll() is None:
-                os.kill(proc.pid, signal.SIGKILL)
-                proc.wait(timeout=30)
-            proc.stdout.close()
+        proc.stop(signal.SIGINT, timeout=30)
 
 
 def test_live_channels_decode_as_ros2_messages(suite):

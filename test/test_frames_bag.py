@@ -28,7 +28,6 @@ by the URDF's kinematics, under g = (0, 0, -9.80665) m/s² in world.
 import json
 from pathlib import Path
 import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -36,12 +35,12 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import get_typestore, Stores
 from safe_linkage.core.dynamics import ArmDynamics
 from safe_linkage.core.scenario import load_scenario
+from support import BIN
 from test_robot_model import urdf_poses, world_of
 from urdf_parser_py.urdf import URDF
 
 pytest.importorskip('rclpy')
 pytestmark = pytest.mark.slow
-BIN = Path(sys.executable).parent
 G_WORLD = np.array([0.0, 0.0, -9.80665])  # standard gravity [m/s²], the scenario's default
 POS_TOL = 1e-9  # m: the bag's float64 joint positions and transforms, composed (~1e-15 each)
 

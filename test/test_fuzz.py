@@ -25,16 +25,15 @@ subprocess timeout below only turns a hang into a failure, and is set generously
 import dataclasses
 import json
 import math
-from pathlib import Path
 import subprocess
-import sys
 
 from hypothesis import given, HealthCheck, settings, strategies as st
 import pytest
 from safe_linkage.cli import main
 from safe_linkage.core.scenario import Arm, Cover, Head, Impact, Linkage, Motor
+from support import BIN
 
-EXE = str(Path(sys.executable).parent / 'safe-linkage')
+EXE = str(BIN / 'safe-linkage')
 TIMEOUT_S = 300  # a hang detector, not a timing test: a run needs a few seconds at most
 SECTIONS = (Arm, Head, Cover, Linkage, Motor, Impact)
 

@@ -17,8 +17,8 @@
 
 import pytest
 
-rclpy = pytest.importorskip('rclpy')  # graph_support imports rclpy
-from graph_support import grid_gaps, pair_by_stamp, stream_holes  # noqa: E402, I100
+rclpy = pytest.importorskip('rclpy')  # support.graph imports rclpy
+from support.graph import grid_gaps, pair_by_stamp, stream_holes  # noqa: E402, I100
 
 MS = 1_000_000
 FINE = 50_000

@@ -25,12 +25,11 @@ same through the launch API where that is installed.
 import ast
 import os
 from pathlib import Path
-import sys
 
 import pytest
-from ros2_user import colcon_build, PACKAGE, ROOT
+from support import BIN
+from support.ros2_cli import colcon_build, PACKAGE, ROOT
 
-BIN = Path(sys.executable).parent
 LAUNCH_FILES = sorted((ROOT / 'launch').glob('*.launch.py'))
 
 

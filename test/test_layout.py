@@ -20,7 +20,6 @@ looks), the ament index marker, ``package.xml``, the config and launch files und
 ``share/``; ``ament_index_python`` then finds the package from ``AMENT_PREFIX_PATH``.
 """
 
-import ast
 import json
 import os
 from pathlib import Path
@@ -29,21 +28,8 @@ import subprocess
 import sys
 
 import pytest
-from ros2_user import copy_source
-
-ROOT = Path(__file__).resolve().parents[1]
-PACKAGE = 'safe_linkage'
-BIN = Path(sys.executable).parent
-
-
-def console_scripts():
-    """Return the executable names declared in setup.py (read from its source)."""
-    tree = ast.parse((ROOT / 'setup.py').read_text(encoding='utf-8'))
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Assign) and any(
-                isinstance(t, ast.Name) and t.id == 'CONSOLE_SCRIPTS' for t in node.targets):
-            return [ast.literal_eval(e).split('=')[0].strip() for e in node.value.elts]
-    raise AssertionError('setup.py declares no CONSOLE_SCRIPTS')
+from support import BIN, PACKAGE, ROOT
+from support.ros2_cli import console_scripts, copy_source
 
 
 def expected_data_files():

@@ -24,16 +24,14 @@ the peak force as the largest sample.
 import json
 import math
 import signal
-import subprocess
 import sys
 
 import numpy as np
 import pytest
+from support import monitor_feeder, NodeProcess, Process
 
 rclpy = pytest.importorskip('rclpy')
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402, I100
-from graph_support import Graph, NodeProcess, TIMEOUT  # noqa: E402
-import monitor_feeder  # noqa: E402
 from safe_linkage.bag.analyze import analyze_bag, AnalyzeSettings, parse_report  # noqa: E402
 from safe_linkage.nodes import topics  # noqa: E402
 
@@ -66,42 +64,11 @@ def brute_force_hic(t, accel_g, window=0.036, grid=2e-6):
     return best
 
 
-class Feeder:
-    """The feeder process with its plan."""
-
-    def __init__(self, tmp_path, plan, name='feeder'):
-        path = tmp_path / f'{name}.json'
-        path.write_text(json.dumps(plan))
-        self.log_path = tmp_path / f'{name}.log'
-        self.log = open(self.log_path, 'w')
-        self.proc = subprocess.Popen([sys.executable, FEEDER, str(path)], cwd=tmp_path,
-                                     stdout=self.log, stderr=subprocess.STDOUT)
-
-    def stop(self):
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
-        try:
-            return self.proc.wait(timeout=TIMEOUT)
-        finally:
-            if self.proc.poll() is None:
-                self.proc.kill()
-                self.proc.wait(timeout=TIMEOUT)
-            self.log.close()
-
-
-@pytest.fixture
-def graph():
-    g = Graph('monitor_test')
-    yield g
-    g.close()
-
-
-@pytest.fixture
-def procs():
-    started = []
-    yield started
-    for p in reversed(started):
-        p.stop()
+def feeder_process(tmp_path, plan, name='feeder'):
+    """Start the feeder process with its plan."""
+    path = tmp_path / f'{name}.json'
+    path.write_text(json.dumps(plan))
+    return Process([sys.executable, FEEDER, path], name=name, logs=tmp_path)
 
 
 def listen(graph):
@@ -136,7 +103,7 @@ def start_pair(tmp_path, graph, procs, plan, *params):
     monitor = NodeProcess(tmp_path, 'impact_monitor', 'use_sim_time:=true', *params)
     procs.append(monitor)
     assert graph.spin_until(lambda: graph.has_nodes('impact_monitor')), monitor.output()
-    feeder = Feeder(tmp_path, plan)
+    feeder = feeder_process(tmp_path, plan)
     procs.append(feeder)
     return monitor, feeder
 

@@ -25,9 +25,7 @@ Tolerance 1e-12 m: a handful of floating-point products of metre-sized numbers.
 """
 
 import math
-from pathlib import Path
 import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -35,9 +33,9 @@ from safe_linkage import frames
 from safe_linkage.core.dynamics import ArmDynamics
 from safe_linkage.core.scenario import load_scenario
 from safe_linkage.robot_model import urdf_text
+from support import BIN
 from urdf_parser_py.urdf import URDF
 
-BIN = Path(sys.executable).parent
 TOL = 1e-12
 
 

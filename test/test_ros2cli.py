@@ -15,12 +15,12 @@
 """
 The node suite as a ROS 2 user tries it: the real ``ros2`` command line, real processes.
 
-On the colcon-installed package (built once per session, ``ros2_user.py``): ``ros2 pkg
+On the colcon-installed package (built once per session, ``support/ros2_cli.py``): ``ros2 pkg
 executables``, every node under ``ros2 run`` stopped by Ctrl-C (SIGINT to its process group)
 and by SIGTERM, ``ros2 param describe / set / get``, ``ros2 service call`` of every service,
 ``ros2 topic hz`` of the stated rates and ``ros2 launch`` of every launch file. Expectations
 come from the README, the scenario file and closed forms, never from the package's code.
-Everything skips, saying why, when there is no ``ros2`` (see ``ros2_user.find_ros2``).
+Everything skips, saying why, when there is no ``ros2`` (see ``support.ros2_cli.find_ros2``).
 """
 
 from concurrent.futures import ThreadPoolExecutor
@@ -35,8 +35,8 @@ import subprocess
 import time
 
 import pytest
-from ros2_user import (console_scripts, float_after, has_traceback, interpreter_of,
-                       last_rate, PACKAGE, ROOT, ros_user_session, stop_daemon)
+from support.ros2_cli import (console_scripts, float_after, has_traceback, interpreter_of,
+                              last_rate, PACKAGE, ROOT, ros_user_session, stop_daemon)
 import yaml
 
 LAUNCH_FILES = sorted((ROOT / 'launch').glob('*.launch.py'))

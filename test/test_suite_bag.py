@@ -22,9 +22,7 @@ core (``simulate()``), within 1 % (the issue's bound).
 """
 
 import json
-from pathlib import Path
 import subprocess
-import sys
 
 import pytest
 from rosbags.rosbag2 import Reader as RosbagsReader
@@ -32,10 +30,10 @@ from rosbags.typesys import get_typestore, Stores
 from safe_linkage.bag.analyze import analyze_bag
 from safe_linkage.core.impact import simulate
 from safe_linkage.core.scenario import load_scenario
+from support import BIN
 
 pytest.importorskip('rclpy')
 pytestmark = pytest.mark.slow
-BIN = Path(sys.executable).parent
 
 
 @pytest.fixture(scope='module')

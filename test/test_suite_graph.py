@@ -24,11 +24,10 @@ and sets parameters, as a user's tools would. The expectations come from the off
 import signal
 
 import pytest
+from support import NodeProcess
 
 rclpy = pytest.importorskip('rclpy')
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402, I100
-from graph_support import (describe_gaps, Graph, grid_gaps, NodeProcess,  # noqa: E402
-                           pair_by_stamp, RESEND, stream_holes)
 from safe_linkage.core.impact import simulate  # noqa: E402
 from safe_linkage.core.motion import MotionSettings  # noqa: E402
 from safe_linkage.core.preload import linkage_load  # noqa: E402
@@ -37,6 +36,8 @@ from safe_linkage.nodes import topics  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Bool, Float64  # noqa: E402
 from std_srvs.srv import SetBool, Trigger  # noqa: E402
+from support.graph import (describe_gaps, grid_gaps, pair_by_stamp, RESEND,  # noqa: E402
+                           stream_holes)
 from test_preload import distal_loads  # noqa: E402
 from geometry_msgs.msg import WrenchStamped  # noqa: E402, I100
 
@@ -57,21 +58,6 @@ def report_values(msg):
 
 def stamp_ns(header):
     return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
-
-
-@pytest.fixture
-def graph():
-    g = Graph('suite_test')
-    yield g
-    g.close()
-
-
-@pytest.fixture
-def procs():
-    started = []
-    yield started
-    for p in reversed(started):
-        p.stop(signal.SIGINT)
 
 
 def start(procs, tmp_path, executable, *params):

@@ -19,20 +19,19 @@ from dataclasses import fields
 import itertools
 import json
 import os
-from pathlib import Path
 import re
 import signal
 import subprocess
-import sys
 import time
 
 import pytest
 from safe_linkage import load_scenario, simulate, SolverOptions, sweep
 from safe_linkage.core.impact import ImpactSummary
 from safe_linkage.studies.sweep import parse_grid
+from support import BIN, Process
 
-EXE = str(Path(sys.executable).parent / 'safe-linkage')
-DASK = str(Path(sys.executable).parent / 'dask')
+EXE = str(BIN / 'safe-linkage')
+DASK = str(BIN / 'dask')
 
 # The sweep runs cases in lockstep batches on numpy arrays, simulate() on Python floats:
 # they agree to rounding amplified by the stiff contact, far inside the integrator's error
@@ -92,26 +91,21 @@ def _data_rows(path):
 
 def _interrupt(out, sig):
     """Start a real sweep, let it write some chunks, send ``sig``; return its status."""
-    proc = subprocess.Popen([EXE, 'sweep', *RESUME_ARGS, '--out', str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+    proc = Process([EXE, 'sweep', *RESUME_ARGS, '--out', out], name=out.stem, logs=out.parent,
+                   merge=False, group=True)
     try:
         deadline = time.monotonic() + 120
         while _data_rows(out) < 6 and time.monotonic() < deadline:
             time.sleep(0.02)
-        assert proc.poll() is None, 'the sweep ended before it could be interrupted'
-        os.kill(proc.pid, sig)
-        _, err = proc.communicate(timeout=60)
-        return proc.returncode, err
+        assert proc.running(), 'the sweep ended before it could be interrupted'
+        proc.send(sig)
+        return proc.wait(60), proc.stderr()
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait(timeout=30)
+        if proc.running():
+            proc.send(signal.SIGKILL)
+            proc.wait(30)
         # A killed parent leaves its worker processes behind: they are in its session.
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
+        proc.signal_group(signal.SIGKILL)
 
 
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGKILL], ids=['SIGINT', 'SIGKILL'])
@@ -167,20 +161,6 @@ def test_bad_grid_input_gives_one_error_line(tmp_path, grid, words):
     assert not (tmp_path / 'x.csv').exists()
 
 
-def _start(args, log):
-    return subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT)
-
-
-def _stop(proc):
-    if proc.poll() is None:
-        proc.terminate()
-        try:
-            proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=20)
-
-
 def test_the_dask_path_gives_the_same_rows_as_the_local_one(tmp_path):
     pytest.importorskip('distributed')
     base = load_scenario('reference_arm', {'impact.duration': 0.02})
@@ -191,30 +171,29 @@ def test_the_dask_path_gives_the_same_rows_as_the_local_one(tmp_path):
     info = tmp_path / 'scheduler.json'
     env = dict(os.environ, DASK_DISTRIBUTED__WORKER__DAEMON='False')
     procs = []
-    with open(tmp_path / 'dask.log', 'w') as log:
-        try:
-            procs.append(_start([DASK, 'scheduler', '--host', '127.0.0.1', '--port', '0',
-                                 '--no-dashboard', '--scheduler-file', str(info)], log))
-            deadline = time.monotonic() + 60
-            while not info.exists() and time.monotonic() < deadline:
-                time.sleep(0.1)
-            time.sleep(0.2)
-            address = json.loads(info.read_text())['address']
-            assert address.startswith('tcp://127.0.0.1:')
-            for _ in range(2):
-                procs.append(subprocess.Popen(
-                    [DASK, 'worker', address, '--host', '127.0.0.1', '--nthreads', '1',
-                     '--no-nanny', '--no-dashboard'], stdout=log, stderr=subprocess.STDOUT,
-                    env=env))
-            out = tmp_path / 'dask.csv'
-            remote = sweep(base, grid, dask=address, chunk_size=4, out=str(out))
-            via_cli = _run('sweep', '--duration', '0.02', '--grid',
-                           'linkage.preload=0,0.02,0.04', '--grid', 'impact.speed=1,2',
-                           '--grid', 'linkage.locked=false,true', '--chunk', '4', '--dask',
-                           address, '--out', str(tmp_path / 'cli.csv'))
-        finally:
-            for proc in reversed(procs):
-                _stop(proc)
+    try:
+        procs.append(Process([DASK, 'scheduler', '--host', '127.0.0.1', '--port', '0',
+                              '--no-dashboard', '--scheduler-file', info],
+                             name='dask_scheduler', logs=tmp_path))
+        deadline = time.monotonic() + 60
+        while not info.exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        time.sleep(0.2)
+        address = json.loads(info.read_text())['address']
+        assert address.startswith('tcp://127.0.0.1:')
+        for n in range(2):
+            procs.append(Process([DASK, 'worker', address, '--host', '127.0.0.1', '--nthreads',
+                                  '1', '--no-nanny', '--no-dashboard'],
+                                 name=f'dask_worker{n}', logs=tmp_path, env=env))
+        out = tmp_path / 'dask.csv'
+        remote = sweep(base, grid, dask=address, chunk_size=4, out=str(out))
+        via_cli = _run('sweep', '--duration', '0.02', '--grid',
+                       'linkage.preload=0,0.02,0.04', '--grid', 'impact.speed=1,2',
+                       '--grid', 'linkage.locked=false,true', '--chunk', '4', '--dask',
+                       address, '--out', str(tmp_path / 'cli.csv'))
+    finally:
+        for proc in reversed(procs):
+            proc.stop(signal.SIGTERM, timeout=20)
     assert remote == local
     assert via_cli.returncode == 0, via_cli.stderr
     assert (tmp_path / 'cli.csv').read_bytes() == out.read_bytes()

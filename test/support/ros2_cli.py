@@ -41,15 +41,15 @@ import os
 from pathlib import Path
 import re
 import shutil
-import signal
 import subprocess
 import time
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-PACKAGE = 'safe_linkage'
+from .paths import PACKAGE, ROOT
+from .process import Process
+
 ROS2CLI_TOOLS = ROOT.parent / 'shared' / 'tools' / 'ros2cli'
 #: Bound on any one ``ros2`` command-line call [s] (wall clock): only turns a hang into a
 #: failure, never a timing assertion.
@@ -233,8 +233,9 @@ class RosUser:
         ``interrupt_leader``: :meth:`Process.stop` sends SIGINT to the started process only
         (``ros2 launch`` forwards it; the whole group would see it twice), else to the group.
         """
-        return Process(name, ['ros2', *args], self.env, cwd or self.work, logs or self.work,
-                       interrupt_leader)
+        return Process(['ros2', *args], name=name, logs=logs or self.work,
+                       cwd=cwd or self.work, env=self.env, merge=False, group=True,
+                       interrupt_leader=interrupt_leader)
 
     def wait_for(self, check: Callable[[], Optional[str]], timeout: float = 60.0,
                  period: float = 0.3) -> None:
@@ -301,105 +302,6 @@ class RosUser:
         assert done.returncode == 0, f'ros2 service call {service}: {done.stderr}'
         assert 'response:' in done.stdout, done.stdout
         return done.stdout.split('response:', 1)[1].strip()
-
-
-class Process:
-    """A command in a process group of its own, SIGINT at its default, output to files."""
-
-    def __init__(self, name: str, argv: List[str], env: Dict[str, str], cwd: Path,
-                 logs: Path, interrupt_leader: bool = False) -> None:
-        self.name = name
-        self.interrupt_leader = interrupt_leader
-        logs.mkdir(parents=True, exist_ok=True)
-        self.stdout_path = logs / f'{name}.stdout'
-        self.stderr_path = logs / f'{name}.stderr'
-        with open(self.stdout_path, 'wb') as out, open(self.stderr_path, 'wb') as err:
-            self.popen = subprocess.Popen(argv, env=env, cwd=cwd, stdin=subprocess.DEVNULL,
-                                          stdout=out, stderr=err, preexec_fn=_own_group)
-        self.pgid = self.popen.pid
-
-    def signal_group(self, sig: int) -> None:
-        """Send ``sig`` to the whole process group, as a terminal sends Ctrl-C."""
-        try:
-            os.killpg(self.pgid, sig)
-        except ProcessLookupError:
-            pass
-
-    def signal_leader(self, sig: int) -> None:
-        """Send ``sig`` to the process started (``ros2 run`` / ``ros2 launch``) alone."""
-        if self.popen.poll() is None:
-            self.popen.send_signal(sig)
-
-    def children(self) -> List[int]:
-        """Return the pids whose parent is the process started."""
-        kids = []
-        for entry in Path('/proc').iterdir():
-            if not entry.name.isdigit():
-                continue
-            try:
-                stat = (entry / 'stat').read_text()
-            except OSError:
-                continue
-            # pid (comm) state ppid ...; comm may hold spaces and parentheses.
-            fields = stat[stat.rfind(')') + 2:].split()
-            if int(fields[1]) == self.popen.pid:
-                kids.append(int(entry.name))
-        return kids
-
-    def wait(self, timeout: float = 30.0) -> Optional[int]:
-        """Return the exit status, or None if it is still running after ``timeout``."""
-        try:
-            return self.popen.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            return None
-
-    def running(self) -> bool:
-        """Return whether the process started is still running."""
-        return self.popen.poll() is None
-
-    def group_alive(self) -> bool:
-        """Return whether any process of the group is left."""
-        try:
-            os.killpg(self.pgid, 0)
-            return True
-        except ProcessLookupError:
-            return False
-        except PermissionError:
-            return True
-
-    def stdout(self) -> str:
-        """Return what it wrote to stdout so far."""
-        return self.stdout_path.read_text(encoding='utf-8', errors='replace')
-
-    def stderr(self) -> str:
-        """Return what it wrote to stderr so far."""
-        return self.stderr_path.read_text(encoding='utf-8', errors='replace')
-
-    def output(self) -> str:
-        """Return stdout and stderr, labelled, for failure messages."""
-        return f'--- {self.name} stdout ---\n{self.stdout()}\n--- {self.name} stderr ---\n' \
-               f'{self.stderr()}'
-
-    def stop(self, timeout: float = 20.0) -> None:
-        """End the group: SIGINT, then SIGKILL for whatever is left after ``timeout``."""
-        if self.running():
-            if self.interrupt_leader:
-                self.signal_leader(signal.SIGINT)
-            else:
-                self.signal_group(signal.SIGINT)
-            self.wait(timeout)
-        if self.group_alive():
-            deadline = time.monotonic() + timeout
-            while self.group_alive() and time.monotonic() < deadline:
-                time.sleep(0.1)
-            self.signal_group(signal.SIGKILL)
-        self.wait(5.0)
-
-
-def _own_group() -> None:
-    os.setsid()
-    # A shell's background job inherits SIGINT ignored; a terminal's process does not.
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def ros_user_session(tmp_path_factory) -> RosUser:

@@ -15,16 +15,12 @@
 """
 Support for tests on a real, isolated rclpy graph.
 
-A context of the test's own and the node processes under test, started as ``ros2 run``
-starts them (the console scripts) and ended by signal. The domain id and localhost-only
-discovery come from conftest.py.
+A context, node and executor of the test's own (:class:`Graph`) beside the node processes
+under test (:class:`~support.process.NodeProcess`), and the loss checks of what a
+subscriber received (holes in a sampled stream, samples of two streams without a partner).
+The domain id and localhost-only discovery come from conftest.py.
 """
 
-import os
-from pathlib import Path
-import signal
-import subprocess
-import sys
 import time
 
 from rcl_interfaces.srv import GetParameters, SetParameters
@@ -32,8 +28,11 @@ import rclpy
 from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter, parameter_value_to_python
 
-BIN = Path(sys.executable).parent
-TIMEOUT = 60.0
+from .process import TIMEOUT
+
+__all__ = ['describe_gaps', 'Graph', 'grid_gaps', 'pair_by_stamp', 'RESEND', 'stream_holes',
+           'TIMEOUT']
+
 # [s] without an answer before a request that may be applied twice is sent again
 RESEND = 5.0
 
@@ -204,40 +203,3 @@ def pair_by_stamp(first, second, names):
             f'{len(lonely)} of {len(mine)} {name} samples have no {other_name} sample of '
             f'the same stamp (first at t = {[round(t * 1e-9, 4) for t in lonely[:5]]} s)')
     return [(a[t], b[t]) for t in sorted(a)]
-
-
-class NodeProcess:
-    """One node's console script as its own process, as ``ros2 run`` starts it."""
-
-    def __init__(self, tmp_path, executable, *params, name=None):
-        self.name = name or executable
-        self.log_path = tmp_path / f'{self.name}.log'
-        self.log = open(self.log_path, 'w')
-        args = [str(BIN / executable), '--ros-args']
-        if name:
-            args += ['-r', f'__node:={name}']
-        for p in params:
-            args += ['-p', p]
-        self.proc = subprocess.Popen(args, cwd=tmp_path, stdout=self.log,
-                                     stderr=subprocess.STDOUT)
-
-    def send(self, sig):
-        """Send ``sig`` to the process."""
-        os.kill(self.proc.pid, sig)
-
-    def stop(self, sig=signal.SIGINT):
-        """End the process with ``sig``; return its exit status."""
-        if self.proc.poll() is None:
-            os.kill(self.proc.pid, signal.SIGCONT)
-            os.kill(self.proc.pid, sig)
-        try:
-            return self.proc.wait(timeout=TIMEOUT)
-        finally:
-            if self.proc.poll() is None:
-                os.kill(self.proc.pid, signal.SIGKILL)
-                self.proc.wait(timeout=TIMEOUT)
-            self.log.close()
-
-    def output(self):
-        """Return what the process printed."""
-        return self.log_path.read_text()
