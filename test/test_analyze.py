@@ -43,17 +43,22 @@ from safe_linkage.core.motion import MotionSettings
 from safe_linkage.core.scenario import load_scenario
 from scipy.optimize import brentq
 from support import BIN
+from support.cdr import message, serialize, stamp
 
-rclpy = pytest.importorskip('rclpy')
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402, I100
-from geometry_msgs.msg import (AccelStamped, TwistStamped, Vector3Stamped,  # noqa: E402
-                               WrenchStamped)
-from rclpy.serialization import serialize_message  # noqa: E402
-from rosgraph_msgs.msg import Clock  # noqa: E402
-from safe_linkage.nodes import convert  # noqa: E402
-from safe_linkage.nodes.impact_monitor import ImpactMonitor  # noqa: E402
-from sensor_msgs.msg import Imu, JointState  # noqa: E402
-from std_msgs.msg import Bool, Float64  # noqa: E402
+# The simulated bags are made with arm_sim's own conversions and a real ImpactMonitor node:
+# they, and the tests that read them, need rclpy; the accelerometer bags do not.
+try:
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped
+    from rclpy.serialization import serialize_message
+    from rosgraph_msgs.msg import Clock
+    from safe_linkage.nodes import convert
+    from safe_linkage.nodes.impact_monitor import ImpactMonitor
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Bool, Float64
+except ImportError as missing:
+    rclpy, NO_RCLPY = None, f'the simulated bags need rclpy ({missing})'
 
 G = 9.80665
 WALL0 = 1_760_000_000_000_000_000  # ns, a wall-clock epoch time
@@ -191,6 +196,8 @@ def write_sim_bag(path, overrides, recorder):
 
 @pytest.fixture(scope='module')
 def sim_bags(tmp_path_factory):
+    if rclpy is None:
+        pytest.skip(NO_RCLPY)
     root = tmp_path_factory.mktemp('sim')
     bags = {}
     for name, overrides, recorder in (('locked', LOCKED, 'wall'), ('free', FREE, 'sim')):
@@ -360,15 +367,12 @@ def write_accel_bag(path, kind, ringing=0.0):
                       else 'geometry_msgs/msg/Vector3Stamped')
         for ti, (x, y, z) in zip(t.tolist(), xyz.tolist()):
             if kind == 'imu':
-                msg = Imu()
-                msg.header.stamp = convert.stamp(ti)
-                msg.linear_acceleration.x, msg.linear_acceleration.y = x, y
-                msg.linear_acceleration.z = z
+                msg = message('sensor_msgs/msg/Imu', header={'stamp': stamp(ti)},
+                              linear_acceleration={'x': x, 'y': y, 'z': z})
             else:
-                msg = Vector3Stamped()
-                msg.header.stamp = convert.stamp(ti)
-                msg.vector.x, msg.vector.y, msg.vector.z = x, y, z
-            bag.write(topic, serialize_message(msg), WALL0 + int(1e9 * ti) + 50_000)
+                msg = message('geometry_msgs/msg/Vector3Stamped', header={'stamp': stamp(ti)},
+                              vector={'x': x, 'y': y, 'z': z})
+            bag.write(topic, serialize(msg), WALL0 + int(1e9 * ti) + 50_000)
     return topic
 
 
@@ -468,7 +472,7 @@ def bad_inputs(sim_bags, tmp_path_factory):
     no_topics = root / 'no_topics'
     with BagWriter(no_topics) as bag:
         bag.add_topic('/clock', 'rosgraph_msgs/msg/Clock')
-        bag.write('/clock', serialize_message(Clock()), WALL0)
+        bag.write('/clock', serialize(message('rosgraph_msgs/msg/Clock')), WALL0)
     cases['no needed topics'] = (no_topics, 'no acceleration topic /head/accel')
     return cases
 
@@ -518,17 +522,14 @@ def test_float64_log_time_is_mapped_through_clock(tmp_path):
             bag.add_topic(topic, kind)
         for k, (ti, row) in enumerate(zip(t.tolist(), xyz.tolist())):
             log = WALL0 + int(2e9 * ti) + 30_000
-            msg = Imu()
-            msg.header.stamp = convert.stamp(ti)
-            msg.linear_acceleration.x, msg.linear_acceleration.y = row[0], row[1]
-            msg.linear_acceleration.z = row[2]
-            bag.write('/sensor/imu', serialize_message(msg), log)
+            msg = message('sensor_msgs/msg/Imu', header={'stamp': stamp(ti)},
+                          linear_acceleration={'x': row[0], 'y': row[1], 'z': row[2]})
+            bag.write('/sensor/imu', serialize(msg), log)
             if k % 100 == 0:  # every 5 ms
-                bag.write('/tensor_motor/position',
-                          serialize_message(Float64(data=0.01 if ti < 0.09 else 0.03)),
-                          log + 10_000)
-                bag.write('/clock', serialize_message(Clock(clock=convert.stamp(ti))),
-                          log + 20_000)
+                bag.write('/tensor_motor/position', serialize(message(
+                    'std_msgs/msg/Float64', data=0.01 if ti < 0.09 else 0.03)), log + 10_000)
+                bag.write('/clock', serialize(message('rosgraph_msgs/msg/Clock',
+                                                      clock=stamp(ti))), log + 20_000)
     analysis = analyze_bag(path, AnalyzeSettings(accel_topic='sensor/imu', units='g'))
     assert analysis.time_base == '/clock'
     [impact] = analysis.impacts

@@ -26,35 +26,33 @@ import subprocess
 
 from mcap.reader import make_reader
 import pytest
+from rosbags.rosbag2 import Reader as RosbagsReader
 from safe_linkage.bag import BagError, BagWriter, format_info, open_bag, reindex
 from support import BIN
-
-rclpy = pytest.importorskip('rclpy')
-from geometry_msgs.msg import WrenchStamped  # noqa: E402, I100
-from rclpy.serialization import serialize_message  # noqa: E402
-from rosbags.rosbag2 import Reader as RosbagsReader  # noqa: E402
-from std_msgs.msg import Float64  # noqa: E402
-import yaml  # noqa: E402, I100
+from support.cdr import message, serialize
+import yaml
 
 T0 = 1_700_000_000_123_456_789
 
 
 def wrench(i):
-    msg = WrenchStamped()
-    msg.header.frame_id = 'tip'
-    msg.header.stamp.sec = i
-    msg.wrench.force.z = 3.0 * i
-    return msg
+    return message('geometry_msgs/msg/WrenchStamped',
+                   header={'frame_id': 'tip', 'stamp': {'sec': i}},
+                   wrench={'force': {'z': 3.0 * i}})
+
+
+def float64(value):
+    return message('std_msgs/msg/Float64', data=value)
 
 
 def fill(bag, n_wrench=600, n_float=60):
     bag.add_topic('/contact/wrench', 'geometry_msgs/msg/WrenchStamped')
     bag.add_topic('/preload_controller/required_threshold', 'std_msgs/msg/Float64')
     for i in range(n_wrench):
-        bag.write('/contact/wrench', serialize_message(wrench(i)), T0 + 1_000_000 * i)
+        bag.write('/contact/wrench', serialize(wrench(i)), T0 + 1_000_000 * i)
         if i % 10 == 0:
             bag.write('/preload_controller/required_threshold',
-                      serialize_message(Float64(data=i / 10)), T0 + 1_000_000 * i + 1)
+                      serialize(float64(i / 10)), T0 + 1_000_000 * i + 1)
 
 
 @pytest.fixture
@@ -102,7 +100,7 @@ def test_reader_gives_topics_counts_and_decoded_values(good):
     assert forces == [(T0 + 1_000_000 * i, 3.0 * i) for i in range(600)]
     first = next(bag.messages(['/preload_controller/required_threshold']))
     assert first == ('/preload_controller/required_threshold', 'std_msgs/msg/Float64',
-                     T0 + 1, T0 + 1, serialize_message(Float64(data=0.0)))
+                     T0 + 1, T0 + 1, serialize(float64(0.0)))
     assert bag.start_time_ns == T0 and bag.end_time_ns == T0 + 1_000_000 * 599
     with pytest.raises(BagError, match='no topic /nope'):
         list(bag.messages(['/nope']))

@@ -15,8 +15,9 @@
 """
 BagWriter against independent readers: rosbags (its own Jazzy type store) and the mcap library.
 
-Messages are real CDR bytes from ``rclpy.serialization.serialize_message``; every expectation
-is what the test itself wrote, or the rosbag2 layout spelled out here by hand.
+Messages are real CDR bytes from the ``rosbags`` Jazzy type store (``support.cdr``: no ROS
+needed); every expectation is what the test itself wrote, or the rosbag2 layout spelled out
+here by hand.
 """
 
 import os
@@ -30,17 +31,12 @@ import time
 from mcap.reader import make_reader
 from mcap.stream_reader import StreamReader
 import pytest
+from rosbags.rosbag2 import Reader as RosbagsReader
+from rosbags.typesys import get_types_from_msg, get_typestore, Stores
 from safe_linkage.bag import BagError, BagWriter, open_bag, QosProfile, read_metadata
 from safe_linkage.bag.typedefs import DEFINITION_SEPARATOR, message_definition
-
-rclpy = pytest.importorskip('rclpy')
-from geometry_msgs.msg import AccelStamped, WrenchStamped  # noqa: E402, I100
-from rclpy.serialization import serialize_message  # noqa: E402
-from rosbags.rosbag2 import Reader as RosbagsReader  # noqa: E402
-from rosbags.typesys import get_types_from_msg, get_typestore, Stores  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
-from std_msgs.msg import Float64  # noqa: E402
-import yaml  # noqa: E402, I100
+from support import cdr
+import yaml
 
 T0 = 1_700_000_000_123_456_789
 INFINITE = 9_223_372_036_854_775_807
@@ -52,38 +48,31 @@ LATCHED = QosProfile(history='keep_last', depth=1, reliability='reliable',
 
 
 def joint_state(i):
-    msg = JointState()
-    msg.header.stamp.sec, msg.header.stamp.nanosec = 100 + i, 1000 * i
-    msg.header.frame_id = 'base'
-    msg.name = ['theta', 'beta']
-    msg.position = [0.1 * i, -0.2 * i]
-    msg.velocity = [1.0, 2.0 + i]
-    # Not empty: rmw_fastrtps pads an empty trailing float64 sequence with 4 bytes of
-    # alignment, which rosbags' strict size check rejects.
-    msg.effort = [0.5, 0.25 * i]
-    return msg
+    return cdr.message('sensor_msgs/msg/JointState',
+                       header={'stamp': {'sec': 100 + i, 'nanosec': 1000 * i}, 'frame_id': 'base'},
+                       name=['theta', 'beta'], position=[0.1 * i, -0.2 * i],
+                       velocity=[1.0, 2.0 + i], effort=[0.5, 0.25 * i])
 
 
 def wrench(i):
-    msg = WrenchStamped()
-    msg.header.frame_id = 'tip'
-    msg.wrench.force.x = 10.0 * i
-    msg.wrench.torque.z = -0.5 * i
-    return msg
+    return cdr.message('geometry_msgs/msg/WrenchStamped', header={'frame_id': 'tip'},
+                       wrench={'force': {'x': 10.0 * i}, 'torque': {'z': -0.5 * i}})
 
 
 def accel(i):
-    msg = AccelStamped()
-    msg.header.frame_id = 'head'
-    msg.accel.linear.y = 9.81 + i
-    return msg
+    return cdr.message('geometry_msgs/msg/AccelStamped', header={'frame_id': 'head'},
+                       accel={'linear': {'y': 9.81 + i}})
+
+
+def float64(value):
+    return cdr.message('std_msgs/msg/Float64', data=value)
 
 
 SPEC = {  # topic: (type, make, count, qos)
     '/joint_states': ('sensor_msgs/msg/JointState', joint_state, 300, (LATCHED,)),
     '/contact/wrench': ('geometry_msgs/msg/WrenchStamped', wrench, 1200, (BEST_EFFORT,)),
     '/head/accel': ('geometry_msgs/msg/AccelStamped', accel, 500, (BEST_EFFORT, LATCHED)),
-    '/linkage/threshold': ('std_msgs/msg/Float64', lambda i: Float64(data=i / 7.0), 40, ()),
+    '/linkage/threshold': ('std_msgs/msg/Float64', lambda i: float64(i / 7.0), 40, ()),
 }
 
 
@@ -98,7 +87,7 @@ def write_reference_bag(path, **kwargs):
         for i in range(longest):
             for topic, (_, make, count, _) in SPEC.items():
                 if i < count:
-                    data = serialize_message(make(i))
+                    data = cdr.serialize(make(i))
                     log, pub = T0 + 50_000 * step, T0 + 50_000 * step - 1234
                     bag.write(topic, data, log, pub)
                     written[topic].append((log, pub, data))
@@ -266,7 +255,7 @@ def test_provisional_metadata_is_written_on_open_and_cleared_on_close(tmp_path):
     assert early.provisional
     assert [t.topic_metadata.name for t in early.topics_with_message_count] == [
         '/linkage/locked']
-    bag.write('/linkage/locked', serialize_message(Float64(data=1.0)), T0)
+    bag.write('/linkage/locked', cdr.serialize(float64(1.0)), T0)
     bag.close()
     assert not read_metadata(tmp_path / 'p').provisional
     assert bag.close().message_count == 1  # closing twice is harmless
@@ -274,9 +263,10 @@ def test_provisional_metadata_is_written_on_open_and_cleared_on_close(tmp_path):
 
 CRASH_SCRIPT = textwrap.dedent("""
     import sys, time
-    from rclpy.serialization import serialize_message
-    from std_msgs.msg import Float64
+    from rosbags.typesys import get_typestore, Stores
     from safe_linkage.bag import BagWriter
+    store = get_typestore(Stores.ROS2_JAZZY)
+    Float64 = store.types['std_msgs/msg/Float64']
 
     clock = [0.0]
     bag = BagWriter(sys.argv[1], flush_period_s=1.0, chunk_size=1 << 30,
@@ -284,8 +274,8 @@ CRASH_SCRIPT = textwrap.dedent("""
     bag.add_topic('/linkage/threshold', 'std_msgs/msg/Float64')
     for i in range(250):
         clock[0] = 0.01 * i     # 10 ms between messages on the writer's clock
-        bag.write('/linkage/threshold', serialize_message(Float64(data=float(i))),
-                  1_000_000_000 + 10_000_000 * i)
+        data = bytes(store.serialize_cdr(Float64(data=float(i)), 'std_msgs/msg/Float64'))
+        bag.write('/linkage/threshold', data, 1_000_000_000 + 10_000_000 * i)
     print('written', flush=True)
     time.sleep(60)
 """)
@@ -316,7 +306,7 @@ def test_data_reaches_the_file_when_writes_pause(tmp_path):
     try:
         bag.add_topic('/x', 'std_msgs/msg/Float64')
         for i in range(5):
-            bag.write('/x', serialize_message(Float64(data=float(i))), T0 + i)
+            bag.write('/x', cdr.serialize(float64(float(i))), T0 + i)
         deadline = time.monotonic() + 20.0
         count = 0
         while time.monotonic() < deadline:

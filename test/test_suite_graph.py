@@ -25,6 +25,7 @@ import signal
 
 import pytest
 from support import NodeProcess
+from support.streams import describe_gaps, grid_gaps, pair_by_stamp, stream_holes
 
 rclpy = pytest.importorskip('rclpy')
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402, I100
@@ -36,8 +37,7 @@ from safe_linkage.nodes import topics  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Bool, Float64  # noqa: E402
 from std_srvs.srv import SetBool, Trigger  # noqa: E402
-from support.graph import (describe_gaps, grid_gaps, pair_by_stamp, RESEND,  # noqa: E402
-                           stream_holes)
+from support.graph import RESEND  # noqa: E402
 from test_preload import distal_loads  # noqa: E402
 from geometry_msgs.msg import WrenchStamped  # noqa: E402, I100
 

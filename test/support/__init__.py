@@ -21,8 +21,9 @@ The tests' own support code: helpers the test modules import, never collected as
   to files, ended by signal, bounded in time), and :class:`NodeProcess`, a node's console
   script as ``ros2 run`` starts it.
 - :mod:`support.graph`: a real, isolated rclpy graph of the test's own (:class:`Graph`:
-  subscriptions, service calls, parameters) and the loss checks of received streams
-  (imports rclpy).
+  subscriptions, service calls, parameters; imports rclpy).
+- :mod:`support.streams`: the loss checks of what a subscriber received (holes in a
+  sampled stream, samples of two streams without a partner), named by topic and stamps.
 - :mod:`support.ros2_cli`: the real ``ros2`` command line on a colcon install of the
   package, as a ROS 2 user has it (:class:`RosUser`).
 - :mod:`support.cdr`: messages and their CDR bytes made with the ``rosbags`` Jazzy type

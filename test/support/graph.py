@@ -16,9 +16,8 @@
 Support for tests on a real, isolated rclpy graph.
 
 A context, node and executor of the test's own (:class:`Graph`) beside the node processes
-under test (:class:`~support.process.NodeProcess`), and the loss checks of what a
-subscriber received (holes in a sampled stream, samples of two streams without a partner).
-The domain id and localhost-only discovery come from conftest.py.
+under test (:class:`~support.process.NodeProcess`); :mod:`support.streams` checks what its
+subscribers received. The domain id and localhost-only discovery come from conftest.py.
 """
 
 import time
@@ -30,8 +29,7 @@ from rclpy.parameter import Parameter, parameter_value_to_python
 
 from .process import TIMEOUT
 
-__all__ = ['describe_gaps', 'Graph', 'grid_gaps', 'pair_by_stamp', 'RESEND', 'stream_holes',
-           'TIMEOUT']
+__all__ = ['Graph', 'RESEND', 'TIMEOUT']
 
 # [s] without an answer before a request that may be applied twice is sent again
 RESEND = 5.0
@@ -136,70 +134,3 @@ class Graph:
         self.executor.shutdown()
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
-
-
-def grid_gaps(stamps, period_ns):
-    """
-    Return ``(after, before, missing)`` for every hole in a stream sampled every ``period_ns``.
-
-    ``stamps`` [ns] are what a subscriber received of a stream that is published on a grid
-    (arm_sim's coarse samples); a hole is a run of grid points with no sample, ``missing``
-    of them, between the received stamps ``after`` and ``before``.
-    """
-    ordered = sorted(set(stamps))
-    out = []
-    for a, b in zip(ordered, ordered[1:]):
-        steps = round((b - a) / period_ns)
-        if steps > 1:
-            out.append((a, b, steps - 1))
-    return out
-
-
-def stream_holes(stamps, fine_ns=50_000, coarse_ns=2_000_000):
-    """
-    Return the holes, as :func:`grid_gaps` does, of a stream on arm_sim's two grids.
-
-    Near contact arm_sim samples every ``fine_ns``, elsewhere every ``coarse_ns`` (a
-    multiple of it). A step between two received stamps is whole when it is one fine step,
-    or at most one coarse step from or to a coarse grid point (where the fine stretch
-    begins or ends); anything else lost samples: the count is the fine steps it spans where
-    either end is off the coarse grid, else the coarse ones. Fine samples lost right next
-    to a coarse point are not seen.
-    """
-    ordered = sorted(set(stamps))
-    out = []
-    for a, b in zip(ordered, ordered[1:]):
-        step = b - a
-        on_grid = a % coarse_ns == 0 or b % coarse_ns == 0
-        if step == fine_ns or (step <= coarse_ns and on_grid):
-            continue
-        if a % coarse_ns == 0 and b % coarse_ns == 0:
-            out.append((a, b, round(step / coarse_ns) - 1))
-        else:
-            out.append((a, b, round(step / fine_ns) - 1))
-    return out
-
-
-def describe_gaps(topic, gaps, limit=5):
-    """Return a line that names a topic's holes: how many samples, between which stamps."""
-    lost = sum(n for _, _, n in gaps)
-    shown = ', '.join(f'{n} after t = {a * 1e-9:.4f} s' for a, _, n in gaps[:limit])
-    return f'{topic}: {lost} samples missing in {len(gaps)} holes ({shown})'
-
-
-def pair_by_stamp(first, second, names):
-    """
-    Pair two stamped streams, ``[(stamp_ns, ...)]``, on their common stamps.
-
-    Returns the pairs in stamp order; raises AssertionError naming the topic, the count
-    and the first stamps of the samples of either stream that have no partner.
-    """
-    a = {x[0]: x for x in first}
-    b = {x[0]: x for x in second}
-    for mine, other, name, other_name in ((a, b, names[0], names[1]),
-                                          (b, a, names[1], names[0])):
-        lonely = sorted(t for t in mine if t not in other)
-        assert not lonely, (
-            f'{len(lonely)} of {len(mine)} {name} samples have no {other_name} sample of '
-            f'the same stamp (first at t = {[round(t * 1e-9, 4) for t in lonely[:5]]} s)')
-    return [(a[t], b[t]) for t in sorted(a)]

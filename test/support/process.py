@@ -26,7 +26,7 @@ from pathlib import Path
 import signal
 import subprocess
 import time
-from typing import Dict, List, Optional, Sequence
+from typing import Dict, List, Optional, Sequence, Tuple
 
 from .paths import BIN
 
@@ -127,31 +127,18 @@ class Process:
             return None
 
     def group_alive(self) -> bool:
-        """Return whether any process of its group is left (``group`` only)."""
+        """
+        Return whether any process of its group is left (``group`` only).
+
+        A zombie is not left: it has ended, and its parent (init, for an orphan) has only
+        not collected its status yet, which some inits never do.
+        """
         assert self.group, f'{self.name} has no process group of its own'
-        try:
-            os.killpg(self.popen.pid, 0)
-            return True
-        except ProcessLookupError:
-            return False
-        except PermissionError:
-            return True
+        return any(pgrp == self.popen.pid and state != 'Z' for _, state, _, pgrp in _processes())
 
     def children(self) -> List[int]:
         """Return the pids whose parent is the started process."""
-        kids = []
-        for entry in Path('/proc').iterdir():
-            if not entry.name.isdigit():
-                continue
-            try:
-                stat = (entry / 'stat').read_text()
-            except OSError:
-                continue
-            # pid (comm) state ppid ...; comm may hold spaces and parentheses.
-            fields = stat[stat.rfind(')') + 2:].split()
-            if int(fields[1]) == self.popen.pid:
-                kids.append(int(entry.name))
-        return kids
+        return [pid for pid, _, ppid, _ in _processes() if ppid == self.popen.pid]
 
     def stdout(self) -> str:
         """Return what it wrote to stdout so far (with ``merge``, to stderr too)."""
@@ -188,15 +175,36 @@ class Process:
                 self.send(signal.SIGCONT)
                 self.send(sig)
         status = self.wait(timeout)
-        if self.group and self.group_alive():
-            deadline = time.monotonic() + timeout
-            while self.group_alive() and time.monotonic() < deadline:
-                time.sleep(0.1)
-            self.signal_group(signal.SIGKILL)
         if status is None:
             self.popen.kill()
             self.popen.wait(timeout=timeout)
+        if self.group and self.group_alive():
+            self._await_group_end(timeout)
+            self.signal_group(signal.SIGKILL)
+            # Killed, a process is still in the group until its new parent reaps it.
+            self._await_group_end(timeout)
         return status
+
+    def _await_group_end(self, timeout: float) -> None:
+        deadline = time.monotonic() + timeout
+        while self.group_alive() and time.monotonic() < deadline:
+            time.sleep(0.05)
+
+
+def _processes() -> List[Tuple[int, str, int, int]]:
+    """Return ``(pid, state, ppid, pgrp)`` of every process, read from /proc."""
+    out = []
+    for entry in Path('/proc').iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / 'stat').read_text()
+        except OSError:  # it ended while being read
+            continue
+        # pid (comm) state ppid pgrp ...; comm may hold spaces and parentheses.
+        fields = stat[stat.rfind(')') + 2:].split()
+        out.append((int(entry.name), fields[0], int(fields[1]), int(fields[2])))
+    return out
 
 
 def _own_group() -> None:
