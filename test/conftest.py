@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-Test isolation and the fixtures of the graph tests.
+Test isolation, the fixtures of the graph tests and the check of the ``e2e`` marker.
 
 DDS traffic stays on this machine, on a domain of this session's own: set before anything
 imports rclpy, so every node and every child process a test starts inherits it. pytest puts
@@ -24,6 +24,11 @@ named ``test_*`` and are never collected).
 Fixtures: ``graph``, a :class:`support.graph.Graph` of the test's own, closed after it;
 ``procs``, the list the processes a test starts go to, each stopped with SIGINT after the
 test (the last started first).
+
+``e2e`` (registered in pytest.ini) marks every test that starts rclpy (a graph in the test
+process, or node processes), the ros2 command line or a colcon build: ``-m "not e2e"`` runs
+the rest, which needs no ROS. A test that asks for ``graph``, ``procs`` or ``user`` and is
+not marked stops the collection, so the two selections stay the whole suite.
 """
 
 import os
@@ -48,6 +53,20 @@ os.environ.setdefault('MPLBACKEND', 'Agg')
 settings.register_profile('default', max_examples=50, derandomize=True, database=None)
 settings.register_profile('thorough', max_examples=1000)
 settings.load_profile(os.environ.get('SAFE_LINKAGE_HYPOTHESIS', 'default'))
+
+#: Fixtures only an end-to-end test asks for.
+E2E_FIXTURES = {'graph', 'procs', 'user'}
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(items):
+    """Refuse a test that starts a graph, processes or the ros2 CLI but is not ``e2e``."""
+    unmarked = [item.nodeid for item in items
+                if E2E_FIXTURES & set(getattr(item, 'fixturenames', ()))
+                and item.get_closest_marker('e2e') is None]
+    if unmarked:
+        raise pytest.UsageError(
+            f'not marked e2e but asking for {sorted(E2E_FIXTURES)}: {unmarked}')
 
 
 @pytest.fixture

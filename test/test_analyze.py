@@ -218,6 +218,7 @@ def rel(a, b):
 # -- a recorded run against the offline core and the live monitor -------------------------
 
 
+@pytest.mark.e2e
 @pytest.mark.parametrize('name', ['locked', 'free'])
 def test_recorded_run_agrees_with_offline_core_within_1_percent(sim_bags, name):
     path, offline = sim_bags[name]
@@ -244,6 +245,7 @@ def test_recorded_run_agrees_with_offline_core_within_1_percent(sim_bags, name):
     assert first.start_s <= first.hic36_t1_s < first.hic36_t2_s <= first.end_s
 
 
+@pytest.mark.e2e
 @pytest.mark.parametrize('name', ['locked', 'free'])
 def test_recorded_run_agrees_with_the_monitor_report_within_1_percent(sim_bags, name):
     path, _ = sim_bags[name]
@@ -269,6 +271,7 @@ def test_recorded_run_agrees_with_the_monitor_report_within_1_percent(sim_bags, 
             assert impact.threshold_nm == math.inf
 
 
+@pytest.mark.e2e
 def test_compare_reductions_match_the_offline_core(sim_bags):
     locked, offline_locked = sim_bags['locked']
     free, offline_free = sim_bags['free']
@@ -289,6 +292,7 @@ def test_compare_reductions_match_the_offline_core(sim_bags):
     assert text.returncode == 0 and 'reduction vs locked' in text.stdout
 
 
+@pytest.mark.e2e
 def test_text_csv_and_plots(sim_bags, tmp_path):
     locked, offline = sim_bags['locked']
     free, _ = sim_bags['free']
@@ -308,6 +312,7 @@ def test_text_csv_and_plots(sim_bags, tmp_path):
         assert data[:8] == b'\x89PNG\r\n\x1a\n' and len(data) > 10_000
 
 
+@pytest.mark.e2e
 def test_analyze_runs_without_rclpy(sim_bags):
     path, offline = sim_bags['free']
     blocked = ['rclpy', 'rosidl_runtime_py', 'rosidl_parser', 'geometry_msgs', 'std_msgs',
@@ -416,6 +421,7 @@ def test_cfc_1000_removes_ringing_on_uniform_data(tmp_path):
     assert rel(f_i['hic36'], c * PULSE_T * PULSE_A ** 2.5) < 0.01
 
 
+@pytest.mark.e2e
 def test_cfc_needs_uniform_sampling(sim_bags):
     path, _ = sim_bags['locked']  # 500 Hz away from contact, 20 kHz near it
     out = run_cli(path, '--cfc', '1000')
@@ -477,6 +483,7 @@ def bad_inputs(sim_bags, tmp_path_factory):
     return cases
 
 
+@pytest.mark.e2e
 @pytest.mark.parametrize('case', ['empty', 'not a bag file', 'not a bag folder', 'missing',
                                   'truncated to nothing', 'corrupted', 'metadata disagrees',
                                   'no needed topics'])
@@ -485,11 +492,13 @@ def test_bad_input_gives_one_error_line(bad_inputs, case):
     one_error_line(run_cli(path), str(path), expected)
 
 
+@pytest.mark.e2e
 def test_missing_named_force_topic(sim_bags):
     path, _ = sim_bags['locked']
     one_error_line(run_cli(path, '--topic-force', '/nope'), str(path), 'no force topic /nope')
 
 
+@pytest.mark.e2e
 def test_bag_cut_short_is_analysed_with_a_warning(sim_bags, tmp_path):
     good, offline = sim_bags['locked']
     data = (good / 'locked_0.mcap').read_bytes()
@@ -537,6 +546,7 @@ def test_float64_log_time_is_mapped_through_clock(tmp_path):
     assert impact.locked is None and impact.threshold_nm is None
 
 
+@pytest.mark.e2e
 def test_impacts_from_acceleration_on_a_simulated_bag(sim_bags):
     path, offline = sim_bags['free']
     analysis = analyze_bag(path, AnalyzeSettings(force_topic=''))

@@ -216,6 +216,7 @@ def _raw(graph, topic, msg_type=Float64):
     return out
 
 
+@pytest.mark.e2e
 def test_every_message_arrives_in_order_with_the_bags_bytes(graph, small_bag, tmp_path):
     path, written = small_bag
     got = {t: _raw(graph, t) for t in ('/burst', '/slow')}
@@ -231,6 +232,7 @@ def test_every_message_arrives_in_order_with_the_bags_bytes(graph, small_bag, tm
     assert 'Traceback' not in text and f'played {len(written)} messages' in text, text
 
 
+@pytest.mark.e2e
 def test_topics_plays_only_those(graph, small_bag, tmp_path):
     path, written = small_bag
     slow, burst = _raw(graph, '/slow'), _raw(graph, '/burst')
@@ -248,6 +250,7 @@ def test_topics_plays_only_those(graph, small_bag, tmp_path):
     assert burst == []
 
 
+@pytest.mark.e2e
 @pytest.mark.parametrize('rate', [2.0, 0.5])
 def test_rate_scales_the_clock_and_start_offset_moves_its_start(graph, small_bag, tmp_path,
                                                                 rate):
@@ -279,6 +282,7 @@ def test_rate_scales_the_clock_and_start_offset_moves_its_start(graph, small_bag
     assert abs((ticks[0] - first) / step - round((ticks[0] - first) / step)) < 1e-6
 
 
+@pytest.mark.e2e
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
 def test_loop_repeats_until_ctrl_c_and_exits_cleanly(graph, small_bag, tmp_path, sig):
     path, written = small_bag
@@ -337,6 +341,7 @@ def _report_values(msg):
     return {kv.key: kv.value for status in msg.status for kv in status.values}
 
 
+@pytest.mark.e2e
 @pytest.mark.slow
 def test_a_suite_bag_played_into_a_fresh_monitor_reports_what_analyze_finds(
         graph, suite_bag, tmp_path):

@@ -41,6 +41,8 @@ from std_msgs.msg import Float64, String  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 from support.graph import RESEND  # noqa: E402
 
+pytestmark = pytest.mark.e2e
+
 STORE = get_typestore(Stores.ROS2_JAZZY)
 TIMEOUT = 30.0
 

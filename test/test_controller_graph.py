@@ -41,7 +41,7 @@ from std_srvs.srv import SetBool, Trigger  # noqa: E402
 from support.graph import RESEND  # noqa: E402
 from geometry_msgs.msg import WrenchStamped  # noqa: E402, I100
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.e2e]
 
 K_STRUCT = 7.4e4   # N·m/rad, the closed linkage's structural stiffness (model.md)
 D_LINK = 1.0       # N·m·s/rad, the linkage damping (model.md)

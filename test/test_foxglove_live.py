@@ -42,7 +42,7 @@ from urdf_parser_py.urdf import URDF
 pytest.importorskip('rclpy')
 websockets_client = pytest.importorskip('websockets.sync.client')
 websockets_exceptions = pytest.importorskip('websockets.exceptions')
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.e2e]
 PROTOCOLS = ['foxglove.websocket.v1', 'foxglove.sdk.v1']
 DEADLINE = 120.0  # s for the whole exchange on a busy machine; it ends on the last message
 

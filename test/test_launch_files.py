@@ -30,6 +30,8 @@ import pytest
 from support import BIN
 from support.ros2_cli import colcon_build, PACKAGE, ROOT
 
+pytestmark = pytest.mark.e2e
+
 LAUNCH_FILES = sorted((ROOT / 'launch').glob('*.launch.py'))
 
 

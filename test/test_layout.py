@@ -31,6 +31,8 @@ import pytest
 from support import BIN, PACKAGE, ROOT
 from support.ros2_cli import console_scripts, copy_source
 
+pytestmark = pytest.mark.e2e
+
 
 def expected_data_files():
     """Return the data files the source tree says must be installed, relative to share/."""

@@ -35,7 +35,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402,
 from safe_linkage.bag.analyze import analyze_bag, AnalyzeSettings, parse_report  # noqa: E402
 from safe_linkage.nodes import topics  # noqa: E402
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.e2e]
 
 FEEDER = monitor_feeder.__file__
 BOUND = 0.2  # s, the monitor's max_delay in these tests (its default)

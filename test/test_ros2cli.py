@@ -39,6 +39,8 @@ from support.ros2_cli import (console_scripts, float_after, has_traceback, inter
                               last_rate, PACKAGE, ROOT, ros_user_session, stop_daemon)
 import yaml
 
+pytestmark = pytest.mark.e2e
+
 LAUNCH_FILES = sorted((ROOT / 'launch').glob('*.launch.py'))
 #: The reference arm's figures the expectations below use (config/reference_arm.yaml and the
 #: README: "a solid length of 10 mm of the 76 mm free length"; motion 0.5 + 0.5 + 0.6 s).

@@ -22,6 +22,8 @@ import pytest
 rclpy = pytest.importorskip('rclpy')
 from std_msgs.msg import String  # noqa: E402
 
+pytestmark = pytest.mark.e2e
+
 
 def test_isolation_is_set_before_rclpy_starts():
     assert os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'

@@ -33,7 +33,7 @@ from safe_linkage.core.scenario import load_scenario
 from support import BIN
 
 pytest.importorskip('rclpy')
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.e2e]
 
 
 @pytest.fixture(scope='module')

@@ -41,7 +41,7 @@ from support.graph import RESEND  # noqa: E402
 from test_preload import distal_loads  # noqa: E402
 from geometry_msgs.msg import WrenchStamped  # noqa: E402, I100
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.e2e]
 
 
 def report_values(msg):
