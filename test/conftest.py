@@ -23,12 +23,14 @@ named ``test_*`` and are never collected).
 
 Fixtures: ``graph``, a :class:`support.graph.Graph` of the test's own, closed after it;
 ``procs``, the list the processes a test starts go to, each stopped with SIGINT after the
-test (the last started first).
+test (the last started first); ``colcon_install``, the package built once per session with
+the venv's colcon into a temporary workspace (its install prefix).
 
 ``e2e`` (registered in pytest.ini) marks every test that starts rclpy (a graph in the test
 process, or node processes), the ros2 command line or a colcon build: ``-m "not e2e"`` runs
-the rest, which needs no ROS. A test that asks for ``graph``, ``procs`` or ``user`` and is
-not marked stops the collection, so the two selections stay the whole suite.
+the rest, which needs no ROS. A test that asks for ``graph``, ``procs``, ``user`` or
+``colcon_install`` and is not marked stops the collection, so a new end-to-end test cannot
+fall into the fast selection.
 """
 
 import os
@@ -55,7 +57,7 @@ settings.register_profile('thorough', max_examples=1000)
 settings.load_profile(os.environ.get('SAFE_LINKAGE_HYPOTHESIS', 'default'))
 
 #: Fixtures only an end-to-end test asks for.
-E2E_FIXTURES = {'graph', 'procs', 'user'}
+E2E_FIXTURES = {'colcon_install', 'graph', 'procs', 'user'}
 
 
 @pytest.hookimpl(tryfirst=True)
@@ -90,3 +92,13 @@ def procs():
     yield started
     hung = [p.name for p in reversed(started) if p.stop(signal.SIGINT) is None]
     assert not hung, f'killed, as they did not end after SIGINT: {hung}'
+
+
+@pytest.fixture(scope='session')
+def colcon_install(tmp_path_factory):
+    """Build the package with the venv's colcon, once; return its install prefix."""
+    from support import BIN, PACKAGE
+    from support.ros2_cli import colcon_build
+    env = dict(os.environ, PATH=f'{BIN}{os.pathsep}{os.environ.get("PATH", "")}')
+    env.pop('AMENT_PREFIX_PATH', None)
+    return colcon_build(tmp_path_factory.mktemp('colcon'), env, str(BIN / 'colcon')) / PACKAGE

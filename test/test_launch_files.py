@@ -27,8 +27,7 @@ import os
 from pathlib import Path
 
 import pytest
-from support import BIN
-from support.ros2_cli import colcon_build, PACKAGE, ROOT
+from support import PACKAGE, ROOT
 
 pytestmark = pytest.mark.e2e
 
@@ -71,37 +70,29 @@ def missing_in(prefix: Path, source: str):
     return problems
 
 
-@pytest.fixture(scope='module')
-def install_prefix(tmp_path_factory):
-    env = dict(os.environ, PATH=f'{BIN}{os.pathsep}{os.environ.get("PATH", "")}')
-    env.pop('AMENT_PREFIX_PATH', None)
-    install = colcon_build(tmp_path_factory.mktemp('colcon_launch'), env, str(BIN / 'colcon'))
-    return install / PACKAGE
-
-
 def test_there_is_a_launch_file():
     assert LAUNCH_FILES, 'launch/ holds no *.launch.py'
 
 
 @pytest.mark.parametrize('launch_file', LAUNCH_FILES, ids=[p.name for p in LAUNCH_FILES])
-def test_what_a_launch_file_names_is_installed(install_prefix, launch_file):
-    installed = install_prefix / 'share' / PACKAGE / 'launch' / launch_file.name
+def test_what_a_launch_file_names_is_installed(colcon_install, launch_file):
+    installed = colcon_install / 'share' / PACKAGE / 'launch' / launch_file.name
     assert installed.is_file(), f'{launch_file.name} is not installed'
     source = installed.read_text(encoding='utf-8')
     _, executables, paths = launch_references(source)
     assert executables, f'{launch_file.name} starts no node'
     if '.yaml' in source:
         assert any(p.endswith('.yaml') for p in paths), 'a .yaml file is named but not found'
-    assert missing_in(install_prefix, source) == []
+    assert missing_in(colcon_install, source) == []
 
 
-def test_the_check_notices_what_is_missing(install_prefix):
+def test_the_check_notices_what_is_missing(colcon_install):
     source = '\n'.join([
         'from launch_ros.actions import Node',
         "x = os.path.join(share, 'config', 'no_such_arm.yaml')",
         "Node(package='safe_linkage', executable='no_such_node')",
         "Node(package='other_pkg', executable='arm_sim')"])
-    assert missing_in(install_prefix, source) == [
+    assert missing_in(colcon_install, source) == [
         'package other_pkg is not safe_linkage',
         f'no executable lib/{PACKAGE}/no_such_node',
         f'no file share/{PACKAGE}/config/no_such_arm.yaml',

@@ -28,8 +28,8 @@ import subprocess
 import sys
 
 import pytest
-from support import BIN, PACKAGE, ROOT
-from support.ros2_cli import console_scripts, copy_source
+from support import PACKAGE, ROOT
+from support.ros2_cli import console_scripts
 
 pytestmark = pytest.mark.e2e
 
@@ -56,21 +56,6 @@ def layout_problems(prefix: Path):
         if not (prefix / 'share' / rel).is_file():
             problems.append(f'missing share/{rel}')
     return problems
-
-
-@pytest.fixture(scope='module')
-def colcon_install(tmp_path_factory):
-    work = tmp_path_factory.mktemp('colcon')
-    copy_source(work / 'src' / PACKAGE)
-    env = dict(os.environ, PATH=f'{BIN}{os.pathsep}{os.environ.get("PATH", "")}')
-    env.pop('AMENT_PREFIX_PATH', None)
-    done = subprocess.run(
-        [str(BIN / 'colcon'), '--log-base', str(work / 'log'), 'build',
-         '--base-paths', str(work / 'src'), '--build-base', str(work / 'build'),
-         '--install-base', str(work / 'install'), '--event-handlers', 'console_direct-'],
-        cwd=work, env=env, capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, f'colcon build failed:\n{done.stdout}\n{done.stderr}'
-    return work / 'install' / PACKAGE
 
 
 def installed_env(prefix: Path):

@@ -231,6 +231,20 @@ def _suite_args(bag: Path):
     }
 
 
+def interrupt(proc, how, exe):
+    """Stop ``ros2 run`` of ``exe`` as a user does: ``how`` is ``ctrl-c`` or ``sigterm``."""
+    if how == 'ctrl-c':
+        # What a terminal does on Ctrl-C: SIGINT to the foreground process group, ros2 run
+        # and the node alike.
+        proc.signal_group(signal.SIGINT)
+    else:
+        # `kill PID` of the node (a supervisor stopping it); ros2 run passes its exit status
+        # on.
+        kids = proc.children()
+        assert len(kids) == 1, f'{exe}: ros2 run has children {kids}'
+        subprocess.run(['kill', '-TERM', str(kids[0])], check=True, timeout=10)
+
+
 @pytest.mark.parametrize('how', ['ctrl-c', 'sigterm'])
 def test_every_node_starts_under_ros2_run_and_stops_cleanly(user, tmp_path, how):
     bag = tmp_path / 'bag'
@@ -239,16 +253,7 @@ def test_every_node_starts_under_ros2_run_and_stops_cleanly(user, tmp_path, how)
     try:
         user.wait_for_nodes(['/' + exe for exe in procs])
         for exe, proc in procs.items():
-            if how == 'ctrl-c':
-                # What a terminal does on Ctrl-C: SIGINT to the foreground process group,
-                # ros2 run and the node alike.
-                proc.signal_group(signal.SIGINT)
-            else:
-                # `kill PID` of the node (a supervisor stopping it); ros2 run passes its
-                # exit status on.
-                kids = proc.children()
-                assert len(kids) == 1, f'{exe}: ros2 run has children {kids}'
-                subprocess.run(['kill', '-TERM', str(kids[0])], check=True, timeout=10)
+            interrupt(proc, how, exe)
         # Bounds a hang only.
         status = {exe: proc.wait(30.0) for exe, proc in procs.items()}
     finally:
@@ -272,12 +277,7 @@ def test_bringup_runs_the_suite_and_stops_cleanly(user, tmp_path, how):
                              '/bag_recorder'])
         # The run under way: the recorder has subscribed and the simulation has started.
         wait_recorded(user, bag, ['/clock', '/contact/wrench'])
-        if how == 'ctrl-c':
-            proc.signal_group(signal.SIGINT)
-        else:
-            kids = proc.children()
-            assert len(kids) == 1, f'ros2 run has children {kids}'
-            subprocess.run(['kill', '-TERM', str(kids[0])], check=True, timeout=10)
+        interrupt(proc, how, 'bringup')
         status = proc.wait(60.0)
     finally:
         proc.stop()
