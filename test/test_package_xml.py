@@ -75,6 +75,7 @@ def imports():
 def local_modules():
     names = {'safe_linkage'}
     names |= {p.stem for p in (ROOT / 'test').glob('*.py')}
+    names |= {p.parent.name for p in (ROOT / 'test').glob('*/__init__.py')}  # test/support
     return names
 
 
