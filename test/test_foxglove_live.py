@@ -91,12 +91,16 @@ def suite(tmp_path):
     deadline = time.monotonic() + 60.0
     while url is None and time.monotonic() < deadline and proc.running():
         found = re.search(r'serving on (ws://127\.0\.0\.1:\d+)', proc.output())
-        url = found.group(1) if found else time.sleep(0.1)
+        if found:
+            url = found.group(1)
+        else:
+            time.sleep(0.1)  # its start-up: the line is not in its log yet
     try:
         assert url, 'no "serving on" line:\n' + proc.output()
         yield url
     finally:
         proc.stop(signal.SIGINT, timeout=30)
+        print('the suite said:\n' + ''.join(proc.output().splitlines(keepends=True)[-200:]))
 
 
 def test_live_channels_decode_as_ros2_messages(suite):

@@ -27,8 +27,6 @@ from safe_linkage.nodes.impact_monitor import ImpactMonitor  # noqa: E402
 from safe_linkage.nodes.params import scenario_keys  # noqa: E402
 from safe_linkage.nodes.preload_controller import PreloadController  # noqa: E402
 
-pytestmark = pytest.mark.e2e
-
 README = Path(__file__).resolve().parents[1] / 'README.md'
 ROW = re.compile(r'^\| `([\w.]+)` \| ([^|]*) \| ([^|]*) \| ([^|]*) \| ([^|]*) \|$')
 
