@@ -13,15 +13,31 @@
 # limitations under the License.
 
 """
-Test isolation: DDS traffic stays on this machine, on a domain of this session's own.
+Test isolation, the fixtures of the graph tests and the check of the ``e2e`` marker.
 
-Set before anything imports rclpy, so every node and every child process a test starts
-inherits it.
+DDS traffic stays on this machine, on a domain of this session's own: set before anything
+imports rclpy, so every node and every child process a test starts inherits it. pytest puts
+this folder on ``sys.path`` (rootdir conftest, "prepend" import mode), so every test module
+imports the helpers as ``support`` (``test/support/``, a package; its modules are not
+named ``test_*`` and are never collected).
+
+Fixtures: ``graph``, a :class:`support.graph.Graph` of the test's own, closed after it;
+``procs``, the list the processes a test starts go to, each stopped with SIGINT after the
+test (the last started first); ``colcon_install``, the package built once per session with
+the venv's colcon into a temporary workspace (its install prefix).
+
+``e2e`` (registered in pytest.ini) marks every test that starts rclpy (a graph in the test
+process, or node processes), the ros2 command line or a colcon build: ``-m "not e2e"`` runs
+the rest, which needs no ROS. A test that asks for ``graph``, ``procs``, ``user`` or
+``colcon_install`` and is not marked stops the collection, so a new end-to-end test cannot
+fall into the fast selection.
 """
 
 import os
+import signal
 
 from hypothesis import settings
+import pytest
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 # Domain ids 1..100 are safe for any number of participants; derive one from the process
@@ -39,3 +55,50 @@ os.environ.setdefault('MPLBACKEND', 'Agg')
 settings.register_profile('default', max_examples=50, derandomize=True, database=None)
 settings.register_profile('thorough', max_examples=1000)
 settings.load_profile(os.environ.get('SAFE_LINKAGE_HYPOTHESIS', 'default'))
+
+#: Fixtures only an end-to-end test asks for.
+E2E_FIXTURES = {'colcon_install', 'graph', 'procs', 'user'}
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(items):
+    """Refuse a test that starts a graph, processes or the ros2 CLI but is not ``e2e``."""
+    unmarked = [item.nodeid for item in items
+                if E2E_FIXTURES & set(getattr(item, 'fixturenames', ()))
+                and item.get_closest_marker('e2e') is None]
+    if unmarked:
+        raise pytest.UsageError(
+            f'not marked e2e but asking for {sorted(E2E_FIXTURES)}: {unmarked}')
+
+
+@pytest.fixture
+def graph(request):
+    """Give the test a context, node and executor of its own on the isolated graph."""
+    from support.graph import Graph  # imports rclpy: only where a test asks for a graph
+    g = Graph(request.module.__name__.rpartition('.')[2])
+    yield g
+    g.close()
+
+
+@pytest.fixture
+def procs():
+    """
+    Collect the processes a test starts; stop each with SIGINT after the test.
+
+    A process that does not end within its timeout is killed, the others stopped all the
+    same, and the test fails naming it.
+    """
+    started = []
+    yield started
+    hung = [p.name for p in reversed(started) if p.stop(signal.SIGINT) is None]
+    assert not hung, f'killed, as they did not end after SIGINT: {hung}'
+
+
+@pytest.fixture(scope='session')
+def colcon_install(tmp_path_factory):
+    """Build the package with the venv's colcon, once; return its install prefix."""
+    from support import BIN, PACKAGE
+    from support.ros2_cli import colcon_build
+    env = dict(os.environ, PATH=f'{BIN}{os.pathsep}{os.environ.get("PATH", "")}')
+    env.pop('AMENT_PREFIX_PATH', None)
+    return colcon_build(tmp_path_factory.mktemp('colcon'), env, str(BIN / 'colcon')) / PACKAGE

@@ -28,7 +28,6 @@ closed form. Every bad input goes through the real command-line process.
 
 import json
 import math
-from pathlib import Path
 import shutil
 import subprocess
 import sys
@@ -43,19 +42,24 @@ from safe_linkage.core.live import LiveSimulator, SAMPLE_FIELDS
 from safe_linkage.core.motion import MotionSettings
 from safe_linkage.core.scenario import load_scenario
 from scipy.optimize import brentq
+from support import BIN
+from support.cdr import message, serialize, stamp
 
-rclpy = pytest.importorskip('rclpy')
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402, I100
-from geometry_msgs.msg import (AccelStamped, TwistStamped, Vector3Stamped,  # noqa: E402
-                               WrenchStamped)
-from rclpy.serialization import serialize_message  # noqa: E402
-from rosgraph_msgs.msg import Clock  # noqa: E402
-from safe_linkage.nodes import convert  # noqa: E402
-from safe_linkage.nodes.impact_monitor import ImpactMonitor  # noqa: E402
-from sensor_msgs.msg import Imu, JointState  # noqa: E402
-from std_msgs.msg import Bool, Float64  # noqa: E402
+# The simulated bags are made with arm_sim's own conversions and a real ImpactMonitor node:
+# they, and the tests that read them, need rclpy; the accelerometer bags do not.
+try:
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped
+    from rclpy.serialization import serialize_message
+    from rosgraph_msgs.msg import Clock
+    from safe_linkage.nodes import convert
+    from safe_linkage.nodes.impact_monitor import ImpactMonitor
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Bool, Float64
+except ImportError as missing:
+    rclpy, NO_RCLPY = None, f'the simulated bags need rclpy ({missing})'
 
-BIN = Path(sys.executable).parent
 G = 9.80665
 WALL0 = 1_760_000_000_000_000_000  # ns, a wall-clock epoch time
 CHUNK = 0.02  # s of simulated time per burst, as arm_sim's tick
@@ -192,6 +196,8 @@ def write_sim_bag(path, overrides, recorder):
 
 @pytest.fixture(scope='module')
 def sim_bags(tmp_path_factory):
+    if rclpy is None:
+        pytest.skip(NO_RCLPY)
     root = tmp_path_factory.mktemp('sim')
     bags = {}
     for name, overrides, recorder in (('locked', LOCKED, 'wall'), ('free', FREE, 'sim')):
@@ -212,6 +218,7 @@ def rel(a, b):
 # -- a recorded run against the offline core and the live monitor -------------------------
 
 
+@pytest.mark.e2e
 @pytest.mark.parametrize('name', ['locked', 'free'])
 def test_recorded_run_agrees_with_offline_core_within_1_percent(sim_bags, name):
     path, offline = sim_bags[name]
@@ -238,6 +245,7 @@ def test_recorded_run_agrees_with_offline_core_within_1_percent(sim_bags, name):
     assert first.start_s <= first.hic36_t1_s < first.hic36_t2_s <= first.end_s
 
 
+@pytest.mark.e2e
 @pytest.mark.parametrize('name', ['locked', 'free'])
 def test_recorded_run_agrees_with_the_monitor_report_within_1_percent(sim_bags, name):
     path, _ = sim_bags[name]
@@ -263,6 +271,7 @@ def test_recorded_run_agrees_with_the_monitor_report_within_1_percent(sim_bags, 
             assert impact.threshold_nm == math.inf
 
 
+@pytest.mark.e2e
 def test_compare_reductions_match_the_offline_core(sim_bags):
     locked, offline_locked = sim_bags['locked']
     free, offline_free = sim_bags['free']
@@ -283,6 +292,7 @@ def test_compare_reductions_match_the_offline_core(sim_bags):
     assert text.returncode == 0 and 'reduction vs locked' in text.stdout
 
 
+@pytest.mark.e2e
 def test_text_csv_and_plots(sim_bags, tmp_path):
     locked, offline = sim_bags['locked']
     free, _ = sim_bags['free']
@@ -302,6 +312,7 @@ def test_text_csv_and_plots(sim_bags, tmp_path):
         assert data[:8] == b'\x89PNG\r\n\x1a\n' and len(data) > 10_000
 
 
+@pytest.mark.e2e
 def test_analyze_runs_without_rclpy(sim_bags):
     path, offline = sim_bags['free']
     blocked = ['rclpy', 'rosidl_runtime_py', 'rosidl_parser', 'geometry_msgs', 'std_msgs',
@@ -361,15 +372,12 @@ def write_accel_bag(path, kind, ringing=0.0):
                       else 'geometry_msgs/msg/Vector3Stamped')
         for ti, (x, y, z) in zip(t.tolist(), xyz.tolist()):
             if kind == 'imu':
-                msg = Imu()
-                msg.header.stamp = convert.stamp(ti)
-                msg.linear_acceleration.x, msg.linear_acceleration.y = x, y
-                msg.linear_acceleration.z = z
+                msg = message('sensor_msgs/msg/Imu', header={'stamp': stamp(ti)},
+                              linear_acceleration={'x': x, 'y': y, 'z': z})
             else:
-                msg = Vector3Stamped()
-                msg.header.stamp = convert.stamp(ti)
-                msg.vector.x, msg.vector.y, msg.vector.z = x, y, z
-            bag.write(topic, serialize_message(msg), WALL0 + int(1e9 * ti) + 50_000)
+                msg = message('geometry_msgs/msg/Vector3Stamped', header={'stamp': stamp(ti)},
+                              vector={'x': x, 'y': y, 'z': z})
+            bag.write(topic, serialize(msg), WALL0 + int(1e9 * ti) + 50_000)
     return topic
 
 
@@ -413,6 +421,7 @@ def test_cfc_1000_removes_ringing_on_uniform_data(tmp_path):
     assert rel(f_i['hic36'], c * PULSE_T * PULSE_A ** 2.5) < 0.01
 
 
+@pytest.mark.e2e
 def test_cfc_needs_uniform_sampling(sim_bags):
     path, _ = sim_bags['locked']  # 500 Hz away from contact, 20 kHz near it
     out = run_cli(path, '--cfc', '1000')
@@ -469,11 +478,12 @@ def bad_inputs(sim_bags, tmp_path_factory):
     no_topics = root / 'no_topics'
     with BagWriter(no_topics) as bag:
         bag.add_topic('/clock', 'rosgraph_msgs/msg/Clock')
-        bag.write('/clock', serialize_message(Clock()), WALL0)
+        bag.write('/clock', serialize(message('rosgraph_msgs/msg/Clock')), WALL0)
     cases['no needed topics'] = (no_topics, 'no acceleration topic /head/accel')
     return cases
 
 
+@pytest.mark.e2e
 @pytest.mark.parametrize('case', ['empty', 'not a bag file', 'not a bag folder', 'missing',
                                   'truncated to nothing', 'corrupted', 'metadata disagrees',
                                   'no needed topics'])
@@ -482,11 +492,13 @@ def test_bad_input_gives_one_error_line(bad_inputs, case):
     one_error_line(run_cli(path), str(path), expected)
 
 
+@pytest.mark.e2e
 def test_missing_named_force_topic(sim_bags):
     path, _ = sim_bags['locked']
     one_error_line(run_cli(path, '--topic-force', '/nope'), str(path), 'no force topic /nope')
 
 
+@pytest.mark.e2e
 def test_bag_cut_short_is_analysed_with_a_warning(sim_bags, tmp_path):
     good, offline = sim_bags['locked']
     data = (good / 'locked_0.mcap').read_bytes()
@@ -519,17 +531,14 @@ def test_float64_log_time_is_mapped_through_clock(tmp_path):
             bag.add_topic(topic, kind)
         for k, (ti, row) in enumerate(zip(t.tolist(), xyz.tolist())):
             log = WALL0 + int(2e9 * ti) + 30_000
-            msg = Imu()
-            msg.header.stamp = convert.stamp(ti)
-            msg.linear_acceleration.x, msg.linear_acceleration.y = row[0], row[1]
-            msg.linear_acceleration.z = row[2]
-            bag.write('/sensor/imu', serialize_message(msg), log)
+            msg = message('sensor_msgs/msg/Imu', header={'stamp': stamp(ti)},
+                          linear_acceleration={'x': row[0], 'y': row[1], 'z': row[2]})
+            bag.write('/sensor/imu', serialize(msg), log)
             if k % 100 == 0:  # every 5 ms
-                bag.write('/tensor_motor/position',
-                          serialize_message(Float64(data=0.01 if ti < 0.09 else 0.03)),
-                          log + 10_000)
-                bag.write('/clock', serialize_message(Clock(clock=convert.stamp(ti))),
-                          log + 20_000)
+                bag.write('/tensor_motor/position', serialize(message(
+                    'std_msgs/msg/Float64', data=0.01 if ti < 0.09 else 0.03)), log + 10_000)
+                bag.write('/clock', serialize(message('rosgraph_msgs/msg/Clock',
+                                                      clock=stamp(ti))), log + 20_000)
     analysis = analyze_bag(path, AnalyzeSettings(accel_topic='sensor/imu', units='g'))
     assert analysis.time_base == '/clock'
     [impact] = analysis.impacts
@@ -537,6 +546,7 @@ def test_float64_log_time_is_mapped_through_clock(tmp_path):
     assert impact.locked is None and impact.threshold_nm is None
 
 
+@pytest.mark.e2e
 def test_impacts_from_acceleration_on_a_simulated_bag(sim_bags):
     path, offline = sim_bags['free']
     analysis = analyze_bag(path, AnalyzeSettings(force_topic=''))

@@ -20,7 +20,6 @@ looks), the ament index marker, ``package.xml``, the config and launch files und
 ``share/``; ``ament_index_python`` then finds the package from ``AMENT_PREFIX_PATH``.
 """
 
-import ast
 import json
 import os
 from pathlib import Path
@@ -29,21 +28,10 @@ import subprocess
 import sys
 
 import pytest
-from ros2_user import copy_source
+from support import PACKAGE, ROOT
+from support.ros2_cli import console_scripts
 
-ROOT = Path(__file__).resolve().parents[1]
-PACKAGE = 'safe_linkage'
-BIN = Path(sys.executable).parent
-
-
-def console_scripts():
-    """Return the executable names declared in setup.py (read from its source)."""
-    tree = ast.parse((ROOT / 'setup.py').read_text(encoding='utf-8'))
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Assign) and any(
-                isinstance(t, ast.Name) and t.id == 'CONSOLE_SCRIPTS' for t in node.targets):
-            return [ast.literal_eval(e).split('=')[0].strip() for e in node.value.elts]
-    raise AssertionError('setup.py declares no CONSOLE_SCRIPTS')
+pytestmark = pytest.mark.e2e
 
 
 def expected_data_files():
@@ -68,21 +56,6 @@ def layout_problems(prefix: Path):
         if not (prefix / 'share' / rel).is_file():
             problems.append(f'missing share/{rel}')
     return problems
-
-
-@pytest.fixture(scope='module')
-def colcon_install(tmp_path_factory):
-    work = tmp_path_factory.mktemp('colcon')
-    copy_source(work / 'src' / PACKAGE)
-    env = dict(os.environ, PATH=f'{BIN}{os.pathsep}{os.environ.get("PATH", "")}')
-    env.pop('AMENT_PREFIX_PATH', None)
-    done = subprocess.run(
-        [str(BIN / 'colcon'), '--log-base', str(work / 'log'), 'build',
-         '--base-paths', str(work / 'src'), '--build-base', str(work / 'build'),
-         '--install-base', str(work / 'install'), '--event-handlers', 'console_direct-'],
-        cwd=work, env=env, capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, f'colcon build failed:\n{done.stdout}\n{done.stderr}'
-    return work / 'install' / PACKAGE
 
 
 def installed_env(prefix: Path):

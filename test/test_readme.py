@@ -53,14 +53,6 @@ INTERFACE_ROW = re.compile(
     r'([^|]*)\|([^|]*)\|$')
 HEADING = re.compile(r'^`(\w+)` (parameters|interface):$')
 
-#: Named by the docs ahead of the rest of issue 19's refactor (the CLI split into
-#: safe_linkage/cli/, the ROS-free names module, test/support/, the e2e marker). Until
-#: they are in the tree a check of one of them is skipped, saying so; once they are,
-#: it is checked like any other.
-PENDING_COMMANDS = {'reference-table', 'paper-studies'}
-PENDING_PATHS = ('safe_linkage/names.py', 'safe_linkage/cli', 'test/support')
-PENDING_MARKERS = {'e2e'}
-
 
 def node_tables(path=ROS2_DOC):
     """
@@ -146,6 +138,7 @@ def node(request, context):
 
 
 @needs_rclpy
+@pytest.mark.e2e
 def test_parameter_tables_match_the_descriptors(node):
     from safe_linkage.nodes.params import scenario_keys
     tables = node_tables()[0]
@@ -178,6 +171,7 @@ RCLPY_SERVICES = {'describe_parameters', 'get_parameter_types', 'get_parameters'
 
 
 @needs_rclpy
+@pytest.mark.e2e
 def test_interface_tables_match_the_node(node):
     name = node.get_name()
     tables = node_tables()[1]
@@ -363,9 +357,6 @@ def help_text(argv):
 def test_commands_shown_exist(command):
     argv = [w for w in command if w]
     where = SHOWN[command]['']
-    top = help_text([])
-    if command[0] in PENDING_COMMANDS and command[0] not in top:
-        pytest.skip(f'safe-linkage {command[0]} (shown at {where[0]}) is not in this tree yet')
     text = help_text(argv)
     assert text is not None, f'safe-linkage {" ".join(argv)} is refused (shown at {where})'
     accepted = set(re.findall(r'(?<![\w-])(--?[A-Za-z][\w-]*)', text))
@@ -390,7 +381,7 @@ def section_options():
         option a code span of the section starts with, as ``--cfc CLASS`` or ``-r, --rate``.
 
     """
-    known = commands() | PENDING_COMMANDS
+    known = commands()
     found = {}
     for doc in DOCUMENTS:
         for heading, lines in sections(doc):
@@ -430,8 +421,6 @@ def test_options_described_exist(section):
     for command in sorted(named):
         argv = [w for w in command if w]
         text = help_text(argv)
-        if text is None and command[0] in PENDING_COMMANDS:
-            pytest.skip(f'safe-linkage {command[0]} is not in this tree yet')
         assert text is not None, f'safe-linkage {" ".join(argv)} is refused'
         accepted |= set(re.findall(r'(?<![\w-])(--?[A-Za-z][\w-]*)', text))
         if command in NODE_COMMANDS:
@@ -461,8 +450,6 @@ def named_paths():
 def test_paths_named_exist(path):
     pattern = re.sub(r'<[^>]+>', '*', path).rstrip('/')
     present = list(ROOT.glob(pattern)) if '*' in pattern else (ROOT / pattern).exists()
-    if not present and path.startswith(PENDING_PATHS):
-        pytest.skip(f'{path} is not in this tree yet')
     assert present, f'{path} (named at {named_paths()[path]}) is not in the repository'
 
 
@@ -483,8 +470,6 @@ def test_markers_named_are_declared(marker):
     ini.read(ROOT / 'pytest.ini')
     declared = {line.split(':')[0].strip()
                 for line in ini['pytest']['markers'].splitlines() if line.strip()}
-    if marker in PENDING_MARKERS and marker not in declared:
-        pytest.skip(f'the {marker} marker is not in this tree yet')
     assert marker in declared
 
 

@@ -15,12 +15,12 @@
 """
 The node suite as a ROS 2 user tries it: the real ``ros2`` command line, real processes.
 
-On the colcon-installed package (built once per session, ``ros2_user.py``): ``ros2 pkg
+On the colcon-installed package (built once per session, ``support/ros2_cli.py``): ``ros2 pkg
 executables``, every node under ``ros2 run`` stopped by Ctrl-C (SIGINT to its process group)
 and by SIGTERM, ``ros2 param describe / set / get``, ``ros2 service call`` of every service,
 ``ros2 topic hz`` of the stated rates and ``ros2 launch`` of every launch file. Expectations
 come from the README, the scenario file and closed forms, never from the package's code.
-Everything skips, saying why, when there is no ``ros2`` (see ``ros2_user.find_ros2``).
+Everything skips, saying why, when there is no ``ros2`` (see ``support.ros2_cli.find_ros2``).
 """
 
 from concurrent.futures import ThreadPoolExecutor
@@ -35,9 +35,11 @@ import subprocess
 import time
 
 import pytest
-from ros2_user import (console_scripts, float_after, has_traceback, interpreter_of,
-                       last_rate, PACKAGE, ROOT, ros_user_session, stop_daemon)
+from support.ros2_cli import (console_scripts, float_after, has_traceback, interpreter_of,
+                              last_rate, PACKAGE, ROOT, ros_user_session, stop_daemon)
 import yaml
+
+pytestmark = pytest.mark.e2e
 
 LAUNCH_FILES = sorted((ROOT / 'launch').glob('*.launch.py'))
 #: The reference arm's figures the expectations below use (config/reference_arm.yaml and the
@@ -229,6 +231,20 @@ def _suite_args(bag: Path):
     }
 
 
+def interrupt(proc, how, exe):
+    """Stop ``ros2 run`` of ``exe`` as a user does: ``how`` is ``ctrl-c`` or ``sigterm``."""
+    if how == 'ctrl-c':
+        # What a terminal does on Ctrl-C: SIGINT to the foreground process group, ros2 run
+        # and the node alike.
+        proc.signal_group(signal.SIGINT)
+    else:
+        # `kill PID` of the node (a supervisor stopping it); ros2 run passes its exit status
+        # on.
+        kids = proc.children()
+        assert len(kids) == 1, f'{exe}: ros2 run has children {kids}'
+        subprocess.run(['kill', '-TERM', str(kids[0])], check=True, timeout=10)
+
+
 @pytest.mark.parametrize('how', ['ctrl-c', 'sigterm'])
 def test_every_node_starts_under_ros2_run_and_stops_cleanly(user, tmp_path, how):
     bag = tmp_path / 'bag'
@@ -237,16 +253,7 @@ def test_every_node_starts_under_ros2_run_and_stops_cleanly(user, tmp_path, how)
     try:
         user.wait_for_nodes(['/' + exe for exe in procs])
         for exe, proc in procs.items():
-            if how == 'ctrl-c':
-                # What a terminal does on Ctrl-C: SIGINT to the foreground process group,
-                # ros2 run and the node alike.
-                proc.signal_group(signal.SIGINT)
-            else:
-                # `kill PID` of the node (a supervisor stopping it); ros2 run passes its
-                # exit status on.
-                kids = proc.children()
-                assert len(kids) == 1, f'{exe}: ros2 run has children {kids}'
-                subprocess.run(['kill', '-TERM', str(kids[0])], check=True, timeout=10)
+            interrupt(proc, how, exe)
         # Bounds a hang only.
         status = {exe: proc.wait(30.0) for exe, proc in procs.items()}
     finally:
@@ -270,12 +277,7 @@ def test_bringup_runs_the_suite_and_stops_cleanly(user, tmp_path, how):
                              '/bag_recorder'])
         # The run under way: the recorder has subscribed and the simulation has started.
         wait_recorded(user, bag, ['/clock', '/contact/wrench'])
-        if how == 'ctrl-c':
-            proc.signal_group(signal.SIGINT)
-        else:
-            kids = proc.children()
-            assert len(kids) == 1, f'ros2 run has children {kids}'
-            subprocess.run(['kill', '-TERM', str(kids[0])], check=True, timeout=10)
+        interrupt(proc, how, 'bringup')
         status = proc.wait(60.0)
     finally:
         proc.stop()

@@ -27,11 +27,11 @@ import signal
 import subprocess
 
 import pytest
+from support import BIN, NodeProcess, TIMEOUT
+from support.streams import describe_gaps, grid_gaps, pair_by_stamp, stream_holes
 
 rclpy = pytest.importorskip('rclpy')
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402, I100
-from graph_support import (BIN, describe_gaps, Graph, grid_gaps,  # noqa: E402
-                           NodeProcess, pair_by_stamp, RESEND, stream_holes, TIMEOUT)
 from safe_linkage.core.impact import simulate  # noqa: E402
 from safe_linkage.core.motion import MotionSettings  # noqa: E402
 from safe_linkage.core.preload import linkage_load  # noqa: E402
@@ -40,10 +40,11 @@ from safe_linkage.nodes import topics  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Bool, Float64  # noqa: E402
 from std_srvs.srv import SetBool, Trigger  # noqa: E402
+from support.graph import RESEND  # noqa: E402
 from test_preload import distal_loads  # noqa: E402
 from geometry_msgs.msg import WrenchStamped  # noqa: E402, I100
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.e2e]
 
 
 def report_values(msg):
@@ -60,21 +61,6 @@ def report_values(msg):
 
 def stamp_ns(header):
     return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
-
-
-@pytest.fixture
-def graph():
-    g = Graph('suite_test')
-    yield g
-    g.close()
-
-
-@pytest.fixture
-def procs():
-    started = []
-    yield started
-    for p in reversed(started):
-        p.stop(signal.SIGINT)
 
 
 def start(procs, tmp_path, executable, *params):
@@ -493,7 +479,7 @@ def test_monitor_refuses_inconsistent_start_up_values_by_their_names(tmp_path, p
     """At start-up as at run time: one ``error:`` line naming the parameter, status 2."""
     proc = NodeProcess(tmp_path, 'impact_monitor', param)
     try:
-        proc.proc.wait(timeout=TIMEOUT)   # a node that accepts them runs on: the wait fails
+        proc.popen.wait(timeout=TIMEOUT)  # a node that accepts them runs on: the wait fails
     finally:
         status = proc.stop()
     out = proc.output()

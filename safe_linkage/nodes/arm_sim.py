@@ -604,8 +604,8 @@ class ArmSim(Node):
             'joints': self._cdr['joints'].encode(tc, *joints),
             'threshold': cdr.float64(np.where(np.isfinite(threshold), threshold, np.inf)),
             'motor': cdr.float64(preload),
-            'motor_state': self._cdr['motor'].encode(tc, position=preload[:, None],
-                                                     effort=preload_force(spring, preload[:, None])),
+            'motor_state': self._cdr['motor'].encode(
+                tc, position=preload[:, None], effort=preload_force(spring, preload[:, None])),
             'twist': self._cdr['twist'].encode(
                 tc, np.column_stack((vx, vy, vz + zc, zc, zc, zc))),
         }
