@@ -355,7 +355,10 @@ def test_a_suite_bag_played_into_a_fresh_monitor_reports_what_analyze_finds(
     assert len(analysis.impacts) >= 2, 'the suite bag should hold the locked and free impacts'
     reports = graph.collect(DiagnosticArray, '/' + topics.IMPACT_REPORT, topics.REPORT_QOS,
                             _report_values)
-    monitor = NodeProcess(tmp_path, 'impact_monitor', 'use_sim_time:=true')
+    # A player that falls behind on a busy machine delivers one topic later than the
+    # other: the monitor waits up to 2 s (stamp time) for the later stream, not 0.2 s; the
+    # figures, not the latency, are what this test compares.
+    monitor = NodeProcess(tmp_path, 'impact_monitor', 'use_sim_time:=true', 'max_delay:=2.0')
     text = ''
     try:
         # Play what the monitor subscribes to (found in the graph, so a monitor that takes

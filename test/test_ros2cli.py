@@ -74,7 +74,7 @@ def run_node(user, exe, *ros_args, logs, cwd=None, name=None):
 
 def describe(user, node, *names):
     """Return ``ros2 param describe`` as ``{name: {field: text}}``."""
-    done = user.ros2('param', 'describe', node, *names)
+    done = user.query('param', 'describe', node, *names)
     assert done.returncode == 0, done.stderr
     out, current = {}, None
     for line in done.stdout.splitlines():

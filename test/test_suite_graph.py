@@ -78,8 +78,11 @@ def test_reference_arm_impact_monitored_equals_offline(tmp_path, graph, procs):
     assert graph.spin_until(lambda: graph.has_nodes('impact_monitor', 'preload_controller'))
     # The simulation starts once the monitor takes the contact streams (discovery can take
     # longer than the 1.6 s to the first contact on a busy machine).
+    # At half of real time: the figures are on simulated time, and a busy machine's monitor
+    # then keeps up with the 20 kHz contact streams (one that falls behind loses samples and
+    # says so: a lower HIC at WARN, or NaN at ERROR, not this comparison's subject).
     start(procs, tmp_path, 'arm_sim', 'linkage.locked:=true',
-          'start_after_subscribers:=impact_monitor')
+          'start_after_subscribers:=impact_monitor', 'real_time_factor:=0.5')
     assert graph.spin_until(lambda: reports, timeout=120.0), procs[-1].output()
     live = reports[0]
     offline = simulate(load_scenario('reference_arm').with_overrides(
@@ -128,8 +131,10 @@ def test_controller_holds_the_payload_and_the_linkage_opens_at_impact(tmp_path, 
     # The arm waits at rest until every subscription here has matched the simulator's
     # publishers (discovery takes seconds on a busy machine); then ~/start_impact starts a
     # cycle, which begins with its rest so the controller sees the approach coming.
+    # At half of real time, so that this process and the nodes keep up on a busy machine
+    # (every sample is needed; the checks are on simulated time).
     start(procs, tmp_path, 'arm_sim', 'linkage.locked:=false', 'auto_cycle:=false',
-          'motion.rest_time:=1.0', *scenario)
+          'motion.rest_time:=1.0', 'real_time_factor:=0.5', *scenario)
     subscriptions = list(graph.node.subscriptions)
     diagnostics = graph.collect(DiagnosticArray, topics.DIAGNOSTICS, topics.COMMAND_QOS,
                                 lambda m: m.status[0])
@@ -391,13 +396,14 @@ def test_stale_joint_states_hold_the_setpoint_and_report_error(tmp_path, graph, 
     sim = start(procs, tmp_path, 'arm_sim')
     ok = DiagnosticStatus.OK
     assert graph.spin_until(lambda: latest(diagnostics) and latest(diagnostics).level == ok)
-    graph.spin_for(1.0)
+    assert graph.spin_until(lambda: setpoints), 'no tensor_motor/setpoint received'
     sim.send(signal.SIGSTOP)
+    assert graph.spin_until(lambda: latest(diagnostics).level == DiagnosticStatus.ERROR)
+    assert 'stale' in latest(diagnostics).message
+    # Stale said: the controller holds its last setpoint from here on.
     graph.spin_for(0.2)
     held = setpoints[-1]
     count = len(setpoints)
-    assert graph.spin_until(lambda: latest(diagnostics).level == DiagnosticStatus.ERROR)
-    assert 'stale' in latest(diagnostics).message
     # Ten more setpoints (0.2 s of its 50 Hz loop, however long a busy machine takes): all
     # the held one.
     assert graph.spin_until(lambda: len(setpoints) > count + 10), len(setpoints) - count

@@ -225,6 +225,22 @@ class RosUser:
                               capture_output=True, text=True, timeout=timeout,
                               stdin=subprocess.DEVNULL)
 
+    def query(self, *args: str, timeout: float = 30.0,
+              attempts: int = 3) -> subprocess.CompletedProcess:
+        """
+        Run a ``ros2`` command that may be run twice with the same effect; retry if it hangs.
+
+        A service server drops its answer when the caller's reply reader is not matched on
+        its side within 100 ms of the request (rmw_fastrtps), which a busy machine can take:
+        ``ros2 param get`` then waits forever. Each attempt is bounded by ``timeout`` [s].
+        """
+        for attempt in range(attempts):
+            try:
+                return self.ros2(*args, timeout=timeout)
+            except subprocess.TimeoutExpired:
+                if attempt == attempts - 1:
+                    raise
+
     def start(self, name: str, *args: str, cwd: Optional[Path] = None,
               logs: Optional[Path] = None, interrupt_leader: bool = False) -> 'Process':
         """
@@ -269,7 +285,10 @@ class RosUser:
         # Listed means constructed; answering a parameter request means spinning.
         def answers(name):
             def check():
-                done = self.ros2('param', 'get', name, 'use_sim_time', timeout=30)
+                try:
+                    done = self.ros2('param', 'get', name, 'use_sim_time', timeout=30)
+                except subprocess.TimeoutExpired:
+                    return f'{name}: ros2 param get use_sim_time did not answer in 30 s'
                 return None if done.returncode == 0 else f'{name}: {done.stderr.strip()}'
 
             self.wait_for(check, timeout)
@@ -279,7 +298,7 @@ class RosUser:
 
     def param_get(self, node: str, name: str) -> str:
         """Return the value ``ros2 param get`` prints (after ``... value is:``)."""
-        done = self.ros2('param', 'get', node, name)
+        done = self.query('param', 'get', node, name)
         assert done.returncode == 0, done.stderr
         match = re.search(r'value is: (.*)$', done.stdout.strip())
         assert match, f'unexpected ros2 param get output: {done.stdout!r}'
@@ -287,7 +306,7 @@ class RosUser:
 
     def param_set(self, node: str, name: str, value: str) -> subprocess.CompletedProcess:
         """Run ``ros2 param set``; return the completed process."""
-        return self.ros2('param', 'set', node, name, value)
+        return self.query('param', 'set', node, name, value)
 
     def echo_once(self, topic: str, msg_type: str, *extra: str, timeout: float = 30.0) -> str:
         """Return one message of ``topic`` as ``ros2 topic echo --once`` prints it."""
