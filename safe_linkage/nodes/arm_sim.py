@@ -42,7 +42,7 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
-from safe_linkage import cdr, frames
+from safe_linkage import cdr, frames, names
 from safe_linkage.core.dynamics import ArmDynamics
 from safe_linkage.core.errors import ParameterError, SafeLinkageError
 from safe_linkage.core.linkage import preload_force
@@ -82,7 +82,7 @@ class ArmSim(Node):
     """The simulated arm, linkage, tensor motor and head dummy, publishing in sim time."""
 
     def __init__(self, **kwargs) -> None:
-        super().__init__('arm_sim', **kwargs)
+        super().__init__(names.ARM_SIM, **kwargs)
         self.scenario = declare_scenario(self)
         link = self.scenario.linkage
         declare_float(self, 'preload', float(link.preload),
@@ -448,7 +448,7 @@ class ArmSim(Node):
                   'locked': bool(self.sim.locked), 'lock_deferred': self._lock_deferred}
         msg = DiagnosticArray()
         msg.header.stamp = convert.stamp(self.sim.t)
-        msg.status = [convert.status('arm_sim', level, message, values)]
+        msg.status = [convert.status(names.ARM_SIM, level, message, values)]
         self.pub_diag.publish(msg)
 
     def _apply_sequence(self) -> None:

@@ -41,6 +41,7 @@ import rclpy
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
+from safe_linkage import names
 from safe_linkage.core.errors import SafeLinkageError
 from safe_linkage.nodes import topics
 from safe_linkage.nodes.foxglove_live import add_foxglove_argument, foxglove_view
@@ -320,10 +321,11 @@ def _end_with_parent() -> None:
 def _recorder_subscribed(sim) -> bool:
     """Return whether a ``bag_recorder`` node subscribes to every topic ``sim`` publishes."""
     for pub in sim.publishers:
-        if pub.topic_name == '/rosout':
+        if pub.topic_name == names.ROSOUT:
             continue
-        names = {info.node_name for info in sim.get_subscriptions_info_by_topic(pub.topic_name)}
-        if 'bag_recorder' not in names:
+        readers = {info.node_name
+                   for info in sim.get_subscriptions_info_by_topic(pub.topic_name)}
+        if names.BAG_RECORDER not in readers:
             return False
     return True
 

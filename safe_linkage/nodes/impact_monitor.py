@@ -41,6 +41,7 @@ from rclpy.duration import Duration
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from safe_linkage import names
 from safe_linkage.core.errors import check_range, ParameterError
 from safe_linkage.core.events import DetectorSettings, EventDetector, ImpactEvent
 from safe_linkage.core.scenario import GRAVITY
@@ -168,7 +169,7 @@ class ImpactMonitor(Node):
     """Detects impacts and reports their injury figures, and what keeps it from them."""
 
     def __init__(self, **kwargs) -> None:
-        super().__init__('impact_monitor', **kwargs)
+        super().__init__(names.IMPACT_MONITOR, **kwargs)
         declare_float(self, 'force_on', 5.0, 'contact force above which an impact starts', 'N',
                       0.0, 1e6, constraints='greater than 0 and than force_off')
         declare_float(self, 'force_off', 2.0, 'contact force below which a contact ends', 'N',

@@ -40,6 +40,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from safe_linkage import names
 from safe_linkage.core.dynamics import ArmDynamics
 from safe_linkage.core.errors import SafeLinkageError
 from safe_linkage.core.linkage import TensorMotor
@@ -78,7 +79,7 @@ class PreloadController(Node):
     """Sets the tensor motor so the threshold sits just above the loads."""
 
     def __init__(self, **kwargs) -> None:
-        super().__init__('preload_controller', **kwargs)
+        super().__init__(names.PRELOAD_CONTROLLER, **kwargs)
         # One payload parameter: payload_mass. arm.payload is not declared; given at start-up
         # it is the same quantity and must agree.
         self.scenario = declare_scenario(self, skip=('arm.payload',))
@@ -426,7 +427,7 @@ class PreloadController(Node):
                   'plan_points': len(self._plan_points)}
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
-        msg.status = [convert.status('preload_controller', level, message, values)]
+        msg.status = [convert.status(names.PRELOAD_CONTROLLER, level, message, values)]
         self.pub_diag.publish(msg)
 
 
