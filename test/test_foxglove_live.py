@@ -31,7 +31,9 @@ import json
 import os
 import re
 import signal
+import socket
 import struct
+import subprocess
 import time
 
 import pytest
@@ -121,6 +123,14 @@ def test_live_channels_decode_as_ros2_messages(suite):
                     info = msg
                 elif msg['op'] == 'status':
                     statuses.append(msg)
+                    # A channel advertised while this client connected that the server did
+                    # not yet know for it: subscribe again (the server knows it by now).
+                    unknown = re.search(r'Unknown channel ID: (\d+)', msg.get('message', ''))
+                    if unknown and int(unknown.group(1)) in channels:
+                        sub_id = len(subscribed) + 1
+                        subscribed[sub_id] = int(unknown.group(1))
+                        ws.send(json.dumps({'op': 'subscribe', 'subscriptions': [
+                            {'id': sub_id, 'channelId': subscribed[sub_id]}]}))
                 elif msg['op'] == 'advertise':
                     new = []
                     for ch in msg['channels']:
@@ -169,3 +179,21 @@ def test_live_channels_decode_as_ros2_messages(suite):
     assert decoded['/head/accel'][1].header.frame_id == 'head'
     report = decoded['/impact/report'][1].status[0]
     assert {kv.key for kv in report.values} >= {'hic36', 'peak_force_n'}
+
+
+def test_a_port_in_use_is_one_error_line_and_nothing_runs(tmp_path):
+    with socket.socket() as taken:
+        taken.bind(('127.0.0.1', 0))
+        taken.listen()
+        address = f'127.0.0.1:{taken.getsockname()[1]}'
+        done = subprocess.run(
+            [str(BIN / 'safe-linkage'), 'run', '--foxglove', address, '--duration', '0.5',
+             '--report', str(tmp_path / 'report.json')],
+            cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2, done.stderr
+    errors = [line for line in done.stderr.splitlines() if line.startswith('error: ')]
+    assert len(errors) == 1, done.stderr
+    assert errors[0].startswith(f'error: --foxglove {address}: cannot listen: ') and \
+        'in use' in errors[0], done.stderr
+    assert 'Traceback' not in done.stderr and done.stdout == ''
+    assert not (tmp_path / 'report.json').exists()

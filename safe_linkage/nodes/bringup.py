@@ -134,6 +134,8 @@ def run(argv: Optional[List[str]] = None, prog: str = 'safe-linkage run') -> int
         print(f'error: the recorder ended with status {recorder_status}; see its log above',
               file=sys.stderr)
         status = 1
+    if status == 2 and not suite.reports:
+        return status  # refused before anything was simulated: the error line says why
     _print_reports(suite.reports)
     if args.report:
         _write_report(args, suite.reports)
@@ -191,8 +193,6 @@ def _start(suite: _Suite, args: argparse.Namespace, argv: List[str]) -> None:
 
     if interrupted():  # Ctrl-C before anything started
         return
-    if suite.live is not None:
-        suite.live.start()
     sim_params, ctl_params = _node_parameters(args)
     if args.bag:
         suite.recorder = _start_recorder(args.bag, argv)
@@ -203,6 +203,8 @@ def _start(suite: _Suite, args: argparse.Namespace, argv: List[str]) -> None:
         _add(suite, PreloadController(parameter_overrides=ctl_params))
     suite.sim = ArmSim(parameter_overrides=sim_params)
     _add(suite, suite.sim)
+    if suite.live is not None:
+        suite.live.start()  # after the nodes: the channels of their topics come first
     if suite.recorder is not None:
         # Hold the simulation until the recorder has subscribed to every topic the
         # simulator publishes, so the bag starts with the first sample.

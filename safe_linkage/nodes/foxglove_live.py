@@ -186,18 +186,29 @@ class FoxgloveLive:
         self.port = None
 
     def start(self) -> None:
-        """Start the server and the node (after ``rclpy.init``); print where it listens."""
+        """
+        Start the node and the server (after ``rclpy.init``); print where it listens.
+
+        Start it once the suite's nodes exist, so their topics' channels are made first.
+        """
         import foxglove  # the SDK only when the live view is asked for
 
+        self.node = Node(names.FOXGLOVE_LIVE)
+        # The channels of the topics already on the graph exist before a client can connect:
+        # a channel made while a client is connecting may be advertised to it before the
+        # server knows it for that client, which then refuses the client's subscription
+        # ("Unknown channel ID").
+        self._discover_topics()
         try:
             self.server = foxglove.start_server(
                 name='safe_linkage', host=self.host, port=self.requested_port,
                 server_listener=_listener(self), supported_encodings=['cdr'])
         except RuntimeError as exc:
+            self.node.destroy_node()
+            self.node = None
             raise SafeLinkageError(f'--foxglove {self.host}:{self.requested_port}: cannot '
                                    f'listen: {exc}') from None
         self.port = self.server.port
-        self.node = Node(names.FOXGLOVE_LIVE)
         self.node.create_timer(0.1, self._discover)
         if not TF_AVAILABLE:
             self.node.create_subscription(JointState, topics.JOINT_STATES, self._on_joints,
