@@ -322,7 +322,7 @@ def schedule(playback: Playback, passes: Optional[int] = None) -> Iterator[PlayE
     first = playback.first_ns
     step_ns = rate / hz * 1e9 if hz else 0.0  # bag time between two ticks
     # Wall time of one pass: its span at the rate; the delay comes before each pass.
-    pass_s = (playback.last_ns - first) * 1e-9 / rate
+    pass_s = playback.span_s / rate
     n = 0
     base = settings.delay_s
     while passes is None or n < passes:

@@ -54,8 +54,9 @@ __all__ = ['build_parser', 'run', 'main']
 def build_parser(prog: str = 'safe-linkage run') -> argparse.ArgumentParser:
     """Return the argument parser of ``safe-linkage run`` / ``ros2 run safe_linkage bringup``."""
     parser = argparse.ArgumentParser(
-        prog=prog, description='Run the simulated arm, the preload controller, the impact '
-                               'monitor and (with --bag) the recorder in one process.')
+        prog=prog, description='Run the simulated arm, the preload controller and the impact '
+                               'monitor in one process, and with --bag the recorder in a '
+                               'process of its own.')
     parser.add_argument('--scenario', default='reference_arm', metavar='NAME|FILE',
                         help='scenario name or YAML / ROS parameter file (default: '
                              '%(default)s)')

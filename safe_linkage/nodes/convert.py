@@ -28,9 +28,8 @@ from sensor_msgs.msg import Imu, JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 __all__ = ['JOINT_NAMES', 'MOTOR_JOINT', 'ACCEL_MESSAGES', 'FORCE_MESSAGES', 'vector',
-           'stamp', 'seconds', 'joint_state', 'wrench', 'accel', 'twist', 'wrench_vector',
-           'twist_vector', 'plan_message', 'plan_points', 'key_values', 'status',
-           'message_class']
+           'stamp', 'seconds', 'joint_state', 'wrench', 'accel', 'twist', 'plan_message',
+           'plan_points', 'key_values', 'status', 'message_class']
 
 JOINT_NAMES = list(names.JOINT_NAMES)
 """Joint names of ``joint_states``: theta [rad], beta [rad], x_h [m]."""
@@ -107,26 +106,6 @@ def twist(msg: TwistStamped, t: float, vx: float, vy: float, frame: str) -> Twis
     msg.header.frame_id = frame
     msg.twist.linear.x = float(vx)
     msg.twist.linear.y = float(vy)
-    return msg
-
-
-def wrench_vector(msg: WrenchStamped, t: float, force: Sequence[float],
-                  frame: str) -> WrenchStamped:
-    """Fill a force (x, y, z) [N] in ``frame``'s axes (no torque)."""
-    msg.header.stamp = stamp(t)
-    msg.header.frame_id = frame
-    f = msg.wrench.force
-    f.x, f.y, f.z = (float(v) for v in force)
-    return msg
-
-
-def twist_vector(msg: TwistStamped, t: float, velocity: Sequence[float],
-                 frame: str) -> TwistStamped:
-    """Fill a linear velocity (x, y, z) [m/s] in ``frame``'s axes."""
-    msg.header.stamp = stamp(t)
-    msg.header.frame_id = frame
-    v = msg.twist.linear
-    v.x, v.y, v.z = (float(c) for c in velocity)
     return msg
 
 
