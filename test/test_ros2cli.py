@@ -610,6 +610,15 @@ def launch_nodes(path: Path):
     return names
 
 
+def report_values(text):
+    """
+    Return ``{key: value}`` of the key-values ``ros2 topic echo`` printed.
+
+    YAML quotes a value that reads as a number ('20.60') and leaves others bare (nan).
+    """
+    return {k: v.strip("'") for k, v in re.findall(r'- key: (\S+)\n\s+value: (.*)', text)}
+
+
 @pytest.mark.parametrize('launch_file', LAUNCH_FILES, ids=[p.name for p in LAUNCH_FILES])
 def test_ros2_launch_brings_the_suite_up(user, tmp_path, launch_file):
     shown = user.ros2('launch', '-s', PACKAGE, launch_file.name)
@@ -618,6 +627,11 @@ def test_ros2_launch_brings_the_suite_up(user, tmp_path, launch_file):
     args = []
     if "'record'" in shown.stdout:
         args += ['record:=true', f'bag_path:={bag}']
+    if "'real_time_factor'" in shown.stdout:
+        # Half of real time, so that the monitor and the recorder keep up with the 20 kHz
+        # contact streams on a busy machine (the checks are on simulated time and counts;
+        # a monitor that falls behind loses samples and reports HIC NaN at ERROR).
+        args += ['real_time_factor:=0.5']
     proc = user.start('launch', 'launch', PACKAGE, launch_file.name, *args, logs=tmp_path,
                       cwd=tmp_path, interrupt_leader=True)
     expected = ['/' + n for n in launch_nodes(launch_file)]
@@ -630,7 +644,8 @@ def test_ros2_launch_brings_the_suite_up(user, tmp_path, launch_file):
                                     '--qos-durability', 'transient_local',
                                     '--qos-reliability', 'reliable', '--qos-depth', '100',
                                     timeout=60.0)
-            values = dict(re.findall(r"- key: (\S+)\n\s+value: '([^']*)'", report))
+            values = report_values(report)
+            assert {'start_s', 'hic36', 'peak_force_n'} <= set(values), report
             # The first contact comes 1.6 s after start; 10 ms allows for the force_on
             # threshold (5 N) being crossed just after touching.
             assert float(values['start_s']) == pytest.approx(FIRST_CONTACT_S, abs=0.01)
@@ -659,7 +674,7 @@ def test_ros2_launch_brings_the_suite_up(user, tmp_path, launch_file):
                         "m.status and m.status[0].name == 'impact_monitor: streams'")
                     if 'impact_monitor: streams' not in text:
                         return f'no monitor status in {text[:200]!r}'
-                    values = dict(re.findall(r"- key: (\S+)\n\s+value: '([^']*)'", text))
+                    values = report_values(text)
                     got = {t: int(values.get(f'{k}_messages', -1)) for t, k in (
                         ('/head/accel', 'accel'), ('/contact/wrench', 'force'))}
                     return None if got == {t: published[t] for t in measured} else \
