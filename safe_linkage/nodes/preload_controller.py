@@ -156,6 +156,10 @@ class PreloadController(Node):
         self._latched_payload = None
         self._estimator = PayloadEstimator(self.scenario)
         self._estimate = self._estimator.estimate()
+        # The last estimate that settled [kg]: planned for until a new one settles, so that
+        # a window whose spread grows (samples near a contact) does not drop the plan back
+        # to a declared payload the estimate has shown wrong.
+        self._settled_kg: Optional[float] = None
         self._fusion = fuse_payload(payload, None, None, 0.2)
         self._next_control = -math.inf
         self._watch = LinkageWatch()
@@ -214,15 +218,17 @@ class PreloadController(Node):
         if overrides:
             self.scenario = self.scenario.with_overrides(overrides)
             self._estimator = PayloadEstimator(self.scenario)
+            self._settled_kg = None
         self._fuse()
         self._rebuild()
 
     def _fuse(self) -> bool:
         """Fuse the payload sources; return whether the planned payload changed."""
         est = self._estimate
+        if est.settled:
+            self._settled_kg = est.mass_kg
         fusion = fuse_payload(self.settings.payload_mass, self._latched_payload,
-                              est.mass_kg if est.settled else None,
-                              self.settings.payload_tolerance)
+                              self._settled_kg, self.settings.payload_tolerance)
         fusion = plan_payload(fusion, self._fusion.planned_kg)
         changed = abs(fusion.planned_kg - self._fusion.planned_kg) > 1e-12
         self._fusion = fusion
