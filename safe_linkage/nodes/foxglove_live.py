@@ -20,36 +20,29 @@ the publishers as the recorder does, and logs each message unchanged to a channe
 Foxglove's own WebSocket server (the ``foxglove-sdk`` package): ``ros2msg`` schemas,
 ``cdr`` messages, the way foxglove_bridge serves them, so Foxglove decodes them alike.
 The last message of every latched topic (``robot_description``, ``/tf_static``, the
-motion plan, ...) is sent again when a client subscribes. Where ``tf2_msgs`` is missing
-(so ``arm_sim`` cannot publish TF) this node serves ``/tf`` and ``/tf_static`` itself,
-from ``joint_states`` and the robot model, encoded here as CDR.
+motion plan, ...) is sent again when a client subscribes. ``/tf`` and ``/tf_static`` are
+``arm_sim``'s own ``tf2_msgs/msg/TFMessage`` messages, served like any other topic.
 """
 
 import argparse
 import ipaddress
-import struct
 import threading
-from typing import Any, Dict, Optional, Sequence, Tuple
+from typing import Any, Dict, Optional, Tuple
 
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy
-from safe_linkage import frames, names
+from safe_linkage import names
 from safe_linkage.bag.typedefs import message_definition
 from safe_linkage.core.errors import ParameterError, SafeLinkageError
-from safe_linkage.core.scenario import load_scenario
-from safe_linkage.nodes import convert, topics
+from safe_linkage.nodes import convert
 from safe_linkage.nodes.bag_recorder import subscription_qos
-from safe_linkage.nodes.robot_state import TF_AVAILABLE
 from safe_linkage.nodes.runner import shutting_down_ok
-from sensor_msgs.msg import JointState
 
 __all__ = ['DEFAULT_ADDRESS', 'add_foxglove_argument', 'parse_address', 'FoxgloveLive',
-           'foxglove_view', 'tf_message_cdr', 'TF_SCHEMA']
+           'foxglove_view']
 
 DEFAULT_ADDRESS = '127.0.0.1:8765'
-_TF_TYPE = 'tf2_msgs/msg/TFMessage'
-_TF_PERIOD_NS = 5_000_000  # /tf served at 200 Hz of simulated time, as arm_sim's tf_rate
 
 
 def add_foxglove_argument(parser: argparse.ArgumentParser) -> None:
@@ -87,62 +80,6 @@ def parse_address(text: str) -> Tuple[str, int]:
     return host, port
 
 
-class _Cdr:
-    """A little-endian CDR writer (XCDR1, as rmw_fastrtps writes), alignment from the body."""
-
-    def __init__(self) -> None:
-        self.body = bytearray()
-
-    def _align(self, size: int) -> None:
-        self.body += b'\0' * (-len(self.body) % size)
-
-    def u32(self, value: int) -> None:
-        self._align(4)
-        self.body += struct.pack('<I', value)
-
-    def i32(self, value: int) -> None:
-        self._align(4)
-        self.body += struct.pack('<i', value)
-
-    def f64(self, *values: float) -> None:
-        for value in values:
-            self._align(8)
-            self.body += struct.pack('<d', value)
-
-    def string(self, text: str) -> None:
-        data = text.encode('utf-8') + b'\0'
-        self.u32(len(data))
-        self.body += data
-
-    def data(self) -> bytes:
-        return b'\x00\x01\x00\x00' + bytes(self.body)
-
-
-def tf_message_cdr(stamp_ns: int, transforms: Sequence[frames.Transform]) -> bytes:
-    """Return a ``tf2_msgs/msg/TFMessage`` as CDR bytes, every transform stamped ``stamp_ns``."""
-    out = _Cdr()
-    out.u32(len(transforms))
-    sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
-    for tf in transforms:
-        out.i32(sec)
-        out.u32(nanosec)
-        out.string(tf.parent)
-        out.string(tf.child)
-        out.f64(*tf.translation)
-        out.f64(*tf.rotation)
-    return out.data()
-
-
-def _tf_schema() -> str:
-    stamped = message_definition('geometry_msgs/msg/TransformStamped').text
-    return ('geometry_msgs/TransformStamped[] transforms\n' + '=' * 80
-            + '\nMSG: geometry_msgs/TransformStamped\n' + stamped)
-
-
-TF_SCHEMA = None
-"""The ``ros2msg`` schema of tf2_msgs/msg/TFMessage (built on first use)."""
-
-
 def _listener(live: 'FoxgloveLive') -> Any:
     """Return a ``foxglove.ServerListener`` that replays latched topics to a new subscriber."""
     import foxglove
@@ -163,15 +100,11 @@ class FoxgloveLive:
     ----------
     host, port
         Where to listen (``127.0.0.1`` keeps it on this machine); port 0 picks a free one.
-    scenario
-        The scenario name or file ``arm_sim`` runs, for the robot model of a ``/tf`` served
-        here (only without ``tf2_msgs``).
 
     """
 
-    def __init__(self, host: str, port: int, scenario: str) -> None:
+    def __init__(self, host: str, port: int) -> None:
         self.host, self.requested_port = host, port
-        self.scenario = load_scenario(scenario)
         self.server = None
         self.node: Optional[Node] = None
         self._executor = None
@@ -182,7 +115,6 @@ class FoxgloveLive:
         self._replayed = set()
         self._subscriptions: Dict[str, Any] = {}
         self._lock = threading.Lock()
-        self._next_tf = None
         self.port = None
 
     def start(self) -> None:
@@ -210,9 +142,6 @@ class FoxgloveLive:
                                    f'listen: {exc}') from None
         self.port = self.server.port
         self.node.create_timer(0.1, self._discover)
-        if not TF_AVAILABLE:
-            self.node.create_subscription(JointState, topics.JOINT_STATES, self._on_joints,
-                                          topics.MEASUREMENT_QOS)
         self._executor = SingleThreadedExecutor()
         self._executor.add_node(self.node)
         self._thread = threading.Thread(target=self._spin, daemon=True)
@@ -276,12 +205,11 @@ class FoxgloveLive:
                 else:
                     self._replayed.add(topic)
 
-    def _log(self, topic: str, channel: Any, data: bytes, latched: bool,
-             log_time: Optional[int] = None) -> None:
+    def _log(self, topic: str, channel: Any, data: bytes, latched: bool) -> None:
         if latched:
             with self._lock:
                 self._latched[topic] = data
-        channel.log(data, log_time=log_time)
+        channel.log(data)
 
     def _discover(self) -> None:
         try:
@@ -294,8 +222,7 @@ class FoxgloveLive:
     def _discover_topics(self) -> None:
         node = self.node
         for name, types in node.get_topic_names_and_types():
-            if name in self._subscriptions or (not TF_AVAILABLE and name in (
-                    topics.TF, topics.TF_STATIC)):
+            if name in self._subscriptions:
                 continue
             publishers = [p for p in node.get_publishers_info_by_topic(name)
                           if p.node_name != node.get_name()]
@@ -323,36 +250,6 @@ class FoxgloveLive:
 
             self._subscriptions[name] = node.create_subscription(
                 msg_class, name, on_message, qos, raw=True)
-        if not TF_AVAILABLE and topics.TF_STATIC not in self._channels:
-            self._serve_static()
-
-    # -- TF without tf2_msgs ------------------------------------------------------------
-
-    def _tf_channel(self, topic: str) -> Any:
-        global TF_SCHEMA
-        if TF_SCHEMA is None:
-            TF_SCHEMA = _tf_schema()
-        return self._channel(topic, _TF_TYPE, TF_SCHEMA)
-
-    def _serve_static(self) -> None:
-        now = self.node.get_clock().now().nanoseconds
-        self._log(topics.TF_STATIC, self._tf_channel(topics.TF_STATIC),
-                  tf_message_cdr(now, frames.static_transforms(self.scenario)), latched=True)
-
-    def _on_joints(self, msg: JointState) -> None:
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        if self._next_tf is not None and stamp < self._next_tf:
-            return
-        self._next_tf = stamp + _TF_PERIOD_NS
-        q = dict(zip(msg.name, msg.position))
-        try:
-            moving = frames.moving_transforms(self.scenario, q[names.BASE_JOINT],
-                                              q[names.LINKAGE_JOINT], q[names.HEAD_JOINT])
-        except KeyError as exc:
-            self.node.get_logger().warn(f'foxglove: joint_states without {exc}', once=True)
-            return
-        self._log(topics.TF, self._tf_channel(topics.TF), tf_message_cdr(stamp, moving),
-                  latched=False, log_time=stamp)
 
 
 def foxglove_view(args: argparse.Namespace) -> Optional[FoxgloveLive]:
@@ -360,4 +257,4 @@ def foxglove_view(args: argparse.Namespace) -> Optional[FoxgloveLive]:
     if getattr(args, 'foxglove', None) is None:
         return None
     host, port = parse_address(args.foxglove)
-    return FoxgloveLive(host, port, args.scenario)
+    return FoxgloveLive(host, port)

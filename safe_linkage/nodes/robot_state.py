@@ -18,9 +18,11 @@ The robot model and its frames for viewers, published by ``arm_sim`` (no robot_s
 ``robot_description`` (std_msgs/String, latched, as robot_state_publisher publishes it) and
 ``/tf_static`` (latched) at start and whenever the scenario changes; ``/tf`` for the moving
 joints at ``tf_rate`` of simulated time, at sample times of the block (so a ``/tf`` stamp is
-also a ``joint_states`` stamp). ``tf2_msgs`` is a standard ROS package; where it is not
-installed (the PyPI wheels have no ``tf2_msgs``) ``/tf`` and ``/tf_static`` cannot be
-published: the node says so once at start and the robot model is still published.
+also a ``joint_states`` stamp). ``tf2_msgs`` is a standard ROS package that the PyPI wheels
+lack: ``scripts/bootstrap`` builds it into ``.venv`` (a ROS install has its own). Where it is
+still missing (a machine without a compiler) ``/tf`` and ``/tf_static`` cannot be published:
+the node says so once at start, and how to turn them on, and the robot model is still
+published.
 """
 
 from typing import Iterable, List
@@ -36,7 +38,7 @@ from std_msgs.msg import String
 
 try:
     from tf2_msgs.msg import TFMessage
-except ImportError:  # a machine with only the ros-jazzy-* wheels
+except ImportError:  # only the ros-jazzy-* wheels, and no compiler to build tf2_msgs with
     TFMessage = None
 
 __all__ = ['RobotStatePublisher', 'transform_messages', 'TF_AVAILABLE']
@@ -89,8 +91,9 @@ class RobotStatePublisher:
                                                     topics.STATE_QOS)
         else:
             node.get_logger().warn(
-                'tf2_msgs is not installed: /tf and /tf_static are not published (install '
-                'ros-jazzy-tf2-msgs); robot_description is')
+                'tf2_msgs is not installed: /tf and /tf_static are not published '
+                '(scripts/bootstrap builds it once cc, c++ and cmake are there: apt-get install '
+                'build-essential cmake; a ROS install has it); robot_description is')
         self._scenario = None
         self._next = -float('inf')
         self.published = 0
@@ -104,7 +107,7 @@ class RobotStatePublisher:
                 t, frames.static_transforms(self._scenario))))
 
     def publish(self, block: SampleBlock) -> None:
-        """Publish ``/tf`` at the block's samples ``1 / tf_rate`` apart (and a changed model)."""
+        """Publish ``/tf`` at coarse samples ``1 / tf_rate`` apart (and a changed model)."""
         if not len(block):
             return
         if self.node.scenario is not self._scenario:
@@ -112,8 +115,11 @@ class RobotStatePublisher:
         if self.pub_tf is None:
             return
         values = block.values
+        coarse = block.coarse.tolist()
         for i, t in enumerate(block.t.tolist()):
-            if t < self._next:
+            # Only where joint_states is published too (the coarse grid; in contact the
+            # block also holds the fine samples in between).
+            if t < self._next or not coarse[i]:
                 continue
             self._next = t + 1.0 / self.rate
             moving = frames.moving_transforms(self._scenario, values[i, _THETA],
