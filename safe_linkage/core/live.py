@@ -504,7 +504,13 @@ class LiveSimulator:
                 coarse_flags.append(coarse)
                 rows.append(self._row(y, kk))
             k += step
-        # Past every sample taken and every fine index up to t_stop (floor may land one
-        # short when t_stop * rate rounds down, so the taken ones count too).
-        self._next_index = max(self._next_index, k - step + 1,
-                               math.floor(t_stop * s.fine_rate) + 1)
+        # Past every sample taken and every fine index up to t_stop, by the loop's own test
+        # (k / rate <= t_stop): t_stop * rate rounds either way, and a floor of it that
+        # lands on an index the loop found beyond t_stop would skip that sample for good
+        # (seen: 5 coarse samples missing at 0.226-0.234 s, t_stop just below each).
+        done = math.floor(t_stop * s.fine_rate)
+        while done / s.fine_rate > t_stop:
+            done -= 1
+        while (done + 1) / s.fine_rate <= t_stop:
+            done += 1
+        self._next_index = max(self._next_index, k - step + 1, done + 1)
