@@ -102,14 +102,18 @@ def test_records_best_effort_latched_and_late_topics_then_sigint(tmp_path, graph
     bag = tmp_path / 'run'
     rec = start_recorder(tmp_path, f'bag_path:={bag}')
     try:
-        assert graph.spin_until(lambda: graph.subscribed('/contact/wrench')
+        # Matched, not only seen: the recorder subscribes to its topics at start with the
+        # suite's QoS, and again, best effort, once it sees this publisher.
+        assert graph.spin_until(lambda: fast.get_subscription_count() > 0
                                 and graph.subscribed('/linkage/threshold'))
         for i in range(200):
             fast.publish(wrench(i))
             graph.executor.spin_once(timeout_sec=0.002)
         # a topic that appears only now
         late = node.create_publisher(String, 'impact/report', 10)
-        assert graph.spin_until(lambda: graph.subscribed('/impact/report'))
+        # Matched: the recorder subscribed at start with the suite's type for this name, and
+        # subscribes again with this publisher's.
+        assert graph.spin_until(lambda: late.get_subscription_count() > 0)
         for i in range(20):
             late.publish(String(data=f'impact {i}'))
         # Stop once the recorder has written what was published (it flushes every second);
@@ -141,7 +145,8 @@ def test_sigkill_leaves_a_readable_bag_that_reindex_finalises(tmp_path, graph):
     rec = start_recorder(tmp_path, f'bag_path:={bag}', 'topics:=[tensor_motor/position]')
     published = 0
     try:
-        assert graph.spin_until(lambda: graph.subscribed('/tensor_motor/position'))
+        # Matched, not only seen: the recorder subscribes at start, before this publisher.
+        assert graph.spin_until(lambda: pub.get_subscription_count() > 0)
         deadline = time.monotonic() + TIMEOUT
         # publish until some data has reached the file (the writer flushes every second)
         while time.monotonic() < deadline:
@@ -174,7 +179,8 @@ def test_sigterm_finalises_like_sigint(tmp_path, graph):
     bag = tmp_path / 'term'
     rec = start_recorder(tmp_path, f'bag_path:={bag}', 'topics:=[arm/payload]')
     try:
-        assert graph.spin_until(lambda: graph.subscribed('/arm/payload'))
+        # Matched: the suite's arm/payload is latched, this publisher not (subscribed again).
+        assert graph.spin_until(lambda: pub.get_subscription_count() > 0)
         for i in range(10):
             pub.publish(Float64(data=0.5 * i))
         wait_recorded(graph, bag, {'/arm/payload': 10})

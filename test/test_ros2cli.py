@@ -49,6 +49,12 @@ REF = REF['/**']['ros__parameters']
 SPRING_FREE_LENGTH = 0.076
 FIRST_CONTACT_S = 0.5 + 0.5 + 0.6
 MCAP_MAGIC = b'\x89MCAP0\r\n'
+#: arm_sim's latched topics (depth 1): values published before a subscriber came reach it as
+#: the last one alone (docs/ros2.md, QoS "state").
+LATCHED = {'/arm/payload', '/linkage/locked', '/motion/plan', '/robot_description',
+           '/tf_static'}
+#: The type hash of tf2_msgs/msg/TFMessage in ROS 2 Jazzy.
+JAZZY_TF_MESSAGE = 'RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087'
 
 
 @pytest.fixture(scope='session')
@@ -402,6 +408,26 @@ class TestArmSimAlone:
             assert f'data: {str(state).lower()}' in latched, latched
             assert param == str(state)
 
+    def test_topic_echo_and_info_of_tf(self, user):
+        # /tf of the joints that move (the model's non-fixed joints), in the standard type:
+        # what RViz, tf2_echo and foxglove_bridge take.
+        text = user.echo_once('/tf', 'tf2_msgs/msg/TFMessage')
+        children = re.findall(r'child_frame_id: (\S+)', text)
+        parents = re.findall(r'frame_id: (\S+)', text.replace('child_frame_id', 'child'))
+        assert sorted(children) == ['distal_link', 'head', 'proximal_link'], text
+        assert set(parents) <= {'base_link', 'proximal_link', 'head_mount'}, text
+        static = user.echo_once('/tf_static', 'tf2_msgs/msg/TFMessage', '--qos-durability',
+                                'transient_local', '--qos-reliability', 'reliable')
+        assert {'base_link', 'tip', 'head_mount'} <= set(
+            re.findall(r'child_frame_id: (\S+)', static)), static
+        done = user.query('topic', 'info', '/tf', '-v')
+        assert done.returncode == 0, done.stderr
+        info = done.stdout
+        assert 'Type: tf2_msgs/msg/TFMessage' in info, info
+        assert re.search(r'Node name: arm_sim\s', info), info
+        assert JAZZY_TF_MESSAGE in info, info
+        assert re.search(r'Reliability: RELIABLE', info) and 'Durability: VOLATILE' in info, info
+
     def test_topic_hz_sees_the_stated_rates(self, user, tmp_path):
         # Stated rates (README): the coarse topics at sample_rate, 500 Hz of simulated time;
         # visualization_markers about 30 Hz of simulated time; /clock once per loop tick,
@@ -653,14 +679,18 @@ def test_ros2_launch_brings_the_suite_up(user, tmp_path, launch_file):
             if args:
                 wait_recorded(user, bag, ['/impact/report', '/contact/wrench'])
                 published = stop_arm_sim_and_count(user, proc)
-                # Every contact-stream message arm_sim published reaches the bag (the
-                # simulation started once the recorder had subscribed to them), however long
-                # a busy machine takes.
+                # Every message arm_sim published reaches the bag, on every topic only it
+                # publishes (the recorder subscribed to them at its start, and the
+                # simulation started once its readers had matched), however long a busy
+                # machine takes; latched topics hold at least their last value.
                 measured = ['/head/accel', '/contact/wrench']
+                exact = [t for t in published if t.startswith('/')
+                         and t not in LATCHED | {'/diagnostics'}]
+                assert {'/tf', '/joint_states', '/tip/twist'} <= set(exact), published
 
                 def complete():
                     counts = recorded_topics(bag)
-                    short = {t: (counts.get(t, 0), published[t]) for t in measured
+                    short = {t: (counts.get(t, 0), published[t]) for t in exact
                              if counts.get(t, 0) < published[t]}
                     return f'bag has (got, published) {short}' if short else None
 
@@ -699,7 +729,9 @@ def test_ros2_launch_brings_the_suite_up(user, tmp_path, launch_file):
         # Nothing lost, nothing twice: the finalised bag holds exactly what was published,
         # and the monitor took exactly that too (its count at shutdown).
         counts = recorded_topics(bag)
-        assert {t: counts.get(t, 0) for t in measured} == {t: published[t] for t in measured}
+        assert {t: counts.get(t, 0) for t in exact} == {t: published[t] for t in exact}
+        for topic in LATCHED:
+            assert 1 <= counts.get(topic, 0) <= published[topic], (topic, counts)
         took = re.search(r'impact_monitor: took (.*)\n', text)
         assert took, proc.output()
         took = {k: int(v) for k, v in re.findall(r'(\S+) (\d+)', took.group(1))}

@@ -22,6 +22,7 @@ core (``simulate()``), within 1 % (the issue's bound).
 """
 
 import json
+import re
 import subprocess
 
 import pytest
@@ -37,7 +38,8 @@ pytestmark = [pytest.mark.slow, pytest.mark.e2e]
 
 
 @pytest.fixture(scope='module')
-def suite_bag(tmp_path_factory):
+def suite_run(tmp_path_factory):
+    """Return the bag folder, the report and the output of one ``safe-linkage run --bag``."""
     out = tmp_path_factory.mktemp('suite')
     bag, report = out / 'bag', out / 'report.json'
     done = subprocess.run(
@@ -45,7 +47,12 @@ def suite_bag(tmp_path_factory):
          'locked,free', '--duration', '6.5', '--bag', str(bag), '--report', str(report)],
         capture_output=True, text=True, timeout=300, cwd=out)
     assert done.returncode == 0, done.stdout + done.stderr
-    return bag, json.loads(report.read_text())
+    return bag, json.loads(report.read_text()), done.stdout + done.stderr
+
+
+@pytest.fixture(scope='module')
+def suite_bag(suite_run):
+    return suite_run[:2]
 
 
 def test_bag_analysis_equals_the_monitor_and_the_core(suite_bag):
@@ -95,3 +102,46 @@ def test_bag_analysis_equals_the_monitor_and_the_core(suite_bag):
         'impact.speed': free.impact_speed_mps})).summary
     assert free.hic36 == pytest.approx(offline.hic36, rel=0.01)
     assert free.peak_force_n == pytest.approx(offline.peak_force_n, rel=0.01)
+
+
+def published_by_arm_sim(output):
+    """Return ``{topic: count}`` of arm_sim's closing line ("arm_sim: published ...")."""
+    line = re.search(r'arm_sim: published (.*)', output)
+    assert line, output[-3000:]
+    return {k: int(v) for k, v in re.findall(r'(/\S+) (\d+)', line.group(1))}
+
+
+def test_every_topic_is_in_the_bag_from_its_first_sample(suite_run):
+    bag, _, output = suite_run
+    published = published_by_arm_sim(output)
+    counts, first, stamps = {}, {}, {}
+    store = get_typestore(Stores.ROS2_JAZZY)
+    with RosbagsReader(bag) as reader:
+        for conn, _, raw in reader.messages():
+            counts[conn.topic] = counts.get(conn.topic, 0) + 1
+            if conn.topic in ('/joint_states', '/tf', '/head/accel'):
+                msg = store.deserialize_cdr(raw, conn.msgtype)
+                header = msg.transforms[0].header if conn.topic == '/tf' else msg.header
+                stamps.setdefault(conn.topic, []).append(
+                    header.stamp.sec * 1_000_000_000 + header.stamp.nanosec)
+            first.setdefault(conn.topic, len(first))
+    assert {'/tf', '/tf_static', '/joint_states', '/head/accel'} <= set(published)
+    # Latched topics (depth 1): what was published before the recorder subscribed reaches
+    # it as the last value alone. Every other topic: exactly what arm_sim published.
+    latched = {'/arm/payload', '/linkage/locked', '/motion/plan', '/robot_description',
+               '/tf_static'}
+    shared = {'/diagnostics'}   # every node publishes there
+    exact = {t: n for t, n in published.items() if t not in latched | shared}
+    assert {t: counts.get(t, 0) for t in exact} == exact
+    for topic in latched:
+        assert 1 <= counts.get(topic, 0) <= published[topic], topic
+    # From the first sample: joint_states on its 500 Hz grid from the first step on, none
+    # missing; /tf at joint_states stamps from the first one; the contact stream from the
+    # same first stamp.
+    # (Sorted: a bag is in log-time order, and the recorder logs at /clock's value, the
+    # same for every sample of one burst.)
+    grid = sorted(stamps['/joint_states'])
+    assert grid == [grid[0] + 2_000_000 * k for k in range(len(grid))]
+    assert grid[0] == 2_000_000   # the first step of 2 ms of simulated time
+    assert min(stamps['/tf']) == grid[0] and set(stamps['/tf']) <= set(grid)
+    assert min(stamps['/head/accel']) == grid[0]

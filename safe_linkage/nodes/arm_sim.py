@@ -31,7 +31,7 @@ import collections
 import math
 import sys
 import time
-from typing import List
+from typing import List, Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import AccelStamped, Point, TwistStamped, WrenchStamped
@@ -41,6 +41,7 @@ from rclpy.clock import Clock as WallClock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import qos_check_compatible, QoSCompatibility
 from rosgraph_msgs.msg import Clock
 from safe_linkage import cdr, frames, names
 from safe_linkage.core.dynamics import ArmDynamics
@@ -76,6 +77,7 @@ _OK, _WARN, _ERROR = 0, 1, 2   # diagnostic levels, as numbers
 _TICK = 0.01          # wall-clock period of the simulation loop [s]
 _MAX_CHUNK = 0.02     # most simulated time per tick [s], so the executor stays responsive
 _MAX_LAG = 2.0        # behind the wall clock by more than this, real time starts over [s]
+_WAIT_WARN = 5.0      # waiting this long for start_after_subscribers is WARN [s, wall clock]
 
 
 class ArmSim(Node):
@@ -127,11 +129,15 @@ class ArmSim(Node):
                                          1.0, 1000.0, read_only=True)
         self.declare_parameter('start_after_subscribers', '', describe(
             'comma-separated node names (e.g. "impact_monitor,bag_recorder"): the simulation '
-            'starts once each of them subscribes to head/accel and contact/wrench, so they '
-            'miss no contact sample; empty starts at once', kind=str, read_only=True))
+            'starts once each of them subscribes to head/accel and contact/wrench and every '
+            "subscription of this node's topics seen has matched, so they miss no sample; "
+            'a wait longer than 5 s is WARN on /diagnostics, naming whom it waits for; empty '
+            'starts at once', kind=str, read_only=True))
         self._awaited = [n.strip() for n in
                          self.get_parameter('start_after_subscribers').value.split(',')
                          if n.strip()]
+        self._wait_began = time.monotonic()
+        self._wait_warned = False
         self.sim = LiveSimulator(self.scenario, self._motion(),
                                  SamplingSettings(fine_rate=fine, coarse_rate=coarse,
                                                   contact_margin=margin),
@@ -140,6 +146,8 @@ class ArmSim(Node):
         self._sequence = self._parse_sequence(self.get_parameter('cycle_sequence').value)
         self._dyn = ArmDynamics(self.scenario)
 
+        # Messages published per topic (absolute names): what a subscriber should have.
+        self.counts = collections.Counter()
         self.pub_clock = self.create_publisher(Clock, topics.CLOCK, topics.CLOCK_QOS)
         q = topics.MEASUREMENT_QOS
         self.pub_joints = self.create_publisher(JointState, topics.JOINT_STATES, q)
@@ -193,8 +201,6 @@ class ArmSim(Node):
         self._sim0 = self.sim.t
         self.setpoints_refused = 0
         self.published = 0
-        # Messages published per topic (absolute names): what a subscriber should have.
-        self.counts = collections.Counter()
         self._flushed = False
         self._publish_state()
         self._publish_plan()
@@ -445,11 +451,12 @@ class ArmSim(Node):
                   'setpoint_age_s': float(age), 'holds': self.sim.holds,
                   'motor_position_m': float(self.sim.preload),
                   'motor_target_m': float(self.sim.target),
-                  'locked': bool(self.sim.locked), 'lock_deferred': self._lock_deferred}
+                  'locked': bool(self.sim.locked), 'lock_deferred': self._lock_deferred,
+                  'waiting_for_subscribers': ', '.join(self._awaited)}
         msg = DiagnosticArray()
         msg.header.stamp = convert.stamp(self.sim.t)
         msg.status = [convert.status(names.ARM_SIM, level, message, values)]
-        self.pub_diag.publish(msg)
+        self._send(self.pub_diag, msg)
 
     def _apply_sequence(self) -> None:
         if self._sequence:
@@ -469,21 +476,72 @@ class ArmSim(Node):
             self._guard_step()
             self._advance()
 
+    def waiting_for(self, nodes: Sequence[str], topics: Sequence[str] = ()) -> str:
+        """
+        Return whom the start still waits for, in words, or '' when nobody.
+
+        Parameters
+        ----------
+        nodes
+            Node names that must subscribe to every one of ``topics``.
+        topics
+            Topic names (absolute) of this node's publishers; empty: head/accel and
+            contact/wrench.
+
+        Returns
+        -------
+        str
+            Which nodes have not subscribed to which topics; else which topics have a
+            subscription seen in the graph but not yet matched to this node's publisher
+            (discovery is asymmetric: its first samples would be lost); else ''.
+
+        """
+        topics = topics or (self.pub_accel.topic_name, self.pub_wrench.topic_name)
+        absent = {}
+        for topic in topics:
+            present = {i.node_name for i in self.get_subscriptions_info_by_topic(topic)}
+            for node in nodes:
+                if node not in present:
+                    absent.setdefault(node, []).append(topic)
+        if absent:
+            return 'waiting for ' + '; '.join(
+                f'{node} to subscribe to {", ".join(t)}' for node, t in absent.items())
+        unmatched = [pub.topic_name for pub in self.publishers
+                     if pub.topic_name != names.ROSOUT and not self._matched(pub)]
+        if unmatched:
+            return f'waiting for the subscriptions of {", ".join(unmatched)} to match'
+        return ''
+
+    def _matched(self, pub) -> bool:
+        """Return whether every subscription of ``pub``'s topic that can match it has."""
+        can = [info for info in self.get_subscriptions_info_by_topic(pub.topic_name)
+               if qos_check_compatible(pub.qos_profile, info.qos_profile)[0]
+               != QoSCompatibility.ERROR]
+        return pub.get_subscription_count() >= len(can)
+
     def _subscribed(self) -> bool:
-        """Return whether every awaited node subscribes to both contact streams."""
-        for pub in (self.pub_accel, self.pub_wrench):
-            infos = self.get_subscriptions_info_by_topic(pub.topic_name)
-            names = {i.node_name for i in infos}
-            # Seen in the graph is not yet matched (discovery is asymmetric): every reader
-            # seen must also be matched to this writer, or its first samples are lost.
-            if not all(n in names for n in self._awaited) or \
-                    pub.get_subscription_count() < len(infos):
-                return False
-        self.get_logger().info(f'{", ".join(self._awaited)} subscribed: starting at t = '
-                               f'{self.sim.t:.3f} s')
-        self._awaited = []
-        self._wall0, self._sim0 = time.monotonic(), self.sim.t
-        return True
+        """Return whether the awaited nodes are there; else say whom it waits for."""
+        reason = self.waiting_for(self._awaited)
+        waited = time.monotonic() - self._wait_began
+        if not reason:
+            self.get_logger().info(f'{", ".join(self._awaited)} subscribed: starting at t = '
+                                   f'{self.sim.t:.3f} s')
+            self._awaited = []
+            self._wall0, self._sim0 = time.monotonic(), self.sim.t
+            self._guard = (_OK, 'running', False)
+            self._publish_guard()
+            return True
+        if waited > _WAIT_WARN:
+            guard = (_WARN, f'not started after {waited:.0f} s: {reason}', True)
+            if not self._wait_warned:
+                self._wait_warned = True
+                self.get_logger().warn(guard[1])
+        else:
+            guard = (_OK, f'starting: {reason}', True)
+        self._guard = guard
+        if guard[0] != self._guard_sent:
+            self._publish_guard()   # at once on a change of level; else once a second
+        return False
 
     def _advance(self) -> None:
         if self.rtf > 0:
@@ -502,7 +560,7 @@ class ArmSim(Node):
         block = self.sim.advance(target)
         self._publish_block(block)
         self.robot_state.publish(block)
-        self.pub_clock.publish(Clock(clock=convert.stamp(self.sim.t)))
+        self._send(self.pub_clock, Clock(clock=convert.stamp(self.sim.t)))
         if self.sim.plan_version != self._plan_version:
             self._publish_plan()
         if self.sim.cycle != self._cycle:
@@ -542,8 +600,7 @@ class ArmSim(Node):
                 k += 1
             if times[i] >= self._next_marker:
                 self._next_marker = times[i] + 1.0 / self.marker_rate
-                self.pub_markers.publish(self._markers(block, i))
-                counts[self.pub_markers.topic_name] += 1
+                self._send(self.pub_markers, self._markers(block, i))
         counts['contact_samples'] += int(np.count_nonzero(block.column('contact_force') > 0.0))
 
     def flush(self) -> None:
@@ -556,8 +613,9 @@ class ArmSim(Node):
         wait cannot be made.
         """
         deadline = time.monotonic() + 10.0
-        for pub in (self.pub_accel, self.pub_wrench, self.pub_joints, self.pub_threshold,
-                    self.pub_motor, self.pub_motor_state, self.pub_twist):
+        for pub in self.publishers:
+            if pub.topic_name == names.ROSOUT:
+                continue
             try:
                 pub.wait_for_all_acked(Duration(seconds=max(deadline - time.monotonic(), 0.0)))
             except RuntimeError:  # the middleware is gone already (rclpy's RCLError is one)
@@ -610,9 +668,14 @@ class ArmSim(Node):
                 tc, np.column_stack((vx, vy, vz + zc, zc, zc, zc))),
         }
 
+    def _send(self, pub, msg) -> None:
+        """Publish one message and count it (the measurement blocks count their own)."""
+        pub.publish(msg)
+        self.counts[pub.topic_name] += 1
+
     def _publish_state(self) -> None:
-        self.pub_payload.publish(Float64(data=float(self.scenario.arm.payload)))
-        self.pub_locked.publish(Bool(data=bool(self.sim.locked)))
+        self._send(self.pub_payload, Float64(data=float(self.scenario.arm.payload)))
+        self._send(self.pub_locked, Bool(data=bool(self.sim.locked)))
 
     def _publish_plan(self) -> None:
         self._plan_version = self.sim.plan_version
@@ -626,7 +689,7 @@ class ArmSim(Node):
             # The plan's own end (the arm at rest in the start pose) is a point too: the
             # grid stops up to 10 ms short of it, where the load is still changing.
             points.append((end,) + tuple(last.evaluate(end)))
-        self.pub_plan.publish(convert.plan_message(self.sim.t, points))
+        self._send(self.pub_plan, convert.plan_message(self.sim.t, points))
         self._publish_state()
 
     def _markers(self, block: SampleBlock, i: int) -> MarkerArray:

@@ -17,13 +17,20 @@
 
 Topics: the suite's topics (relative names, so a namespace applies) plus ``/clock``,
 ``/diagnostics``, ``/parameter_events`` and ``/rosout``, or every topic with
-``all_topics``. The graph is polled every 0.5 s (wall time), so topics that appear after the
-start are picked up. Each topic is subscribed once it has a publisher, with ``raw=True`` and
-a QoS matched to the publishers as ``ros2 bag record`` does: reliable only if every
-publisher is, transient-local only if every publisher is (so best-effort and latched topics
-are recorded), keep-last with a deep queue for bursts. The publishers' offered profiles go
-into the bag's metadata. With ``use_sim_time`` the log time is the node clock (``/clock``),
-as with ``ros2 bag record --use-sim-time``.
+``all_topics``. At start every topic to record whose type and offered QoS are known (the
+suite's, :data:`safe_linkage.nodes.topics.OFFERED`) is subscribed at once, before its
+publishers exist, so a bag holds each of them from its first message; the contact streams
+come last, so that a simulator that waits until the recorder reads them finds every other
+reader of the recorder there too. Any other topic is subscribed once it has a publisher,
+found by the graph change events of rcl (:mod:`safe_linkage.nodes.graph_events`, not a
+poll), with ``raw=True`` and a QoS matched to the publishers as ``ros2 bag record`` does:
+reliable only if every publisher is, transient-local only if every publisher is (so
+best-effort and latched topics are recorded), keep-last with a deep queue for bursts. A
+publisher that turns up with a QoS the subscription cannot match (a best-effort one on a
+topic subscribed reliable) gets the topic subscribed again, matched to every offer. The
+publishers' offered profiles go into the bag's metadata (a topic enters the bag when its
+first publisher or its first message is seen). With ``use_sim_time`` the log time is the
+node clock (``/clock``), as with ``ros2 bag record --use-sim-time``.
 
 Services ``~/start`` and ``~/stop`` (std_srvs/Trigger) open a new bag and finalise it.
 ``bag_path`` empty gives a new ``safe_linkage_YYYY_MM_DD-HH_MM_SS`` folder in the working
@@ -41,16 +48,17 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 from rcl_interfaces.msg import (IntegerRange, ParameterDescriptor, ParameterType,
                                 SetParametersResult)
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, qos_check_compatible, QoSCompatibility,
+                       QoSProfile, ReliabilityPolicy)
 from safe_linkage.bag.metadata import QosProfile
 from safe_linkage.bag.writer import BagWriter
 from safe_linkage.core.errors import BagError, ParameterError
-from safe_linkage.names import BAG_RECORDER, RECORDED_TOPICS
+from safe_linkage.names import BAG_RECORDER, CONTACT_WRENCH, HEAD_ACCEL, RECORDED_TOPICS
 from safe_linkage.nodes import convert, topics
+from safe_linkage.nodes.graph_events import GraphEvents
 from safe_linkage.nodes.params import declare
 from safe_linkage.nodes.runner import events_executor, run_node, shutting_down_ok
 from std_srvs.srv import Trigger
@@ -61,7 +69,8 @@ __all__ = ['BagRecorder', 'DEFAULT_TOPICS', 'RecorderConfig', 'SUITE_TOPICS', 'm
 #: The suite's topics, relative names (one list, in ``safe_linkage.names``).
 SUITE_TOPICS = topics.SUITE_TOPICS
 DEFAULT_TOPICS = RECORDED_TOPICS
-GRAPH_POLL_PERIOD_S = 0.5
+#: Subscribed last at start (see the module's docstring).
+_LAST = (HEAD_ACCEL, CONTACT_WRENCH)
 
 
 @dataclass(frozen=True)
@@ -169,15 +178,19 @@ class BagRecorder(Node):
         self._lock = threading.RLock()
         self._writer: Optional[BagWriter] = None
         self._recording: Dict[str, Any] = {}
+        self._received: Dict[str, int] = {}       # topic -> messages taken
+        self._types: Dict[str, str] = {}          # topic -> the type subscribed
+        self._qos: Dict[str, QoSProfile] = {}     # topic -> the QoS subscribed with
+        self._in_bag: set = set()                 # topics added to the open bag
         self._failed: Dict[str, str] = {}
         self._lost: Dict[str, int] = {}
         self._control = MutuallyExclusiveCallbackGroup()
         self._data = ReentrantCallbackGroup()
         self.create_service(Trigger, '~/start', self._on_start, callback_group=self._control)
         self.create_service(Trigger, '~/stop', self._on_stop, callback_group=self._control)
-        self._poll = self.create_timer(GRAPH_POLL_PERIOD_S, self._discover_tick,
-                                       callback_group=self._control,
-                                       clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._offered = {self.resolve_topic_name(name): offer
+                         for name, offer in topics.OFFERED.items()}
+        self._graph = GraphEvents(self, self._discover_tick)
         self.add_on_set_parameters_callback(self._check_parameters)
         if self.config().autostart:
             try:
@@ -272,6 +285,10 @@ class BagRecorder(Node):
             for sub in self._recording.values():
                 self.destroy_subscription(sub)
             self._recording.clear()
+            self._received.clear()
+            self._types.clear()
+            self._qos.clear()
+            self._in_bag.clear()
         metadata = writer.close()
         message = f'closed {writer.path}: {metadata.message_count} messages'
         lost = {topic: n for topic, n in self._lost.items() if n}
@@ -292,6 +309,7 @@ class BagRecorder(Node):
     def destroy_node(self) -> None:
         """Finalise the bag, then destroy the node."""
         self.close()
+        self._graph.close()
         super().destroy_node()
 
     def _on_start(self, request: Trigger.Request, response: Trigger.Response
@@ -305,9 +323,10 @@ class BagRecorder(Node):
         return response
 
     def _wanted(self, config: RecorderConfig, graph: Dict[str, List[str]]) -> List[str]:
-        if config.all_topics:
-            return sorted(graph)
-        return [self.resolve_topic_name(t) for t in config.topics]
+        names = sorted(graph) if config.all_topics else \
+            [self.resolve_topic_name(t) for t in config.topics]
+        last = [self.resolve_topic_name(t) for t in _LAST]
+        return [n for n in names if n not in last] + [n for n in last if n in names]
 
     def _discover_tick(self) -> None:
         # SIGINT or SIGTERM shut the context down while a subscription was being made; the
@@ -323,37 +342,104 @@ class BagRecorder(Node):
             config = self.config()
             graph = dict(self.get_topic_names_and_types())
             for name in self._wanted(config, graph):
-                if name in self._recording or name in self._failed or name not in graph:
+                if name in self._failed:
                     continue
-                publishers = self.get_publishers_info_by_topic(name)
-                if not publishers:
-                    continue  # subscribe once the offers are known, as rosbag2 does
-                self._subscribe(writer, name, publishers, config.queue_depth)
+                publishers = self.get_publishers_info_by_topic(name) if name in graph else []
+                if name in self._recording:
+                    self._follow(writer, name, publishers, config.queue_depth)
+                elif publishers:
+                    self._subscribe(writer, name, publishers, config.queue_depth)
+                elif name in self._offered:
+                    # Known: subscribed now, its publishers found when they come.
+                    msg_type, qos = self._offered[name]
+                    self._subscribe(writer, name, [], config.queue_depth, msg_type, [qos])
 
-    def _subscribe(self, writer: BagWriter, name: str, publishers: Sequence[Any],
-                   depth: int) -> None:
-        msg_type = publishers[0].topic_type
-        if any(p.topic_type != msg_type for p in publishers):
-            self.get_logger().warn(f'{name} is published with several types; recording '
-                                   f'{msg_type}')
-        profiles = [p.qos_profile for p in publishers if p.topic_type == msg_type]
+    def _follow(self, writer: BagWriter, name: str, publishers: Sequence[Any],
+                depth: int) -> None:
+        """Put a recorded topic in the bag once its publishers are known; match new offers."""
+        same = [p for p in publishers if p.topic_type == self._types[name]]
+        if publishers and not same and name not in self._in_bag:
+            # Subscribed with the suite's type, published with another: follow the graph.
+            # A reader of the new type can be made only once the old one is gone, which
+            # the executor does after this callback: the next look makes it.
+            self.destroy_subscription(self._recording.pop(name))
+            self.executor.create_task(self._discover_tick)
+            return
+        if not same:
+            return
+        current = self._qos[name]
+        wanted = subscription_qos([p.qos_profile for p in same], depth)
+        if not self._received.get(name) and (wanted.reliability, wanted.durability) != (
+                current.reliability, current.durability):
+            # Nothing taken yet, and the offers are not what the suite offers (a latched
+            # topic, a best-effort one): subscribe as ros2 bag record would, matched to them.
+            self.destroy_subscription(self._recording.pop(name))
+            self._subscribe(writer, name, publishers, depth)
+        elif any(qos_check_compatible(p.qos_profile, current)[0] == QoSCompatibility.ERROR
+                 for p in same):
+            # A later publisher this subscription cannot match (best effort to a reliable
+            # reader, volatile to a transient-local one): subscribe again, matched to every
+            # offer.
+            self.get_logger().warn(f'{name}: a publisher offers a QoS the recording did not '
+                                   'match; subscribing again, matched to every publisher')
+            self.destroy_subscription(self._recording.pop(name))
+            self._subscribe(writer, name, publishers, depth)
+        elif name not in self._in_bag:
+            self._add_to_bag(writer, name, same)
+
+    def _add_to_bag(self, writer: BagWriter, name: str, publishers: Sequence[Any]) -> None:
+        profiles = [offered_profile(p.qos_profile) for p in publishers
+                    if p.topic_type == self._types[name]]
+        if not profiles and name in self._offered:
+            # The first message came before the graph listed its publisher: the suite's
+            # topic, offered as the suite offers it.
+            profiles = [offered_profile(self._offered[name][1])]
         try:
-            msg_class = convert.message_class(msg_type)
-            writer.add_topic(name, msg_type,
-                             offered_qos_profiles=[offered_profile(p) for p in profiles])
+            writer.add_topic(name, self._types[name], offered_qos_profiles=profiles)
         except BagError as exc:
             self._failed[name] = str(exc)
             self.get_logger().error(f'not recording {name}: {exc}')
             return
+        self._in_bag.add(name)
+
+    def _subscribe(self, writer: BagWriter, name: str, publishers: Sequence[Any],
+                   depth: int, msg_type: Optional[str] = None,
+                   profiles: Optional[Sequence[QoSProfile]] = None) -> None:
+        """Subscribe (raw) to ``name``: from its publishers, or a type and QoS known before."""
+        if msg_type is None:
+            msg_type = publishers[0].topic_type
+            if any(p.topic_type != msg_type for p in publishers):
+                self.get_logger().warn(f'{name} is published with several types; recording '
+                                       f'{msg_type}')
+            profiles = [p.qos_profile for p in publishers if p.topic_type == msg_type]
+        try:
+            msg_class = convert.message_class(msg_type)
+        except BagError as exc:
+            if publishers:
+                self._failed[name] = str(exc)
+                self.get_logger().error(f'not recording {name}: {exc}')
+            # else: a known topic whose type is not installed here has no publisher either
+            return
+        self._types[name] = msg_type
+        qos = self._qos[name] = subscription_qos(profiles, depth)
+        if publishers:
+            self._add_to_bag(writer, name, publishers)
+            if name in self._failed:
+                return
         clock = self.get_clock()
+        in_bag = self._in_bag
+        received = self._received
 
         def on_message(data: bytes) -> None:
             # rclpy's events executor hands over the message alone (no message info), so
             # the publish time is the receive time, as the log time is.
+            received[name] = received.get(name, 0) + 1
             try:
+                if name not in in_bag:
+                    self._first_message(writer, name)
                 writer.write(name, data, clock.now().nanoseconds, None)
             except BagError:
-                pass  # arrived after stop closed this bag
+                pass  # arrived after stop closed this bag, or the topic could not be added
 
         def on_lost(info: Any) -> None:
             # The middleware says samples of this topic will never arrive (a writer dropped
@@ -363,10 +449,22 @@ class BagRecorder(Node):
                                    'could be recorded', throttle_duration_sec=1.0)
 
         self._recording[name] = self.create_subscription(
-            msg_class, name, on_message, subscription_qos(profiles, depth), raw=True,
+            msg_class, name, on_message, qos, raw=True,
             callback_group=self._data,
-            event_callbacks=SubscriptionEventCallbacks(message_lost=on_lost))
-        self.get_logger().info(f'recording {name} ({msg_type})')
+            # No default handlers (rclpy's incompatible-QoS and -type warnings): this node
+            # follows the offers itself, and an event still queued for a subscription it
+            # replaced would be taken from a destroyed handle.
+            event_callbacks=SubscriptionEventCallbacks(message_lost=on_lost,
+                                                       use_default_callbacks=False))
+        known = '' if publishers else ', before its publishers'
+        self.get_logger().info(f'recording {name} ({msg_type}{known})')
+
+    def _first_message(self, writer: BagWriter, name: str) -> None:
+        """Add a topic to the bag at its first message, its publishers as the graph has them."""
+        with self._lock:
+            if name in self._in_bag or self._writer is not writer:
+                return
+            self._add_to_bag(writer, name, self.get_publishers_info_by_topic(name))
 
 
 def main(args=None) -> None:

@@ -232,8 +232,11 @@ def _simulate(suite: _Suite, args: argparse.Namespace) -> None:
     # sample published, then a little more for the recorder.
     _spin_until(executor, lambda: _seen(monitor) >= sim.published, timeout=60.0)
     if suite.recorder is not None:
-        _wait_for_bag(executor, args.bag, sim.resolve_topic_name(topics.CONTACT_WRENCH),
-                      sim.published, suite.recorder)
+        short = _wait_for_bag(executor, args.bag, _expected_in_bag(sim), suite.recorder)
+        if short:
+            print('warning: the bag is short of what arm_sim published (recorded of '
+                  'published): ' + ', '.join(f'{t} {got} of {n}' for t, (got, n) in
+                                             sorted(short.items())), file=sys.stderr)
     _spin_until(executor, lambda: False, timeout=0.5)
     monitor.close()
 
@@ -322,15 +325,14 @@ def _end_with_parent() -> None:
 
 
 def _recorder_subscribed(sim) -> bool:
-    """Return whether a ``bag_recorder`` node subscribes to every topic ``sim`` publishes."""
-    for pub in sim.publishers:
-        if pub.topic_name == names.ROSOUT:
-            continue
-        readers = {info.node_name
-                   for info in sim.get_subscriptions_info_by_topic(pub.topic_name)}
-        if names.BAG_RECORDER not in readers:
-            return False
-    return True
+    """
+    Return whether ``bag_recorder`` subscribes to every topic ``sim`` publishes, matched.
+
+    Matched, not only seen in the graph: discovery is asymmetric, and a sample published
+    before the recorder's reader has matched the simulator's writer is lost.
+    """
+    topics = [pub.topic_name for pub in sim.publishers if pub.topic_name != names.ROSOUT]
+    return not sim.waiting_for([names.BAG_RECORDER], topics)
 
 
 def _wait_for_recorder(executor, sim, recorder: subprocess.Popen,
@@ -348,19 +350,43 @@ def _wait_for_recorder(executor, sim, recorder: subprocess.Popen,
                                f'topics within {timeout:g} s')
 
 
-def _recorded(bag: str, topic: str) -> int:
-    """Return how many messages of ``topic`` the bag being recorded holds on disk so far."""
+def _expected_in_bag(sim) -> dict:
+    """
+    Return ``{topic: count}`` the bag must hold of what ``sim`` published, before it stops.
+
+    Every topic only the simulator publishes, and that is not latched: a latched topic's
+    values published before the recorder subscribed reach it as the last one alone.
+    """
+    latched = {sim.resolve_topic_name(name) for name, (_, qos) in topics.OFFERED.items()
+               if qos.durability == topics.STATE_QOS.durability}
+    shared = {names.DIAGNOSTICS, names.PARAMETER_EVENTS, names.ROSOUT}
+    return {topic: n for topic, n in sim.counts.items()
+            if topic.startswith('/') and topic not in latched | shared}
+
+
+def _recorded(bag: str) -> dict:
+    """Return ``{topic: count}`` of what the bag being recorded holds on disk so far."""
     from safe_linkage.bag import open_bag
+    counts: dict = {}
     try:
-        return sum(1 for _ in open_bag(bag).messages([topic]))
+        for message in open_bag(bag).messages():
+            counts[message.topic] = counts.get(message.topic, 0) + 1
     except Exception:  # noqa: B902 - not written yet, or a chunk half-flushed: nothing yet
-        return 0
+        return {}
+    return counts
 
 
-def _wait_for_bag(executor, bag: str, topic: str, count: int, recorder: subprocess.Popen,
-                  timeout: float = 60.0) -> None:
-    """Spin until the bag holds ``count`` messages of ``topic`` (it flushes every second)."""
+def _wait_for_bag(executor, bag: str, counts: dict, recorder: subprocess.Popen,
+                  timeout: float = 60.0) -> dict:
+    """
+    Spin until the bag holds ``counts[topic]`` messages of every topic (it flushes each second).
+
+    The recorder takes its topics in no order across them: all of one may be in while the
+    last samples of another are still on their way. Returns what is still short after
+    ``timeout`` [s] (``{topic: (recorded, published)}``), or ``{}``.
+    """
     next_look = [0.0]
+    short: dict = {}
 
     def done() -> bool:
         if recorder.poll() is not None:
@@ -368,9 +394,15 @@ def _wait_for_bag(executor, bag: str, topic: str, count: int, recorder: subproce
         if time.monotonic() < next_look[0]:
             return False
         next_look[0] = time.monotonic() + 0.5   # reading the bag so far costs; not too often
-        return _recorded(bag, topic) >= count
+        held = _recorded(bag)
+        short.clear()
+        short.update({topic: (held.get(topic, 0), n) for topic, n in counts.items()
+                      if held.get(topic, 0) < n})
+        return not short
 
-    _spin_until(executor, done, timeout)
+    if _spin_until(executor, done, timeout) or recorder.poll() is not None:
+        return {}
+    return dict(short) if rclpy.ok() and not interrupted() else {}
 
 
 def _stop_recorder(recorder: subprocess.Popen, timeout: float = 60.0) -> int:

@@ -101,9 +101,9 @@ class RobotStatePublisher:
     def publish_model(self, t: float) -> None:
         """Publish the robot model and the static transforms, stamped ``t`` [s]."""
         self._scenario = self.node.scenario
-        self.pub_description.publish(String(data=urdf_text(self._scenario)))
+        self._send(self.pub_description, String(data=urdf_text(self._scenario)))
         if self.pub_static is not None:
-            self.pub_static.publish(TFMessage(transforms=transform_messages(
+            self._send(self.pub_static, TFMessage(transforms=transform_messages(
                 t, frames.static_transforms(self._scenario))))
 
     def publish(self, block: SampleBlock) -> None:
@@ -124,8 +124,14 @@ class RobotStatePublisher:
             self._next = t + 1.0 / self.rate
             moving = frames.moving_transforms(self._scenario, values[i, _THETA],
                                               values[i, _BETA], values[i, _X_H])
-            self.pub_tf.publish(TFMessage(transforms=transform_messages(t, moving)))
+            self._send(self.pub_tf, TFMessage(transforms=transform_messages(t, moving)))
             self.published += 1
+
+    def _send(self, pub, msg) -> None:
+        pub.publish(msg)
+        counts = getattr(self.node, 'counts', None)
+        if counts is not None:   # the simulator counts what it publishes, per topic
+            counts[pub.topic_name] += 1
 
     def reset(self, t: float) -> None:
         """Publish ``/tf`` again from time ``t`` [s] (after the simulator's reset)."""

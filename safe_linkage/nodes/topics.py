@@ -22,15 +22,16 @@ publishes up to 20 kHz of samples in and near contact), so nothing is dropped; s
 late subscriber needs (the payload, the lock, the motion plan) is transient-local.
 """
 
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, qos_profile_parameter_events,
+                       QoSProfile, ReliabilityPolicy)
 from safe_linkage.names import (ARM_PAYLOAD, CLOCK, CONTACT_WRENCH, CONTROLLER_READY,
                                 DIAGNOSTICS, ESTIMATED_PAYLOAD, HEAD_ACCEL, IMPACT_REPORT,
                                 JOINT_STATES, LINKAGE_LOCK_SERVICE, LINKAGE_LOCKED,
                                 LINKAGE_THRESHOLD, MARKERS, MOTION_PLAN, MOTOR_POSITION,
-                                MOTOR_SETPOINT, MOTOR_STATE, PREDICTED_HIC36,
-                                PREDICTED_PEAK_FORCE, REQUIRED_THRESHOLD, RESET,
-                                ROBOT_DESCRIPTION, START_IMPACT, SUITE_TOPICS, TF, TF_STATIC,
-                                TIP_TWIST)
+                                MOTOR_SETPOINT, MOTOR_STATE, PARAMETER_EVENTS, PREDICTED_HIC36,
+                                PREDICTED_PEAK_FORCE, PRELOAD_CONTROLLER, private,
+                                REQUIRED_THRESHOLD, RESET, ROBOT_DESCRIPTION, ROSOUT,
+                                START_IMPACT, SUITE_TOPICS, TF, TF_STATIC, TIP_TWIST)
 
 __all__ = [
     'CLOCK', 'JOINT_STATES', 'CONTACT_WRENCH', 'HEAD_ACCEL', 'LINKAGE_THRESHOLD',
@@ -40,6 +41,7 @@ __all__ = [
     'TF', 'TF_STATIC', 'ROBOT_DESCRIPTION', 'TF_QOS', 'REQUIRED_THRESHOLD', 'PREDICTED_HIC36',
     'PREDICTED_PEAK_FORCE', 'START_IMPACT', 'RESET', 'ESTIMATED_PAYLOAD', 'CONTROLLER_READY',
     'MEASUREMENT_QOS', 'STATE_QOS', 'COMMAND_QOS', 'REPORT_QOS', 'CLOCK_QOS', 'SUITE_TOPICS',
+    'ROSOUT_QOS', 'OFFERED',
 ]
 
 MEASUREMENT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
@@ -71,3 +73,44 @@ TF_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                     reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.VOLATILE)
 """``/tf`` as tf2_ros's broadcaster publishes it (reliable, volatile, depth 100)."""
+
+ROSOUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""``/rosout`` as rcl's logging publishers offer it (their 10 s lifespan aside)."""
+
+
+def _controller(name: str) -> str:
+    return private(PRELOAD_CONTROLLER, name)
+
+
+OFFERED = {
+    CLOCK: ('rosgraph_msgs/msg/Clock', CLOCK_QOS),
+    JOINT_STATES: ('sensor_msgs/msg/JointState', MEASUREMENT_QOS),
+    CONTACT_WRENCH: ('geometry_msgs/msg/WrenchStamped', MEASUREMENT_QOS),
+    HEAD_ACCEL: ('geometry_msgs/msg/AccelStamped', MEASUREMENT_QOS),
+    LINKAGE_THRESHOLD: ('std_msgs/msg/Float64', MEASUREMENT_QOS),
+    MOTOR_POSITION: ('std_msgs/msg/Float64', MEASUREMENT_QOS),
+    MOTOR_STATE: ('sensor_msgs/msg/JointState', MEASUREMENT_QOS),
+    TIP_TWIST: ('geometry_msgs/msg/TwistStamped', MEASUREMENT_QOS),
+    ARM_PAYLOAD: ('std_msgs/msg/Float64', STATE_QOS),
+    LINKAGE_LOCKED: ('std_msgs/msg/Bool', STATE_QOS),
+    MOTION_PLAN: ('trajectory_msgs/msg/JointTrajectory', STATE_QOS),
+    MARKERS: ('visualization_msgs/msg/MarkerArray', COMMAND_QOS),
+    ROBOT_DESCRIPTION: ('std_msgs/msg/String', STATE_QOS),
+    TF: ('tf2_msgs/msg/TFMessage', TF_QOS),
+    TF_STATIC: ('tf2_msgs/msg/TFMessage', STATE_QOS),
+    MOTOR_SETPOINT: ('std_msgs/msg/Float64', COMMAND_QOS),
+    _controller(REQUIRED_THRESHOLD): ('std_msgs/msg/Float64', COMMAND_QOS),
+    _controller(PREDICTED_HIC36): ('std_msgs/msg/Float64', COMMAND_QOS),
+    _controller(PREDICTED_PEAK_FORCE): ('std_msgs/msg/Float64', COMMAND_QOS),
+    _controller(ESTIMATED_PAYLOAD): ('std_msgs/msg/Float64', STATE_QOS),
+    CONTROLLER_READY: ('diagnostic_msgs/msg/DiagnosticStatus', STATE_QOS),
+    IMPACT_REPORT: ('diagnostic_msgs/msg/DiagnosticArray', REPORT_QOS),
+    DIAGNOSTICS: ('diagnostic_msgs/msg/DiagnosticArray', COMMAND_QOS),
+    PARAMETER_EVENTS: ('rcl_interfaces/msg/ParameterEvent', qos_profile_parameter_events),
+    ROSOUT: ('rcl_interfaces/msg/Log', ROSOUT_QOS),
+}
+"""Every topic the suite publishes, and ROS's own that the recorder records: its type and the
+QoS its publishers offer (relative names, as in :data:`SUITE_TOPICS`), so that a recorder can
+subscribe before the publishers exist."""
