@@ -43,6 +43,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 from safe_linkage import names
 from safe_linkage.core.errors import SafeLinkageError
+from safe_linkage.core.export import export_value
 from safe_linkage.nodes import topics
 from safe_linkage.nodes.foxglove_live import add_foxglove_argument, foxglove_view
 from safe_linkage.nodes.runner import events_executor, shutting_down_ok
@@ -287,11 +288,13 @@ def _spin_until(executor, done: Callable[[], bool], timeout: float = math.inf,
 
 
 def _write_report(args: argparse.Namespace, reports: List[dict]) -> None:
+    # Strict JSON: a NaN (HIC not measured, a context unknown) or an infinite threshold (a
+    # locked linkage) is null, as in analyze --json.
+    impacts = [export_value(dict(r['values'], level=r['level'])) for r in reports]
     with open(args.report, 'w', encoding='utf-8') as stream:
         json.dump({'scenario': args.scenario, 'duration_s': args.duration,
-                   'payload_kg': args.payload, 'bag': args.bag,
-                   'impacts': [dict(r['values'], level=r['level']) for r in reports]},
-                  stream, indent=2, default=_jsonable)
+                   'payload_kg': args.payload, 'bag': args.bag, 'impacts': impacts},
+                  stream, indent=2, default=_jsonable, allow_nan=False)
         stream.write('\n')
 
 
