@@ -21,7 +21,8 @@ what publishing the serialized bytes does, so each block of samples is encoded h
 numpy into one array, a row a message, and the rows are published as they are. Only
 layouts whose size does not change from sample to sample are covered: a header with a
 fixed ``frame_id``, then doubles (``AccelStamped``, ``WrenchStamped``, ``TwistStamped``:
-six each), ``JointState`` with fixed names and full arrays, and ``Float64``. Little-endian
+six each), ``JointState`` with fixed names and full arrays, and ``Float64``; and, a message
+at a time, a ``DiagnosticArray`` of one status whose texts vary. Little-endian
 plain CDR with its 4-byte encapsulation header, as rmw_fastrtps writes it; padding bytes
 are zero. No ROS import: the bytes are checked against rclpy's and rosbags' own
 deserializers in the tests.
@@ -31,7 +32,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-__all__ = ['stamps', 'StampedDoubles', 'JointStates', 'float64']
+__all__ = ['stamps', 'StampedDoubles', 'JointStates', 'float64', 'diagnostic_arrays']
 
 _ENCAPSULATION = b'\x00\x01\x00\x00'   # CDR_LE, options 0
 
@@ -242,4 +243,76 @@ def float64(values: np.ndarray) -> np.ndarray:
     out = np.empty((len(values), 12), dtype=np.uint8)
     out[:, :4] = np.frombuffer(_ENCAPSULATION, dtype=np.uint8)
     out[:, 4:] = values.view(np.uint8).reshape(len(values), 8)
+    return out
+
+
+class _Writer:
+    """A little-endian CDR payload of variable layout, one message at a time."""
+
+    def __init__(self) -> None:
+        self.body = bytearray()
+
+    def align(self, size: int) -> None:
+        self.body += b'\x00' * (-len(self.body) % size)
+
+    def u32(self, value: int) -> None:
+        self.align(4)
+        self.body += int(value).to_bytes(4, 'little')
+
+    def i32(self, value: int) -> None:
+        self.align(4)
+        self.body += int(value).to_bytes(4, 'little', signed=True)
+
+    def u8(self, value: int) -> None:
+        self.body.append(int(value))
+
+    def string(self, text: str) -> None:
+        data = text.encode('utf-8') + b'\x00'
+        self.u32(len(data))
+        self.body += data
+
+
+def diagnostic_arrays(t: np.ndarray, level: int, name: str, hardware_id: str,
+                      keys: Sequence[str], values: Sequence[Sequence[str]],
+                      message: str = '', frame_id: str = '') -> list:
+    """
+    Return ``diagnostic_msgs/DiagnosticArray`` messages of one status each, as bytes.
+
+    Parameters
+    ----------
+    t
+        Stamps [s], one message each.
+    level
+        The status level (0 OK, 1 WARN, 2 ERROR, 3 STALE).
+    name, hardware_id, message
+        The status's texts.
+    keys
+        The key of each key-value, in order.
+    values
+        For each message, the value texts of ``keys``.
+    frame_id
+        The header's frame.
+
+    Returns
+    -------
+    list of bytes
+        The messages (encapsulation header first).
+
+    """
+    out = []
+    for (sec, nanosec), texts in zip(stamps(t).tolist(), values):
+        w = _Writer()
+        w.i32(sec)
+        w.u32(nanosec)
+        w.string(frame_id)
+        w.u32(1)            # one status
+        w.u8(level)
+        w.string(name)
+        w.string(message)
+        w.string(hardware_id)
+        w.u32(len(keys))
+        for key, text in zip(keys, texts):
+            w.string(key)
+            w.string(text)
+        out.append(_ENCAPSULATION + bytes(w.body))
     return out

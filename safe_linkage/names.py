@@ -30,7 +30,8 @@ __all__ = [
     'FOXGLOVE_LIVE', 'private',
     # topics and services
     'CLOCK', 'JOINT_STATES', 'CONTACT_WRENCH', 'HEAD_ACCEL', 'LINKAGE_THRESHOLD',
-    'LINKAGE_LOCKED', 'LINKAGE_LOCK_SERVICE', 'MOTOR_POSITION', 'MOTOR_STATE', 'MOTOR_SETPOINT',
+    'LINKAGE_LOCKED', 'LINKAGE_STATE', 'LINKAGE_LOCK_SERVICE', 'MOTOR_POSITION', 'MOTOR_STATE',
+    'MOTOR_SETPOINT',
     'TIP_TWIST', 'ARM_PAYLOAD', 'MOTION_PLAN', 'MARKERS', 'IMPACT_REPORT', 'DIAGNOSTICS', 'TF',
     'TF_STATIC', 'ROBOT_DESCRIPTION', 'PARAMETER_EVENTS', 'ROSOUT', 'REQUIRED_THRESHOLD',
     'PREDICTED_HIC36', 'PREDICTED_PEAK_FORCE', 'START_IMPACT', 'RESET', 'ESTIMATED_PAYLOAD',
@@ -87,6 +88,10 @@ CONTACT_WRENCH = 'contact/wrench'
 HEAD_ACCEL = 'head/accel'
 LINKAGE_THRESHOLD = 'linkage/threshold'
 LINKAGE_LOCKED = 'linkage/locked'
+LINKAGE_STATE = 'linkage/state'
+"""Stamped, at every coarse sample: the threshold, the payload and the lock, as an impact's
+context is read (by stamp); ``linkage/threshold``, ``arm/payload`` and ``linkage/locked``
+carry the same unstamped, for plots and the controller's latest values."""
 LINKAGE_LOCK_SERVICE = 'linkage/lock'
 MOTOR_POSITION = 'tensor_motor/position'
 MOTOR_STATE = 'tensor_motor/joint_states'
@@ -113,7 +118,8 @@ CONTROLLER_READY = 'preload_controller/ready'
 the motion must wait (WARN) or is refused (ERROR); key ``plan_stamp`` names the plan."""
 
 SUITE_TOPICS = (JOINT_STATES, CONTACT_WRENCH, HEAD_ACCEL, LINKAGE_THRESHOLD, LINKAGE_LOCKED,
-                MOTOR_POSITION, MOTOR_STATE, MOTOR_SETPOINT, TIP_TWIST, ARM_PAYLOAD, MOTION_PLAN,
+                LINKAGE_STATE, MOTOR_POSITION, MOTOR_STATE, MOTOR_SETPOINT, TIP_TWIST,
+                ARM_PAYLOAD, MOTION_PLAN,
                 MARKERS,
                 IMPACT_REPORT, private(PRELOAD_CONTROLLER, REQUIRED_THRESHOLD),
                 private(PRELOAD_CONTROLLER, PREDICTED_HIC36),

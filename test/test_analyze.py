@@ -53,7 +53,10 @@ try:
     from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped
     from rclpy.serialization import serialize_message
     from rosgraph_msgs.msg import Clock
+    from rclpy.serialization import deserialize_message
+    from safe_linkage import cdr
     from safe_linkage.nodes import convert
+    from safe_linkage.nodes.arm_sim import LINKAGE_STATE_KEYS, LINKAGE_STATE_STATUS
     from safe_linkage.nodes.impact_monitor import ImpactMonitor
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Bool, Float64
@@ -74,6 +77,8 @@ TOPIC_TYPES = {
     '/joint_states': 'sensor_msgs/msg/JointState',
     '/linkage/threshold': 'std_msgs/msg/Float64',
     '/tensor_motor/position': 'std_msgs/msg/Float64',
+    '/tensor_motor/joint_states': 'sensor_msgs/msg/JointState',
+    '/linkage/state': 'diagnostic_msgs/msg/DiagnosticArray',
     '/tip/twist': 'geometry_msgs/msg/TwistStamped',
     '/arm/payload': 'std_msgs/msg/Float64',
     '/linkage/locked': 'std_msgs/msg/Bool',
@@ -118,6 +123,19 @@ def published(scenario):
                 yield 'sample', t_end, '/linkage/threshold', Float64(
                     data=float(threshold) if math.isfinite(threshold) else math.inf)
                 yield 'sample', t_end, '/tensor_motor/position', Float64(data=c['preload'][i])
+                motor = JointState(name=['tensor_motor'], position=[c['preload'][i]],
+                                   effort=[scenario.linkage.spring_stiffness * c['preload'][i]])
+                motor.header.stamp = convert.stamp(t)
+                yield 'sample', t_end, '/tensor_motor/joint_states', motor
+                # linkage/state as arm_sim encodes it (texts of the threshold, the
+                # scenario's payload and the lock), decoded as a subscriber gets it.
+                locked = not math.isfinite(threshold)
+                raw = cdr.diagnostic_arrays(
+                    [t], 0, LINKAGE_STATE_STATUS, 'linkage', LINKAGE_STATE_KEYS,
+                    [('inf' if locked else repr(float(threshold)),
+                      repr(float(scenario.arm.payload)), 'true' if locked else 'false')])[0]
+                yield 'sample', t_end, '/linkage/state', deserialize_message(
+                    raw, DiagnosticArray)
                 y = (c['theta'][i], c['beta'][i], 0.0, c['theta_dot'][i], c['beta_dot'][i],
                      0.0)
                 yield 'sample', t_end, '/tip/twist', convert.twist(
@@ -129,9 +147,8 @@ THRESHOLDS = {}  # locked -> [(sample time, threshold)] as the simulator gave th
 
 
 MONITOR_INPUT = {'/head/accel': '_on_accel', '/contact/wrench': '_on_wrench',
-                 '/tip/twist': '_on_twist', '/linkage/threshold': '_on_threshold',
-                 '/tensor_motor/position': '_on_motor', '/arm/payload': '_on_payload',
-                 '/linkage/locked': '_on_locked'}
+                 '/tip/twist': '_on_twist', '/tensor_motor/joint_states': '_on_motor_state',
+                 '/linkage/state': '_on_linkage_state'}
 
 
 def monitor_reports(messages):
@@ -518,16 +535,20 @@ def test_bag_cut_short_is_analysed_with_a_warning(sim_bags, tmp_path):
     assert bag['accel_samples'] < full['accel_samples']
 
 
-def test_float64_log_time_is_mapped_through_clock(tmp_path):
-    # Wall-time log, the simulation at half real time: the preload (a Float64, no stamp)
-    # changes from 10 to 30 mm at 90 ms sim time, 10 ms before the pulse. Only a mapping
-    # through /clock puts the change before the impact.
+def test_context_is_held_by_stamp_whatever_the_log_time(tmp_path):
+    # Wall-time log, the simulation at half real time: the preload (tensor_motor/joint_states,
+    # stamped) changes from 10 to 30 mm at 90 ms sim time, 10 ms before the pulse. Its
+    # messages are logged late (a second after the impact) and in reverse order: the value
+    # held at the impact's start stamp is the 30 mm one all the same. The unstamped
+    # tensor_motor/position, logged at once and saying 10 mm, is not the context.
     path = tmp_path / 'mapped'
     t, xyz = pulse_samples()
+    motor = []
     with BagWriter(path) as bag:
         for topic, kind in (('/sensor/imu', 'sensor_msgs/msg/Imu'),
                             ('/clock', 'rosgraph_msgs/msg/Clock'),
-                            ('/tensor_motor/position', 'std_msgs/msg/Float64')):
+                            ('/tensor_motor/position', 'std_msgs/msg/Float64'),
+                            ('/tensor_motor/joint_states', 'sensor_msgs/msg/JointState')):
             bag.add_topic(topic, kind)
         for k, (ti, row) in enumerate(zip(t.tolist(), xyz.tolist())):
             log = WALL0 + int(2e9 * ti) + 30_000
@@ -535,10 +556,17 @@ def test_float64_log_time_is_mapped_through_clock(tmp_path):
                           linear_acceleration={'x': row[0], 'y': row[1], 'z': row[2]})
             bag.write('/sensor/imu', serialize(msg), log)
             if k % 100 == 0:  # every 5 ms
+                x_so = 0.01 if ti < 0.09 else 0.03
                 bag.write('/tensor_motor/position', serialize(message(
-                    'std_msgs/msg/Float64', data=0.01 if ti < 0.09 else 0.03)), log + 10_000)
+                    'std_msgs/msg/Float64', data=0.01)), log + 10_000)
+                motor.append((ti, x_so))
                 bag.write('/clock', serialize(message('rosgraph_msgs/msg/Clock',
                                                       clock=stamp(ti))), log + 20_000)
+        late = WALL0 + int(2e9 * t[-1]) + 1_000_000_000
+        for n, (ti, x_so) in enumerate(reversed(motor)):
+            bag.write('/tensor_motor/joint_states', serialize(message(
+                'sensor_msgs/msg/JointState', header={'stamp': stamp(ti)},
+                name=['tensor_motor'], position=[x_so], velocity=[], effort=[])), late + n)
     analysis = analyze_bag(path, AnalyzeSettings(accel_topic='sensor/imu', units='g'))
     assert analysis.time_base == '/clock'
     [impact] = analysis.impacts

@@ -145,3 +145,32 @@ def test_every_topic_is_in_the_bag_from_its_first_sample(suite_run):
     assert grid[0] == 2_000_000   # the first step of 2 ms of simulated time
     assert min(stamps['/tf']) == grid[0] and set(stamps['/tf']) <= set(grid)
     assert min(stamps['/head/accel']) == grid[0]
+
+
+def live_value(text):
+    """Return a key-value of the recorded report as the monitor meant it (bool or float)."""
+    return text == 'true' if text in ('true', 'false') else float(text)
+
+
+def test_the_report_and_the_analysis_agree_exactly_on_every_context(suite_run):
+    bag, printed, _ = suite_run
+    analysis = analyze_bag(bag)
+    recorded = []
+    store = get_typestore(Stores.ROS2_JAZZY)
+    with RosbagsReader(bag) as reader:
+        conns = [c for c in reader.connections if c.topic == '/impact/report']
+        for conn, _, raw in reader.messages(connections=conns):
+            msg = store.deserialize_cdr(raw, conn.msgtype)
+            recorded.append({kv.key: kv.value for kv in msg.status[0].values})
+    assert len(recorded) == len(analysis.impacts) >= 2
+    keys = ('impact_speed_mps', 'preload_m', 'threshold_nm', 'payload_kg', 'locked')
+    for impact, live, json_report in zip(analysis.impacts, recorded, printed['impacts']):
+        ours = {key: getattr(impact, key) for key in keys}
+        assert None not in ours.values(), ours
+        # Held by stamp from the same samples on both sides: the same numbers, to the last
+        # bit (the report's texts are repr of float64, which reads back exactly).
+        assert {key: live_value(live[key]) for key in keys} == ours
+        # And the report file says the same, in strict JSON (an infinite threshold, a
+        # locked linkage's, is null there as in analyze --json).
+        assert {key: json_report[key] for key in keys} == \
+            {key: impact.to_dict()[key] for key in keys}

@@ -27,11 +27,15 @@ Acceleration may come from any ``geometry_msgs/AccelStamped`` (``accel.linear``)
 (``vector``) topic, in m/s² or g; the resultant of the three axes is used. Without a force
 topic, impacts are found from the acceleration itself (:attr:`AnalyzeSettings.accel_on`).
 
-Stamped messages are placed at their header stamp. ``Float64`` and ``Bool`` carry none:
-their log time is mapped to the stamps' time through the recorded ``/clock`` (the clock's
-value interpolated against its log time), so a recorder logging in wall time or in sim time
-gives the same answer; without ``/clock`` the acceleration topic's own (log time, stamp)
-pairs serve as the clock. Nothing here imports rclpy.
+Every message is placed at its header stamp, never at its log time. An impact's context is
+the value each figure had at the impact's start stamp, held from the stamped streams
+``tip/twist`` (speed), ``tensor_motor/joint_states`` (the preload x_so) and
+``linkage/state`` (threshold, payload, lock) by :mod:`safe_linkage.core.context`, which the
+live monitor reads it with too: the monitor's report and this analysis of the same bag
+agree to the last digit. (The unstamped ``linkage/threshold``, ``tensor_motor/position``,
+``arm/payload`` and ``linkage/locked`` are for plots.) ``time_base`` reports which clock the
+bag's log times follow: ``/clock`` when it was recorded, else the acceleration topic's
+stamps. Nothing here imports rclpy.
 """
 
 from dataclasses import dataclass, field, replace
@@ -44,15 +48,17 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from safe_linkage.bag.reader import BagReader, open_bag
+from safe_linkage.core.context import (ImpactContext, joint_values, speed_values,
+                                       state_values)
 from safe_linkage.core.errors import BagError, check_range, DataError, ParameterError
 from safe_linkage.core.events import (ACCEL_FIELDS, detect_events, DetectorSettings,
                                       FORCE_FIELDS, ImpactEvent)
 from safe_linkage.core.export import export_value
 from safe_linkage.core.injury import cfc_filter, HasImpactFigures, ImpactFigures
 from safe_linkage.core.scenario import GRAVITY
-from safe_linkage.names import (ARM_PAYLOAD, CLOCK, CONTACT_WRENCH, HEAD_ACCEL, IMPACT_REPORT,
-                                JOINT_STATES, LINKAGE_JOINT, LINKAGE_LOCKED,
-                                LINKAGE_THRESHOLD, MOTOR_POSITION, TIP_TWIST)
+from safe_linkage.names import (CLOCK, CONTACT_WRENCH, HEAD_ACCEL, IMPACT_REPORT, JOINT_STATES,
+                                LINKAGE_JOINT, LINKAGE_STATE, MOTOR_JOINT, MOTOR_STATE,
+                                TIP_TWIST)
 
 __all__ = ['ACCEL_TYPES', 'FORCE_TYPES', 'AnalyzeSettings', 'ImpactSeries', 'ImpactAnalysis',
            'BagAnalysis', 'ComparisonRow', 'Comparison', 'analyze_bag',
@@ -72,8 +78,10 @@ _CLOCK_TOPIC = CLOCK
 _CLOCK_TYPE = 'rosgraph_msgs/msg/Clock'
 _UNITS = {'mps2': 1.0, 'g': GRAVITY}
 _BETA_HORIZON = 0.5  # s after the last contact of an event within which max |beta| counts
-_CONTEXT_TOPICS = (TIP_TWIST, LINKAGE_THRESHOLD, MOTOR_POSITION, ARM_PAYLOAD, LINKAGE_LOCKED,
-                   JOINT_STATES)
+_CONTEXT_TOPICS = (TIP_TWIST, MOTOR_STATE, LINKAGE_STATE, JOINT_STATES)
+_CONTEXT_KEYS = {TIP_TWIST: ('impact_speed_mps',), MOTOR_STATE: ('preload_m',),
+                 LINKAGE_STATE: ('threshold_nm', 'payload_kg', 'locked')}
+"""The stamped streams of an impact's context and the keys each carries (as the monitor)."""
 
 
 @dataclass(frozen=True)
@@ -171,13 +179,16 @@ class ImpactAnalysis(HasImpactFigures):
     impact_speed_mps
         Tip speed at the start of the impact, from ``tip/twist`` [m/s], or None.
     threshold_nm
-        Linkage breakaway threshold at impact [N·m] (inf when locked), or None.
+        Linkage breakaway threshold at impact [N·m] (inf when locked), from
+        ``linkage/state``, or None.
     preload_m
-        Spring compression x_so at impact, from ``tensor_motor/position`` [m], or None.
+        Spring compression x_so at impact, from ``tensor_motor/joint_states`` [m], or None.
     payload_kg
-        Payload at impact [kg], or None.
+        Payload at impact [kg], from ``linkage/state``, or None.
     locked
-        Whether the linkage was locked at impact, or None when not recorded.
+        Whether the linkage was locked at impact, from ``linkage/state``, or None when not
+        recorded. Each of these is held by stamp: the stream's last sample at or before the
+        impact's start (None without one).
     max_linkage_angle_rad
         Largest |beta| of ``linkage_joint`` from the start of the impact until the next
         impact starts, at most 0.5 s after its last contact [rad], or None.
@@ -252,8 +263,8 @@ class BagAnalysis:
     cfc
         The CFC class applied [Hz], or None.
     time_base
-        How log times were mapped to stamps: ``'/clock'``, the acceleration topic, or
-        ``'log time'``.
+        The clock the bag's log times follow: ``'/clock'`` when it was recorded, else the
+        acceleration topic (its stamps); every figure is placed by its header stamp.
     accel_samples, force_samples
         Samples read.
     impacts
@@ -317,27 +328,6 @@ def _vector(msg: Any, path: Sequence[str]) -> Tuple[float, float, float]:
     for name in path:
         v = getattr(v, name)
     return (v.x, v.y, v.z)
-
-
-class _Clock:
-    """Log time [ns] to the stamps' time [s], by interpolation between known pairs."""
-
-    def __init__(self, log_ns: Sequence[int], stamp_s: Sequence[float], source: str) -> None:
-        self.source = source
-        if len(log_ns):
-            order = np.argsort(np.asarray(log_ns, dtype=np.int64), kind='stable')
-            self.ref = int(np.asarray(log_ns, dtype=np.int64)[order[0]])
-            self.x = (np.asarray(log_ns, dtype=np.int64)[order] - self.ref) * 1e-9
-            self.y = np.asarray(stamp_s, dtype=float)[order]
-        else:
-            self.ref = 0
-            self.x = self.y = np.zeros(0)
-
-    def __call__(self, log_ns: Sequence[int]) -> np.ndarray:
-        x = (np.asarray(log_ns, dtype=np.int64) - self.ref) * 1e-9
-        if not len(self.x):
-            return x + self.ref * 1e-9
-        return np.interp(x, self.x, self.y)
 
 
 def _resolve_topics(reader: BagReader, settings: AnalyzeSettings
@@ -446,26 +436,14 @@ def parse_report(status: Any) -> Dict[str, Any]:
     return out
 
 
-def _series(samples: List[Tuple[int, Any]], extract, clock: Optional[_Clock] = None
-            ) -> Tuple[np.ndarray, np.ndarray]:
-    """Return (times [s], values) of a topic; stamps, or log times through ``clock``."""
+def _series(samples: List[Tuple[int, Any]], extract) -> Tuple[np.ndarray, np.ndarray]:
+    """Return (stamps [s], values) of a topic, in stamp order."""
     if not samples:
         return np.zeros(0), np.zeros(0)
-    if clock is None:
-        t = np.array([_stamp(m) for _, m in samples], dtype=float)
-    else:
-        t = clock([log for log, _ in samples])
+    t = np.array([_stamp(m) for _, m in samples], dtype=float)
     values = np.array([extract(m) for _, m in samples], dtype=float)
     order = np.argsort(t, kind='stable')
     return t[order], values[order]
-
-
-def _at(t: np.ndarray, v: np.ndarray, when: float) -> Optional[float]:
-    """Return the last value at or before ``when`` (else the first one), or None."""
-    if not len(t):
-        return None
-    k = int(np.searchsorted(t, when, side='right')) - 1
-    return float(v[max(k, 0)])
 
 
 def _joint_extractor(name: str):
@@ -520,8 +498,6 @@ def analyze_bag(path: os.PathLike, settings: AnalyzeSettings = AnalyzeSettings()
     for topic in context.values():
         if topic in topics:
             wanted[topic] = topics[topic]
-    if topics.get(_CLOCK_TOPIC) == _CLOCK_TYPE:
-        wanted[_CLOCK_TOPIC] = _CLOCK_TYPE
     reports = [n for n, t in topics.items() if t == _REPORT_TYPE and n.endswith(IMPACT_REPORT)]
     for topic in reports:
         wanted[topic] = _REPORT_TYPE
@@ -545,14 +521,10 @@ def analyze_bag(path: os.PathLike, settings: AnalyzeSettings = AnalyzeSettings()
             raise DataError(f'{reader.path}: CFC {settings.cfc:g} on {accel_topic}: '
                             f'{exc}') from None
 
-    # The clock: log time -> stamp time.
-    if data.get(_CLOCK_TOPIC):
-        clock = _Clock([log for log, _ in data[_CLOCK_TOPIC]],
-                       [m.clock.sec + 1e-9 * m.clock.nanosec for _, m in data[_CLOCK_TOPIC]],
-                       _CLOCK_TOPIC)
-    else:
-        clock = _Clock([log for log, _ in data[accel_topic]],
-                       [_stamp(m) for _, m in data[accel_topic]], accel_topic)
+    # Which clock the log times follow (reported; everything is placed by its stamp).
+    clock = reader.topics.get(_CLOCK_TOPIC)
+    time_base = _CLOCK_TOPIC if (topics.get(_CLOCK_TOPIC) == _CLOCK_TYPE and clock is not None
+                                 and clock.message_count) else accel_topic
 
     # Force [N] (magnitude) or detection from the acceleration.
     mag = np.sqrt(np.sum(av * av, axis=1))
@@ -572,7 +544,7 @@ def analyze_bag(path: os.PathLike, settings: AnalyzeSettings = AnalyzeSettings()
         events = detect_events(at, mag, at, av, det)
         detection = 'acceleration'
 
-    ctx = _context_series(data, context, clock)
+    ctx = _context_series(data, context)
     missing = [context[k] for k in _CONTEXT_TOPICS if not data.get(context[k])]
     if missing and detection == 'force':
         warnings.append(f'{reader.path.name}: no message on {", ".join(missing)}: the '
@@ -597,7 +569,7 @@ def analyze_bag(path: os.PathLike, settings: AnalyzeSettings = AnalyzeSettings()
     return BagAnalysis(
         path=reader.path, accel_topic=accel_topic, accel_type=accel_type,
         force_topic=force_topic, detection=detection, units=settings.units, cfc=settings.cfc,
-        time_base=clock.source, accel_samples=len(at), force_samples=len(ft),
+        time_base=time_base, accel_samples=len(at), force_samples=len(ft),
         impacts=tuple(impacts), monitor_reports=tuple(parsed), warnings=tuple(warnings))
 
 
@@ -614,38 +586,25 @@ def _drop_repeats(t: np.ndarray, v: np.ndarray, topic: str, name: str,
     return t[keep], v[keep]
 
 
-def _context_series(data: Dict[str, List[Tuple[int, Any]]], context: Dict[str, str],
-                    clock: _Clock) -> Dict[str, Tuple[np.ndarray, np.ndarray]]:
-    def get(key: str, extract, timed_by_clock: bool):
-        return _series(data.get(context[key], []), extract, clock if timed_by_clock else None)
-
-    def speed(m: Any) -> float:
-        v = m.twist.linear
-        return math.sqrt(v.x * v.x + v.y * v.y + v.z * v.z)
-
-    twist = data.get(context[TIP_TWIST], [])
-
-    def sampled(key: str):
-        # arm_sim publishes linkage/threshold, tensor_motor/position and tip/twist (stamped)
-        # together at every coarse sample: when the bag holds as many of each, the n-th
-        # unstamped value belongs to the n-th twist's stamp. Otherwise (another source, or
-        # a recording that began or ended mid-stream) fall back to the log times.
-        samples = data.get(context[key], [])
-        if samples and len(samples) == len(twist):
-            t = np.array([_stamp(m) for _, m in twist], dtype=float)
-            v = np.array([m.data for _, m in samples], dtype=float)
-            if np.all(np.diff(t) > 0):
-                return t, v
-        return get(key, lambda m: m.data, True)
-
-    return {
-        'speed': get(TIP_TWIST, speed, False),
-        'threshold': sampled(LINKAGE_THRESHOLD),
-        'preload': sampled(MOTOR_POSITION),
-        'payload': get(ARM_PAYLOAD, lambda m: m.data, True),
-        'locked': get(LINKAGE_LOCKED, lambda m: 1.0 if m.data else 0.0, True),
-        'beta': get(JOINT_STATES, _joint_extractor(LINKAGE_JOINT), False),
+def _context_series(data: Dict[str, List[Tuple[int, Any]]], context: Dict[str, str]
+                    ) -> Tuple[ImpactContext, Tuple[np.ndarray, np.ndarray]]:
+    """Return the impacts' context streams, by stamp, and the linkage rotation series."""
+    extract = {
+        TIP_TWIST: lambda m: speed_values(m.twist.linear.x, m.twist.linear.y,
+                                          m.twist.linear.z),
+        MOTOR_STATE: lambda m: joint_values(m.name, m.position, MOTOR_JOINT),
+        LINKAGE_STATE: lambda m: state_values([(kv.key, kv.value) for kv in m.status[0].values])
+        if m.status else {},
     }
+    streams = ImpactContext({context[name]: keys for name, keys in _CONTEXT_KEYS.items()})
+    for name in _CONTEXT_KEYS:
+        topic = context[name]
+        for _, msg in data.get(topic, []):
+            values = extract[name](msg)
+            if values:
+                streams.add(topic, _stamp(msg), values)
+    beta = _series(data.get(context[JOINT_STATES], []), _joint_extractor(LINKAGE_JOINT))
+    return streams, beta
 
 
 def _match(event: ImpactEvent, reports: List[Dict[str, Any]]) -> Optional[Dict[str, Any]]:
@@ -658,11 +617,12 @@ def _match(event: ImpactEvent, reports: List[Dict[str, Any]]) -> Optional[Dict[s
     return best
 
 
-def _impact(event: ImpactEvent, detection: str, ctx: Dict[str, Tuple[np.ndarray, np.ndarray]],
+def _impact(event: ImpactEvent, detection: str,
+            ctx: Tuple[ImpactContext, Tuple[np.ndarray, np.ndarray]],
             beta_until: float, monitor: Optional[Dict[str, Any]],
             series: Optional[ImpactSeries]) -> ImpactAnalysis:
-    locked = _at(*ctx['locked'], event.start_s)
-    bt, bv = ctx['beta']
+    streams, (bt, bv) = ctx
+    held = streams.at(event.start_s)
     k = (bt >= event.start_s) & (bt <= beta_until) & np.isfinite(bv)
     beta = float(np.max(np.abs(bv[k]))) if np.any(k) else None
     by_force = detection == 'force'
@@ -673,11 +633,11 @@ def _impact(event: ImpactEvent, detection: str, ctx: Dict[str, Tuple[np.ndarray,
         peak_force_time_s=event.peak_force_time_s if by_force else None,
         contacts=event.contacts,
         truncated=event.truncated,
-        impact_speed_mps=_at(*ctx['speed'], event.start_s),
-        threshold_nm=_at(*ctx['threshold'], event.start_s),
-        preload_m=_at(*ctx['preload'], event.start_s),
-        payload_kg=_at(*ctx['payload'], event.start_s),
-        locked=None if locked is None else bool(locked),
+        impact_speed_mps=held['impact_speed_mps'],
+        threshold_nm=held['threshold_nm'],
+        preload_m=held['preload_m'],
+        payload_kg=held['payload_kg'],
+        locked=held['locked'],
         max_linkage_angle_rad=beta, monitor=monitor, problems=event.problems, series=series)
 
 

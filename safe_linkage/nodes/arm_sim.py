@@ -60,7 +60,7 @@ from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import Marker, MarkerArray
 
-__all__ = ['ArmSim', 'main']
+__all__ = ['ArmSim', 'LINKAGE_STATE_KEYS', 'LINKAGE_STATE_STATUS', 'main']
 
 FRAME = frames.WORLD
 MOTION_KEYS = ('rest_time', 'accel_time', 'cruise_time', 'release_time', 'stop_time',
@@ -74,6 +74,10 @@ _MOTION_DOC = {
     'return_time': 'shortest time to return to the start pose',
 }
 _OK, _WARN, _ERROR = 0, 1, 2   # diagnostic levels, as numbers
+LINKAGE_STATE_STATUS = 'arm_sim: linkage state'
+"""The one status of each ``linkage/state`` message."""
+LINKAGE_STATE_KEYS = ('threshold_nm', 'payload_kg', 'locked')
+"""Its keys: the threshold [N·m] (``inf`` when locked), the payload [kg], the lock."""
 _TICK = 0.01          # wall-clock period of the simulation loop [s]
 _MAX_CHUNK = 0.02     # most simulated time per tick [s], so the executor stays responsive
 _MAX_LAG = 2.0        # behind the wall clock by more than this, real time starts over [s]
@@ -157,10 +161,12 @@ class ArmSim(Node):
         self.pub_motor = self.create_publisher(Float64, topics.MOTOR_POSITION, q)
         self.pub_motor_state = self.create_publisher(JointState, topics.MOTOR_STATE, q)
         self.pub_twist = self.create_publisher(TwistStamped, topics.TIP_TWIST, q)
+        self.pub_linkage_state = self.create_publisher(DiagnosticArray, topics.LINKAGE_STATE, q)
         self._pubs = {key: (pub, pub.topic_name) for key, pub in (
             ('accel', self.pub_accel), ('wrench', self.pub_wrench), ('joints', self.pub_joints),
             ('threshold', self.pub_threshold), ('motor', self.pub_motor),
-            ('motor_state', self.pub_motor_state), ('twist', self.pub_twist))}
+            ('motor_state', self.pub_motor_state), ('twist', self.pub_twist),
+            ('linkage_state', self.pub_linkage_state))}
         self.pub_payload = self.create_publisher(Float64, topics.ARM_PAYLOAD, topics.STATE_QOS)
         self.pub_locked = self.create_publisher(Bool, topics.LINKAGE_LOCKED, topics.STATE_QOS)
         self.pub_plan = self.create_publisher(JointTrajectory, topics.MOTION_PLAN,
@@ -581,21 +587,24 @@ class ArmSim(Node):
         self.published += n
         encoded = self._encode(block)
         coarse = block.coarse.tolist()
-        rows = {name: list(rows) for name, rows in encoded.items()}
+        rows = {name: rows if isinstance(rows, list) else [row.tobytes() for row in rows]
+                for name, rows in encoded.items()}
         pubs = self._pubs
         fine_pubs = tuple((pubs[k][0], rows[k], pubs[k][1]) for k in ('accel', 'wrench'))
+        # The stamped context (linkage_state, tensor_motor/joint_states, tip/twist) of a
+        # sample goes out with its other coarse topics: a monitor reads it by stamp.
         coarse_pubs = tuple((pubs[k][0], rows[k], pubs[k][1]) for k in (
-            'joints', 'threshold', 'motor', 'motor_state', 'twist'))
+            'joints', 'threshold', 'motor', 'motor_state', 'twist', 'linkage_state'))
         times = block.t.tolist()
         counts = self.counts
         k = 0
         for i in range(n):
             for pub, data, name in fine_pubs:
-                pub.publish(data[i].tobytes())
+                pub.publish(data[i])
                 counts[name] += 1
             if coarse[i]:
                 for pub, data, name in coarse_pubs:
-                    pub.publish(data[k].tobytes())
+                    pub.publish(data[k])
                     counts[name] += 1
                 k += 1
             if times[i] >= self._next_marker:
@@ -666,7 +675,18 @@ class ArmSim(Node):
                 tc, position=preload[:, None], effort=preload_force(spring, preload[:, None])),
             'twist': self._cdr['twist'].encode(
                 tc, np.column_stack((vx, vy, vz + zc, zc, zc, zc))),
+            'linkage_state': self._linkage_state(tc, threshold),
         }
+
+    def _linkage_state(self, t: np.ndarray, threshold: np.ndarray) -> list:
+        """Return ``linkage/state`` of the coarse samples: threshold, payload, lock as text."""
+        # The dynamics give an infinite threshold exactly when the linkage is locked (its
+        # bolts hold whatever the torque): the lock of each sample, from the sample itself.
+        payload = repr(float(self.scenario.arm.payload))
+        values = [(repr(x) if math.isfinite(x) else 'inf', payload,
+                   'false' if math.isfinite(x) else 'true') for x in threshold.tolist()]
+        return cdr.diagnostic_arrays(t, _OK, LINKAGE_STATE_STATUS, 'linkage',
+                                     LINKAGE_STATE_KEYS, values)
 
     def _send(self, pub, msg) -> None:
         """Publish one message and count it (the measurement blocks count their own)."""

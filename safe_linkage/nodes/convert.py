@@ -22,6 +22,7 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import AccelStamped, TwistStamped, Vector3Stamped, WrenchStamped
 from safe_linkage import names
+from safe_linkage.core.context import joint_values, speed_values, state_values
 from safe_linkage.core.errors import BagError
 from safe_linkage.core.events import ACCEL_FIELDS, FORCE_FIELDS
 from sensor_msgs.msg import Imu, JointState
@@ -29,7 +30,8 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 __all__ = ['JOINT_NAMES', 'MOTOR_JOINT', 'ACCEL_MESSAGES', 'FORCE_MESSAGES', 'vector',
            'stamp', 'seconds', 'joint_state', 'wrench', 'accel', 'twist', 'plan_message',
-           'plan_points', 'key_values', 'status', 'message_class']
+           'plan_points', 'key_values', 'status', 'message_class', 'twist_context',
+           'motor_context', 'linkage_state_context']
 
 JOINT_NAMES = list(names.JOINT_NAMES)
 """Joint names of ``joint_states``: theta [rad], beta [rad], x_h [m]."""
@@ -181,3 +183,21 @@ def message_class(msg_type: str) -> Any:
     except (ImportError, AttributeError):
         raise BagError(f'message type {msg_type} is not installed (no Python module '
                        f'{package}.msg with {name})') from None
+
+
+def twist_context(msg: TwistStamped) -> dict:
+    """Return an impact's context in a ``tip/twist`` sample: the tip speed [m/s]."""
+    v = msg.twist.linear
+    return speed_values(v.x, v.y, v.z)
+
+
+def motor_context(msg: JointState) -> dict:
+    """Return an impact's context in a ``tensor_motor/joint_states`` sample: x_so [m]."""
+    return joint_values(msg.name, msg.position, names.MOTOR_JOINT)
+
+
+def linkage_state_context(msg) -> dict:
+    """Return an impact's context in a ``linkage/state`` sample (its first status)."""
+    if not msg.status:
+        return {}
+    return state_values([(kv.key, kv.value) for kv in msg.status[0].values])

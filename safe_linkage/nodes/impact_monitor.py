@@ -24,10 +24,18 @@ acceleration may be ``AccelStamped``, ``Imu`` or ``Vector3Stamped`` in m/s² or 
 ``WrenchStamped`` or ``Vector3Stamped``, with an optional SAE J211 CFC filter: the options
 of ``safe-linkage analyze``. Stopped by SIGINT or SIGTERM during a contact, it reports the
 open event as truncated before it goes.
+
+An impact's context (tip speed, preload x_so, threshold, payload, lock) is the value each
+had at the impact's start stamp, held from the stamped streams ``tip/twist``,
+``tensor_motor/joint_states`` and ``linkage/state`` (:mod:`safe_linkage.core.context`, as
+``safe-linkage analyze`` reads it), never what arrived last: a report waits until every
+context stream that has a publisher has passed its start, at most until the contact
+streams are ``max_delay`` past its end (or ``event_timeout`` without any message); a
+report made without one of them says so in its ``problems``.
 """
 
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 import sys
 import time
@@ -42,13 +50,14 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from safe_linkage import names
+from safe_linkage.core.context import ImpactContext
 from safe_linkage.core.errors import check_range, ParameterError
 from safe_linkage.core.events import DetectorSettings, EventDetector, ImpactEvent
 from safe_linkage.core.scenario import GRAVITY
 from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.params import declare, declare_float, describe, values_of
 from safe_linkage.nodes.runner import events_executor, run_node
-from std_msgs.msg import Bool, Float64
+from sensor_msgs.msg import JointState
 
 __all__ = ['ImpactLimits', 'ImpactMonitor', 'main', 'event_level', 'event_values']
 
@@ -58,6 +67,7 @@ _UNITS = {'mps2': 1.0, 'g': GRAVITY}
 _DIAGNOSTICS_PERIOD = 1.0  # s of wall time between /diagnostics statuses at a steady level
 _CHECK_PERIOD = 0.1  # s of wall time between checks of the streams
 _RESTART_KEYS = ('force_on', 'force_off', 'merge_window', 'max_delay', 'min_accel_rate')
+_CONTEXT_HORIZON = 30.0  # s of stamp time of context samples kept (an event lasts < 5 s)
 # The ROS parameter of each DetectorSettings field: the core names the quantity, a refusal
 # names the parameter the user set.
 _DETECTOR_PARAMETERS = {'on_threshold': 'force_on', 'off_threshold': 'force_off',
@@ -219,12 +229,7 @@ class ImpactMonitor(Node):
         self.events: Deque[ImpactEvent] = deque(maxlen=1000)
         self.recent_reports: Deque[dict] = deque(maxlen=1000)
         self.reports = 0
-        self._twist: Deque[Tuple[float, float]] = deque(maxlen=5000)
-        self._latest = {'threshold_nm': math.nan, 'preload_m': math.nan,
-                        'payload_kg': math.nan, 'locked': False}
-        # Unstamped values, with the latest stamp seen on any topic when they arrived.
-        self._history: Deque[Tuple[float, str, float]] = deque(maxlen=2000)
-        self._now = -math.inf
+        self._held: List[ImpactEvent] = []   # closed, waiting for their context
         self._started = time.monotonic()
         self._last_impact: Optional[Tuple[bytes, str]] = None
         self._level: Optional[bytes] = None
@@ -234,6 +239,17 @@ class ImpactMonitor(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                               topics.COMMAND_QOS)
         q = topics.MEASUREMENT_QOS
+        # The context streams first: a simulator that starts once this node takes the contact
+        # streams (start_after_subscribers) finds these matched too.
+        self._context_subs = [
+            self.create_subscription(TwistStamped, topics.TIP_TWIST, self._on_twist, q),
+            self.create_subscription(JointState, topics.MOTOR_STATE, self._on_motor_state, q),
+            self.create_subscription(DiagnosticArray, topics.LINKAGE_STATE,
+                                     self._on_linkage_state, q)]
+        twist, motor, state = (sub.topic_name for sub in self._context_subs)
+        self.impact_context = ImpactContext(
+            {twist: ('impact_speed_mps',), motor: ('preload_m',),
+             state: ('threshold_nm', 'payload_kg', 'locked')}, horizon=_CONTEXT_HORIZON)
         accel_cls, self._accel_path = convert.ACCEL_MESSAGES[self._accel_kind]
         force_cls, self._force_path = convert.FORCE_MESSAGES[self._force_kind]
         accel_sub = self.create_subscription(
@@ -244,11 +260,6 @@ class ImpactMonitor(Node):
             event_callbacks=SubscriptionEventCallbacks(message_lost=self._lost('force')))
         self._watch = {'force': _StreamWatch(force_sub.topic_name, self._force_kind),
                        'accel': _StreamWatch(accel_sub.topic_name, self._accel_kind)}
-        self.create_subscription(TwistStamped, topics.TIP_TWIST, self._on_twist, q)
-        self.create_subscription(Float64, topics.LINKAGE_THRESHOLD, self._on_threshold, q)
-        self.create_subscription(Float64, topics.MOTOR_POSITION, self._on_motor, q)
-        self.create_subscription(Float64, topics.ARM_PAYLOAD, self._on_payload, topics.STATE_QOS)
-        self.create_subscription(Bool, topics.LINKAGE_LOCKED, self._on_locked, topics.STATE_QOS)
         # Wall-clock checks: a stalled stream must be seen even when /clock stalls too.
         self.create_timer(_CHECK_PERIOD, self._check,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -344,9 +355,8 @@ class ImpactMonitor(Node):
             The events reported.
 
         """
-        events = self.detector.flush(reason)
-        self._report(events)
-        return events
+        self._hold(self.detector.flush(reason))
+        return self._release(force=True)
 
     def stop(self) -> None:
         """Report what is open as truncated and wait for the reports to be delivered."""
@@ -364,39 +374,34 @@ class ImpactMonitor(Node):
         v = convert.vector(msg, self._accel_path)
         t = convert.seconds(msg.header.stamp)
         self._watch['accel'].seen(t)
-        self._now = max(self._now, t)
         s = self._scale
-        self._report(self.detector.add_accel(t, (v[0] * s, v[1] * s, v[2] * s)))
+        self._hold(self.detector.add_accel(t, (v[0] * s, v[1] * s, v[2] * s)))
+        self._release()
 
     def _on_wrench(self, msg) -> None:
         f = convert.vector(msg, self._force_path)
         t = convert.seconds(msg.header.stamp)
         self._watch['force'].seen(t)
-        self._now = max(self._now, t)
-        self._report(self.detector.add_force(t, math.sqrt(f[0] * f[0] + f[1] * f[1]
-                                                          + f[2] * f[2])))
+        self._hold(self.detector.add_force(t, math.sqrt(f[0] * f[0] + f[1] * f[1]
+                                                        + f[2] * f[2])))
+        self._release()
 
     def _on_twist(self, msg: TwistStamped) -> None:
-        v = msg.twist.linear
-        t = convert.seconds(msg.header.stamp)
-        self._now = max(self._now, t)
-        self._twist.append((t, math.hypot(v.x, v.y, v.z)))
+        self._context_sample(self._context_subs[0], msg.header.stamp,
+                             convert.twist_context(msg))
 
-    def _on_threshold(self, msg: Float64) -> None:
-        self._latest['threshold_nm'] = msg.data
-        self._history.append((self._now, 'threshold_nm', msg.data))
+    def _on_motor_state(self, msg: JointState) -> None:
+        self._context_sample(self._context_subs[1], msg.header.stamp,
+                             convert.motor_context(msg))
 
-    def _on_motor(self, msg: Float64) -> None:
-        self._latest['preload_m'] = msg.data
-        self._history.append((self._now, 'preload_m', msg.data))
+    def _on_linkage_state(self, msg: DiagnosticArray) -> None:
+        self._context_sample(self._context_subs[2], msg.header.stamp,
+                             convert.linkage_state_context(msg))
 
-    def _on_payload(self, msg: Float64) -> None:
-        self._latest['payload_kg'] = msg.data
-        self._history.append((self._now, 'payload_kg', msg.data))
-
-    def _on_locked(self, msg: Bool) -> None:
-        self._latest['locked'] = bool(msg.data)
-        self._history.append((self._now, 'locked', bool(msg.data)))
+    def _context_sample(self, sub, stamp, values: dict) -> None:
+        if values:
+            self.impact_context.add(sub.topic_name, convert.seconds(stamp), values)
+            self._release()
 
     # -- the streams' status --------------------------------------------------------------
 
@@ -429,7 +434,7 @@ class ImpactMonitor(Node):
     def _check(self) -> None:
         timeout = self.get_parameter('event_timeout').value
         now = time.monotonic()
-        if self.detector.in_event and all(
+        if (self.detector.in_event or self._held) and all(
                 w.arrived is None or now - w.arrived > timeout for w in self._watch.values()):
             self.close(f'no message on either stream for {timeout:g} s (event_timeout): '
                        f'closed with what arrived')
@@ -461,6 +466,7 @@ class ImpactMonitor(Node):
                 f'{name}_out_of_order': c.out_of_order, f'{name}_duplicated': c.duplicated,
                 f'{name}_not_finite': c.not_finite})
         values['event_open'] = self.detector.in_event
+        values['reports_waiting_for_context'] = len(self._held)
         values['reports'] = self.reports
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
@@ -473,60 +479,98 @@ class ImpactMonitor(Node):
 
     # -- reports --------------------------------------------------------------------------
 
-    def _snapshot(self, t: float) -> dict:
-        """Return the context at the start of an event: speed, threshold, preload, ..."""
-        speed = math.nan
-        for stamp, value in reversed(self._twist):
-            if stamp <= t:
-                speed = value
-                break
-        context = dict(self._latest)
-        found = set()
-        for stamp, key, value in reversed(self._history):
-            if stamp <= t and key not in found:
-                context[key] = value
-                found.add(key)
-        context['impact_speed_mps'] = speed
-        return context
+    def _hold(self, events: List[ImpactEvent]) -> None:
+        """Keep closed events until their context is there (see :meth:`_release`)."""
+        self._held.extend(events)
 
-    def _report(self, events: List[ImpactEvent]) -> None:
-        for event in events:
-            self.events.append(event)
-            self.reports += 1
-            context = self._snapshot(event.start_s)
-            counts = {}
-            for name, c in (('force', self.detector.force_counts),
-                            ('accel', self.detector.accel_counts)):
-                counts[f'{name}_out_of_order'] = c.out_of_order
-                counts[f'{name}_duplicated'] = c.duplicated
-                counts[f'{name}_not_finite'] = c.not_finite
-            values = event_values(event, context)
-            values.update(counts)
-            level = event_level(event, self.limits())
-            hic36 = (f'{event.hic36:.2f} ({1e3 * event.hic36_t1_s:.1f}-'
-                     f'{1e3 * event.hic36_t2_s:.1f} ms)' if event.measured
-                     else 'not measured')
-            line = (f'impact {event.index}: HIC36 {hic36}, HIC15 '
-                    f'{event.hic15:.2f}, peak force {event.peak_force_n:.1f} N, peak accel '
-                    f'{event.peak_accel_mps2:.1f} m/s², at {context["impact_speed_mps"]:.3f} '
-                    f'm/s, {"locked" if context["locked"] else "free"}, threshold '
-                    f'{context["threshold_nm"]:.3g} N·m: {_LEVELS[level]}'
-                    + (' (truncated)' if event.truncated else '')
-                    + (f' [{"; ".join(event.problems)}]' if event.problems else ''))
-            msg = DiagnosticArray()
-            msg.header.stamp = convert.stamp(event.start_s)
-            msg.status = [convert.status(f'impact_monitor: impact {event.index}', level, line,
-                                         values)]
-            self.pub_report.publish(msg)
-            self.recent_reports.append({'level': _LEVELS[level], 'line': line,
-                                        'values': values})
-            if level == DiagnosticStatus.OK:
-                self.get_logger().info(line)
-            else:
-                self.get_logger().warning(line)
-            self._last_impact = (level, line)
-        if events:
+    def _release(self, force: bool = False) -> List[ImpactEvent]:
+        """
+        Report the held events whose context has come, in their order; return them.
+
+        An event waits while a context stream with a publisher (or samples seen) has not yet
+        passed its start stamp, and the contact streams are at most ``max_delay`` past its
+        end; ``force`` (a stop, the end of the data, ``event_timeout``) reports them all.
+        """
+        if not self._held:
+            return []
+        for sub in self._context_subs:
+            if sub.get_publisher_count() > 0:
+                self.impact_context.expect(sub.topic_name)
+        bound = self.get_parameter('max_delay').value
+        newest = max(self.detector.newest)
+        done = []
+        while self._held:
+            event = self._held[0]
+            behind = self.impact_context.behind(event.start_s)
+            if behind and not force and newest - event.end_s <= bound:
+                break
+            self._held.pop(0)
+            self._report(event, behind)
+            done.append(event)
+        if done:
             self._publish_status(force=True)
+        return done
+
+    def _context_of(self, event: ImpactEvent, behind: List[str]) -> Tuple[dict, List[str]]:
+        """Return the event's context values and what is doubtful about them."""
+        held = self.impact_context.at(event.start_s)
+        context = {key: (math.nan if value is None else value) for key, value in held.items()}
+        problems = []
+        for topic in behind:
+            since = self.impact_context.held_from(topic, event.start_s)
+            keys = ', '.join(self._stream_keys(topic))
+            newest = self.impact_context.newest(topic)
+            problems.append(
+                f'context: {topic} has no sample at or after the impact start '
+                f'({event.start_s:.6f} s; its newest is {newest:.6f} s): {keys} '
+                + (f'held from {since:.6f} s' if since is not None else 'unknown'))
+        return context, problems
+
+    def _stream_keys(self, topic: str) -> tuple:
+        for sub, keys in zip(self._context_subs, (('impact_speed_mps',), ('preload_m',),
+                                                  ('threshold_nm', 'payload_kg', 'locked'))):
+            if sub.topic_name == topic:
+                return keys
+        return ()
+
+    def _report(self, event: ImpactEvent, behind: List[str]) -> None:
+        self.events.append(event)
+        self.reports += 1
+        context, problems = self._context_of(event, behind)
+        if problems:
+            event = replace(event, problems=event.problems + tuple(problems))
+        counts = {}
+        for name, c in (('force', self.detector.force_counts),
+                        ('accel', self.detector.accel_counts)):
+            counts[f'{name}_out_of_order'] = c.out_of_order
+            counts[f'{name}_duplicated'] = c.duplicated
+            counts[f'{name}_not_finite'] = c.not_finite
+        values = event_values(event, context)
+        values.update(counts)
+        level = event_level(event, self.limits())
+        hic36 = (f'{event.hic36:.2f} ({1e3 * event.hic36_t1_s:.1f}-'
+                 f'{1e3 * event.hic36_t2_s:.1f} ms)' if event.measured
+                 else 'not measured')
+        locked = context['locked']
+        lock = 'locked' if locked is True else 'free' if locked is False else 'lock unknown'
+        line = (f'impact {event.index}: HIC36 {hic36}, HIC15 '
+                f'{event.hic15:.2f}, peak force {event.peak_force_n:.1f} N, peak accel '
+                f'{event.peak_accel_mps2:.1f} m/s², at {context["impact_speed_mps"]:.3f} '
+                f'm/s, {lock}, threshold {context["threshold_nm"]:.3g} N·m: {_LEVELS[level]}'
+                + (' (truncated)' if event.truncated else '')
+                + (f' [{"; ".join(event.problems)}]' if event.problems else ''))
+        msg = DiagnosticArray()
+        msg.header.stamp = convert.stamp(event.start_s)
+        msg.status = [convert.status(f'impact_monitor: impact {event.index}', level, line,
+                                     values)]
+        self.pub_report.publish(msg)
+        self.recent_reports.append({'level': _LEVELS[level], 'line': line,
+                                    'values': values})
+        if level == DiagnosticStatus.OK:
+            self.get_logger().info(line)
+        else:
+            self.get_logger().warning(line)
+        self._last_impact = (level, line)
 
 
 def main(args=None) -> None:

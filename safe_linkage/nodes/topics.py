@@ -24,18 +24,19 @@ late subscriber needs (the payload, the lock, the motion plan) is transient-loca
 
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, qos_profile_parameter_events,
                        QoSProfile, ReliabilityPolicy)
-from safe_linkage.names import (ARM_PAYLOAD, CLOCK, CONTACT_WRENCH, CONTROLLER_READY,
-                                DIAGNOSTICS, ESTIMATED_PAYLOAD, HEAD_ACCEL, IMPACT_REPORT,
-                                JOINT_STATES, LINKAGE_LOCK_SERVICE, LINKAGE_LOCKED,
+from safe_linkage.names import (ARM_PAYLOAD, CLOCK, CONTACT_WRENCH, CONTROLLER_READY, DIAGNOSTICS,
+                                ESTIMATED_PAYLOAD, HEAD_ACCEL, IMPACT_REPORT, JOINT_STATES,
+                                LINKAGE_LOCK_SERVICE, LINKAGE_LOCKED, LINKAGE_STATE,
                                 LINKAGE_THRESHOLD, MARKERS, MOTION_PLAN, MOTOR_POSITION,
                                 MOTOR_SETPOINT, MOTOR_STATE, PARAMETER_EVENTS, PREDICTED_HIC36,
                                 PREDICTED_PEAK_FORCE, PRELOAD_CONTROLLER, private,
-                                REQUIRED_THRESHOLD, RESET, ROBOT_DESCRIPTION, ROSOUT,
-                                START_IMPACT, SUITE_TOPICS, TF, TF_STATIC, TIP_TWIST)
+                                REQUIRED_THRESHOLD, RESET, ROBOT_DESCRIPTION, ROSOUT, START_IMPACT,
+                                SUITE_TOPICS, TF, TF_STATIC, TIP_TWIST)
 
 __all__ = [
     'CLOCK', 'JOINT_STATES', 'CONTACT_WRENCH', 'HEAD_ACCEL', 'LINKAGE_THRESHOLD',
-    'LINKAGE_LOCKED', 'LINKAGE_LOCK_SERVICE', 'MOTOR_POSITION', 'MOTOR_STATE', 'MOTOR_SETPOINT',
+    'LINKAGE_LOCKED', 'LINKAGE_STATE', 'LINKAGE_LOCK_SERVICE', 'MOTOR_POSITION', 'MOTOR_STATE',
+    'MOTOR_SETPOINT',
     'TIP_TWIST',
     'ARM_PAYLOAD', 'MOTION_PLAN', 'MARKERS', 'IMPACT_REPORT', 'DIAGNOSTICS',
     'TF', 'TF_STATIC', 'ROBOT_DESCRIPTION', 'TF_QOS', 'REQUIRED_THRESHOLD', 'PREDICTED_HIC36',
@@ -90,6 +91,7 @@ OFFERED = {
     CONTACT_WRENCH: ('geometry_msgs/msg/WrenchStamped', MEASUREMENT_QOS),
     HEAD_ACCEL: ('geometry_msgs/msg/AccelStamped', MEASUREMENT_QOS),
     LINKAGE_THRESHOLD: ('std_msgs/msg/Float64', MEASUREMENT_QOS),
+    LINKAGE_STATE: ('diagnostic_msgs/msg/DiagnosticArray', MEASUREMENT_QOS),
     MOTOR_POSITION: ('std_msgs/msg/Float64', MEASUREMENT_QOS),
     MOTOR_STATE: ('sensor_msgs/msg/JointState', MEASUREMENT_QOS),
     TIP_TWIST: ('geometry_msgs/msg/TwistStamped', MEASUREMENT_QOS),
