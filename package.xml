@@ -32,10 +32,10 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
-  <!-- PyPI only (no rosdep key; pip install -r requirements.txt): mcap and
-       mcap-ros2-support (the bag layer), dask and distributed (the sweep on a Dask
-       cluster), foxglove-sdk (the live view of `safe-linkage run`), rosbags (tests: an
-       independent bag reader). -->
+  <!-- PyPI only (no rosdep key; pip install -c constraints.txt NAME..., see docs/ros2.md,
+       "Python dependencies in a workspace"): mcap and mcap-ros2-support (the bag layer),
+       dask and distributed (the sweep on a Dask cluster), foxglove-sdk (the live view of
+       `safe-linkage run`), rosbags (tests: an independent bag reader). -->
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>

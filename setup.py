@@ -23,14 +23,16 @@ package_name = 'safe_linkage'
 
 # One entry per executable: `ros2 run safe_linkage <name>` finds them in
 # lib/safe_linkage/ after a colcon build; a pip install puts them on PATH.
+# Each imports its module only when it runs (safe_linkage/entry_points.py), so a Python
+# package missing there is one line naming it, not a traceback.
 CONSOLE_SCRIPTS = [
-    'safe-linkage = safe_linkage.cli:main',
-    'arm_sim = safe_linkage.nodes.arm_sim:main',
-    'preload_controller = safe_linkage.nodes.preload_controller:main',
-    'impact_monitor = safe_linkage.nodes.impact_monitor:main',
-    'bag_recorder = safe_linkage.nodes.bag_recorder:main',
-    'bag_player = safe_linkage.nodes.bag_player:main',
-    'bringup = safe_linkage.nodes.bringup:main',
+    'safe-linkage = safe_linkage.entry_points:cli',
+    'arm_sim = safe_linkage.entry_points:arm_sim',
+    'preload_controller = safe_linkage.entry_points:preload_controller',
+    'impact_monitor = safe_linkage.entry_points:impact_monitor',
+    'bag_recorder = safe_linkage.entry_points:bag_recorder',
+    'bag_player = safe_linkage.entry_points:bag_player',
+    'bringup = safe_linkage.entry_points:bringup',
 ]
 
 setup(
@@ -39,7 +41,9 @@ setup(
     packages=find_packages(exclude=['test', 'test.*', 'bench']),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
-        ('share/' + package_name, ['package.xml']),
+        # The pins too: the one line of a missing dependency names the pinned version, and
+        # a workspace installs the PyPI-only ones from them (docs/ros2.md).
+        ('share/' + package_name, ['package.xml', 'requirements.txt', 'constraints.txt']),
         ('share/' + package_name + '/config',
          sorted(glob('config/*.yaml') + glob('config/*.json'))),
         ('share/' + package_name + '/launch', sorted(glob('launch/*.launch.py'))),

@@ -38,36 +38,26 @@ What the package holds:
 Everything outside ``safe_linkage.nodes`` is ROS-free.
 """
 
-from safe_linkage.core import (
-    cfc_filter,
-    DataError,
-    hic,
-    HicResult,
-    ImpactResult,
-    ImpactSummary,
-    load_scenario,
-    ParameterError,
-    SafeLinkageError,
-    Scenario,
-    ScenarioError,
-    simulate,
-    simulate_batch,
-    SolverOptions,
-)
-
 __version__ = '0.1.0'
 
-# The studies load on first use: nodes import this package too, and should not pay for
-# scipy.optimize, the study modules and their imports at start-up.
+# Everything loads on first use (PEP 562): the console scripts (entry_points) import this
+# package before anything else, and a Python package missing there must be their own one
+# line, not a traceback from here; and nodes should not pay at start-up for scipy.optimize,
+# the study modules and their imports.
+_CORE = ('cfc_filter', 'DataError', 'hic', 'HicResult', 'ImpactResult', 'ImpactSummary',
+         'load_scenario', 'ParameterError', 'SafeLinkageError', 'Scenario', 'ScenarioError',
+         'simulate', 'simulate_batch', 'SolverOptions')
 _STUDIES = {'min_preload': 'safe_linkage.studies.min_preload',
             'safe_speed': 'safe_linkage.studies.safe_speed',
             'sweep': 'safe_linkage.studies.sweep'}
 
 
 def __getattr__(name: str):
-    """Return a study function, importing its module on first use (PEP 562)."""
+    """Return a public name, importing its module on first use (PEP 562)."""
+    import importlib
+    if name in _CORE:
+        return getattr(importlib.import_module('safe_linkage.core'), name)
     if name in _STUDIES:
-        import importlib
         return getattr(importlib.import_module(_STUDIES[name]), name)
     raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
 

@@ -199,6 +199,32 @@ def test_the_command_line_runs_under_ros2_run(user, tmp_path):
     assert not has_traceback(bad.stdout + bad.stderr)
 
 
+def test_a_node_whose_python_lacks_a_package_says_which_in_one_line(user, tmp_path):
+    # The workspace as a ROS user has it before installing the PyPI-only packages
+    # (docs/ros2.md): without what the tests lend it from .venv.
+    env = dict(user.env)
+    env['PYTHONPATH'] = os.pathsep.join(
+        p for p in env.get('PYTHONPATH', '').split(os.pathsep)
+        if p and p != str(user.work / 'pydeps'))
+    python = interpreter_of(user.install / PACKAGE / 'lib' / PACKAGE / 'bag_recorder')
+    probe = subprocess.run([python, '-c', 'import mcap'], env=env, capture_output=True,
+                           timeout=60)
+    if probe.returncode == 0:
+        pytest.skip(f'{python} has mcap: nothing is missing to report')
+    done = subprocess.run(['ros2', 'run', PACKAGE, 'bag_recorder', '--ros-args', '-p',
+                           f'bag_path:={tmp_path / "bag"}'], env=env, cwd=tmp_path,
+                          capture_output=True, text=True, timeout=120,
+                          stdin=subprocess.DEVNULL)
+    text = done.stdout + done.stderr
+    assert done.returncode == 1, text
+    assert not has_traceback(text), text
+    lines = [line for line in done.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, text
+    assert lines[0].startswith('error: bag_recorder needs the Python package mcap, '), text
+    assert re.search(r'pip install mcap==\d', lines[0]), text
+    assert not (tmp_path / 'bag').exists()
+
+
 def test_bag_player_plays_under_ros2_run_until_ctrl_c(user, tmp_path):
     from safe_linkage.bag import BagWriter
     bag = tmp_path / 'bag'

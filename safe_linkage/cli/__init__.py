@@ -40,6 +40,7 @@ from typing import Optional, Sequence
 from safe_linkage.cli import bag, hic, run, simulate, studies
 from safe_linkage.cli.common import EXIT_USAGE, parse_assignment
 from safe_linkage.core.errors import SafeLinkageError
+from safe_linkage.entry_points import missing_dependency
 
 __all__ = ['main', 'build_parser', 'parse_assignment']
 
@@ -79,6 +80,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except BrokenPipeError:
         return 0
     except Exception as exc:  # noqa: B902 - the last resort: one line, never a traceback
+        line = missing_dependency(exc, f'safe-linkage {args.command}') \
+            if isinstance(exc, ModuleNotFoundError) else None
+        if line is not None:   # a Python package this Python lacks
+            print(line, file=sys.stderr)
+            return 1
         text = ' '.join(str(exc).split()) or 'no message'
         print(f'error: internal error ({type(exc).__name__}: {text}); please report it with '
               f'the command line that caused it', file=sys.stderr)

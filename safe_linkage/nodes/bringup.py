@@ -303,9 +303,10 @@ def _start_recorder(bag: str, argv: List[str]) -> subprocess.Popen:
     ros_args = argv[argv.index('--ros-args') + 1:] if '--ros-args' in argv else []
     # A session of its own, so a terminal's Ctrl-C reaches this process alone, which then
     # ends the recorder once; should this process die, the kernel sends the recorder SIGINT.
-    return subprocess.Popen([sys.executable, '-m', 'safe_linkage.nodes.bag_recorder',
-                             '--ros-args', '-p', f'bag_path:={bag}', '-p', 'use_sim_time:=true',
-                             *ros_args], start_new_session=True, preexec_fn=_end_with_parent)
+    return subprocess.Popen([sys.executable, '-m', 'safe_linkage.entry_points',
+                             'bag_recorder', '--ros-args', '-p', f'bag_path:={bag}', '-p',
+                             'use_sim_time:=true', *ros_args],
+                            start_new_session=True, preexec_fn=_end_with_parent)
 
 
 def _libc_prctl():
