@@ -446,7 +446,8 @@ class TestArmSimAlone:
                                 'transient_local', '--qos-reliability', 'reliable')
         assert {'base_link', 'tip', 'head_mount'} <= set(
             re.findall(r'child_frame_id: (\S+)', static)), static
-        done = user.query('topic', 'info', '/tf', '-v')
+        # Without the daemon: one started just now may not have seen /tf yet.
+        done = user.query('topic', 'info', '/tf', '-v', '--no-daemon')
         assert done.returncode == 0, done.stderr
         info = done.stdout
         assert 'Type: tf2_msgs/msg/TFMessage' in info, info

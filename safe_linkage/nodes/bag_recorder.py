@@ -363,7 +363,8 @@ class BagRecorder(Node):
             # A reader of the new type can be made only once the old one is gone, which
             # the executor does after this callback: the next look makes it.
             self.destroy_subscription(self._recording.pop(name))
-            self.executor.create_task(self._discover_tick)
+            if self.executor is not None:   # else the next graph change looks again
+                self.executor.create_task(self._discover_tick)
             return
         if not same:
             return
