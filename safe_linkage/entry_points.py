@@ -54,9 +54,10 @@ _PROGRAMS = {
 def _constraints() -> Optional[Path]:
     """Return the package's pins (constraints.txt): the source tree's, or the installed one."""
     package = Path(__file__).resolve().parent
-    for candidate in (package.parent / 'constraints.txt',
-                      # <prefix>/lib/pythonX.Y/site-packages/safe_linkage
-                      package.parents[3] / 'share' / 'safe_linkage' / 'constraints.txt'):
+    candidates = [package.parent / 'constraints.txt']
+    if len(package.parents) > 3:   # <prefix>/lib/pythonX.Y/site-packages/safe_linkage
+        candidates.append(package.parents[3] / 'share' / 'safe_linkage' / 'constraints.txt')
+    for candidate in candidates:
         if candidate.is_file():
             return candidate
     return None

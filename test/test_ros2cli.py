@@ -446,10 +446,16 @@ class TestArmSimAlone:
                                 'transient_local', '--qos-reliability', 'reliable')
         assert {'base_link', 'tip', 'head_mount'} <= set(
             re.findall(r'child_frame_id: (\S+)', static)), static
-        # Without the daemon: one started just now may not have seen /tf yet.
-        done = user.query('topic', 'info', '/tf', '-v', '--no-daemon')
-        assert done.returncode == 0, done.stderr
-        info = done.stdout
+        # ros2 topic info looks at the graph once, as its node has discovered it so far:
+        # "Unknown topic" until then, so it is asked again (bounded) until it knows /tf.
+        answers = []
+
+        def known():
+            answers.append(user.query('topic', 'info', '/tf', '-v', '--no-daemon'))
+            return None if answers[-1].returncode == 0 else answers[-1].stderr.strip()
+
+        user.wait_for(known, timeout=60.0, period=0.5)
+        info = answers[-1].stdout
         assert 'Type: tf2_msgs/msg/TFMessage' in info, info
         assert re.search(r'Node name: arm_sim\s', info), info
         assert JAZZY_TF_MESSAGE in info, info

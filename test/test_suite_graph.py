@@ -332,6 +332,10 @@ def test_controller_and_monitor_parameters(tmp_path, graph, procs):
                               lambda m: m.data)
     reports = graph.collect(DiagnosticArray, topics.IMPACT_REPORT, topics.REPORT_QOS,
                             report_values)
+    # The stamped threshold (linkage/state), as the monitor reads an impact's context.
+    states = graph.collect(DiagnosticArray, topics.LINKAGE_STATE, topics.MEASUREMENT_QOS,
+                           lambda m: (m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec,
+                                      report_values(m)['threshold_nm']))
     start(procs, tmp_path, 'impact_monitor', 'use_sim_time:=true')
     start(procs, tmp_path, 'preload_controller', 'use_sim_time:=true', 'arm.plane:=vertical')
     start(procs, tmp_path, 'arm_sim', 'auto_cycle:=false', 'arm.plane:=vertical',
@@ -383,7 +387,15 @@ def test_controller_and_monitor_parameters(tmp_path, graph, procs):
     assert answer.success, answer.message
     assert graph.spin_until(lambda: reports, timeout=120.0)
     assert reports[0]['hic36'] > 1.0 and reports[0]['level'] == DiagnosticStatus.ERROR
-    assert reports[0]['threshold_nm'] == pytest.approx(5.0, rel=0.01)
+    # The threshold at the impact's start stamp: the simulator's there, held from its last
+    # linkage/state sample at or before the start (not the 5 N m of the arm at rest: the
+    # axial loads of the approach, centrifugal and the weight in this vertical plane, move
+    # it by a few per cent, docs/model.md section 1; 10 % bounds that).
+    t_start = reports[0]['start_s']
+    assert graph.spin_until(lambda: states and states[-1][0] >= t_start)
+    held = [value for stamp, value in states if stamp <= t_start][-1]
+    assert reports[0]['threshold_nm'] == held
+    assert held == pytest.approx(5.0, rel=0.1)
 
 
 def test_stale_joint_states_hold_the_setpoint_and_report_error(tmp_path, graph, procs):
