@@ -451,8 +451,13 @@ class TestArmSimAlone:
         answers = []
 
         def known():
+            # Known, and its publisher's node too (an endpoint is discovered before the
+            # node it belongs to: _NODE_NAME_UNKNOWN_ meanwhile).
             answers.append(user.query('topic', 'info', '/tf', '-v', '--no-daemon'))
-            return None if answers[-1].returncode == 0 else answers[-1].stderr.strip()
+            done = answers[-1]
+            if done.returncode == 0 and 'Node name: arm_sim' in done.stdout:
+                return None
+            return done.stderr.strip() or done.stdout.strip()[-300:]
 
         user.wait_for(known, timeout=60.0, period=0.5)
         info = answers[-1].stdout

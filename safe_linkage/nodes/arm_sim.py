@@ -622,8 +622,13 @@ class ArmSim(Node):
         wait cannot be made.
         """
         deadline = time.monotonic() + 10.0
-        for pub in self.publishers:
-            if pub.topic_name == names.ROSOUT:
+        # This node's own topics, the measurement streams first; not the topics every node
+        # publishes on (/diagnostics, /parameter_events, /rosout), whose readers may be slow
+        # to acknowledge and would use up the time.
+        shared = (names.DIAGNOSTICS, names.PARAMETER_EVENTS, names.ROSOUT)
+        first = [pub for pub, _ in self._pubs.values()]
+        for pub in first + [p for p in self.publishers if p not in first]:
+            if pub.topic_name in shared:
                 continue
             try:
                 pub.wait_for_all_acked(Duration(seconds=max(deadline - time.monotonic(), 0.0)))
