@@ -31,7 +31,7 @@ import collections
 import math
 import sys
 import time
-from typing import List
+from typing import List, Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import AccelStamped, Point, TwistStamped, WrenchStamped
@@ -41,6 +41,7 @@ from rclpy.clock import Clock as WallClock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import qos_check_compatible, QoSCompatibility
 from rosgraph_msgs.msg import Clock
 from safe_linkage import cdr, frames, names
 from safe_linkage.core.dynamics import ArmDynamics
@@ -59,7 +60,7 @@ from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import Marker, MarkerArray
 
-__all__ = ['ArmSim', 'main']
+__all__ = ['ArmSim', 'LINKAGE_STATE_KEYS', 'LINKAGE_STATE_STATUS', 'main']
 
 FRAME = frames.WORLD
 MOTION_KEYS = ('rest_time', 'accel_time', 'cruise_time', 'release_time', 'stop_time',
@@ -73,9 +74,14 @@ _MOTION_DOC = {
     'return_time': 'shortest time to return to the start pose',
 }
 _OK, _WARN, _ERROR = 0, 1, 2   # diagnostic levels, as numbers
+LINKAGE_STATE_STATUS = 'arm_sim: linkage state'
+"""The one status of each ``linkage/state`` message."""
+LINKAGE_STATE_KEYS = ('threshold_nm', 'payload_kg', 'locked')
+"""Its keys: the threshold [N·m] (``inf`` when locked), the payload [kg], the lock."""
 _TICK = 0.01          # wall-clock period of the simulation loop [s]
 _MAX_CHUNK = 0.02     # most simulated time per tick [s], so the executor stays responsive
 _MAX_LAG = 2.0        # behind the wall clock by more than this, real time starts over [s]
+_WAIT_WARN = 5.0      # waiting this long for start_after_subscribers is WARN [s, wall clock]
 
 
 class ArmSim(Node):
@@ -127,11 +133,15 @@ class ArmSim(Node):
                                          1.0, 1000.0, read_only=True)
         self.declare_parameter('start_after_subscribers', '', describe(
             'comma-separated node names (e.g. "impact_monitor,bag_recorder"): the simulation '
-            'starts once each of them subscribes to head/accel and contact/wrench, so they '
-            'miss no contact sample; empty starts at once', kind=str, read_only=True))
+            'starts once each of them subscribes to head/accel and contact/wrench and every '
+            "subscription of this node's topics seen has matched, so they miss no sample; "
+            'a wait longer than 5 s is WARN on /diagnostics, naming whom it waits for; empty '
+            'starts at once', kind=str, read_only=True))
         self._awaited = [n.strip() for n in
                          self.get_parameter('start_after_subscribers').value.split(',')
                          if n.strip()]
+        self._wait_began = time.monotonic()
+        self._wait_warned = False
         self.sim = LiveSimulator(self.scenario, self._motion(),
                                  SamplingSettings(fine_rate=fine, coarse_rate=coarse,
                                                   contact_margin=margin),
@@ -140,6 +150,8 @@ class ArmSim(Node):
         self._sequence = self._parse_sequence(self.get_parameter('cycle_sequence').value)
         self._dyn = ArmDynamics(self.scenario)
 
+        # Messages published per topic (absolute names): what a subscriber should have.
+        self.counts = collections.Counter()
         self.pub_clock = self.create_publisher(Clock, topics.CLOCK, topics.CLOCK_QOS)
         q = topics.MEASUREMENT_QOS
         self.pub_joints = self.create_publisher(JointState, topics.JOINT_STATES, q)
@@ -149,10 +161,12 @@ class ArmSim(Node):
         self.pub_motor = self.create_publisher(Float64, topics.MOTOR_POSITION, q)
         self.pub_motor_state = self.create_publisher(JointState, topics.MOTOR_STATE, q)
         self.pub_twist = self.create_publisher(TwistStamped, topics.TIP_TWIST, q)
+        self.pub_linkage_state = self.create_publisher(DiagnosticArray, topics.LINKAGE_STATE, q)
         self._pubs = {key: (pub, pub.topic_name) for key, pub in (
             ('accel', self.pub_accel), ('wrench', self.pub_wrench), ('joints', self.pub_joints),
             ('threshold', self.pub_threshold), ('motor', self.pub_motor),
-            ('motor_state', self.pub_motor_state), ('twist', self.pub_twist))}
+            ('motor_state', self.pub_motor_state), ('twist', self.pub_twist),
+            ('linkage_state', self.pub_linkage_state))}
         self.pub_payload = self.create_publisher(Float64, topics.ARM_PAYLOAD, topics.STATE_QOS)
         self.pub_locked = self.create_publisher(Bool, topics.LINKAGE_LOCKED, topics.STATE_QOS)
         self.pub_plan = self.create_publisher(JointTrajectory, topics.MOTION_PLAN,
@@ -193,8 +207,6 @@ class ArmSim(Node):
         self._sim0 = self.sim.t
         self.setpoints_refused = 0
         self.published = 0
-        # Messages published per topic (absolute names): what a subscriber should have.
-        self.counts = collections.Counter()
         self._flushed = False
         self._publish_state()
         self._publish_plan()
@@ -445,11 +457,12 @@ class ArmSim(Node):
                   'setpoint_age_s': float(age), 'holds': self.sim.holds,
                   'motor_position_m': float(self.sim.preload),
                   'motor_target_m': float(self.sim.target),
-                  'locked': bool(self.sim.locked), 'lock_deferred': self._lock_deferred}
+                  'locked': bool(self.sim.locked), 'lock_deferred': self._lock_deferred,
+                  'waiting_for_subscribers': ', '.join(self._awaited)}
         msg = DiagnosticArray()
         msg.header.stamp = convert.stamp(self.sim.t)
         msg.status = [convert.status(names.ARM_SIM, level, message, values)]
-        self.pub_diag.publish(msg)
+        self._send(self.pub_diag, msg)
 
     def _apply_sequence(self) -> None:
         if self._sequence:
@@ -469,21 +482,72 @@ class ArmSim(Node):
             self._guard_step()
             self._advance()
 
+    def waiting_for(self, nodes: Sequence[str], topics: Sequence[str] = ()) -> str:
+        """
+        Return whom the start still waits for, in words, or '' when nobody.
+
+        Parameters
+        ----------
+        nodes
+            Node names that must subscribe to every one of ``topics``.
+        topics
+            Topic names (absolute) of this node's publishers; empty: head/accel and
+            contact/wrench.
+
+        Returns
+        -------
+        str
+            Which nodes have not subscribed to which topics; else which topics have a
+            subscription seen in the graph but not yet matched to this node's publisher
+            (discovery is asymmetric: its first samples would be lost); else ''.
+
+        """
+        topics = topics or (self.pub_accel.topic_name, self.pub_wrench.topic_name)
+        absent = {}
+        for topic in topics:
+            present = {i.node_name for i in self.get_subscriptions_info_by_topic(topic)}
+            for node in nodes:
+                if node not in present:
+                    absent.setdefault(node, []).append(topic)
+        if absent:
+            return 'waiting for ' + '; '.join(
+                f'{node} to subscribe to {", ".join(t)}' for node, t in absent.items())
+        unmatched = [pub.topic_name for pub in self.publishers
+                     if pub.topic_name != names.ROSOUT and not self._matched(pub)]
+        if unmatched:
+            return f'waiting for the subscriptions of {", ".join(unmatched)} to match'
+        return ''
+
+    def _matched(self, pub) -> bool:
+        """Return whether every subscription of ``pub``'s topic that can match it has."""
+        can = [info for info in self.get_subscriptions_info_by_topic(pub.topic_name)
+               if qos_check_compatible(pub.qos_profile, info.qos_profile)[0]
+               != QoSCompatibility.ERROR]
+        return pub.get_subscription_count() >= len(can)
+
     def _subscribed(self) -> bool:
-        """Return whether every awaited node subscribes to both contact streams."""
-        for pub in (self.pub_accel, self.pub_wrench):
-            infos = self.get_subscriptions_info_by_topic(pub.topic_name)
-            names = {i.node_name for i in infos}
-            # Seen in the graph is not yet matched (discovery is asymmetric): every reader
-            # seen must also be matched to this writer, or its first samples are lost.
-            if not all(n in names for n in self._awaited) or \
-                    pub.get_subscription_count() < len(infos):
-                return False
-        self.get_logger().info(f'{", ".join(self._awaited)} subscribed: starting at t = '
-                               f'{self.sim.t:.3f} s')
-        self._awaited = []
-        self._wall0, self._sim0 = time.monotonic(), self.sim.t
-        return True
+        """Return whether the awaited nodes are there; else say whom it waits for."""
+        reason = self.waiting_for(self._awaited)
+        waited = time.monotonic() - self._wait_began
+        if not reason:
+            self.get_logger().info(f'{", ".join(self._awaited)} subscribed: starting at t = '
+                                   f'{self.sim.t:.3f} s')
+            self._awaited = []
+            self._wall0, self._sim0 = time.monotonic(), self.sim.t
+            self._guard = (_OK, 'running', False)
+            self._publish_guard()
+            return True
+        if waited > _WAIT_WARN:
+            guard = (_WARN, f'not started after {waited:.0f} s: {reason}', True)
+            if not self._wait_warned:
+                self._wait_warned = True
+                self.get_logger().warn(guard[1])
+        else:
+            guard = (_OK, f'starting: {reason}', True)
+        self._guard = guard
+        if guard[0] != self._guard_sent:
+            self._publish_guard()   # at once on a change of level; else once a second
+        return False
 
     def _advance(self) -> None:
         if self.rtf > 0:
@@ -502,7 +566,7 @@ class ArmSim(Node):
         block = self.sim.advance(target)
         self._publish_block(block)
         self.robot_state.publish(block)
-        self.pub_clock.publish(Clock(clock=convert.stamp(self.sim.t)))
+        self._send(self.pub_clock, Clock(clock=convert.stamp(self.sim.t)))
         if self.sim.plan_version != self._plan_version:
             self._publish_plan()
         if self.sim.cycle != self._cycle:
@@ -523,27 +587,29 @@ class ArmSim(Node):
         self.published += n
         encoded = self._encode(block)
         coarse = block.coarse.tolist()
-        rows = {name: list(rows) for name, rows in encoded.items()}
+        rows = {name: rows if isinstance(rows, list) else [row.tobytes() for row in rows]
+                for name, rows in encoded.items()}
         pubs = self._pubs
         fine_pubs = tuple((pubs[k][0], rows[k], pubs[k][1]) for k in ('accel', 'wrench'))
+        # The stamped context (linkage_state, tensor_motor/joint_states, tip/twist) of a
+        # sample goes out with its other coarse topics: a monitor reads it by stamp.
         coarse_pubs = tuple((pubs[k][0], rows[k], pubs[k][1]) for k in (
-            'joints', 'threshold', 'motor', 'motor_state', 'twist'))
+            'joints', 'threshold', 'motor', 'motor_state', 'twist', 'linkage_state'))
         times = block.t.tolist()
         counts = self.counts
         k = 0
         for i in range(n):
             for pub, data, name in fine_pubs:
-                pub.publish(data[i].tobytes())
+                pub.publish(data[i])
                 counts[name] += 1
             if coarse[i]:
                 for pub, data, name in coarse_pubs:
-                    pub.publish(data[k].tobytes())
+                    pub.publish(data[k])
                     counts[name] += 1
                 k += 1
             if times[i] >= self._next_marker:
                 self._next_marker = times[i] + 1.0 / self.marker_rate
-                self.pub_markers.publish(self._markers(block, i))
-                counts[self.pub_markers.topic_name] += 1
+                self._send(self.pub_markers, self._markers(block, i))
         counts['contact_samples'] += int(np.count_nonzero(block.column('contact_force') > 0.0))
 
     def flush(self) -> None:
@@ -556,8 +622,14 @@ class ArmSim(Node):
         wait cannot be made.
         """
         deadline = time.monotonic() + 10.0
-        for pub in (self.pub_accel, self.pub_wrench, self.pub_joints, self.pub_threshold,
-                    self.pub_motor, self.pub_motor_state, self.pub_twist):
+        # This node's own topics, the measurement streams first; not the topics every node
+        # publishes on (/diagnostics, /parameter_events, /rosout), whose readers may be slow
+        # to acknowledge and would use up the time.
+        shared = (names.DIAGNOSTICS, names.PARAMETER_EVENTS, names.ROSOUT)
+        first = [pub for pub, _ in self._pubs.values()]
+        for pub in first + [p for p in self.publishers if p not in first]:
+            if pub.topic_name in shared:
+                continue
             try:
                 pub.wait_for_all_acked(Duration(seconds=max(deadline - time.monotonic(), 0.0)))
             except RuntimeError:  # the middleware is gone already (rclpy's RCLError is one)
@@ -608,11 +680,27 @@ class ArmSim(Node):
                 tc, position=preload[:, None], effort=preload_force(spring, preload[:, None])),
             'twist': self._cdr['twist'].encode(
                 tc, np.column_stack((vx, vy, vz + zc, zc, zc, zc))),
+            'linkage_state': self._linkage_state(tc, threshold),
         }
 
+    def _linkage_state(self, t: np.ndarray, threshold: np.ndarray) -> list:
+        """Return ``linkage/state`` of the coarse samples: threshold, payload, lock as text."""
+        # The dynamics give an infinite threshold exactly when the linkage is locked (its
+        # bolts hold whatever the torque): the lock of each sample, from the sample itself.
+        payload = repr(float(self.scenario.arm.payload))
+        values = [(repr(x) if math.isfinite(x) else 'inf', payload,
+                   'false' if math.isfinite(x) else 'true') for x in threshold.tolist()]
+        return cdr.diagnostic_arrays(t, _OK, LINKAGE_STATE_STATUS, 'linkage',
+                                     LINKAGE_STATE_KEYS, values)
+
+    def _send(self, pub, msg) -> None:
+        """Publish one message and count it (the measurement blocks count their own)."""
+        pub.publish(msg)
+        self.counts[pub.topic_name] += 1
+
     def _publish_state(self) -> None:
-        self.pub_payload.publish(Float64(data=float(self.scenario.arm.payload)))
-        self.pub_locked.publish(Bool(data=bool(self.sim.locked)))
+        self._send(self.pub_payload, Float64(data=float(self.scenario.arm.payload)))
+        self._send(self.pub_locked, Bool(data=bool(self.sim.locked)))
 
     def _publish_plan(self) -> None:
         self._plan_version = self.sim.plan_version
@@ -626,7 +714,7 @@ class ArmSim(Node):
             # The plan's own end (the arm at rest in the start pose) is a point too: the
             # grid stops up to 10 ms short of it, where the load is still changing.
             points.append((end,) + tuple(last.evaluate(end)))
-        self.pub_plan.publish(convert.plan_message(self.sim.t, points))
+        self._send(self.pub_plan, convert.plan_message(self.sim.t, points))
         self._publish_state()
 
     def _markers(self, block: SampleBlock, i: int) -> MarkerArray:

@@ -43,6 +43,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 from safe_linkage import names
 from safe_linkage.core.errors import SafeLinkageError
+from safe_linkage.core.export import export_value
 from safe_linkage.nodes import topics
 from safe_linkage.nodes.foxglove_live import add_foxglove_argument, foxglove_view
 from safe_linkage.nodes.runner import events_executor, shutting_down_ok
@@ -232,8 +233,11 @@ def _simulate(suite: _Suite, args: argparse.Namespace) -> None:
     # sample published, then a little more for the recorder.
     _spin_until(executor, lambda: _seen(monitor) >= sim.published, timeout=60.0)
     if suite.recorder is not None:
-        _wait_for_bag(executor, args.bag, sim.resolve_topic_name(topics.CONTACT_WRENCH),
-                      sim.published, suite.recorder)
+        short = _wait_for_bag(executor, args.bag, _expected_in_bag(sim), suite.recorder)
+        if short:
+            print('warning: the bag is short of what arm_sim published (recorded of '
+                  'published): ' + ', '.join(f'{t} {got} of {n}' for t, (got, n) in
+                                             sorted(short.items())), file=sys.stderr)
     _spin_until(executor, lambda: False, timeout=0.5)
     monitor.close()
 
@@ -284,11 +288,13 @@ def _spin_until(executor, done: Callable[[], bool], timeout: float = math.inf,
 
 
 def _write_report(args: argparse.Namespace, reports: List[dict]) -> None:
+    # Strict JSON: a NaN (HIC not measured, a context unknown) or an infinite threshold (a
+    # locked linkage) is null, as in analyze --json.
+    impacts = [export_value(dict(r['values'], level=r['level'])) for r in reports]
     with open(args.report, 'w', encoding='utf-8') as stream:
         json.dump({'scenario': args.scenario, 'duration_s': args.duration,
-                   'payload_kg': args.payload, 'bag': args.bag,
-                   'impacts': [dict(r['values'], level=r['level']) for r in reports]},
-                  stream, indent=2, default=_jsonable)
+                   'payload_kg': args.payload, 'bag': args.bag, 'impacts': impacts},
+                  stream, indent=2, default=_jsonable, allow_nan=False)
         stream.write('\n')
 
 
@@ -297,9 +303,10 @@ def _start_recorder(bag: str, argv: List[str]) -> subprocess.Popen:
     ros_args = argv[argv.index('--ros-args') + 1:] if '--ros-args' in argv else []
     # A session of its own, so a terminal's Ctrl-C reaches this process alone, which then
     # ends the recorder once; should this process die, the kernel sends the recorder SIGINT.
-    return subprocess.Popen([sys.executable, '-m', 'safe_linkage.nodes.bag_recorder',
-                             '--ros-args', '-p', f'bag_path:={bag}', '-p', 'use_sim_time:=true',
-                             *ros_args], start_new_session=True, preexec_fn=_end_with_parent)
+    return subprocess.Popen([sys.executable, '-m', 'safe_linkage.entry_points',
+                             'bag_recorder', '--ros-args', '-p', f'bag_path:={bag}', '-p',
+                             'use_sim_time:=true', *ros_args],
+                            start_new_session=True, preexec_fn=_end_with_parent)
 
 
 def _libc_prctl():
@@ -322,15 +329,14 @@ def _end_with_parent() -> None:
 
 
 def _recorder_subscribed(sim) -> bool:
-    """Return whether a ``bag_recorder`` node subscribes to every topic ``sim`` publishes."""
-    for pub in sim.publishers:
-        if pub.topic_name == names.ROSOUT:
-            continue
-        readers = {info.node_name
-                   for info in sim.get_subscriptions_info_by_topic(pub.topic_name)}
-        if names.BAG_RECORDER not in readers:
-            return False
-    return True
+    """
+    Return whether ``bag_recorder`` subscribes to every topic ``sim`` publishes, matched.
+
+    Matched, not only seen in the graph: discovery is asymmetric, and a sample published
+    before the recorder's reader has matched the simulator's writer is lost.
+    """
+    topics = [pub.topic_name for pub in sim.publishers if pub.topic_name != names.ROSOUT]
+    return not sim.waiting_for([names.BAG_RECORDER], topics)
 
 
 def _wait_for_recorder(executor, sim, recorder: subprocess.Popen,
@@ -348,19 +354,43 @@ def _wait_for_recorder(executor, sim, recorder: subprocess.Popen,
                                f'topics within {timeout:g} s')
 
 
-def _recorded(bag: str, topic: str) -> int:
-    """Return how many messages of ``topic`` the bag being recorded holds on disk so far."""
+def _expected_in_bag(sim) -> dict:
+    """
+    Return ``{topic: count}`` the bag must hold of what ``sim`` published, before it stops.
+
+    Every topic only the simulator publishes, and that is not latched: a latched topic's
+    values published before the recorder subscribed reach it as the last one alone.
+    """
+    latched = {sim.resolve_topic_name(name) for name, (_, qos) in topics.OFFERED.items()
+               if qos.durability == topics.STATE_QOS.durability}
+    shared = {names.DIAGNOSTICS, names.PARAMETER_EVENTS, names.ROSOUT}
+    return {topic: n for topic, n in sim.counts.items()
+            if topic.startswith('/') and topic not in latched | shared}
+
+
+def _recorded(bag: str) -> dict:
+    """Return ``{topic: count}`` of what the bag being recorded holds on disk so far."""
     from safe_linkage.bag import open_bag
+    counts: dict = {}
     try:
-        return sum(1 for _ in open_bag(bag).messages([topic]))
+        for message in open_bag(bag).messages():
+            counts[message.topic] = counts.get(message.topic, 0) + 1
     except Exception:  # noqa: B902 - not written yet, or a chunk half-flushed: nothing yet
-        return 0
+        return {}
+    return counts
 
 
-def _wait_for_bag(executor, bag: str, topic: str, count: int, recorder: subprocess.Popen,
-                  timeout: float = 60.0) -> None:
-    """Spin until the bag holds ``count`` messages of ``topic`` (it flushes every second)."""
+def _wait_for_bag(executor, bag: str, counts: dict, recorder: subprocess.Popen,
+                  timeout: float = 60.0) -> dict:
+    """
+    Spin until the bag holds ``counts[topic]`` messages of every topic (it flushes each second).
+
+    The recorder takes its topics in no order across them: all of one may be in while the
+    last samples of another are still on their way. Returns what is still short after
+    ``timeout`` [s] (``{topic: (recorded, published)}``), or ``{}``.
+    """
     next_look = [0.0]
+    short: dict = {}
 
     def done() -> bool:
         if recorder.poll() is not None:
@@ -368,9 +398,15 @@ def _wait_for_bag(executor, bag: str, topic: str, count: int, recorder: subproce
         if time.monotonic() < next_look[0]:
             return False
         next_look[0] = time.monotonic() + 0.5   # reading the bag so far costs; not too often
-        return _recorded(bag, topic) >= count
+        held = _recorded(bag)
+        short.clear()
+        short.update({topic: (held.get(topic, 0), n) for topic, n in counts.items()
+                      if held.get(topic, 0) < n})
+        return not short
 
-    _spin_until(executor, done, timeout)
+    if _spin_until(executor, done, timeout) or recorder.poll() is not None:
+        return {}
+    return dict(short) if rclpy.ok() and not interrupted() else {}
 
 
 def _stop_recorder(recorder: subprocess.Popen, timeout: float = 60.0) -> int:

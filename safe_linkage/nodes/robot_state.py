@@ -18,9 +18,11 @@ The robot model and its frames for viewers, published by ``arm_sim`` (no robot_s
 ``robot_description`` (std_msgs/String, latched, as robot_state_publisher publishes it) and
 ``/tf_static`` (latched) at start and whenever the scenario changes; ``/tf`` for the moving
 joints at ``tf_rate`` of simulated time, at sample times of the block (so a ``/tf`` stamp is
-also a ``joint_states`` stamp). ``tf2_msgs`` is a standard ROS package; where it is not
-installed (the PyPI wheels have no ``tf2_msgs``) ``/tf`` and ``/tf_static`` cannot be
-published: the node says so once at start and the robot model is still published.
+also a ``joint_states`` stamp). ``tf2_msgs`` is a standard ROS package that the PyPI wheels
+lack: ``scripts/bootstrap`` builds it into ``.venv`` (a ROS install has its own). Where it is
+still missing (a machine without a compiler) ``/tf`` and ``/tf_static`` cannot be published:
+the node says so once at start, and how to turn them on, and the robot model is still
+published.
 """
 
 from typing import Iterable, List
@@ -36,7 +38,7 @@ from std_msgs.msg import String
 
 try:
     from tf2_msgs.msg import TFMessage
-except ImportError:  # a machine with only the ros-jazzy-* wheels
+except ImportError:  # only the ros-jazzy-* wheels, and no compiler to build tf2_msgs with
     TFMessage = None
 
 __all__ = ['RobotStatePublisher', 'transform_messages', 'TF_AVAILABLE']
@@ -89,8 +91,9 @@ class RobotStatePublisher:
                                                     topics.STATE_QOS)
         else:
             node.get_logger().warn(
-                'tf2_msgs is not installed: /tf and /tf_static are not published (install '
-                'ros-jazzy-tf2-msgs); robot_description is')
+                'tf2_msgs is not installed: /tf and /tf_static are not published '
+                '(scripts/bootstrap builds it once cc, c++ and cmake are there: apt-get install '
+                'build-essential cmake; a ROS install has it); robot_description is')
         self._scenario = None
         self._next = -float('inf')
         self.published = 0
@@ -98,13 +101,13 @@ class RobotStatePublisher:
     def publish_model(self, t: float) -> None:
         """Publish the robot model and the static transforms, stamped ``t`` [s]."""
         self._scenario = self.node.scenario
-        self.pub_description.publish(String(data=urdf_text(self._scenario)))
+        self._send(self.pub_description, String(data=urdf_text(self._scenario)))
         if self.pub_static is not None:
-            self.pub_static.publish(TFMessage(transforms=transform_messages(
+            self._send(self.pub_static, TFMessage(transforms=transform_messages(
                 t, frames.static_transforms(self._scenario))))
 
     def publish(self, block: SampleBlock) -> None:
-        """Publish ``/tf`` at the block's samples ``1 / tf_rate`` apart (and a changed model)."""
+        """Publish ``/tf`` at coarse samples ``1 / tf_rate`` apart (and a changed model)."""
         if not len(block):
             return
         if self.node.scenario is not self._scenario:
@@ -112,14 +115,23 @@ class RobotStatePublisher:
         if self.pub_tf is None:
             return
         values = block.values
+        coarse = block.coarse.tolist()
         for i, t in enumerate(block.t.tolist()):
-            if t < self._next:
+            # Only where joint_states is published too (the coarse grid; in contact the
+            # block also holds the fine samples in between).
+            if t < self._next or not coarse[i]:
                 continue
             self._next = t + 1.0 / self.rate
             moving = frames.moving_transforms(self._scenario, values[i, _THETA],
                                               values[i, _BETA], values[i, _X_H])
-            self.pub_tf.publish(TFMessage(transforms=transform_messages(t, moving)))
+            self._send(self.pub_tf, TFMessage(transforms=transform_messages(t, moving)))
             self.published += 1
+
+    def _send(self, pub, msg) -> None:
+        pub.publish(msg)
+        counts = getattr(self.node, 'counts', None)
+        if counts is not None:   # the simulator counts what it publishes, per topic
+            counts[pub.topic_name] += 1
 
     def reset(self, t: float) -> None:
         """Publish ``/tf`` again from time ``t`` [s] (after the simulator's reset)."""
