@@ -31,6 +31,10 @@ process, or node processes), the ros2 command line or a colcon build: ``-m "not 
 the rest, which needs no ROS. A test that asks for ``graph``, ``procs``, ``user`` or
 ``colcon_install`` and is not marked stops the collection, so a new end-to-end test cannot
 fall into the fast selection.
+
+``--expected-skips FILE`` (``support.skips``, a plugin loaded here) says every skip with its
+reason and fails the run on one the file does not expect; ``.ci/run`` passes
+``.ci/expected-skips.yaml``.
 """
 
 import os
@@ -38,6 +42,8 @@ import signal
 
 from hypothesis import settings
 import pytest
+
+pytest_plugins = ('support.skips',)
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 # Domain ids 1..100 are safe for any number of participants; derive one from the process

@@ -16,8 +16,10 @@
 The package as a ROS 2 user meets it: the real ``ros2`` command line on a colcon install.
 
 Where ``ros2`` comes from: ``ros2`` on ``PATH`` (a sourced ROS install), else the real Jazzy
-command line that ``../shared/tools/ros2cli/setup.sh`` builds (its ``env.sh`` is sourced, as
-a user would). Neither: the tests that need it skip and say why. The package is built once
+command line that the shared tools' ``setup.sh`` builds (its ``env.sh`` is sourced, as a user
+would; the tools are found by :func:`ros2cli_tools`). Neither: the tests that need it skip
+and say why (an external tool is absent). A module the installed nodes cannot import is a
+failure that names it, never a skip. The package is built once
 per session with that environment's colcon into a temporary workspace and its
 ``install/local_setup.bash`` is sourced on top, so ``ros2 run`` and ``ros2 launch`` find the
 installed executables, never the source tree.
@@ -50,7 +52,9 @@ import pytest
 from .paths import PACKAGE, ROOT
 from .process import Process
 
-ROS2CLI_TOOLS = ROOT.parent / 'shared' / 'tools' / 'ros2cli'
+#: Where the shared ros2 command-line tools are on this project's machines, when they are
+#: neither named by ``SAFE_LINKAGE_ROS2CLI_TOOLS`` nor beside a folder above the repository.
+MACHINE_ROS2CLI_TOOLS = Path('/work/shared/tools/ros2cli')
 #: Bound on any one ``ros2`` command-line call [s] (wall clock): only turns a hang into a
 #: failure, never a timing assertion.
 CALL_TIMEOUT = 60.0
@@ -90,28 +94,47 @@ def sourced(script: Path, env: Dict[str, str]) -> Dict[str, str]:
     return dict(pairs)
 
 
+def ros2cli_tools() -> Tuple[Optional[Path], List[Path]]:
+    """
+    Return the shared ros2 command-line tools' folder (or None) and where it was looked for.
+
+    ``SAFE_LINKAGE_ROS2CLI_TOOLS`` if set (``.ci/run`` sets it to what it used), else
+    ``shared/tools/ros2cli`` beside the repository or beside any folder above it (a git
+    worktree sits a level deeper than the main checkout), else :data:`MACHINE_ROS2CLI_TOOLS`.
+    The folder holds ``setup.sh`` (builds the venv) and ``env.sh`` (activates it).
+    """
+    named = os.environ.get('SAFE_LINKAGE_ROS2CLI_TOOLS')
+    if named:
+        return (Path(named) if (Path(named) / 'env.sh').is_file() else None), [Path(named)]
+    looked = [parent / 'shared' / 'tools' / 'ros2cli' for parent in ROOT.parents]
+    looked.append(MACHINE_ROS2CLI_TOOLS)
+    return next((p for p in looked if (p / 'env.sh').is_file()), None), looked
+
+
 def find_ros2() -> Tuple[Optional[Dict[str, str]], str]:
     """
     Return ``(environment, origin)`` with a usable ``ros2``, or ``(None, reason)``.
 
-    ``ros2`` on ``PATH`` is used as it is; else ``../shared/tools/ros2cli/env.sh`` is sourced
-    if its venv has been built (``setup.sh`` builds it; ``.ci/run`` runs that first).
+    ``ros2`` on ``PATH`` is used as it is; else the shared tools' ``env.sh`` is sourced if
+    their venv has been built (``setup.sh`` builds it; ``.ci/run`` runs that first).
     """
     if shutil.which('ros2'):
         return dict(os.environ), f'ros2 on PATH ({shutil.which("ros2")})'
-    env_sh = ROS2CLI_TOOLS / 'env.sh'
-    if not env_sh.is_file():
-        return None, (f'no ros2 command: none on PATH, and {ROS2CLI_TOOLS} (whose setup.sh '
-                      'builds the real Jazzy one) does not exist')
+    tools, looked = ros2cli_tools()
+    if tools is None:
+        return None, ('no ros2 command: none on PATH, and no shared ros2 command-line tools '
+                      f'(env.sh, setup.sh) in {", ".join(map(str, looked))}; set '
+                      'SAFE_LINKAGE_ROS2CLI_TOOLS to their folder')
+    env_sh = tools / 'env.sh'
     try:
         env = sourced(env_sh, dict(os.environ))
     except (RuntimeError, subprocess.TimeoutExpired) as exc:
-        return None, (f'no ros2 command: none on PATH, and {ROS2CLI_TOOLS / "setup.sh"} has '
+        return None, (f'no ros2 command: none on PATH, and {tools / "setup.sh"} has '
                       f'not built its venv ({exc}); run it (.ci/run does)')
     found = shutil.which('ros2', path=env.get('PATH', ''))
     if not found:
         return None, f'no ros2 command: {env_sh} gives a PATH without ros2'
-    return env, f'{found} from {ROS2CLI_TOOLS}'
+    return env, f'{found} from {tools}'
 
 
 def copy_source(dest: Path) -> None:
