@@ -57,8 +57,8 @@ try:
     from safe_linkage.nodes.impact_monitor import ImpactMonitor
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Bool, Float64
-except ImportError as missing:
-    rclpy, NO_RCLPY = None, f'the simulated bags need rclpy ({missing})'
+except ImportError as missing:  # a dependency of the package: the tests that need it fail
+    rclpy, NO_RCLPY = None, f'the simulated bags need rclpy (package.xml): {missing}'
 
 G = 9.80665
 WALL0 = 1_760_000_000_000_000_000  # ns, a wall-clock epoch time
@@ -197,7 +197,7 @@ def write_sim_bag(path, overrides, recorder):
 @pytest.fixture(scope='module')
 def sim_bags(tmp_path_factory):
     if rclpy is None:
-        pytest.skip(NO_RCLPY)
+        pytest.fail(NO_RCLPY)
     root = tmp_path_factory.mktemp('sim')
     bags = {}
     for name, overrides, recorder in (('locked', LOCKED, 'wall'), ('free', FREE, 'sim')):

@@ -183,7 +183,7 @@ def test_qos_follows_the_offers_as_ros2_bag_play_does():
 
 # -- real plays -----------------------------------------------------------------------------
 
-rclpy = pytest.importorskip('rclpy')
+# The real plays' imports, beside them (the schedule's tests above need no ROS).
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,  # noqa: E402, I100
                        ReliabilityPolicy)
 from rosgraph_msgs.msg import Clock  # noqa: E402

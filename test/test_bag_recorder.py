@@ -25,21 +25,20 @@ import signal
 import subprocess
 import time
 
+from geometry_msgs.msg import WrenchStamped
 import pytest
+import rclpy
+from rclpy.executors import MultiThreadedExecutor
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosbags.rosbag2 import Reader as RosbagsReader
+from rosbags.typesys import get_typestore, Stores
+from rosgraph_msgs.msg import Clock
 from safe_linkage.bag import open_bag
+from safe_linkage.nodes.bag_recorder import BagRecorder
+from std_msgs.msg import Float64, String
+from std_srvs.srv import Trigger
 from support import BIN, NodeProcess
-
-rclpy = pytest.importorskip('rclpy')
-from geometry_msgs.msg import WrenchStamped  # noqa: E402, I100
-from rclpy.executors import MultiThreadedExecutor  # noqa: E402
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
-from rosbags.rosbag2 import Reader as RosbagsReader  # noqa: E402
-from rosbags.typesys import get_typestore, Stores  # noqa: E402
-from rosgraph_msgs.msg import Clock  # noqa: E402
-from safe_linkage.nodes.bag_recorder import BagRecorder  # noqa: E402
-from std_msgs.msg import Float64, String  # noqa: E402
-from std_srvs.srv import Trigger  # noqa: E402
-from support.graph import RESEND  # noqa: E402
+from support.graph import RESEND
 
 pytestmark = pytest.mark.e2e
 

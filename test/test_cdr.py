@@ -29,7 +29,7 @@ times = hnp.arrays(np.float64, st.integers(1, 20),
 
 
 def rclpy_decode(raw, msg_type):
-    serialization = pytest.importorskip('rclpy.serialization')
+    from rclpy import serialization
     return serialization.deserialize_message(bytes(raw), msg_type)
 
 
@@ -96,7 +96,6 @@ def test_float64_and_the_stamp_carry():
 
 
 def test_rclpy_reads_the_same_bytes():
-    pytest.importorskip('rclpy')
     from geometry_msgs.msg import AccelStamped
     from sensor_msgs.msg import JointState
     t = np.array([12.00005, 3.5])

@@ -41,7 +41,8 @@ from rosbags.typesys import get_types_from_msg, get_typestore, Stores
 from support import BIN, Process
 from urdf_parser_py.urdf import URDF
 
-pytest.importorskip('rclpy')
+# websockets is the independent client of the protocol: an external tool, skipped (with
+# the reason) where it is not installed.
 websockets_client = pytest.importorskip('websockets.sync.client')
 websockets_exceptions = pytest.importorskip('websockets.exceptions')
 pytestmark = [pytest.mark.slow, pytest.mark.e2e]

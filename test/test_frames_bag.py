@@ -39,7 +39,6 @@ from support import BIN
 from test_robot_model import urdf_poses, world_of
 from urdf_parser_py.urdf import URDF
 
-pytest.importorskip('rclpy')
 pytestmark = [pytest.mark.slow, pytest.mark.e2e]
 G_WORLD = np.array([0.0, 0.0, -9.80665])  # standard gravity [m/s²], the scenario's default
 POS_TOL = 1e-9  # m: the bag's float64 joint positions and transforms, composed (~1e-15 each)

@@ -26,14 +26,12 @@ import math
 import signal
 import sys
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import numpy as np
 import pytest
+from safe_linkage.bag.analyze import analyze_bag, AnalyzeSettings, parse_report
+from safe_linkage.nodes import topics
 from support import monitor_feeder, NodeProcess, Process
-
-rclpy = pytest.importorskip('rclpy')
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402, I100
-from safe_linkage.bag.analyze import analyze_bag, AnalyzeSettings, parse_report  # noqa: E402
-from safe_linkage.nodes import topics  # noqa: E402
 
 pytestmark = [pytest.mark.slow, pytest.mark.e2e]
 

@@ -36,8 +36,8 @@ import pytest
 try:
     import rclpy
     from rclpy.parameter import Parameter
-except ImportError:  # the document checks below need no ROS
-    rclpy = None
+except ImportError as missing:  # the document checks need no ROS; the node checks fail
+    rclpy, NO_RCLPY = None, missing
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / 'README.md'
@@ -103,9 +103,6 @@ def type_name(cls):
 
 # --- the nodes against docs/ros2.md -------------------------------------------------------
 
-needs_rclpy = pytest.mark.skipif(rclpy is None, reason='rclpy is not importable')
-
-
 def node_classes():
     """Return the four node classes whose tables docs/ros2.md holds."""
     from safe_linkage.nodes.arm_sim import ArmSim
@@ -117,6 +114,8 @@ def node_classes():
 
 @pytest.fixture
 def context():
+    if rclpy is None:   # a dependency of the package: a failure naming the module, no skip
+        pytest.fail(f'the node checks need rclpy (package.xml, requirements.txt): {NO_RCLPY}')
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx)
     yield ctx
@@ -137,7 +136,6 @@ def node(request, context):
     built.destroy_node()
 
 
-@needs_rclpy
 @pytest.mark.e2e
 def test_parameter_tables_match_the_descriptors(node):
     from safe_linkage.nodes.params import scenario_keys
@@ -170,7 +168,6 @@ RCLPY_SERVICES = {'describe_parameters', 'get_parameter_types', 'get_parameters'
                   'set_parameters_atomically'}
 
 
-@needs_rclpy
 @pytest.mark.e2e
 def test_interface_tables_match_the_node(node):
     name = node.get_name()

@@ -742,10 +742,16 @@ print(json.dumps(found))
 def test_launch_api_finds_every_named_file_installed(user, launch_file):
     installed = user.install / PACKAGE / 'share' / PACKAGE / 'launch' / launch_file.name
     python = interpreter_of(user.install / PACKAGE / 'lib' / PACKAGE / 'arm_sim')
+    # The launch API is the ros2 command line's (ros2 launch runs on it): where that tool
+    # has none, skip, saying so. Once it imports, a module the launch file cannot import is
+    # the package's fault: a failure that names it.
+    api = subprocess.run([python, '-c', 'import launch, launch_ros'], env=user.env,
+                         capture_output=True, text=True, timeout=120)
+    if api.returncode != 0:
+        pytest.skip(f'no launch API for {python} ({user.origin}): '
+                    f'{api.stderr.strip().splitlines()[-1]}')
     done = subprocess.run([python, '-c', _LAUNCH_PROBE, str(installed)], env=user.env,
                           capture_output=True, text=True, timeout=120)
-    if done.returncode != 0 and 'No module named' in done.stderr:
-        pytest.skip(f'no launch API for {python}: {done.stderr.strip().splitlines()[-1]}')
     assert done.returncode == 0, done.stderr
     nodes = json.loads(done.stdout)
     assert nodes, 'the launch file starts no node'

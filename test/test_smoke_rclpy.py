@@ -14,21 +14,49 @@
 
 """A real rclpy node on the test session's own isolated domain publishes and receives."""
 
+import json
 import os
+import subprocess
+import sys
 import time
 
 import pytest
-
-rclpy = pytest.importorskip('rclpy')
-from std_msgs.msg import String  # noqa: E402
+import rclpy
+from std_msgs.msg import String
 
 pytestmark = pytest.mark.e2e
 
 
-def test_isolation_is_set_before_rclpy_starts():
-    assert os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
-    assert 1 <= int(os.environ['ROS_DOMAIN_ID']) <= 100
-    assert os.environ['ROS_PYTHON_CHECK_FIELDS'] == '1'
+CHILD = """
+import json, os, rclpy
+context = rclpy.context.Context()
+rclpy.init(context=context)
+print(json.dumps({'domain': context.get_domain_id(),
+                  'range': os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE'),
+                  'check_fields': os.environ.get('ROS_PYTHON_CHECK_FIELDS')}))
+rclpy.try_shutdown(context=context)
+"""
+
+
+def test_rclpy_here_and_in_a_child_process_is_on_the_sessions_own_domain():
+    # What rclpy itself took (rcl reads ROS_DOMAIN_ID at init), in this process and in a
+    # process started the way the tests start nodes (inheriting the environment): the
+    # session's domain, not the default 0 that every other ROS program on the machine uses.
+    want = int(os.environ['SAFE_LINKAGE_TEST_DOMAIN'])
+    assert 1 <= want <= 232 and want != 0
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    try:
+        assert context.get_domain_id() == want
+    finally:
+        rclpy.try_shutdown(context=context)
+    done = subprocess.run([sys.executable, '-c', CHILD], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0, done.stderr
+    child = json.loads(done.stdout.strip().splitlines()[-1])
+    # rclpy has no call that reads the discovery range back; rcl takes it from the
+    # environment at init, which the child has as the tests' node processes do.
+    assert child == {'domain': want, 'range': 'LOCALHOST', 'check_fields': '1'}
 
 
 def test_node_publishes_and_receives_a_message():

@@ -32,7 +32,6 @@ from safe_linkage.core.impact import simulate
 from safe_linkage.core.scenario import load_scenario
 from support import BIN
 
-pytest.importorskip('rclpy')
 pytestmark = [pytest.mark.slow, pytest.mark.e2e]
 
 

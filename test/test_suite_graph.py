@@ -26,23 +26,21 @@ import math
 import signal
 import subprocess
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import WrenchStamped
 import pytest
+from safe_linkage.core.impact import simulate
+from safe_linkage.core.motion import MotionSettings
+from safe_linkage.core.preload import linkage_load
+from safe_linkage.core.scenario import load_scenario
+from safe_linkage.nodes import topics
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool, Float64
+from std_srvs.srv import SetBool, Trigger
 from support import BIN, NodeProcess, TIMEOUT
+from support.graph import RESEND
 from support.streams import describe_gaps, grid_gaps, pair_by_stamp, stream_holes
-
-rclpy = pytest.importorskip('rclpy')
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402, I100
-from safe_linkage.core.impact import simulate  # noqa: E402
-from safe_linkage.core.motion import MotionSettings  # noqa: E402
-from safe_linkage.core.preload import linkage_load  # noqa: E402
-from safe_linkage.core.scenario import load_scenario  # noqa: E402
-from safe_linkage.nodes import topics  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
-from std_msgs.msg import Bool, Float64  # noqa: E402
-from std_srvs.srv import SetBool, Trigger  # noqa: E402
-from support.graph import RESEND  # noqa: E402
-from test_preload import distal_loads  # noqa: E402
-from geometry_msgs.msg import WrenchStamped  # noqa: E402, I100
+from test_preload import distal_loads
 
 pytestmark = [pytest.mark.slow, pytest.mark.e2e]
 

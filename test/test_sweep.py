@@ -163,7 +163,8 @@ def test_bad_grid_input_gives_one_error_line(tmp_path, grid, words):
 
 
 def test_the_dask_path_gives_the_same_rows_as_the_local_one(tmp_path):
-    pytest.importorskip('distributed')
+    # distributed is a dependency of `sweep --dask` (requirements.txt): imported, not skipped.
+    import distributed  # noqa: F401
     base = load_scenario('reference_arm', {'impact.duration': 0.02})
     grid = {'linkage.preload': (0.0, 0.02, 0.04), 'impact.speed': (1.0, 2.0),
             'linkage.locked': (False, True)}

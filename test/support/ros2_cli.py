@@ -372,11 +372,14 @@ def ros_user_session(tmp_path_factory) -> RosUser:
     check = subprocess.run([python, '-c', 'import safe_linkage.nodes.bag_recorder, '
                             'safe_linkage.nodes.bringup, safe_linkage.cli'],
                            env=env, capture_output=True, text=True, timeout=120)
+    # The ROS environment lends the package its Python and ROS; whatever else the package
+    # imports it must declare (install_requires, whose distributions the overlay supplies,
+    # or package.xml). A module missing here is the package's fault: a failure naming it.
     missing = re.search(r"No module named '([^']+)'", check.stderr)
-    if check.returncode != 0 and missing and not missing.group(1).startswith(PACKAGE):
-        pytest.skip(f'{python}, the interpreter of the installed nodes, lacks '
-                    f'{missing.group(1)!r}, a dependency of the package (pip install it there)')
-    # Anything else is the package's own fault: a failure, not a skip.
+    assert not missing, (
+        f'{python}, the interpreter of the installed nodes, cannot import '
+        f'{missing.group(1)!r} (install_requires: {install_requires()}; lent from .venv: '
+        f'{overlay}):\n{check.stderr}' if missing else '')
     assert check.returncode == 0, check.stderr
     return RosUser(env=env, origin=origin, install=install, work=work,
                    overlay=tuple(overlay))
