@@ -99,8 +99,8 @@ signals = st.integers(min_value=0, max_value=2 ** 32 - 1)
 def random_signal(seed):
     rng = np.random.default_rng(seed)
     n = int(rng.integers(3, 40))
-    t = np.sort(rng.uniform(0.0, 0.08, n))
-    t = t[np.concatenate(([True], np.diff(t) > 1e-6))]
+    # n distinct times on a 2 µs grid over 80 ms: never fewer than 3 samples.
+    t = np.sort(rng.choice(40_001, size=n, replace=False)) * 2e-6
     kind = seed % 3
     if kind == 0:
         a = np.abs(rng.normal(0.0, 20.0, t.size)) + 60.0 * np.exp(-((t - 0.04) / 0.008) ** 2)
@@ -115,8 +115,7 @@ def random_signal(seed):
 @given(signals, st.sampled_from([0.004, 0.015, 0.036]))
 def test_hic_beats_brute_force_with_a_real_feasible_window(seed, window):
     t, a = random_signal(seed)
-    if t.size < 2:
-        return
+    assert t.size >= 3   # every example is a real signal: none is passed over
     result = hic(t, a, window, unit='g')
     # The reported window is feasible and its value is what the test computes for it.
     assert t[0] <= result.t1 < result.t2 <= t[-1]
@@ -261,16 +260,16 @@ def test_signed_single_axis_signal_uses_the_magnitude_of_its_interpolant():
 @given(signals, st.sampled_from([0.004, 0.015, 0.036]))
 def test_signed_signals_beat_brute_force_on_the_magnitude_of_the_interpolant(seed, window):
     t, a = random_signal(seed)
-    if t.size < 2:
-        return
+    assert t.size >= 3   # every example is a real signal: none is passed over
     rng = np.random.default_rng(seed + 1)
     a = a * rng.choice([-1.0, 1.0], a.size)
     result = hic(t, a, window, unit='g')
     assert result.t2 - result.t1 <= window * (1 + 1e-12)
     span = result.t2 - result.t1
-    if span > 0:
-        assert result.value == pytest.approx(
-            span * (abs_interp_integral(t, a, result.t1, result.t2) / span) ** 2.5, rel=1e-9)
+    # Every signal drawn is nonzero somewhere, so its best window has a length.
+    assert span > 0
+    assert result.value == pytest.approx(
+        span * (abs_interp_integral(t, a, result.t1, result.t2) / span) ** 2.5, rel=1e-9)
     # Every pair of a fine grid, the integral of |interp(a)| between grid points in closed
     # form (so a crossing between grid points is not smeared by a trapezoid).
     fine_t = np.unique(np.concatenate(
@@ -304,9 +303,10 @@ def varied_pulse(seed):
     rng = np.random.default_rng(seed)
     kind = seed % 4
     n = int(rng.integers(4, 40)) if kind < 2 else int(rng.integers(100, 400))
-    t = np.sort(rng.uniform(0.0, rng.uniform(0.005, 0.08), n))
-    t = t[np.concatenate(([True], np.diff(t) > 1e-6))]
-    span = t[-1] - t[0] if t.size > 1 else 1.0
+    # n distinct times on a 2 µs grid over 5-80 ms: never fewer than 4 samples.
+    length = rng.uniform(0.005, 0.08)
+    t = np.sort(rng.choice(int(length / 2e-6) + 1, size=n, replace=False)) * 2e-6
+    span = t[-1] - t[0]
     pulse = np.zeros(t.size)
     for _ in range(int(rng.integers(1, 4))):
         centre, width = rng.uniform(t[0], t[-1]), rng.uniform(0.02, 0.3) * span
@@ -386,16 +386,15 @@ def reference_hic(t, accel, window, per_segment=8):
 @given(signals, st.sampled_from([0.004, 0.015, 0.036]))
 def test_hic_equals_the_definition_by_brute_force_on_varied_pulses(seed, window):
     t, accel = varied_pulse(seed)
-    if t.size < 2:
-        return
+    assert t.size >= 4
     result = hic(t, accel, window, unit='g')
     # From above: the value is that of the window it reports, integrated here on its own;
     # 1e-9 is the rounding of two sums of a few hundred trapezoids.
     span = result.t2 - result.t1
-    assert 0.0 <= span <= window * (1 + 1e-12)
-    if span > 0:
-        area = interpolant_magnitude(t, accel)(result.t1, result.t2)
-        assert result.value == pytest.approx(span * (area / span) ** 2.5, rel=1e-9)
+    # Every pulse drawn is nonzero somewhere (noise at least), so its window has a length.
+    assert 0.0 < span <= window * (1 + 1e-12)
+    area = interpolant_magnitude(t, accel)(result.t1, result.t2)
+    assert result.value == pytest.approx(span * (area / span) ** 2.5, rel=1e-9)
     # From below: never short of the reference, a real window found by brute force over a
     # fine grid and refined; the same 1e-9 for rounding. Together: the maximum.
     assert result.value >= reference_hic(t, accel, window) * (1 - 1e-9)
