@@ -19,6 +19,7 @@ import json
 import math
 import os
 from pathlib import Path
+import re
 import subprocess
 import sys
 
@@ -312,20 +313,23 @@ def test_library_errors_name_the_quantity_and_the_cli_its_option(args, flag, bui
         caught.value.quantity, flag.split(' = ')[0], 1) + '\n'
 
 
-@pytest.mark.parametrize('argv', [
-    ['simulate', '--duration', '0.004', '--impact-speed', '1.5'],
-    ['safe-speed', '--duration', '0.02', '--tolerance', '0.5'],
-    ['safe-speed', '--duration', '0.02', '--metric', 'peak-force'],
-    ['min-preload', '--payload', '1', '--impact-speed', '1.5', '--duration', '0.01'],
-    ['reproduce', '--quick'],
+@pytest.mark.parametrize('argv, refusal', [
+    (['simulate', '--duration', '0.004', '--impact-speed', '1.5'], None),
+    (['safe-speed', '--duration', '0.02', '--tolerance', '0.5'], None),
+    (['min-preload', '--payload', '1', '--impact-speed', '1.5', '--duration', '0.01'], None),
+    # Refused inputs must not change them either; each is refused for its stated reason.
+    (['safe-speed', '--duration', '0.02', '--metric', 'peak-force'],
+     '--metric peak-force needs --limit N'),
+    (['reproduce', '--quick'], '--quick and --workers apply to the studies report'),
 ])
-def test_a_command_leaves_its_parsed_arguments_as_they_were(argv, capsys):
+def test_a_command_leaves_its_parsed_arguments_as_they_were(argv, refusal, capsys):
     from safe_linkage import cli
 
     args = cli.build_parser().parse_args(argv)
     before = dict(vars(args))
-    try:
-        cli._COMMANDS[args.command](args)
-    except SafeLinkageError:
-        pass  # a refused input must not change them either
+    if refusal is None:
+        assert cli._COMMANDS[args.command](args) == 0
+    else:
+        with pytest.raises(SafeLinkageError, match=re.escape(refusal)):
+            cli._COMMANDS[args.command](args)
     assert vars(args) == before
