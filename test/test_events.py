@@ -35,15 +35,20 @@ def test_complete_and_cut_off_phases_are_told_apart():
 
 
 def test_a_run_ending_inside_the_contact_is_marked_truncated():
-    # The full first impact of the free reference arm peaks near 6 ms (about 1068 N); a
-    # 4 ms run sees only its rise.
-    short = simulate(load_scenario('reference_arm', {'impact.duration': 0.004}))
-    assert short.summary.contact_truncated
-    assert short.phases[-1].truncated
-    assert short.summary.peak_force_n < 0.5 * 1068
     full = simulate(load_scenario('reference_arm', {'impact.duration': 0.05}))
     assert not full.summary.contact_truncated
     assert not any(p.truncated for p in full.phases)
+    # The free reference arm's first contact peaks after 4 ms (the full run says when), so
+    # a 4 ms run ends inside its rise: cut off, its largest force the last one it has, and
+    # short of the whole contact's peak.
+    first = full.phases[0]
+    assert first.peak_force_time_s > 0.004
+    short = simulate(load_scenario('reference_arm', {'impact.duration': 0.004}))
+    assert short.summary.contact_truncated
+    assert short.phases[-1].truncated
+    assert short.summary.peak_force_n == short.series.contact_force[-1]
+    assert short.series.t[-1] == 0.004
+    assert short.summary.peak_force_n < first.peak_force_n
 
 
 # -- the streaming event detector -------------------------------------------------------
