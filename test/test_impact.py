@@ -84,24 +84,59 @@ def test_summary_fields_are_consistent(locked, free_runs):
                                     'hic36_t2_s', 'hic15', 'max_linkage_angle_rad'}
 
 
+REFERENCE_GRID = 1e-6   # s: where the reference solution is sampled
+
+
 def accurate_reference(scenario):
-    """Solve the same equations by LSODA at tight tolerances with a 10 µs step cap."""
+    """
+    Solve the same equations by LSODA at tight tolerances with a 10 µs step cap.
+
+    Returns its contact force [N] and head acceleration magnitude [m/s²], sampled every
+    :data:`REFERENCE_GRID` from its dense output, and the sample times [s].
+    """
     dyn = ArmDynamics(scenario)
     f = dyn.derivative_function()
     sol = solve_ivp(lambda t, y: f(t, y)[:6], (0.0, scenario.impact.duration),
-                    dyn.initial_state(), method='LSODA', rtol=1e-10, atol=1e-13, max_step=1e-5)
-    out = np.array([f(t, y) for t, y in zip(sol.t, sol.y.T)])
-    return float(np.max(out[:, 6])), hic(sol.t, out[:, 5], 0.036).value
+                    dyn.initial_state(), method='LSODA', rtol=1e-10, atol=1e-13, max_step=1e-5,
+                    dense_output=True)
+    t = np.linspace(0.0, scenario.impact.duration,
+                    int(round(scenario.impact.duration / REFERENCE_GRID)) + 1)
+    out = np.array([f(ti, y) for ti, y in zip(t, sol.sol(t).T)])
+    return t, out[:, 6], np.abs(out[:, 5])
 
 
 @pytest.mark.parametrize('overrides', [{'linkage.locked': True}, {'linkage.preload': 0.02},
                                        {'cover.thickness': 0.0}])
 def test_adaptive_solution_matches_an_accurate_reference(overrides):
     s = load_scenario('reference_arm', dict(overrides, **{'impact.duration': 0.03}))
-    peak, hic36 = accurate_reference(s)
+    t, force, accel = accurate_reference(s)
     result = simulate(s)
-    assert result.summary.peak_force_n == pytest.approx(peak, rel=3e-3)
-    assert result.summary.hic36 == pytest.approx(hic36, rel=1e-2)
+    series = result.series
+    # What separates the two is the sampling of the simulated run: its largest spacing h
+    # in contact (the contact step limit with its interpolated substeps). Its largest
+    # sample can miss the peak by at most h / 2, and so reads it low by at most
+    # |F''(t_peak)| (h / 2)² / 2. HIC integrates the linear interpolant of |a|: by the
+    # trapezoid rule's error, the window's integral is off by at most h² / 12 times the
+    # total variation of |a|' over the window, and HIC (area^2.5 / span^1.5, stationary
+    # in its ends) by 2.5 times that relatively. The derivatives are the reference's own
+    # (second differences on its 1 µs grid, whose own sampling error is (1 / 50)² of the
+    # run's). The integrators' error control (rtol 1e-7 per step, a few hundred steps) adds
+    # at most 1e-5. Nothing here is fitted to the observed differences.
+    h = float(np.max(np.diff(series.t[series.contact_force > 0])))
+    k = int(np.argmax(force))
+    curvature = abs(force[k + 1] - 2 * force[k] + force[k - 1]) / REFERENCE_GRID ** 2
+    peak_bound = curvature * (h / 2) ** 2 / 2 / force[k] + 1e-5
+    reference = hic(t, accel, 0.036)
+    w = (t >= reference.t1) & (t <= reference.t2)
+    slope = np.diff(accel[w]) / REFERENCE_GRID
+    area = float(np.sum(0.5 * (accel[w][1:] + accel[w][:-1])) * REFERENCE_GRID)
+    hic_bound = 2.5 * h * h / 12 * float(np.sum(np.abs(np.diff(slope)))) / area + 1e-5
+    print(f'{overrides}: h {1e6 * h:.1f} µs; peak force off by '
+          f'{result.summary.peak_force_n / force[k] - 1:.2e} (bound {peak_bound:.2e}), HIC36 '
+          f'by {result.summary.hic36 / reference.value - 1:.2e} (bound {hic_bound:.2e})')
+    assert peak_bound < 1e-3 and hic_bound < 1e-3   # the bounds say something
+    assert result.summary.peak_force_n == pytest.approx(force[k], rel=peak_bound)
+    assert result.summary.hic36 == pytest.approx(reference.value, rel=hic_bound)
 
 
 def test_batch_gives_the_same_numbers_as_single_runs():
@@ -175,15 +210,29 @@ def test_bad_solver_settings_are_rejected():
         simulate(s, contact_max_step=-1)
 
 
-@pytest.mark.parametrize('speed, compression_mm', [(2.0, 60.6), (3.0, 61.6)])
-def test_below_the_stop_the_spring_compression_is_reported(speed, compression_mm):
-    # The figures quoted for the 60 mm preload before the stop existed (to 0.1 mm, so
-    # within one unit of that digit): below the solid compression nothing changes.
+@pytest.mark.parametrize('speed', [2.0, 3.0])
+def test_below_the_stop_the_spring_compression_is_reported(speed):
     s = load_scenario('reference_arm', {'linkage.preload': 0.06, 'impact.speed': speed,
                                         'impact.duration': 0.05})
     summary = simulate(s).summary
-    assert 1e3 * summary.max_spring_compression_m == pytest.approx(compression_mm, abs=0.1)
+    link = s.linkage
     assert not summary.stop_reached and summary.stop_time_s is None
+    assert link.preload < summary.max_spring_compression_m < link.solid_compression
+    # Equation (3) on the run's own largest rotation: dx = 2 r sin(b / 2) for the rotation b
+    # past the kink beta_0 = T_i / k, where 0 <= T_i <= r K_s x_so (the axial pull only
+    # lowers it). 1e-12 m: rounding.
+    beta = summary.max_linkage_angle_rad
+    kink = link.radius * link.spring_stiffness * link.preload / link.structural_stiffness
+    low = link.preload + 2 * link.radius * np.sin((beta - kink) / 2)
+    high = link.preload + 2 * link.radius * np.sin(beta / 2)
+    assert low - 1e-12 <= summary.max_spring_compression_m <= high + 1e-12
+    # Below the solid compression the stop changes nothing: with the stop out of reach (a
+    # solid compression just short of the 76 mm free length) every figure is the same.
+    far = simulate(s.with_overrides({'linkage.solid_compression': 0.0755})).summary
+    for key in ('max_spring_compression_m', 'max_linkage_angle_rad', 'peak_force_n', 'hic36',
+                'hic36_t1_s', 'hic36_t2_s', 'peak_accel_mps2'):
+        assert getattr(far, key) == getattr(summary, key), key
+    print(f'{speed} m/s: compression {1e3 * summary.max_spring_compression_m:.2f} mm')
 
 
 def test_a_fast_arm_reaches_the_stop_where_the_spring_goes_solid():
