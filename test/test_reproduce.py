@@ -40,10 +40,10 @@ EXE = str(Path(sys.executable).parent / 'safe-linkage')
 FULL = os.environ.get('SAFE_LINKAGE_FULL_REPRODUCE') == '1'
 PNG_SIGNATURE = b'\x89PNG\r\n\x1a\n'
 # Batch and single runs share the method, tolerances and contact sampling; they differ by
-# floating-point rounding only, which test_impact bounds at a tenth of rtol (1e-8). The
-# CSV keeps every digit (repr), so 1e-6 is a generous bound that no modelling difference
-# could pass unnoticed (a change of method or step limit moves these figures by >1e-4).
-BATCH_VS_SINGLE = 1e-6
+# floating-point rounding only, which test_impact bounds at a tenth of rtol (1e-8), and the
+# CSV keeps every digit (repr): so 1e-8 (a change of method or step limit moves these
+# figures by more than 1e-4).
+BATCH_VS_SINGLE = 1e-8
 DEPRECATED = ('safe-linkage: "reproduce" is deprecated and goes in the next release; use '
               '"reference-table" or "paper-studies OUTDIR"')
 
@@ -220,9 +220,26 @@ def test_pendulum_speed_follows_the_swing_from_26_degrees(report):
     assert len(speeds) >= 2  # the speed changes with the extra mass
     covers = {float(r['cover.thickness [m]']) for r in rows}
     assert covers == {0.012, 0.002}
+    # The reduction of the first acceleration peak, free against locked in each series,
+    # from independent simulate() runs of the scenario each row names (its override
+    # columns): 100 (1 - free / locked), each peak to BATCH_VS_SINGLE, so the percentage to
+    # 100 (free / locked) 2 BATCH_VS_SINGLE (1e-6 points).
+    overrides = [k for k in rows[0] if re.fullmatch(r'(arm|cover|impact|linkage)\.\w+ \[.*\]', k)]
+    first = {}
     for r in rows:
-        if r['linkage.locked [-]'] == 'False':
-            assert float(r['first_peak_accel_reduction [%]']) > 0.0
+        o = {k.split(' ')[0]: (r[k] == 'True') if r[k] in ('True', 'False') else float(r[k])
+             for k in overrides}
+        peak = simulate(load_scenario(r['scenario'], o)).summary.first_impact_peak_accel_mps2
+        assert float(r['first_peak_accel [m/s^2]']) == pytest.approx(peak, rel=BATCH_VS_SINGLE)
+        first[(r['series'], r['linkage.locked [-]'])] = peak
+    for r in rows:
+        reduction = float(r['first_peak_accel_reduction [%]'])
+        if r['linkage.locked [-]'] == 'True':
+            assert reduction == 0.0
+            continue
+        ratio = first[(r['series'], 'False')] / first[(r['series'], 'True')]
+        assert reduction == pytest.approx(100 * (1 - ratio), abs=200 * ratio * BATCH_VS_SINGLE)
+        assert reduction > 0.0   # freeing the linkage lowers the first peak in every series
 
 
 def test_the_former_spelling_writes_the_same_report(report, tmp_path):
