@@ -30,6 +30,7 @@ The control step runs on the simulation clock: once per ``1 / rate`` of joint_st
 """
 
 import math
+import sys
 import threading
 import time
 from typing import List, Optional
@@ -162,6 +163,10 @@ class PreloadController(Node):
         self._settled_kg: Optional[float] = None
         self._fusion = fuse_payload(payload, None, None, 0.2)
         self._next_control = -math.inf
+        # Control steps taken and the joint_states stamps of the first and the last [s]: the
+        # closing line says them, so the rate can be checked on stamps (simulated time).
+        self.steps = 0
+        self._step_stamps = (math.nan, math.nan)
         self._watch = LinkageWatch()
         self._step: Optional[ControlStep] = None
         self._last_t = -math.inf
@@ -358,6 +363,8 @@ class PreloadController(Node):
             self.pub_estimate.publish(Float64(data=float(est.mass_kg)))
         if self._fuse():
             self._rebuild()
+        self.steps += 1
+        self._step_stamps = (t if self.steps == 1 else self._step_stamps[0], t)
         step = control_step(self.settings, self.planning, self._schedule, t,
                             joints.position[0], joints.velocity[0], self._motor_position,
                             self.motor, self._fusion, self._watch.overload,
@@ -435,6 +442,14 @@ class PreloadController(Node):
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.status = [convert.status(names.PRELOAD_CONTROLLER, level, message, values)]
         self.pub_diag.publish(msg)
+
+    def destroy_node(self) -> None:
+        """Say how many control steps it took on which stamps, then destroy the node."""
+        first, last = self._step_stamps
+        print(f'[preload_controller] preload_controller: {self.steps} control steps on '
+              f'joint_states stamps {first!r} to {last!r} s (rate {self.settings.rate:g} Hz '
+              'of simulated time)', file=sys.stderr, flush=True)
+        super().destroy_node()
 
 
 def main(args=None) -> None:
