@@ -318,40 +318,63 @@ def test_embedded_in_a_multithreaded_process(tmp_path):
     assert data[warm_up:] == [float(i) for i in range(30)]
 
 
-def test_sigint_at_any_moment_of_start_up_leaves_no_unfinalised_bag(tmp_path):
+#: Moments of a recorder's start-up, each an event seen from outside: (name, whether the bag
+#: exists by then, the event). Signalled at once, Python may not have imported the package
+#: yet; the others come once the bag is being opened or open.
+START_UP = [
+    ('at once', False, lambda run, rec: True),
+    ('its bag folder exists', True, lambda run, rec: any(run.glob('safe_linkage_*'))),
+    ('its provisional metadata.yaml exists', True,
+     lambda run, rec: any(run.glob('safe_linkage_*/metadata.yaml'))),
+    ('its MCAP file exists', True, lambda run, rec: any(run.glob('safe_linkage_*/*.mcap'))),
+    ('it has said where it records', True, lambda run, rec: 'recording to' in rec.output()),
+]
+
+
+@pytest.mark.parametrize('moment, opened, event', START_UP, ids=[m[0] for m in START_UP])
+def test_sigint_at_any_moment_of_start_up_leaves_no_unfinalised_bag(tmp_path, moment,
+                                                                    opened, event):
     """
     Ctrl-C while the process builds the node or opens the bag: a clean exit, bag finalised.
 
-    Before the interpreter has imported the package, Python's own KeyboardInterrupt ends
-    the process (status 1): no bag exists yet then. At least one of the moments must fall
-    after the bag was opened, or the test has not tried what it is for.
+    Each moment is an event (a file appears, a line is logged), polled every 2 ms and
+    bounded in time, not a delay that a busy machine stretches. Before the interpreter has
+    set up its handler, SIGINT's default action ends the process (status -SIGINT); before
+    it has imported the package, Python's own KeyboardInterrupt does (status 1): no bag
+    exists yet then. Once the bag exists, the exit is clean (status 0) and the bag
+    finalised.
     """
-    finalised = 0
-    for delay in (0.2, 0.5, 0.8, 1.1, 1.4, 1.7, 2.0, 2.5):
-        run = tmp_path / f'delay_{delay}'
-        run.mkdir()
-        rec = start_recorder(run, 'topics:=[motion/plan]')
-        time.sleep(delay)
-        status = rec.stop(signal.SIGINT)
-        bags = list(run.glob('safe_linkage_*'))
-        if status != 0:
-            assert 'KeyboardInterrupt' in rec.output() and not bags, rec.output()
-            continue
-        assert 'Traceback' not in rec.output()
-        for bag in bags:
-            assert open_bag(bag).finalised, rec.output()
-            finalised += 1
-    assert finalised >= 1
+    rec = start_recorder(tmp_path, 'topics:=[motion/plan]')
+    deadline = time.monotonic() + TIMEOUT
+    while not event(tmp_path, rec):
+        assert rec.running() and time.monotonic() < deadline, (moment, rec.output())
+        time.sleep(0.002)
+    status = rec.stop(signal.SIGINT)
+    bags = list(tmp_path.glob('safe_linkage_*'))
+    if opened:
+        assert bags, (moment, rec.output())
+    if status != 0:
+        assert not opened and not bags, (status, rec.output())
+        assert status == -signal.SIGINT or (status == 1 and 'KeyboardInterrupt' in
+                                            rec.output()), (status, rec.output())
+        return
+    assert 'Traceback' not in rec.output()
+    for bag in bags:
+        assert open_bag(bag).finalised, (moment, rec.output())
 
 
 def test_messages_a_writer_dropped_are_said_lost_never_silently_missing(tmp_path, graph):
     """
     A writer keeping only 10 messages bursts 5,000: the recorder cannot take them as fast.
 
-    Whatever the machine, either every message is in the bag, or the recorder said that
-    messages of that topic were lost (the middleware's message-lost event), in its log and in
-    its closing line.
+    Whatever the machine, every message is in the bag or counted lost: the recorder's
+    closing line says how many messages of that topic the middleware reported lost, and the
+    bag plus that count is exactly what was published. The burst starts once a probe has
+    reached the bag (then the recorder's reader has matched this writer: discovery is
+    asymmetric, and what a writer sends before the reader has matched it is neither
+    delivered nor counted lost).
     """
+    import re
     from rclpy.qos import HistoryPolicy
     from rclpy.serialization import serialize_message
     pub = graph.node.create_publisher(Float64, 'arm/payload', QoSProfile(
@@ -362,7 +385,11 @@ def test_messages_a_writer_dropped_are_said_lost_never_silently_missing(tmp_path
     try:
         assert graph.spin_until(lambda: graph.subscribed('/arm/payload')
                                 and pub.get_subscription_count() > 0)
-        graph.spin_for(1.0)   # both sides matched (discovery is asymmetric)
+        deadline = time.monotonic() + TIMEOUT
+        while -1.0 not in recorded_data(bag, '/arm/payload'):
+            assert time.monotonic() < deadline, f'no probe recorded:\n{rec.output()}'
+            pub.publish(Float64(data=-1.0))
+            graph.spin_for(0.1)
         for i in range(published):
             pub.publish(serialize_message(Float64(data=float(i))))
         # Until the last one is in the bag or the writer has long given up resending.
@@ -371,11 +398,12 @@ def test_messages_a_writer_dropped_are_said_lost_never_silently_missing(tmp_path
     finally:
         code = rec.stop(signal.SIGINT)
     assert code == 0, rec.output()
-    got = [m.data for m in rosbags_values(bag)[0].get('/arm/payload', [])]
+    got = [m.data for m in rosbags_values(bag)[0].get('/arm/payload', []) if m.data >= 0.0]
     # What arrived came in order, once each.
     assert got == sorted(set(got))
-    if len(got) < published:
-        assert 'LOST before recording: /arm/payload' in rec.output(), (
-            f'{published - len(got)} messages missing from the bag, none said lost:\n'
-            + rec.output())
-    print(f'recorded {len(got)} of {published}')
+    said = re.search(r'LOST before recording: (?:\S+ \d+, )*/arm/payload (\d+)', rec.output())
+    lost = int(said.group(1)) if said else 0
+    print(f'recorded {len(got)} of {published}, {lost} said lost')
+    assert len(got) + lost == published, (
+        f'{published - len(got)} messages missing from the bag, {lost} said lost:\n'
+        + rec.output())

@@ -24,6 +24,7 @@ Everything skips, saying why, when there is no ``ros2`` (see ``support.ros2_cli.
 """
 
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 import json
 import math
 import os
@@ -32,7 +33,6 @@ import re
 import signal
 import struct
 import subprocess
-import time
 
 import pytest
 from support.ros2_cli import (console_scripts, float_after, has_traceback, interpreter_of,
@@ -405,71 +405,84 @@ class TestArmSimAlone:
     def test_topic_hz_sees_the_stated_rates(self, user, tmp_path):
         # Stated rates (README): the coarse topics at sample_rate, 500 Hz of simulated time;
         # visualization_markers about 30 Hz of simulated time; /clock once per loop tick,
-        # every 10 ms of wall clock.
+        # every 10 ms of wall clock, each tick advancing the simulation by at most 20 ms.
+        # The rates are checked on the messages' stamps (simulated time), as lossless
+        # echoes (reliable, deep queues) receive them; ros2 topic hz, what a user would
+        # look at, measures receipt times, which a busy machine stretches: its rates are
+        # printed, and only that it measured one is checked.
         runs = {
-            'position_sim': (['-s', 'tensor_motor/position'], 500.0),
-            'threshold_sim': (['-s', 'linkage/threshold'], 500.0),
-            'markers_sim': (['-s', 'visualization_markers'], 30.0),
-            'clock_wall': (['/clock'], 100.0),
-            'position_wall': (['tensor_motor/position'], 500.0),
+            'position_sim': ['-s', 'tensor_motor/position'],
+            'threshold_sim': ['-s', 'linkage/threshold'],
+            'markers_sim': ['-s', 'visualization_markers'],
+            'clock_wall': ['/clock'],
+            'position_wall': ['tensor_motor/position'],
         }
         procs = {k: user.start(f'hz_{k}', 'topic', 'hz', '--window', '1000000', *args,
-                               logs=tmp_path) for k, (args, _) in runs.items()}
-        # A lossless view of the same coarse grid: tip/twist is published with every
-        # tensor_motor/position sample and carries its stamp; reliable, deep queue.
-        twist = user.start('echo_twist', 'topic', 'echo', '--csv', '--qos-reliability',
-                           'reliable', '--qos-depth', '10000', 'tip/twist',
-                           'geometry_msgs/msg/TwistStamped', logs=tmp_path)
+                               logs=tmp_path) for k, args in runs.items()}
+        lossless = ['--csv', '--qos-reliability', 'reliable', '--qos-depth', '10000']
+        # tip/twist is published with every tensor_motor/position sample and carries its
+        # stamp; the markers and /clock carry theirs.
+        echoes = {
+            'twist': user.start('echo_twist', 'topic', 'echo', *lossless, 'tip/twist',
+                                'geometry_msgs/msg/TwistStamped', logs=tmp_path),
+            'markers': user.start('echo_markers', 'topic', 'echo', *lossless,
+                                  'visualization_markers', 'visualization_msgs/msg/MarkerArray',
+                                  logs=tmp_path),
+            'clock': user.start('echo_clock', 'topic', 'echo', *lossless, '/clock',
+                                'rosgraph_msgs/msg/Clock', logs=tmp_path),
+        }
+        enough = {'twist': 600, 'markers': 30, 'clock': 100}
 
-        def rows():
-            return [row for row in twist.stdout().splitlines() if row.count(',') >= 8]
+        def stamps(name):
+            rows = [row.split(',') for row in echoes[name].stdout().splitlines()[:-1]
+                    if row.count(',') >= 1]
+            return [int(r[0]) + 1e-9 * int(r[1]) for r in rows]
+
+        def measured():
+            short = {k: len(stamps(k)) for k, n in enough.items() if len(stamps(k)) < n}
+            silent = [k for k, p in procs.items() if 'average rate' not in p.stdout()]
+            return f'echoes short {short}, no rate yet from {silent}' if short or silent \
+                else None
 
         try:
-            # The measuring window: at least 10 s of wall clock after discovery, and until
-            # the lossless echo holds 600 samples (1.2 s of simulated time), however slowly
-            # a busy machine runs the simulation.
-            time.sleep(10.0)
-            user.wait_for(lambda: None if len(rows()) > 600 else f'{len(rows())} twists',
-                          timeout=120.0, period=0.5)
+            # Until every echo holds enough stamps (1.2 s of simulated time of the grid) and
+            # every ros2 topic hz has printed a rate, however slowly a busy machine runs it.
+            user.wait_for(measured, timeout=120.0, period=0.5)
         finally:
-            for proc in [*procs.values(), twist]:
+            for proc in [*procs.values(), *echoes.values()]:
                 proc.stop()
         rates = {k: last_rate(p.stdout()) for k, p in procs.items()}
-        stamps = [int(row.split(',')[0]) + 1e-9 * int(row.split(',')[1])
-                  for row in rows()[:-1]]
-        steps = [b - a for a, b in zip(stamps, stamps[1:])]
+        steps = {k: [b - a for a, b in zip(stamps(k), stamps(k)[1:])] for k in echoes}
         print('ros2 topic hz:', {k: f'{r:.2f} Hz over {n} intervals'
                                  for k, (r, n) in rates.items()},
-              f'tip/twist: {len(stamps)} stamps, steps {min(steps):.6f}-{max(steps):.6f} s')
-        # Every sample of the grid arrives, 2 ms apart in simulated time (1 us: the stamp's
-        # rounding to nanoseconds).
-        assert len(steps) > 500
-        assert all(abs(step - 1 / 500.0) < 1e-6 for step in steps), \
-            sorted({round(x, 6) for x in steps})
-        ratio = {k: rates[k][0] / runs[k][1] for k in runs}
-        # ros2 topic hz subscribes best effort with a queue of 5, and arm_sim publishes each
-        # tick's samples in one burst: a starved hz process drops what its queue cannot
-        # hold, so how much of a 500 Hz topic it sees depends on how busy the machine is
-        # (the lossless echo above is the check that every sample is published). It cannot
-        # see more than is published: 2 % above stands for receipt times quantized to
-        # /clock steps (10 ms) at the ends of the window. The markers, one every 34 ms of
-        # simulated time (the 30 Hz period rounded up to the 2 ms grid, 29.4 Hz), never
-        # fill a queue of 5: at least 75 % of them.
-        for k in ('position_sim', 'threshold_sim', 'markers_sim'):
-            assert 0.0 < ratio[k] <= 1.02, (k, rates[k])
-        assert ratio['markers_sim'] >= 0.75, rates['markers_sim']
-        # The real-time factor achieved (hz of the same topic over the same window in wall
-        # and in simulated time) and the /clock rate depend on how busy the machine is:
-        # printed, not asserted (bench/bench_suite.py measures the speed). /clock comes from
-        # a 10 ms wall-clock timer, one message a tick, which cannot tick faster: that bound
-        # holds on any machine (5 % for jitter at the window's ends).
+              {k: f'{len(v)} steps {min(v):.6f}-{max(v):.6f} s' for k, v in steps.items()})
+        # Every sample of the 500 Hz grid arrives, 2 ms apart in simulated time (1 us: the
+        # stamp's rounding to nanoseconds).
+        assert all(abs(step - 1 / 500.0) < 1e-6 for step in steps['twist']), \
+            sorted({round(x, 6) for x in steps['twist']})
+        # A marker at the first sample at least 1/30 s after the last one: on the 2 ms grid
+        # away from contact, 1/30 s rounded up to it (34 ms), never sooner nor later.
+        assert all(1 / 30.0 - 1e-6 <= step <= 1 / 30.0 + 2e-3 + 1e-6
+                   for step in steps['markers']), sorted({round(x, 6) for x in steps['markers']})
+        # /clock moves forward at every tick, by at most the 20 ms a tick may simulate.
+        assert all(0.0 < step <= 0.02 + 1e-9 for step in steps['clock']), \
+            (min(steps['clock']), max(steps['clock']))
+        # ros2 topic hz measured each topic (a rate above zero): what it measures is printed.
+        assert all(rate > 0.0 for rate, _ in rates.values()), rates
         achieved = rates['position_wall'][0] / rates['position_sim'][0]
         print(f'real-time factor achieved: {achieved:.3f}; /clock {rates["clock_wall"][0]:.1f} '
               'Hz (wall)')
-        assert 0.0 < ratio['clock_wall'] <= 1.05, rates['clock_wall']
 
 
 # -- 3-6 with the controller, the monitor and the recorder ----------------------------------
+
+
+@dataclass
+class Suite:
+    """The suite's ``ros2 run`` processes by executable, and the folder of their logs."""
+
+    logs: Path
+    procs: dict
 
 
 @pytest.fixture(scope='class')
@@ -486,7 +499,7 @@ def suite(user, tmp_path_factory):
     procs = {exe: run_node(user, exe, *a, logs=logs, cwd=logs) for exe, a in args.items()}
     try:
         user.wait_for_nodes(['/' + exe for exe in procs])
-        yield logs
+        yield Suite(logs, procs)
     finally:
         for proc in procs.values():
             proc.stop()
@@ -562,22 +575,8 @@ class TestSuiteNodes:
         assert 'Set parameter successful' in done.stdout, done.stdout + done.stderr
         assert float(user.param_get('/impact_monitor', 'hic36_warn')) == 20.0
 
-    def test_controller_setpoint_rate(self, user, suite, tmp_path):
-        proc = user.start('hz_setpoint', 'topic', 'hz', '--window', '100000',
-                          'tensor_motor/setpoint', logs=tmp_path)
-        try:
-            time.sleep(8.0)   # the measuring window (wall clock), after discovery
-        finally:
-            proc.stop()
-        rate, window = last_rate(proc.stdout())
-        print(f'ros2 topic hz tensor_motor/setpoint: {rate:.2f} Hz over {window} intervals')
-        # `rate` (50 Hz) is a steady-clock timer: it cannot tick faster (5 % for jitter at
-        # the window's ends); how much slower depends on the machine's load, so only that it
-        # publishes is asserted.
-        assert 0.0 < rate / 50.0 <= 1.05, rate
-
     def test_recorder_start_and_stop_services(self, user, suite):
-        bag = suite / 'bag'
+        bag = suite.logs / 'bag'
         trigger = 'std_srvs/srv/Trigger'
         stopped = user.service_call('/bag_recorder/stop', trigger)
         assert 'success=False' in stopped and 'not recording' in stopped, stopped
@@ -594,6 +593,39 @@ class TestSuiteNodes:
         # A bag is never overwritten.
         again = user.service_call('/bag_recorder/start', trigger)
         assert 'success=False' in again and 'exist' in again, again
+
+    def test_controller_steps_at_its_rate_of_simulated_time(self, user, suite, tmp_path):
+        # Last in the class: it stops the controller. `rate` (50 Hz) is of simulated time:
+        # one control step, and one setpoint, per 1/rate of joint_states stamps. ros2 topic
+        # hz measures receipt times (a busy machine stretches them): printed only, once it
+        # has measured a rate. The check is on stamps, with the controller's own count,
+        # said when it stops: its steps and the stamps of the first and the last.
+        hz = user.start('hz_setpoint', 'topic', 'hz', '--window', '100000',
+                        'tensor_motor/setpoint', logs=tmp_path)
+        try:
+            user.wait_for(lambda: None if 'average rate' in hz.stdout() else 'no rate yet',
+                          timeout=120.0, period=0.5)
+        finally:
+            hz.stop()
+        rate, window = last_rate(hz.stdout())
+        print(f'ros2 topic hz tensor_motor/setpoint: {rate:.2f} Hz over {window} intervals')
+        controller = suite.procs['preload_controller']
+        controller.signal_group(signal.SIGINT)
+        assert controller.wait(60.0) == 0, controller.output()
+        said = re.search(r'preload_controller: (\d+) control steps on joint_states stamps '
+                         r'(\S+) to (\S+) s', controller.stderr())
+        assert said, controller.output()
+        steps, first, last = int(said.group(1)), float(said.group(2)), float(said.group(3))
+        periods = (last - first) * 50.0
+        print(f'preload_controller: {steps} control steps over {last - first:.3f} s of '
+              f'stamps ({periods:.1f} periods of 1/50 s)')
+        assert periods > 50.0, 'the controller ran for less than a second of simulated time'
+        # Never more than one step per period of stamps (1e-6: the stamps' nanoseconds).
+        assert steps <= math.floor(periods + 1e-6) + 1
+        # A step is skipped only where 20 ms of samples in a row were dropped (the controller
+        # takes joint_states best effort, 5 deep: the latest is what counts); one that kept
+        # at all cannot have lost half of them.
+        assert steps >= 0.5 * (periods + 1)
 
 
 # -- 7. ros2 launch -------------------------------------------------------------------------

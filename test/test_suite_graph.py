@@ -140,13 +140,18 @@ def test_controller_holds_the_payload_and_the_linkage_opens_at_impact(tmp_path, 
                                         for sub in subscriptions)
                             and any(d.level == DiagnosticStatus.OK for d in diagnostics
                                     if d.name == 'preload_controller')), diagnostics[-1:]
-    graph.spin_for(0.5)
-    # Samples from here on: every subscription has matched both ways by now (discovery is
-    # asymmetric; the first ones may come before the simulator's writers have matched).
-    assert motor, 'no tensor_motor/joint_states received'
-    matched = motor[-1][0]
+    # Every stream has delivered a sample (its reader has matched the simulator's writer).
+    assert graph.spin_until(lambda: joints and motor and forces), (
+        f'received {len(joints)} joint_states, {len(motor)} tensor motor states, '
+        f'{len(forces)} contact forces', procs[-1].output())
     answer = graph.call(Trigger, '/arm_sim/start_impact', Trigger.Request())
     assert answer.success, answer.message
+    # The samples checked for losses: from the latest one received when the cycle was asked
+    # for (the events above: every reader matched, the controller OK, the answer), on. The
+    # first seconds of a match may still have holes (discovery is asymmetric: a writer can
+    # send before it has matched a reader both ways, and that is lost, not said); what this
+    # test checks is the cycle, which starts at the answer with its 1 s rest.
+    matched = max(stream[-1][0] for stream in (joints, motor, forces))
 
     def contact():
         return next((t for t, f in forces if f > 0.0), None)
@@ -397,15 +402,22 @@ def test_stale_joint_states_hold_the_setpoint_and_report_error(tmp_path, graph, 
     assert graph.spin_until(lambda: setpoints), 'no tensor_motor/setpoint received'
     sim.send(signal.SIGSTOP)
     assert graph.spin_until(lambda: latest(diagnostics).level == DiagnosticStatus.ERROR)
-    assert 'stale' in latest(diagnostics).message
-    # Stale said: the controller holds its last setpoint from here on.
-    graph.spin_for(0.2)
-    held = setpoints[-1]
+    stale = latest(diagnostics)
+    assert 'stale' in stale.message
+    # Stale said: the controller holds its last setpoint from here on. Which one it holds
+    # its ERROR status says (setpoint_m); setpoints still in flight from before may differ
+    # (no order across topics), so from the first held one received on, every setpoint is
+    # that one: ten more of them (0.2 s of its 50 Hz loop, however long a busy machine
+    # takes).
+    held = float({kv.key: kv.value for kv in stale.values}['setpoint_m'])
     count = len(setpoints)
-    # Ten more setpoints (0.2 s of its 50 Hz loop, however long a busy machine takes): all
-    # the held one.
-    assert graph.spin_until(lambda: len(setpoints) > count + 10), len(setpoints) - count
-    assert set(setpoints[count:]) == {held}
+
+    def first_held():
+        return next((k for k in range(count, len(setpoints)) if setpoints[k] == held), None)
+
+    assert graph.spin_until(lambda: first_held() is not None
+                            and len(setpoints) > first_held() + 10), (held, setpoints[count:])
+    assert set(setpoints[first_held():]) == {held}, (held, setpoints[count:])
     sim.send(signal.SIGCONT)
     assert graph.spin_until(lambda: latest(diagnostics).level == ok)
 

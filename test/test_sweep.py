@@ -162,6 +162,23 @@ def test_bad_grid_input_gives_one_error_line(tmp_path, grid, words):
     assert not (tmp_path / 'x.csv').exists()
 
 
+def wait_for_scheduler(info, scheduler, timeout=60.0):
+    """
+    Return the scheduler's address once its file holds it (bounded: a hang fails).
+
+    The file appears before it is fully written: it is read until it parses with an address.
+    """
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            return json.loads(info.read_text())['address']
+        except (OSError, ValueError, KeyError):   # not there yet, or half written
+            assert scheduler.running(), scheduler.output()
+            time.sleep(0.1)
+    raise AssertionError(f'no scheduler address in {info} after {timeout:g} s:\n'
+                         f'{scheduler.output()}')
+
+
 def test_the_dask_path_gives_the_same_rows_as_the_local_one(tmp_path):
     # distributed is a dependency of `sweep --dask` (requirements.txt): imported, not skipped.
     import distributed  # noqa: F401
@@ -177,11 +194,7 @@ def test_the_dask_path_gives_the_same_rows_as_the_local_one(tmp_path):
         procs.append(Process([DASK, 'scheduler', '--host', '127.0.0.1', '--port', '0',
                               '--no-dashboard', '--scheduler-file', info],
                              name='dask_scheduler', logs=tmp_path))
-        deadline = time.monotonic() + 60
-        while not info.exists() and time.monotonic() < deadline:
-            time.sleep(0.1)
-        time.sleep(0.2)
-        address = json.loads(info.read_text())['address']
+        address = wait_for_scheduler(info, procs[0])
         assert address.startswith('tcp://127.0.0.1:')
         for n in range(2):
             procs.append(Process([DASK, 'worker', address, '--host', '127.0.0.1', '--nthreads',

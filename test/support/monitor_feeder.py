@@ -18,8 +18,11 @@ A sensor feeder of its own for the monitor tests: known pulses on the monitor's 
 Run as a process (``python monitor_feeder.py PLAN.json``), it publishes ``/clock``, the
 contact force and the head acceleration of each run of the plan, in the arrival order the
 run asks for (in step, one stream delayed, randomly interleaved), with what the run leaves
-out (a stream, a gap, a stop, NaN samples). Between runs it waits until the monitor has
-acknowledged every sample (reliable QoS), so nothing is lost from the writers' history.
+out (a stream, a gap, a stop, NaN samples). Before the first run it sends the first sample
+of each stream alone and waits until the monitor has acknowledged it (a reader acknowledges
+only a writer it has matched; one that has not yet matched it, discovery being asymmetric,
+would drop what comes); between runs it waits until the monitor has acknowledged every
+sample (reliable QoS), so nothing is lost from the writers' history.
 :func:`samples` gives the tests the same samples, to compute their expectations
 independently.
 """
@@ -156,7 +159,6 @@ def main(argv=None):
             if time.monotonic() > deadline:
                 raise SystemExit('monitor_feeder: no subscriber came')
             time.sleep(0.05)
-        time.sleep(0.5)  # discovery of the reverse direction (acknowledgements)
 
         def fill(cls, path, t, value):
             msg = cls()
@@ -167,12 +169,29 @@ def main(argv=None):
             v.y = float(value)
             return msg
 
-        for run in runs:
+        # The handshake: the first run's first sample of each stream, then its
+        # acknowledgement (bounded: none within 60 s is a failure of the feeder).
+        tf, force, ta, accel = samples(runs[0])
+        sent = {(0, 0)}
+        pub_f.publish(fill(force_cls, force_path, tf[0], force[0]))
+        if pub_a is not None:
+            if not len(ta):
+                raise SystemExit('monitor_feeder: the first run must have acceleration '
+                                 'samples when a later one does (the handshake uses them)')
+            pub_a.publish(fill(accel_cls, accel_path, ta[0], accel[0] * scale))
+            sent.add((1, 0))
+        for pub in (pub_f, pub_a):
+            if pub is not None and not pub.wait_for_all_acked(Duration(seconds=60.0)):
+                raise SystemExit(f'monitor_feeder: {pub.topic_name} not acknowledged in 60 s')
+
+        for n, run in enumerate(runs):
             r = run_settings(run)
             tf, force, ta, accel = samples(run)
             next_clock = -math.inf
             wall0, stamp0 = time.monotonic(), r['t0']
             for kind, i in publication_order(run, tf, ta):
+                if n == 0 and (kind, i) in sent:
+                    continue
                 t = tf[i] if kind == 0 else ta[i]
                 if kind == 0:
                     pub_f.publish(fill(force_cls, force_path, t, force[i]))
