@@ -38,12 +38,46 @@ from std_msgs.msg import Bool, Float64
 from std_srvs.srv import SetBool, Trigger
 from support import NodeProcess
 from support.graph import RESEND
+from test_preload import distal_loads
+from trajectory_msgs.msg import JointTrajectory
 
 pytestmark = [pytest.mark.slow, pytest.mark.e2e]
 
 K_STRUCT = 7.4e4   # N·m/rad, the closed linkage's structural stiffness (model.md)
 D_LINK = 1.0       # N·m·s/rad, the linkage damping (model.md)
 OK, WARN, ERROR = 0, 1, 2
+G = 9.80665        # m/s², the scenarios' gravity
+
+
+def plan_of(msg):
+    """Return ``(stamp [s], [(t, theta, theta', theta'')])`` of a motion/plan message."""
+    t0 = stamp_s(msg.header)
+    return t0, [(t0 + p.time_from_start.sec + 1e-9 * p.time_from_start.nanosec,
+                 p.positions[0], p.velocities[0], p.accelerations[0]) for p in msg.points]
+
+
+def rule_requirement(scenario, points, margin=1.2, floor=0.5):
+    """
+    Return the preload [m] the controller's rule asks for at each plan point.
+
+    The rule (docs/ros2.md, preload_controller): threshold = max(margin x torque, floor)
+    over the torque the closed linkage carries, converted by equations (1)-(2) with the
+    axial pull taken off: x_so = (threshold / r + pull) / K_s; the torque and the pull from
+    Newton's law on the distal link's mass elements (test_preload's distal_loads). Between
+    plan points 10 ms apart a requirement near its peak rises above both neighbours: the
+    rule adds the parabola's overshoot, at most |second difference| / 8.
+    """
+    arm, link = scenario.arm, scenario.linkage
+    g = G if arm.plane == 'vertical' else 0.0
+    req = []
+    for _, theta, rate, accel in points:
+        torque, pull = distal_loads(arm, theta, rate, accel, 0.0, g)
+        threshold = max(margin * abs(torque), floor)
+        req.append(max(threshold / link.radius + pull, 0.0) / link.spring_stiffness)
+    bend = [0.0] + [max(0.0, -(req[k + 1] - 2 * req[k] + req[k - 1])) / 8.0
+                    if abs(points[k + 1][0] - points[k - 1][0] - 0.02) < 1e-6 else 0.0
+                    for k in range(1, len(req) - 1)] + [0.0]
+    return [r + b for r, b in zip(req, bend)]
 
 
 def is_open(effort, beta, beta_rate):
@@ -64,6 +98,18 @@ def status_of(msg, name):
             values = {kv.key: kv.value for kv in s.values}
             return (s.level[0] if isinstance(s.level, bytes) else s.level, s.message, values)
     return None
+
+
+#: How the controller's ERROR findings begin (core/preload.py); every other finding it lists
+#: is a WARN. Its status lists every finding above OK, the worst first, joined by '; '.
+ERROR_FINDINGS = ('linkage open out of contact', 'refused:', 'the motion is under way but',
+                  'the loads need x_so')
+
+
+def level_of(message):
+    """Return the level a controller status with these findings must have."""
+    reasons = message.split('; ')
+    return ERROR if any(r.startswith(ERROR_FINDINGS) for r in reasons) else WARN
 
 
 def start(procs, tmp_path, executable, *params, remaps=()):
@@ -136,7 +182,9 @@ def test_heavy_payload_from_the_floor_waits_for_the_preload(tmp_path, graph, pro
     """
     listen = Listener(graph)
     ready = graph.collect(DiagnosticStatus, topics.CONTROLLER_READY, topics.STATE_QOS,
-                          lambda m: (m.level[0], m.message))
+                          lambda m: (m.level[0], m.message,
+                                     {kv.key: kv.value for kv in m.values}))
+    plans = graph.collect(JointTrajectory, topics.MOTION_PLAN, topics.STATE_QOS, plan_of)
     scenario = ['arm.payload:=4.0']
     start(procs, tmp_path, 'preload_controller', 'use_sim_time:=true', 'payload_mass:=4.0',
           *scenario)
@@ -157,13 +205,30 @@ def test_heavy_payload_from_the_floor_waits_for_the_preload(tmp_path, graph, pro
     held = [s for s in listen.statuses('arm_sim') if 'holding at rest' in s[1]]
     assert held, 'arm_sim never held the approach'
     assert all(s[2]['phase'] == 'rest' for s in held)
-    # The controller's reason names the preload the motion needs and the motor's time.
-    waiting = [m for level, m in ready if level == WARN]
-    needs = [float(re.search(r'needs x_so = ([\d.]+) mm', m).group(1)) for m in waiting
-             if 'the motor needs' in m]
-    # min_preload's figure for this payload and motion is 10.95 mm at its peak; the binding
-    # requirement named may be just before the peak.
-    assert needs and max(needs) > 10.0, ready
+    # The controller's reason names the preload the motion needs at a time of the plan and
+    # the motor's time: that preload is the rule's at that point of the plan it was
+    # answering (its plan_stamp), computed here from Newton's law (0.005 mm: the message's
+    # rounding; the quadrature of distal_loads adds 1e-6 relative).
+    heavy = load_scenario('reference_arm').with_overrides({'arm.payload': 4.0})
+    by_stamp = {round(stamp, 6): points for stamp, points in plans}
+    waiting = [(m, v) for level, m, v in ready if level == WARN and 'the motor needs' in m]
+    assert waiting, ready
+    checked, peak = 0, 0.0
+    for message, values in waiting:
+        found = re.search(r'needs x_so = ([\d.]+) mm at t = ([\d.]+) s', message)
+        points = by_stamp.get(round(float(values['plan_stamp']), 6))
+        if points is None:   # a plan sent before this process subscribed
+            continue
+        need = rule_requirement(heavy, points)
+        k = min(range(len(points)), key=lambda i: abs(points[i][0] - float(found.group(2))))
+        assert abs(points[k][0] - float(found.group(2))) < 1e-3, (message, points[k])
+        mm = 1e3 * need[k]
+        assert float(found.group(1)) == pytest.approx(mm, abs=0.005 + 1e-6 * mm), message
+        checked += 1
+        peak = max(peak, max(need))
+    assert checked, (waiting, sorted(by_stamp))
+    print(f'{checked} waiting reasons checked; the plan needs at most x_so = '
+          f'{1e3 * peak:.2f} mm')
     # Started 0.5 s before a 1.1 s approach; held at least one more rest (0.5 s).
     start_t = min(j[0] for j in listen.joints)
     assert contact - start_t > 0.5 + 1.1 + 0.5 - 0.05
@@ -233,8 +298,14 @@ def test_wrong_payload_is_found_and_the_linkage_stays_closed(tmp_path, graph, pr
     assert disagree, listen.statuses('preload_controller')[-5:]
     warned_at, (level, message, _) = disagree[0]
     # WARN, or ERROR when the linkage opened before the estimate settled (the message then
-    # lists that first and the disagreement after it).
-    assert level in (WARN, ERROR)
+    # lists that first and the disagreement after it): the level its findings give, and an
+    # ERROR only with a received sample that shows the linkage open before it.
+    assert level == level_of(message), message
+    if level == ERROR:
+        assert message.startswith('linkage open out of contact'), message
+        assert open_before(listen.joints, 0.0, warned_at), f'ERROR with no open sample: {message}'
+    else:
+        assert message.startswith('payload sources disagree') or level_of(message) == WARN
     assert f'declared {declared:.3f} kg' in message and re.search(
         r'estimate (0\.9|1\.0)\d* kg', message), message
     alarms = [stamp_s(m.header) for m in listen.diagnostics
@@ -297,17 +368,24 @@ def test_manual_threshold_below_the_load_warns(tmp_path, graph, procs):
                                         listen.statuses('preload_controller')))
     level, message, _ = next(s for s in listen.statuses('preload_controller')
                              if 'manual threshold' in s[1])
-    # WARN at least: held this low the linkage opens at rest too, which is ERROR.
-    assert level >= WARN
+    # The manual threshold below margin x load is a WARN; the status is ERROR only if it
+    # also lists the linkage open (it may have opened already).
+    assert level == level_of(message), message
     load = float(re.search(r'x ([\d.]+) N·m =', message).group(1))
     # The static load at the start pose from Newton's law (test_preload's distal_loads).
     from safe_linkage.core.motion import MotionSettings
-    from test_preload import distal_loads
     arm = load_scenario('reference_arm').with_overrides({'arm.payload': 1.0}).arm
     theta0 = MotionSettings().start_angle(arm.l1 + arm.l2)
-    want = abs(distal_loads(arm, theta0, 0.0, 0.0, 0.0, 9.80665)[0])
+    want = abs(distal_loads(arm, theta0, 0.0, 0.0, 0.0, G)[0])
     # 1e-3 N·m: the message's rounding.
     assert load == pytest.approx(want, abs=1e-3)
+    # Held this low (1 N·m under a load above it) the linkage opens at rest too: ERROR,
+    # naming the open linkage, with the manual finding beside it.
+    assert want > 1.0
+    assert graph.spin_until(lambda: any(
+        s[0] == ERROR and 'linkage open out of contact' in s[1] and 'manual threshold' in s[1]
+        for s in listen.statuses('preload_controller'))), \
+        listen.statuses('preload_controller')[-3:]
 
 
 def test_controller_killed_arm_holds_at_rest_then_recovers(tmp_path, graph, procs):

@@ -45,6 +45,24 @@ from test_preload import distal_loads
 pytestmark = [pytest.mark.slow, pytest.mark.e2e]
 
 
+#: The live simulation's 20 kHz grid against the offline run: a peak read low by at most 7.7e-4
+#: of it, HIC the same second-order grid error (test_live's derivation for the sharpest first
+#: pulse of the reference arm; the integrator and the approach's leftovers add below 1e-5).
+LIVE_GRID = 1e-3
+#: The impact monitor's documented default limits (docs/ros2.md): HIC36 and peak force [N]
+#: above which an impact is WARN, ERROR.
+HIC36_WARN, HIC36_ERROR, FORCE_WARN, FORCE_ERROR = 10.0, 100.0, 500.0, 1000.0
+
+
+def expected_level(hic36, peak_force_n):
+    """Return the level the monitor's rule gives an impact measured without problems."""
+    if hic36 > HIC36_ERROR or peak_force_n > FORCE_ERROR:
+        return DiagnosticStatus.ERROR
+    if hic36 > HIC36_WARN or peak_force_n > FORCE_WARN:
+        return DiagnosticStatus.WARN
+    return DiagnosticStatus.OK
+
+
 def report_values(msg):
     """Return the first status of an impact report as ``{key: float or str}``."""
     out = {}
@@ -76,24 +94,37 @@ def test_reference_arm_impact_monitored_equals_offline(tmp_path, graph, procs):
     assert graph.spin_until(lambda: graph.has_nodes('impact_monitor', 'preload_controller'))
     # The simulation starts once the monitor takes the contact streams (discovery can take
     # longer than the 1.6 s to the first contact on a busy machine).
-    # At half of real time: the figures are on simulated time, and a busy machine's monitor
-    # then keeps up with the 20 kHz contact streams (one that falls behind loses samples and
-    # says so: a lower HIC at WARN, or NaN at ERROR, not this comparison's subject).
+    # At a quarter of real time: the figures are on simulated time, and a busy machine's
+    # monitor then keeps up with the 20 kHz contact streams (one that falls behind loses
+    # samples and says so; at half of real time, beside other test runs, it lost the force
+    # samples around the peak once).
     start(procs, tmp_path, 'arm_sim', 'linkage.locked:=true',
-          'start_after_subscribers:=impact_monitor', 'real_time_factor:=0.5')
+          'start_after_subscribers:=impact_monitor', 'real_time_factor:=0.25')
     assert graph.spin_until(lambda: reports, timeout=120.0), procs[-1].output()
     live = reports[0]
+    # What the monitor measured is complete (else it says what it missed, and its figures
+    # are not the impact's): checked before they are compared.
+    assert (live['force_missing'], live['accel_missing'], live['problems']) == (0.0, 0.0, ''), \
+        live
     offline = simulate(load_scenario('reference_arm').with_overrides(
         {'linkage.locked': True})).summary
-    # 1 %: the issue's bound for live vs offline; the two differ by the live sampling
-    # (20 kHz grid from the dense output) and the release instant (bisected), ~0.01 %.
-    assert live['hic36'] == pytest.approx(offline.hic36, rel=0.01)
-    assert live['peak_force_n'] == pytest.approx(offline.peak_force_n, rel=0.01)
-    assert live['peak_accel_mps2'] == pytest.approx(offline.peak_accel_mps2, rel=0.01)
-    assert live['impact_speed_mps'] == pytest.approx(2.0, rel=0.01)
+    # The two differ by the live sampling (20 kHz grid from the dense output) and the
+    # release instant (bisected): LIVE_GRID.
+    print(f'live against offline: HIC36 {live["hic36"] / offline.hic36 - 1:.2e}, peak force '
+          f'{live["peak_force_n"] / offline.peak_force_n - 1:.2e}, peak accel '
+          f'{live["peak_accel_mps2"] / offline.peak_accel_mps2 - 1:.2e}, speed '
+          f'{live["impact_speed_mps"] / 2.0 - 1:.2e}')
+    assert live['hic36'] == pytest.approx(offline.hic36, rel=LIVE_GRID)
+    assert live['peak_force_n'] == pytest.approx(offline.peak_force_n, rel=LIVE_GRID)
+    assert live['peak_accel_mps2'] == pytest.approx(offline.peak_accel_mps2, rel=LIVE_GRID)
+    # The tip speed at the last sample before contact is the cruise's (the drive's tracking
+    # error, 1e-6 in test_live).
+    assert live['impact_speed_mps'] == pytest.approx(2.0, rel=1e-5)
     assert live['locked'] in ('True', 'true', 1.0)
-    # HIC36 of the locked reference arm is above the paper's limit of 10: WARN, not OK.
-    assert live['level'] != DiagnosticStatus.OK
+    # The level the monitor's documented limits give the offline figures: HIC36 about 21
+    # (above 10) and 1.4 kN of peak force (above the 1 kN error limit): ERROR.
+    assert expected_level(offline.hic36, offline.peak_force_n) == DiagnosticStatus.ERROR
+    assert live['level'] == expected_level(offline.hic36, offline.peak_force_n)
     for p in procs:
         assert p.stop(signal.SIGINT) == 0, p.output()
         assert 'Traceback' not in p.output()
