@@ -13,17 +13,21 @@
 # limitations under the License.
 
 """
-``safe-linkage analyze`` on bags made the way a recording makes them.
+``safe-linkage analyze`` on bags written here in a recording's layout, without a recording.
 
-Simulated bags hold real CDR (``rclpy.serialization``) of what ``arm_sim`` publishes, built
+No process and no DDS make these bags: the simulated ones hold real CDR
+(``rclpy.serialization``) of the messages ``arm_sim`` would publish, built in this process
 from :class:`~safe_linkage.core.live.LiveSimulator` samples with the node's own conversion
-functions and published in its order, one burst per simulation chunk followed by
-``/clock``; the ``impact/report`` messages come from a real ``ImpactMonitor`` node fed those
-same messages through its callbacks and heard on a real subscription. One bag is logged in
-wall time (at half real time), one in sim time as a recorder with ``use_sim_time`` logs.
-The figures are checked against the offline ``simulate()`` and against the monitor's
-reports, each within 1 %. Accelerometer bags hold a half-sine pulse whose HIC is known in
-closed form. Every bad input goes through the real command-line process.
+functions and in its order, one burst per simulation chunk followed by ``/clock``; their
+``impact/report`` messages come from an ``ImpactMonitor`` node built in this process and fed
+those same messages through its subscription callbacks, its reports heard on a real
+subscription. One bag is logged as a recorder in wall time would log it (at half real
+time), one as a recorder with ``use_sim_time`` would. A bag of the real suite, recorded by
+a real recorder, is test_suite_bag's. The figures are checked against the offline
+``simulate()`` and against the monitor's reports; the analysis and the monitor run the same
+event detection and HIC on the same samples, so they must agree to round-off, not to a
+percentage. Accelerometer bags hold a half-sine pulse whose HIC is known in closed form.
+Every bad input goes through the real command-line process.
 """
 
 import json
@@ -215,20 +219,28 @@ def rel(a, b):
     return abs(a - b) / abs(b)
 
 
-# -- a recorded run against the offline core and the live monitor -------------------------
+# -- a bag of the live simulator's messages against the offline core and the monitor -------
+
+#: The live simulation against the offline run: the approach here (0.1 s of acceleration,
+#: 0.05 s of cruise) leaves the closed linkage ringing at contact and the tip up to 2e-4
+#: off the cruise speed, far more than test_live's gentle approach (1e-5); HIC moves with
+#: the speed to a power of about 2.5, and the ringing shifts the free linkage's opening.
+#: 1 % stands for those leftovers of the approach, on top of the 20 kHz grid's 1e-3.
+APPROACH_LEFTOVERS = 0.01
 
 
 @pytest.mark.e2e
 @pytest.mark.parametrize('name', ['locked', 'free'])
-def test_recorded_run_agrees_with_offline_core_within_1_percent(sim_bags, name):
+def test_a_bag_of_the_live_simulator_agrees_with_the_offline_core(sim_bags, name):
     path, offline = sim_bags[name]
     analysis = analyze_bag(path)
     assert analysis.detection == 'force' and analysis.time_base == '/clock'
     first = analysis.impacts[0]
     for key in ('hic36', 'hic15', 'peak_force_n', 'peak_accel_mps2',
                 'max_linkage_angle_rad'):
-        assert rel(getattr(first, key), getattr(offline, key)) < 0.01, key
-    assert rel(first.impact_speed_mps, 2.0) < 0.01
+        assert rel(getattr(first, key), getattr(offline, key)) < APPROACH_LEFTOVERS, key
+    # The tip speed at the last sample before contact: the cruise's, but for the ringing.
+    assert rel(first.impact_speed_mps, 2.0) < 1e-3
     assert first.locked is (name == 'locked')
     assert first.payload_kg == 0.0
     if name == 'locked':
@@ -245,9 +257,16 @@ def test_recorded_run_agrees_with_offline_core_within_1_percent(sim_bags, name):
     assert first.start_s <= first.hic36_t1_s < first.hic36_t2_s <= first.end_s
 
 
+#: The analysis and the monitor share core/events.py and core/injury.py and see the same
+#: samples (the bag holds the bytes the monitor was fed; the report carries every digit,
+#: repr): their figures are equal to round-off. 1e-12 relative: a few ulp (the tip speed's
+#: magnitude is summed in another order, 1 ulp apart).
+SHARED_CODE = 1e-12
+
+
 @pytest.mark.e2e
 @pytest.mark.parametrize('name', ['locked', 'free'])
-def test_recorded_run_agrees_with_the_monitor_report_within_1_percent(sim_bags, name):
+def test_the_analysis_equals_the_monitor_fed_the_same_messages(sim_bags, name):
     path, _ = sim_bags[name]
     analysis = analyze_bag(path)
     assert len(analysis.monitor_reports) == len(analysis.impacts) >= 1
@@ -258,15 +277,15 @@ def test_recorded_run_agrees_with_the_monitor_report_within_1_percent(sim_bags, 
         for key, mine in (('hic36', impact.hic36), ('hic15', impact.hic15),
                           ('peak_force_n', impact.peak_force_n),
                           ('peak_accel_mps2', impact.peak_accel_mps2),
-                          ('duration_s', impact.duration_s)):
-            assert rel(mine, report[key]) < 0.01, key
-        for key, mine in (('hic36_t1', impact.hic36_t1_s), ('hic36_t2', impact.hic36_t2_s)):
-            assert abs(mine - report[key]) < 1e-4, key
-        assert rel(impact.impact_speed_mps, report['impact_speed_mps']) < 0.01
+                          ('duration_s', impact.duration_s),
+                          ('hic36_t1', impact.hic36_t1_s), ('hic36_t2', impact.hic36_t2_s),
+                          ('impact_speed_mps', impact.impact_speed_mps),
+                          ('preload_m', impact.preload_m)):
+            assert mine == pytest.approx(report[key], rel=SHARED_CODE, abs=0.0), key
         assert report['locked'] is impact.locked
-        assert report['preload_m'] == pytest.approx(impact.preload_m, rel=0.01)
         if math.isfinite(report['threshold_nm']):
-            assert rel(impact.threshold_nm, report['threshold_nm']) < 0.01
+            assert impact.threshold_nm == pytest.approx(report['threshold_nm'],
+                                                        rel=SHARED_CODE), 'threshold_nm'
         else:
             assert impact.threshold_nm == math.inf
 
@@ -282,11 +301,16 @@ def test_compare_reductions_match_the_offline_core(sim_bags):
     for key in ('hic36', 'hic15', 'peak_force_n', 'peak_accel_mps2'):
         expected = 100.0 * (1.0 - getattr(offline_free, key) / getattr(offline_locked, key))
         assert rows[key]['reduction_pct'][0] is None
-        assert abs(rows[key]['reduction_pct'][1] - expected) < 1.0, key
+        # Each figure within APPROACH_LEFTOVERS of its offline one: the percentage within
+        # 100 (free / locked) 2 APPROACH_LEFTOVERS points.
+        ratio = getattr(offline_free, key) / getattr(offline_locked, key)
+        assert abs(rows[key]['reduction_pct'][1] - expected) < \
+            100 * ratio * 2 * APPROACH_LEFTOVERS, key
     assert rows['hic36']['reduction_pct'][1] > 30.0  # the free linkage does help
-    # Both the offline and the monitor's figures are in the JSON.
+    # Both the offline and the monitor's figures are in the JSON, equal to round-off (the
+    # same code on the same samples; JSON keeps every digit).
     first = payload['bags'][1]['impacts'][0]
-    assert rel(first['hic36'], first['monitor']['hic36']) < 0.01
+    assert first['hic36'] == pytest.approx(first['monitor']['hic36'], rel=SHARED_CODE)
     assert payload['bags'][0]['impacts'][0]['threshold_nm'] is None  # inf: locked
     text = run_cli(locked, free, '--compare')
     assert text.returncode == 0 and 'reduction vs locked' in text.stdout
@@ -302,11 +326,12 @@ def test_text_csv_and_plots(sim_bags, tmp_path):
     import csv
     with open(tmp_path / 'csv' / 'impacts.csv', newline='') as stream:
         rows = list(csv.DictReader(stream))
-    assert rows[0]['bag'] == 'locked' and rel(float(rows[0]['hic36']), offline.hic36) < 0.01
+    assert rows[0]['bag'] == 'locked'
+    assert rel(float(rows[0]['hic36']), offline.hic36) < APPROACH_LEFTOVERS
     with open(tmp_path / 'csv' / 'locked_impact1.csv', newline='') as stream:
         series = list(csv.DictReader(stream))
     peak = max(float(r['force_n']) for r in series if r['force_n'])
-    assert rel(peak, offline.peak_force_n) < 0.01
+    assert rel(peak, offline.peak_force_n) < APPROACH_LEFTOVERS
     for image in ('locked_impact1.png', 'free_impact1.png', 'overlay.png'):
         data = (tmp_path / 'plots' / image).read_bytes()
         assert data[:8] == b'\x89PNG\r\n\x1a\n' and len(data) > 10_000
@@ -328,7 +353,7 @@ def test_analyze_runs_without_rclpy(sim_bags):
                          timeout=300)
     assert out.returncode == 0, out.stderr
     first = json.loads(out.stdout)['bags'][0]['impacts'][0]
-    assert rel(first['hic36'], offline.hic36) < 0.01
+    assert rel(first['hic36'], offline.hic36) < APPROACH_LEFTOVERS
 
 
 # -- real accelerometers: a half-sine pulse ---------------------------------------------------
@@ -416,8 +441,13 @@ def test_cfc_1000_removes_ringing_on_uniform_data(tmp_path):
     # 5 kHz lies well above the CFC 1000 corner (2077.5 Hz): a 2-pole Butterworth run
     # both ways passes 1 / (1 + (5000 / 2077.5)^4) = 3 % of it.
     assert raw_i['peak_accel_g'] > PULSE_A + 3.0
+    # 1 %: what is left of the ringing, 3 % of 15 g = 0.45 g (0.75 % of the peak); the
+    # 10 ms pulse itself (its energy below 100 Hz) passes unchanged to 1e-6.
     assert abs(f_i['peak_accel_g'] - PULSE_A) < 0.01 * PULSE_A
     c, _ = half_sine_constant()
+    # HIC averages |a| over its 7 ms window, 35 periods of the 5 kHz ringing, whose
+    # filtered remainder (0.75 % of the peak at most) then averages out: 1 % is its bound at
+    # the peak, not averaged.
     assert rel(f_i['hic36'], c * PULSE_T * PULSE_A ** 2.5) < 0.01
 
 
@@ -512,7 +542,7 @@ def test_bag_cut_short_is_analysed_with_a_warning(sim_bags, tmp_path):
     bag = json.loads(out.stdout)['bags'][0]
     assert bag['warnings']
     first = bag['impacts'][0]
-    assert rel(first['hic36'], offline.hic36) < 0.01
+    assert rel(first['hic36'], offline.hic36) < APPROACH_LEFTOVERS
     # The file and its analysis hold less than the whole recording.
     full = json.loads(run_cli(good, '--json').stdout)['bags'][0]
     assert bag['accel_samples'] < full['accel_samples']
@@ -551,7 +581,7 @@ def test_impacts_from_acceleration_on_a_simulated_bag(sim_bags):
     path, offline = sim_bags['free']
     analysis = analyze_bag(path, AnalyzeSettings(force_topic=''))
     assert analysis.detection == 'acceleration'
-    assert rel(analysis.impacts[0].hic36, offline.hic36) < 0.01
+    assert rel(analysis.impacts[0].hic36, offline.hic36) < APPROACH_LEFTOVERS
     assert analysis.impacts[0].peak_force_n is None
 
 
