@@ -210,6 +210,18 @@ def test_cfc_1000_stays_in_the_j211_pass_band_and_halves_at_its_corner():
     assert cfc_gain(10_000.0) < 0.01
 
 
+@pytest.mark.parametrize('frequency', [500.0, 1500.0, 3000.0, 6000.0])
+def test_cfc_1000_gain_is_a_2_pole_butterworth_run_both_ways(frequency):
+    # The model's filter: a 2-pole Butterworth with corner 2.0775 CFC, made digital by the
+    # bilinear transform warped at the corner, so |H|² = 1 / (1 + (tan(pi f / fs) /
+    # tan(pi fc / fs))^(2 n)) with n = 2; run forward and backward the gain is |H|². The
+    # pass band and the corner alone do not tell the order (any Butterworth halves there).
+    # 2e-3: the steady-state amplitude measured over the middle of a 0.2 s record.
+    fs, corner = 100_000.0, 2.0775 * 1000.0
+    ratio = math.tan(math.pi * frequency / fs) / math.tan(math.pi * corner / fs)
+    assert cfc_gain(frequency, fs=fs) == pytest.approx(1.0 / (1.0 + ratio ** 4), rel=2e-3)
+
+
 def test_cfc_filter_has_zero_phase_and_unit_dc_gain():
     fs = 20_000.0
     t = np.arange(0.0, 0.1, 1.0 / fs)
