@@ -246,7 +246,7 @@ def test_topics_plays_only_those(graph, small_bag, tmp_path):
         status, text = _finish(proc)
     assert slow == want, _missing('/slow', slow, want)
     assert status == 0, text
-    graph.spin_for(0.2)
+    # Nothing of /burst came while it played, and it had no publisher that could send any.
     assert burst == []
 
 
@@ -388,8 +388,13 @@ def test_a_suite_bag_played_into_a_fresh_monitor_reports_what_analyze_finds(
     assert len(live) == len(found), (
         f'impact/report: {len(live)} reports, analyze finds {len(found)} impacts\n'
         f'reports {live}\nanalyze {found}\nplayer:\n{text}\nmonitor:\n{monitor.output()}')
-    for n, ((hic, force), (hic_live, force_live)) in enumerate(zip(found, live), 1):
-        # 0.1 %, the issue's bound: the same samples through the same detector.
-        assert hic_live == pytest.approx(hic, rel=1e-3), f'impact {n}: HIC36'
-        assert force_live == pytest.approx(force, rel=1e-3), f'impact {n}: peak force'
+    for n, (report, (hic, force), (hic_live, force_live)) in enumerate(
+            zip(reports, found, live), 1):
+        # The monitor took every sample of the impact (else it says what it missed)...
+        assert (report['force_missing'], report['accel_missing'], report['problems']) == (
+            '0', '0', ''), f'impact {n}: {report}'
+        # ... so the same samples went through the same detector and HIC (core/events.py,
+        # core/injury.py) as analyze's: equal to round-off (the report carries every digit).
+        assert hic_live == pytest.approx(hic, rel=1e-12), f'impact {n}: HIC36'
+        assert force_live == pytest.approx(force, rel=1e-12), f'impact {n}: peak force'
     assert monitor_status == 0, monitor.output()

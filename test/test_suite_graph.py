@@ -321,10 +321,13 @@ def test_arm_sim_parameters_and_services(tmp_path, graph, procs):
     assert refused(graph, 'arm_sim', preload='deep')
     assert refused(graph, 'arm_sim', contact_rate=5000.0)
     assert 'arm.m1' in refused(graph, 'arm_sim', **{'arm.m1': -1.0})
-    graph.spin_for(0.5)
     assert graph.get_parameters('arm_sim', 'preload', 'contact_rate', 'arm.m1') == {
         'preload': link.preload, 'contact_rate': 20000.0, 'arm.m1': 3.0}
-    assert motor[-1] == link.preload
+    # And the motor stays where it was: the next 100 samples (0.2 s of simulated time,
+    # however long a busy machine takes), every one at the preload.
+    count = len(motor)
+    assert graph.spin_until(lambda: len(motor) > count + 100), len(motor) - count
+    assert set(motor[count:]) == {link.preload}
     # Valid: the motor moves to the new preload at its speed limit.
     (ok,) = graph.set_parameters('arm_sim', preload=0.005)
     assert ok.successful, ok.reason
@@ -390,8 +393,10 @@ def test_controller_and_monitor_parameters(tmp_path, graph, procs):
     assert 'manual_threshold' in refused(graph, 'preload_controller',
                                          manual_threshold=500.0)
     assert 'manual_preload' in refused(graph, 'preload_controller', manual_preload=0.07)
-    graph.spin_for(0.3)
-    assert required[-1] == pytest.approx(static_required(0.0), rel=1e-9)
+    # The requirement stays: its next 10 control steps (0.2 s of simulated time), each.
+    count = len(required)
+    assert graph.spin_until(lambda: len(required) > count + 10), len(required) - count
+    assert all(r == pytest.approx(static_required(0.0), rel=1e-9) for r in required[count:])
     assert graph.get_parameters('preload_controller', 'margin', 'mode') == {
         'margin': 1.2, 'mode': 'auto'}
     # payload_mass takes effect at run time.
