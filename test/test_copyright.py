@@ -34,7 +34,7 @@ COPYRIGHT = re.compile(r'^# Copyright (19|20)\d\d(-(19|20)\d\d)? \S.*$')
 
 def owned_python_files():
     files = [ROOT / 'setup.py']
-    for folder in ('safe_linkage', 'test', 'bench', 'launch'):
+    for folder in ('safe_linkage', 'test', 'bench', 'launch', 'scripts'):
         files += sorted((ROOT / folder).rglob('*.py')) if (ROOT / folder).is_dir() else []
     return files
 

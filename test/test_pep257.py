@@ -20,8 +20,8 @@ from ament_pep257.main import main
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PATHS = [str(ROOT / p) for p in ('safe_linkage', 'test', 'bench', 'launch', 'setup.py')
-         if (ROOT / p).exists()]
+OURS = ('safe_linkage', 'test', 'bench', 'launch', 'scripts', 'setup.py')
+PATHS = [str(ROOT / p) for p in OURS if (ROOT / p).exists()]
 
 
 @pytest.mark.linter
