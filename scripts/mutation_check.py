@@ -17,10 +17,10 @@ Break the package's key rules on purpose, one at a time, and say which tests cat
 
 Run as ``scripts/mutation-check`` (it sets up ``.venv`` first). The source tree (its
 tracked files and the untracked ones git does not ignore, as they are now; or the tree
-``--source DIR`` names) is copied to a scratch folder; each break replaces one exact piece of code there, the tests that should
-notice run on that copy (``PYTHONPATH`` puts the copy's package ahead of the editable
-install, for the test process and every process it starts), and the file is put back.
-This tree is never written to.
+``--source DIR`` names) is copied to a scratch folder; each break replaces one exact piece
+of code there, the tests that should notice run on that copy (``PYTHONPATH`` puts the
+copy's package ahead of the editable install, for the test process and every process it
+starts), and the file is put back. This tree is never written to.
 
 First the union of the tests runs on the unbroken copy: it must pass, or a failure would
 say nothing about a break. A break is CAUGHT when pytest ends with status 1 (tests

@@ -48,6 +48,7 @@ from safe_linkage.core.scenario import load_scenario
 from scipy.optimize import brentq
 from support import BIN
 from support.cdr import message, serialize, stamp
+from support.tolerances import SHARED_CODE
 
 # The simulated bags are made with arm_sim's own conversions and a real ImpactMonitor node:
 # they, and the tests that read them, need rclpy; the accelerometer bags do not.
@@ -257,11 +258,8 @@ def test_a_bag_of_the_live_simulator_agrees_with_the_offline_core(sim_bags, name
     assert first.start_s <= first.hic36_t1_s < first.hic36_t2_s <= first.end_s
 
 
-#: The analysis and the monitor share core/events.py and core/injury.py and see the same
-#: samples (the bag holds the bytes the monitor was fed; the report carries every digit,
-#: repr): their figures are equal to round-off. 1e-12 relative: a few ulp (the tip speed's
-#: magnitude is summed in another order, 1 ulp apart).
-SHARED_CODE = 1e-12
+# The analysis and the monitor share core/events.py and core/injury.py and see the same
+# samples (the bag holds the bytes the monitor was fed): SHARED_CODE.
 
 
 @pytest.mark.e2e

@@ -34,6 +34,7 @@ from safe_linkage.bag.play import (DEFAULT_DEPTH, load_playback, MAX_DEPTH, play
                                    PlaySettings, schedule)
 from safe_linkage.core.errors import ParameterError
 from support import BIN, NodeProcess, Process
+from support.tolerances import SHARED_CODE
 
 T0 = 1_000_000_000  # bag start [ns]
 BURST_PERIOD_NS = 50_000  # 20 kHz
@@ -395,6 +396,6 @@ def test_a_suite_bag_played_into_a_fresh_monitor_reports_what_analyze_finds(
             '0', '0', ''), f'impact {n}: {report}'
         # ... so the same samples went through the same detector and HIC (core/events.py,
         # core/injury.py) as analyze's: equal to round-off (the report carries every digit).
-        assert hic_live == pytest.approx(hic, rel=1e-12), f'impact {n}: HIC36'
-        assert force_live == pytest.approx(force, rel=1e-12), f'impact {n}: peak force'
+        assert hic_live == pytest.approx(hic, rel=SHARED_CODE), f'impact {n}: HIC36'
+        assert force_live == pytest.approx(force, rel=SHARED_CODE), f'impact {n}: peak force'
     assert monitor_status == 0, monitor.output()

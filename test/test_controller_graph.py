@@ -38,6 +38,7 @@ from std_msgs.msg import Bool, Float64
 from std_srvs.srv import SetBool, Trigger
 from support import NodeProcess
 from support.graph import RESEND
+from support.tolerances import LIVE_GRID
 from test_preload import distal_loads
 from trajectory_msgs.msg import JointTrajectory
 
@@ -351,8 +352,10 @@ def test_lock_during_an_impact_waits_until_the_linkage_has_closed(tmp_path, grap
     free = simulate(load_scenario('reference_arm').with_overrides(
         {'linkage.locked': False})).summary.peak_force_n
     peak = max(f for _, f in listen.contacts)
-    # 1 %: live against offline (test_suite_graph's bound: sampling and release instant).
-    assert peak <= free * 1.01, f'contact force {peak:.1f} N above the free peak {free:.1f} N'
+    # Live against offline: LIVE_GRID (the 20 kHz grid reads a peak low, never high; the
+    # approach's leftovers at contact add below 1e-5).
+    assert peak <= free * (1 + LIVE_GRID), \
+        f'contact force {peak:.1f} N above the free peak {free:.1f} N'
     # Locked once closed: from then on the samples are the structural spring's.
     print(f'lock mid-impact: peak contact force {peak:.1f} N, free impact {free:.1f} N')
 

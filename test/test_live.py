@@ -25,6 +25,7 @@ from safe_linkage.core.injury import hic
 from safe_linkage.core.live import LiveSimulator, SAMPLE_FIELDS, SampleBlock, SamplingSettings
 from safe_linkage.core.motion import approach_plan, MotionSettings
 from safe_linkage.core.preload import linkage_load, PreloadRule, required_preload
+from support.tolerances import LIVE_GRID
 
 FINE = 20000.0   # Hz, the default fine grid
 COARSE = 500.0   # Hz
@@ -76,12 +77,12 @@ def test_live_impact_equals_the_offline_simulation(impact_pair):
     # bounds that to 7.7e-4 of the peak. HIC integrates the linearly interpolated signal:
     # the same second-order grid error. The integrator (rtol 1e-7 per step, a few hundred
     # steps) and the approach's leftovers at contact (beta ~ 1e-6 rad, its rate ~ 1e-5
-    # rad/s) are below 1e-5. So 1e-3 stands for the grid, nothing fitted.
+    # rad/s) are below 1e-5. So LIVE_GRID (1e-3) stands for the grid, nothing fitted.
     grid = (math.pi / 2e-3) ** 2 * (0.5 / FINE) ** 2 / 2
-    assert grid < 1e-3
-    assert np.max(force) == pytest.approx(s.peak_force_n, rel=1e-3)
-    assert np.max(np.abs(accel)) == pytest.approx(s.peak_accel_mps2, rel=1e-3)
-    assert live_hic == pytest.approx(s.hic36, rel=1e-3)
+    assert grid + 1e-5 < LIVE_GRID
+    assert np.max(force) == pytest.approx(s.peak_force_n, rel=LIVE_GRID)
+    assert np.max(np.abs(accel)) == pytest.approx(s.peak_accel_mps2, rel=LIVE_GRID)
+    assert live_hic == pytest.approx(s.hic36, rel=LIVE_GRID)
     assert np.max(force) <= s.peak_force_n * (1 + 1e-5)  # a grid reads peaks low
 
 

@@ -37,18 +37,14 @@ from safe_linkage.core.impact import simulate
 from safe_linkage.core.motion import MotionSettings
 from safe_linkage.core.scenario import load_scenario
 from support import BIN
+from support.tolerances import LIVE_GRID, SHARED_CODE
 from test_preload import distal_loads
 
 pytestmark = [pytest.mark.slow, pytest.mark.e2e]
 
-#: The same code on the same samples (the monitor's report carries every digit, repr): equal
-#: to round-off, a few ulp.
-SHARED_CODE = 1e-12
-#: The live run against the offline one: the 20 kHz grid reads a peak low by at most 7.7e-4
-#: of it and HIC the same second-order error (test_live's derivation); the approach's
-#: leftovers at contact (the closed linkage's ringing after the controller moved the motor
-#: in the cruise) are below 1e-4 here.
-LIVE_GRID = 1e-3
+# The live run against the offline one: LIVE_GRID; the approach's leftovers at contact (the
+# closed linkage's ringing after the controller moved the motor in the cruise) are below
+# 1e-4 here.
 #: The controller's defaults (docs/ros2.md): margin over the load, floor of the threshold.
 MARGIN, MIN_THRESHOLD = 1.2, 0.5
 

@@ -40,15 +40,12 @@ from std_srvs.srv import SetBool, Trigger
 from support import BIN, NodeProcess, TIMEOUT
 from support.graph import RESEND
 from support.streams import describe_gaps, grid_gaps, pair_by_stamp, stream_holes
+from support.tolerances import LIVE_GRID
 from test_preload import distal_loads
 
 pytestmark = [pytest.mark.slow, pytest.mark.e2e]
 
 
-#: The live simulation's 20 kHz grid against the offline run: a peak read low by at most 7.7e-4
-#: of it, HIC the same second-order grid error (test_live's derivation for the sharpest first
-#: pulse of the reference arm; the integrator and the approach's leftovers add below 1e-5).
-LIVE_GRID = 1e-3
 #: The impact monitor's documented default limits (docs/ros2.md): HIC36 and peak force [N]
 #: above which an impact is WARN, ERROR.
 HIC36_WARN, HIC36_ERROR, FORCE_WARN, FORCE_ERROR = 10.0, 100.0, 500.0, 1000.0

@@ -30,6 +30,10 @@ The tests' own support code: helpers the test modules import, never collected as
   store, so bag tests need no ROS.
 - :mod:`support.monitor_feeder`: a sensor feeder process for the monitor tests and the
   samples it publishes (run as ``python monitor_feeder.py PLAN.json``).
+- :mod:`support.tolerances`: the tolerances several modules share, each with what it
+  stands for.
+- :mod:`support.skips`: the pytest plugin behind ``--expected-skips`` (loaded by
+  ``conftest.py``).
 
 The ``graph`` and ``procs`` fixtures that use them are in ``test/conftest.py``. Importing
 this package imports only :mod:`support.paths` and :mod:`support.process` (no ROS).
