@@ -117,6 +117,20 @@ BREAKS = (
           "'peak_accel_mps2': event.peak_accel_mps2,",
           "'peak_accel_mps2': event.peak_accel_mps2 / 9.80665,",
           ('test/test_analyze.py', '-k', 'monitor or compare')),
+    # Two small ones, that a percentage tolerance or a reference read back from the output
+    # lets through.
+    Break('monitor force scale', 'the monitor reads the contact force 0.5 % high (a '
+          'calibration slip in one path only)',
+          'safe_linkage/nodes/impact_monitor.py',
+          'self._report(self.detector.add_force(t, math.sqrt(',
+          'self._report(self.detector.add_force(t, 1.005 * math.sqrt(',
+          ('test/test_analyze.py', '-k', 'monitor or compare')),
+    Break('controller floor', "the controller node's min_threshold defaults to 0.6 N·m, "
+          'not the documented 0.5 N·m',
+          'safe_linkage/nodes/preload_controller.py',
+          "_declare(self, 'min_threshold', 0.5,",
+          "_declare(self, 'min_threshold', 0.6,",
+          ('test/test_suite_bag.py',)),
 )
 
 
