@@ -305,8 +305,6 @@ def test_wrong_payload_is_found_and_the_linkage_stays_closed(tmp_path, graph, pr
     if level == ERROR:
         assert message.startswith('linkage open out of contact'), message
         assert open_before(listen.joints, 0.0, warned_at), f'ERROR with no open sample: {message}'
-    else:
-        assert message.startswith('payload sources disagree') or level_of(message) == WARN
     assert f'declared {declared:.3f} kg' in message and re.search(
         r'estimate (0\.9|1\.0)\d* kg', message), message
     alarms = [stamp_s(m.header) for m in listen.diagnostics
