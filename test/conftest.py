@@ -32,8 +32,8 @@ the rest, which needs no ROS. A test that asks for ``graph``, ``procs``, ``user`
 ``colcon_install`` and is not marked stops the collection, so a new end-to-end test cannot
 fall into the fast selection.
 
-``--expected-skips FILE`` (``support.skips``, a plugin loaded here) says every skip with its
-reason and fails the run on one the file does not expect; ``.ci/run`` passes
+``SAFE_LINKAGE_EXPECTED_SKIPS=FILE`` (``support.skips``, a plugin loaded here) says every skip
+with its reason and fails the run on one the file does not expect; ``.ci/run`` sets it to
 ``.ci/expected-skips.yaml``.
 """
 

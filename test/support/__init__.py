@@ -32,7 +32,7 @@ The tests' own support code: helpers the test modules import, never collected as
   samples it publishes (run as ``python monitor_feeder.py PLAN.json``).
 - :mod:`support.tolerances`: the tolerances several modules share, each with what it
   stands for.
-- :mod:`support.skips`: the pytest plugin behind ``--expected-skips`` (loaded by
+- :mod:`support.skips`: the pytest plugin behind ``SAFE_LINKAGE_EXPECTED_SKIPS`` (loaded by
   ``conftest.py``).
 
 The ``graph`` and ``procs`` fixtures that use them are in ``test/conftest.py``. Importing

@@ -17,10 +17,13 @@ The skips of a run, checked against a list of the expected ones (a pytest plugin
 
 A skip is for an external tool that is absent (the ``ros2`` command line not built, a
 message package with no wheel), never for a defect of the package; but a skip looks the
-same either way in pytest's summary. With ``--expected-skips FILE`` every skip of the run is
-printed with its reason and the entry of ``FILE`` that expects it, and a skip no entry
-expects fails the run (exit status 1), as does a file that does not parse. ``.ci/run``
-passes ``.ci/expected-skips.yaml``. Without the option nothing changes.
+same either way in pytest's summary. With ``SAFE_LINKAGE_EXPECTED_SKIPS=FILE`` in the
+environment every skip of the run is printed with its reason and the entry of ``FILE`` that
+expects it, and a skip no entry expects fails the run (exit status 1); a file that does
+not parse is a usage error (status 4). ``.ci/run`` sets it to ``.ci/expected-skips.yaml``.
+Without it nothing changes. (A variable, not a command-line option: ``conftest.py`` loads
+this plugin once the collection reaches ``test/``, after pytest has parsed its arguments
+when none names a path.)
 
 The file is a YAML list; each entry names the skips it expects and says why::
 
@@ -34,11 +37,15 @@ An entry that expects nothing in a run is said (it may be one to drop), not a fa
 
 from dataclasses import dataclass
 import fnmatch
+import os
 from typing import List, Optional, Tuple
 
 import pytest
 
-__all__ = ['ExpectedSkip', 'load_expected', 'SkipLedger']
+__all__ = ['ExpectedSkip', 'load_expected', 'SkipLedger', 'VARIABLE']
+
+#: The environment variable that names the file of expected skips.
+VARIABLE = 'SAFE_LINKAGE_EXPECTED_SKIPS'
 
 
 @dataclass(frozen=True)
@@ -63,18 +70,18 @@ def load_expected(path: str) -> List[ExpectedSkip]:
         with open(path, encoding='utf-8') as stream:
             doc = yaml.safe_load(stream)
     except (OSError, yaml.YAMLError) as exc:
-        raise pytest.UsageError(f'--expected-skips {path}: {exc}') from None
+        raise pytest.UsageError(f'{VARIABLE}={path}: {exc}') from None
     if doc is None:
         return []
     if not isinstance(doc, list):
-        raise pytest.UsageError(f'--expected-skips {path}: a list of entries is expected, '
+        raise pytest.UsageError(f'{VARIABLE}={path}: a list of entries is expected, '
                                 f'not {type(doc).__name__}')
     entries = []
     for k, item in enumerate(doc, 1):
         missing = [key for key in ('name', 'tests', 'reason', 'why')
                    if not isinstance(item, dict) or not item.get(key)]
         if missing:
-            raise pytest.UsageError(f'--expected-skips {path}: entry {k} lacks {missing}')
+            raise pytest.UsageError(f'{VARIABLE}={path}: entry {k} lacks {missing}')
         tests = item['tests']
         tests = (tests,) if isinstance(tests, str) else tuple(str(t) for t in tests)
         entries.append(ExpectedSkip(str(item['name']), tests, str(item['reason']),
@@ -143,13 +150,7 @@ class SkipLedger:
             write(f'{len(self.skips)} skip(s), all expected', green=True)
 
 
-def pytest_addoption(parser) -> None:
-    parser.addoption('--expected-skips', metavar='FILE', default=None,
-                     help='fail the run on a skip that FILE (a YAML list) does not expect, '
-                          'and say every skip with its reason')
-
-
 def pytest_configure(config) -> None:
-    path = config.getoption('--expected-skips')
+    path = os.environ.get(VARIABLE)
     if path:
         config.pluginmanager.register(SkipLedger(path, load_expected(path)), 'skip-ledger')
