@@ -86,17 +86,22 @@ def test_reference_arm_impact_monitored_equals_offline(tmp_path, graph, procs):
     """The locked reference arm at its impact speed: the monitor's figures = simulate()."""
     reports = graph.collect(DiagnosticArray, topics.IMPACT_REPORT, topics.REPORT_QOS,
                             report_values)
-    start(procs, tmp_path, 'impact_monitor', 'use_sim_time:=true')
+    # The figures, not the latency, are compared: the monitor waits up to 2 s (stamp time)
+    # for the later stream, not its default 0.2 s. On a busy machine a reliable stream can
+    # fall that far behind the other (a lost sample is sent again at the writer's next
+    # heartbeat); the monitor then closes the impact as truncated, saying "contact force
+    # stopped" (seen twice beside other test runs: a peak force of 400 N read before the
+    # peak).
+    start(procs, tmp_path, 'impact_monitor', 'use_sim_time:=true', 'max_delay:=2.0')
     start(procs, tmp_path, 'preload_controller', 'use_sim_time:=true')
     assert graph.spin_until(lambda: graph.has_nodes('impact_monitor', 'preload_controller'))
     # The simulation starts once the monitor takes the contact streams (discovery can take
     # longer than the 1.6 s to the first contact on a busy machine).
-    # At a quarter of real time: the figures are on simulated time, and a busy machine's
-    # monitor then keeps up with the 20 kHz contact streams (one that falls behind loses
-    # samples and says so; at half of real time, beside other test runs, it lost the force
-    # samples around the peak once).
+    # At half of real time: the figures are on simulated time, and a busy machine's monitor
+    # then keeps up with the 20 kHz contact streams (one that falls behind says so, and the
+    # check below fails naming it).
     start(procs, tmp_path, 'arm_sim', 'linkage.locked:=true',
-          'start_after_subscribers:=impact_monitor', 'real_time_factor:=0.25')
+          'start_after_subscribers:=impact_monitor', 'real_time_factor:=0.5')
     assert graph.spin_until(lambda: reports, timeout=120.0), procs[-1].output()
     live = reports[0]
     # What the monitor measured is complete (else it says what it missed, and its figures
