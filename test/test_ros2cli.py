@@ -660,10 +660,11 @@ def test_ros2_launch_brings_the_suite_up(user, tmp_path, launch_file):
     if "'record'" in shown.stdout:
         args += ['record:=true', f'bag_path:={bag}']
     if "'real_time_factor'" in shown.stdout:
-        # Half of real time, so that the monitor and the recorder keep up with the 20 kHz
-        # contact streams on a busy machine (the checks are on simulated time and counts;
-        # a monitor that falls behind loses samples and reports HIC NaN at ERROR).
-        args += ['real_time_factor:=0.5']
+        # A quarter of real time, so that the monitor and the recorder keep up with the
+        # 20 kHz contact streams on a busy machine (the checks are on simulated time and
+        # counts; a monitor that falls behind loses samples and reports HIC NaN at ERROR,
+        # which half of real time still gave once beside other test runs).
+        args += ['real_time_factor:=0.25']
     proc = user.start('launch', 'launch', PACKAGE, launch_file.name, *args, logs=tmp_path,
                       cwd=tmp_path, interrupt_leader=True)
     expected = ['/' + n for n in launch_nodes(launch_file)]
@@ -681,7 +682,7 @@ def test_ros2_launch_brings_the_suite_up(user, tmp_path, launch_file):
             # The first contact comes 1.6 s after start; 10 ms allows for the force_on
             # threshold (5 N) being crossed just after touching.
             assert float(values['start_s']) == pytest.approx(FIRST_CONTACT_S, abs=0.01)
-            assert float(values['hic36']) > 0.0 and float(values['peak_force_n']) > 0.0
+            assert float(values['hic36']) > 0.0 and float(values['peak_force_n']) > 0.0, report
             if args:
                 wait_recorded(user, bag, ['/impact/report', '/contact/wrench'])
                 published = stop_arm_sim_and_count(user, proc)
