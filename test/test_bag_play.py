@@ -34,6 +34,7 @@ from safe_linkage.bag.play import (DEFAULT_DEPTH, load_playback, MAX_DEPTH, play
                                    PlaySettings, schedule)
 from safe_linkage.core.errors import ParameterError
 from support import BIN, NodeProcess, Process
+from support.tolerances import SHARED_CODE
 
 T0 = 1_000_000_000  # bag start [ns]
 BURST_PERIOD_NS = 50_000  # 20 kHz
@@ -183,7 +184,7 @@ def test_qos_follows_the_offers_as_ros2_bag_play_does():
 
 # -- real plays -----------------------------------------------------------------------------
 
-rclpy = pytest.importorskip('rclpy')
+# The real plays' imports, beside them (the schedule's tests above need no ROS).
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,  # noqa: E402, I100
                        ReliabilityPolicy)
 from rosgraph_msgs.msg import Clock  # noqa: E402
@@ -246,7 +247,7 @@ def test_topics_plays_only_those(graph, small_bag, tmp_path):
         status, text = _finish(proc)
     assert slow == want, _missing('/slow', slow, want)
     assert status == 0, text
-    graph.spin_for(0.2)
+    # Nothing of /burst came while it played, and it had no publisher that could send any.
     assert burst == []
 
 
@@ -388,8 +389,13 @@ def test_a_suite_bag_played_into_a_fresh_monitor_reports_what_analyze_finds(
     assert len(live) == len(found), (
         f'impact/report: {len(live)} reports, analyze finds {len(found)} impacts\n'
         f'reports {live}\nanalyze {found}\nplayer:\n{text}\nmonitor:\n{monitor.output()}')
-    for n, ((hic, force), (hic_live, force_live)) in enumerate(zip(found, live), 1):
-        # 0.1 %, the issue's bound: the same samples through the same detector.
-        assert hic_live == pytest.approx(hic, rel=1e-3), f'impact {n}: HIC36'
-        assert force_live == pytest.approx(force, rel=1e-3), f'impact {n}: peak force'
+    for n, (report, (hic, force), (hic_live, force_live)) in enumerate(
+            zip(reports, found, live), 1):
+        # The monitor took every sample of the impact (else it says what it missed)...
+        assert (report['force_missing'], report['accel_missing'], report['problems']) == (
+            '0', '0', ''), f'impact {n}: {report}'
+        # ... so the same samples went through the same detector and HIC (core/events.py,
+        # core/injury.py) as analyze's: equal to round-off (the report carries every digit).
+        assert hic_live == pytest.approx(hic, rel=SHARED_CODE), f'impact {n}: HIC36'
+        assert force_live == pytest.approx(force, rel=SHARED_CODE), f'impact {n}: peak force'
     assert monitor_status == 0, monitor.output()

@@ -26,25 +26,38 @@ import math
 import signal
 import subprocess
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import WrenchStamped
 import pytest
+from safe_linkage.core.impact import simulate
+from safe_linkage.core.motion import MotionSettings
+from safe_linkage.core.preload import linkage_load
+from safe_linkage.core.scenario import load_scenario
+from safe_linkage.nodes import topics
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool, Float64
+from std_srvs.srv import SetBool, Trigger
 from support import BIN, NodeProcess, TIMEOUT
+from support.graph import RESEND
 from support.streams import describe_gaps, grid_gaps, pair_by_stamp, stream_holes
-
-rclpy = pytest.importorskip('rclpy')
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402, I100
-from safe_linkage.core.impact import simulate  # noqa: E402
-from safe_linkage.core.motion import MotionSettings  # noqa: E402
-from safe_linkage.core.preload import linkage_load  # noqa: E402
-from safe_linkage.core.scenario import load_scenario  # noqa: E402
-from safe_linkage.nodes import topics  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
-from std_msgs.msg import Bool, Float64  # noqa: E402
-from std_srvs.srv import SetBool, Trigger  # noqa: E402
-from support.graph import RESEND  # noqa: E402
-from test_preload import distal_loads  # noqa: E402
-from geometry_msgs.msg import WrenchStamped  # noqa: E402, I100
+from support.tolerances import LIVE_GRID
+from test_preload import distal_loads
 
 pytestmark = [pytest.mark.slow, pytest.mark.e2e]
+
+
+#: The impact monitor's documented default limits (docs/ros2.md): HIC36 and peak force [N]
+#: above which an impact is WARN, ERROR.
+HIC36_WARN, HIC36_ERROR, FORCE_WARN, FORCE_ERROR = 10.0, 100.0, 500.0, 1000.0
+
+
+def expected_level(hic36, peak_force_n):
+    """Return the level the monitor's rule gives an impact measured without problems."""
+    if hic36 > HIC36_ERROR or peak_force_n > FORCE_ERROR:
+        return DiagnosticStatus.ERROR
+    if hic36 > HIC36_WARN or peak_force_n > FORCE_WARN:
+        return DiagnosticStatus.WARN
+    return DiagnosticStatus.OK
 
 
 def report_values(msg):
@@ -73,29 +86,47 @@ def test_reference_arm_impact_monitored_equals_offline(tmp_path, graph, procs):
     """The locked reference arm at its impact speed: the monitor's figures = simulate()."""
     reports = graph.collect(DiagnosticArray, topics.IMPACT_REPORT, topics.REPORT_QOS,
                             report_values)
-    start(procs, tmp_path, 'impact_monitor', 'use_sim_time:=true')
+    # The figures, not the latency, are compared: the monitor waits up to 2 s (stamp time)
+    # for the later stream, not its default 0.2 s. On a busy machine a reliable stream can
+    # fall that far behind the other (a lost sample is sent again at the writer's next
+    # heartbeat); the monitor then closes the impact as truncated, saying "contact force
+    # stopped" (seen twice beside other test runs: a peak force of 400 N read before the
+    # peak).
+    start(procs, tmp_path, 'impact_monitor', 'use_sim_time:=true', 'max_delay:=2.0')
     start(procs, tmp_path, 'preload_controller', 'use_sim_time:=true')
     assert graph.spin_until(lambda: graph.has_nodes('impact_monitor', 'preload_controller'))
     # The simulation starts once the monitor takes the contact streams (discovery can take
     # longer than the 1.6 s to the first contact on a busy machine).
     # At half of real time: the figures are on simulated time, and a busy machine's monitor
-    # then keeps up with the 20 kHz contact streams (one that falls behind loses samples and
-    # says so: a lower HIC at WARN, or NaN at ERROR, not this comparison's subject).
+    # then keeps up with the 20 kHz contact streams (one that falls behind says so, and the
+    # check below fails naming it).
     start(procs, tmp_path, 'arm_sim', 'linkage.locked:=true',
           'start_after_subscribers:=impact_monitor', 'real_time_factor:=0.5')
     assert graph.spin_until(lambda: reports, timeout=120.0), procs[-1].output()
     live = reports[0]
+    # What the monitor measured is complete (else it says what it missed, and its figures
+    # are not the impact's): checked before they are compared.
+    assert (live['force_missing'], live['accel_missing'], live['problems']) == (0.0, 0.0, ''), \
+        live
     offline = simulate(load_scenario('reference_arm').with_overrides(
         {'linkage.locked': True})).summary
-    # 1 %: the issue's bound for live vs offline; the two differ by the live sampling
-    # (20 kHz grid from the dense output) and the release instant (bisected), ~0.01 %.
-    assert live['hic36'] == pytest.approx(offline.hic36, rel=0.01)
-    assert live['peak_force_n'] == pytest.approx(offline.peak_force_n, rel=0.01)
-    assert live['peak_accel_mps2'] == pytest.approx(offline.peak_accel_mps2, rel=0.01)
-    assert live['impact_speed_mps'] == pytest.approx(2.0, rel=0.01)
+    # The two differ by the live sampling (20 kHz grid from the dense output) and the
+    # release instant (bisected): LIVE_GRID.
+    print(f'live against offline: HIC36 {live["hic36"] / offline.hic36 - 1:.2e}, peak force '
+          f'{live["peak_force_n"] / offline.peak_force_n - 1:.2e}, peak accel '
+          f'{live["peak_accel_mps2"] / offline.peak_accel_mps2 - 1:.2e}, speed '
+          f'{live["impact_speed_mps"] / 2.0 - 1:.2e}')
+    assert live['hic36'] == pytest.approx(offline.hic36, rel=LIVE_GRID)
+    assert live['peak_force_n'] == pytest.approx(offline.peak_force_n, rel=LIVE_GRID)
+    assert live['peak_accel_mps2'] == pytest.approx(offline.peak_accel_mps2, rel=LIVE_GRID)
+    # The tip speed at the last sample before contact is the cruise's (the drive's tracking
+    # error, 1e-6 in test_live).
+    assert live['impact_speed_mps'] == pytest.approx(2.0, rel=1e-5)
     assert live['locked'] in ('True', 'true', 1.0)
-    # HIC36 of the locked reference arm is above the paper's limit of 10: WARN, not OK.
-    assert live['level'] != DiagnosticStatus.OK
+    # The level the monitor's documented limits give the offline figures: HIC36 about 21
+    # (above 10) and 1.4 kN of peak force (above the 1 kN error limit): ERROR.
+    assert expected_level(offline.hic36, offline.peak_force_n) == DiagnosticStatus.ERROR
+    assert live['level'] == expected_level(offline.hic36, offline.peak_force_n)
     for p in procs:
         assert p.stop(signal.SIGINT) == 0, p.output()
         assert 'Traceback' not in p.output()
@@ -142,13 +173,18 @@ def test_controller_holds_the_payload_and_the_linkage_opens_at_impact(tmp_path, 
                                         for sub in subscriptions)
                             and any(d.level == DiagnosticStatus.OK for d in diagnostics
                                     if d.name == 'preload_controller')), diagnostics[-1:]
-    graph.spin_for(0.5)
-    # Samples from here on: every subscription has matched both ways by now (discovery is
-    # asymmetric; the first ones may come before the simulator's writers have matched).
-    assert motor, 'no tensor_motor/joint_states received'
-    matched = motor[-1][0]
+    # Every stream has delivered a sample (its reader has matched the simulator's writer).
+    assert graph.spin_until(lambda: joints and motor and forces), (
+        f'received {len(joints)} joint_states, {len(motor)} tensor motor states, '
+        f'{len(forces)} contact forces', procs[-1].output())
     answer = graph.call(Trigger, '/arm_sim/start_impact', Trigger.Request())
     assert answer.success, answer.message
+    # The samples checked for losses: from the latest one received when the cycle was asked
+    # for (the events above: every reader matched, the controller OK, the answer), on. The
+    # first seconds of a match may still have holes (discovery is asymmetric: a writer can
+    # send before it has matched a reader both ways, and that is lost, not said); what this
+    # test checks is the cycle, which starts at the answer with its 1 s rest.
+    matched = max(stream[-1][0] for stream in (joints, motor, forces))
 
     def contact():
         return next((t for t, f in forces if f > 0.0), None)
@@ -287,10 +323,13 @@ def test_arm_sim_parameters_and_services(tmp_path, graph, procs):
     assert refused(graph, 'arm_sim', preload='deep')
     assert refused(graph, 'arm_sim', contact_rate=5000.0)
     assert 'arm.m1' in refused(graph, 'arm_sim', **{'arm.m1': -1.0})
-    graph.spin_for(0.5)
     assert graph.get_parameters('arm_sim', 'preload', 'contact_rate', 'arm.m1') == {
         'preload': link.preload, 'contact_rate': 20000.0, 'arm.m1': 3.0}
-    assert motor[-1] == link.preload
+    # And the motor stays where it was: the next 100 samples (0.2 s of simulated time,
+    # however long a busy machine takes), every one at the preload.
+    count = len(motor)
+    assert graph.spin_until(lambda: len(motor) > count + 100), len(motor) - count
+    assert set(motor[count:]) == {link.preload}
     # Valid: the motor moves to the new preload at its speed limit.
     (ok,) = graph.set_parameters('arm_sim', preload=0.005)
     assert ok.successful, ok.reason
@@ -360,8 +399,10 @@ def test_controller_and_monitor_parameters(tmp_path, graph, procs):
     assert 'manual_threshold' in refused(graph, 'preload_controller',
                                          manual_threshold=500.0)
     assert 'manual_preload' in refused(graph, 'preload_controller', manual_preload=0.07)
-    graph.spin_for(0.3)
-    assert required[-1] == pytest.approx(static_required(0.0), rel=1e-9)
+    # The requirement stays: its next 10 control steps (0.2 s of simulated time), each.
+    count = len(required)
+    assert graph.spin_until(lambda: len(required) > count + 10), len(required) - count
+    assert all(r == pytest.approx(static_required(0.0), rel=1e-9) for r in required[count:])
     assert graph.get_parameters('preload_controller', 'margin', 'mode') == {
         'margin': 1.2, 'mode': 'auto'}
     # payload_mass takes effect at run time.
@@ -388,14 +429,23 @@ def test_controller_and_monitor_parameters(tmp_path, graph, procs):
     assert graph.spin_until(lambda: reports, timeout=120.0)
     assert reports[0]['hic36'] > 1.0 and reports[0]['level'] == DiagnosticStatus.ERROR
     # The threshold at the impact's start stamp: the simulator's there, held from its last
-    # linkage/state sample at or before the start (not the 5 N m of the arm at rest: the
-    # axial loads of the approach, centrifugal and the weight in this vertical plane, move
-    # it by a few per cent, docs/model.md section 1; 10 % bounds that).
+    # linkage/state sample at or before the start. Its distance from the manual 5 N·m is how
+    # closely the controller, a control step apart and late by its input's age, follows the
+    # axial pull of the moving arm: timing, not a figure to hold to a percentage. It cannot
+    # be more than that whole pull's change from rest: the distal side's centrifugal pull at
+    # the impact speed plus its full weight, times r.
     t_start = reports[0]['start_s']
     assert graph.spin_until(lambda: states and states[-1][0] >= t_start)
     held = [value for stamp, value in states if stamp <= t_start][-1]
-    assert reports[0]['threshold_nm'] == held
-    assert held == pytest.approx(5.0, rel=0.1)
+    at_impact = reports[0]['threshold_nm']
+    assert at_impact == held
+    assert at_impact in threshold, at_impact
+    arm, link = scenario.arm, scenario.linkage
+    omega = MotionSettings().cruise_rate(arm.l1 + arm.l2)
+    pull = arm.m2 * omega ** 2 * (arm.l1 + arm.l2 / 2) + arm.m2 * scenario.impact.gravity
+    print(f'threshold at impact {at_impact:.4f} N·m (manual 5 N·m, bound +-'
+          f'{link.radius * pull:.3f} N·m)')
+    assert abs(at_impact - 5.0) <= link.radius * pull
 
 
 def test_stale_joint_states_hold_the_setpoint_and_report_error(tmp_path, graph, procs):
@@ -411,15 +461,22 @@ def test_stale_joint_states_hold_the_setpoint_and_report_error(tmp_path, graph, 
     assert graph.spin_until(lambda: setpoints), 'no tensor_motor/setpoint received'
     sim.send(signal.SIGSTOP)
     assert graph.spin_until(lambda: latest(diagnostics).level == DiagnosticStatus.ERROR)
-    assert 'stale' in latest(diagnostics).message
-    # Stale said: the controller holds its last setpoint from here on.
-    graph.spin_for(0.2)
-    held = setpoints[-1]
+    stale = latest(diagnostics)
+    assert 'stale' in stale.message
+    # Stale said: the controller holds its last setpoint from here on. Which one it holds
+    # its ERROR status says (setpoint_m); setpoints still in flight from before may differ
+    # (no order across topics), so from the first held one received on, every setpoint is
+    # that one: ten more of them (0.2 s of its 50 Hz loop, however long a busy machine
+    # takes).
+    held = float({kv.key: kv.value for kv in stale.values}['setpoint_m'])
     count = len(setpoints)
-    # Ten more setpoints (0.2 s of its 50 Hz loop, however long a busy machine takes): all
-    # the held one.
-    assert graph.spin_until(lambda: len(setpoints) > count + 10), len(setpoints) - count
-    assert set(setpoints[count:]) == {held}
+
+    def first_held():
+        return next((k for k in range(count, len(setpoints)) if setpoints[k] == held), None)
+
+    assert graph.spin_until(lambda: first_held() is not None
+                            and len(setpoints) > first_held() + 10), (held, setpoints[count:])
+    assert set(setpoints[first_held():]) == {held}, (held, setpoints[count:])
     sim.send(signal.SIGCONT)
     assert graph.spin_until(lambda: latest(diagnostics).level == ok)
 
