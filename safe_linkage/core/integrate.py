@@ -22,6 +22,13 @@ between steps by handing it a new derivative function.
 A derivative function returns the ``n`` state derivatives followed by any number of extra
 outputs (contact force, linkage torque, ...); the extras at each accepted point come for free
 from the first-same-as-last stage and are recorded with the state.
+
+The step (:func:`step_function`, with the trial step and the interpolant written out for
+``n`` components) is written once and runs two ways: interpreted, calling a Python
+derivative function, and compiled into the kernel of :mod:`~safe_linkage.core.compiled`,
+which hands :class:`Integrator` a derivative function that carries its own compiled step.
+:func:`integrate_batch` runs many systems in lockstep on numpy arrays, the same arithmetic
+term for term.
 """
 
 from dataclasses import dataclass
@@ -32,12 +39,20 @@ from typing import Callable, List, Sequence, Tuple
 import numpy as np
 
 from safe_linkage.core.elementwise import ARRAY_OPS, SCALAR_OPS
-from safe_linkage.core.errors import check_range, SolverError
+from safe_linkage.core.errors import check_range, ParameterError, SolverError
 
 __all__ = ['SolverOptions', 'SolverStats', 'IntegrationResult', 'Integrator', 'integrate',
-           'BatchIntegration', 'integrate_batch', 'budget_message']
+           'BatchIntegration', 'integrate_batch', 'budget_message', 'underflow_message',
+           'attempt_function', 'hermite_function', 'step_function', 'STEP_OK',
+           'STEP_UNDERFLOW']
 
 RhsFunction = Callable[[float, Sequence[float]], Tuple[float, ...]]
+
+STEP_OK = 0
+"""Status of a step (:func:`step_function`): accepted."""
+
+STEP_UNDERFLOW = 1
+"""Status of a step (:func:`step_function`): its size fell below rounding at the current time."""
 
 # Dormand-Prince 5(4) tableau.
 _C2, _C3, _C4, _C5 = 1 / 5, 3 / 10, 4 / 5, 8 / 9
@@ -63,49 +78,130 @@ def _shrink(err, ops):
 
 
 @lru_cache(maxsize=None)
-def _attempt_function(n: int):
-    """
-    Return ``attempt(f, t, y, k1, h, t_new, rtol, atol) -> (y_new, k7, sum_sq_err)``.
-
-    One Dormand-Prince trial step written out for a state of ``n`` components: unrolled
-    arithmetic on locals runs several times faster in CPython than loops over components.
-    Each component may be a float or a numpy array (a batch of systems in lockstep).
-    """
+def _generated(n: int):
+    """Return ``(make_attempt, hermite)`` written out for a state of ``n`` components."""
     r = range(n)
 
     def comb(stage, coeffs):
         terms = ' + '.join(f'{c} * k{j}[{{i}}]' for j, c in coeffs)
-        return [f'    {stage}_{i} = y[{i}] + h * ({terms.format(i=i)})' for i in r]
+        return [f'        {stage}_{i} = y[{i}] + h * ({terms.format(i=i)})' for i in r]
 
     def vec(stage):
         return '(' + ', '.join(f'{stage}_{i}' for i in r) + (',)' if n == 1 else ')')
 
-    lines = ['def attempt(f, t, y, k1, h, t_new, rtol, atol):']
+    lines = ['def make_attempt(f):', '    def attempt(data, t, y, k1, h, t_new, rtol, atol):']
     lines += comb('s2', [(1, '_A21')])
-    lines.append(f'    k2 = f(t + _C2 * h, {vec("s2")})')
+    lines.append(f'        k2 = f(data, t + _C2 * h, {vec("s2")})')
     lines += comb('s3', [(1, '_A31'), (2, '_A32')])
-    lines.append(f'    k3 = f(t + _C3 * h, {vec("s3")})')
+    lines.append(f'        k3 = f(data, t + _C3 * h, {vec("s3")})')
     lines += comb('s4', [(1, '_A41'), (2, '_A42'), (3, '_A43')])
-    lines.append(f'    k4 = f(t + _C4 * h, {vec("s4")})')
+    lines.append(f'        k4 = f(data, t + _C4 * h, {vec("s4")})')
     lines += comb('s5', [(1, '_A51'), (2, '_A52'), (3, '_A53'), (4, '_A54')])
-    lines.append(f'    k5 = f(t + _C5 * h, {vec("s5")})')
+    lines.append(f'        k5 = f(data, t + _C5 * h, {vec("s5")})')
     lines += comb('s6', [(1, '_A61'), (2, '_A62'), (3, '_A63'), (4, '_A64'), (5, '_A65')])
-    lines.append(f'    k6 = f(t + h, {vec("s6")})')
+    lines.append(f'        k6 = f(data, t + h, {vec("s6")})')
     lines += comb('yn', [(1, '_B1'), (3, '_B3'), (4, '_B4'), (5, '_B5'), (6, '_B6')])
-    lines.append(f'    k7 = f(t_new, {vec("yn")})')
-    lines.append('    acc = 0.0')
+    lines.append(f'        k7 = f(data, t_new, {vec("yn")})')
+    lines.append('        acc = 0.0')
     for i in r:
-        lines.append(f'    e = h * (_E1 * k1[{i}] + _E3 * k3[{i}] + _E4 * k4[{i}] + _E5 * k5[{i}]'
-                     f' + _E6 * k6[{i}] + _E7 * k7[{i}])')
+        lines.append(f'        e = h * (_E1 * k1[{i}] + _E3 * k3[{i}] + _E4 * k4[{i}]'
+                     f' + _E5 * k5[{i}] + _E6 * k6[{i}] + _E7 * k7[{i}])')
         # max(|y|, |y_new|) as arithmetic, so the same code runs on floats and arrays.
-        lines.append(f'    a = abs(y[{i}])')
-        lines.append(f'    b = abs(yn_{i})')
-        lines.append('    e = e / (atol + rtol * 0.5 * (a + b + abs(a - b)))')
-        lines.append('    acc += e * e')
-    lines.append(f'    return {vec("yn")}, k7, acc')
+        lines.append(f'        a = abs(y[{i}])')
+        lines.append(f'        b = abs(yn_{i})')
+        lines.append('        e = e / (atol + rtol * 0.5 * (a + b + abs(a - b)))')
+        lines.append('        acc += e * e')
+    lines.append(f'        return {vec("yn")}, k7, acc')
+    lines.append('    return attempt')
+    lines.append('')
+    lines.append('def hermite(y0, f0, y1, f1, h, s):')
+    lines.append('    s2 = s * s')
+    lines.append('    s3 = s2 * s')
+    lines.append('    h00 = 2.0 * s3 - 3.0 * s2 + 1.0')
+    lines.append('    h10 = (s3 - 2.0 * s2 + s) * h')
+    lines.append('    h01 = -2.0 * s3 + 3.0 * s2')
+    lines.append('    h11 = (s3 - s2) * h')
+    for i in r:
+        lines.append(f'    v_{i} = h00 * y0[{i}] + h10 * f0[{i}] + h01 * y1[{i}] + h11 * f1[{i}]')
+    lines.append(f'    return {vec("v")}')
     namespace = {name: value for name, value in globals().items() if name.startswith('_')}
     exec('\n'.join(lines), namespace)  # noqa: S102 - generated from constants above only
-    return namespace['attempt']
+    return namespace['make_attempt'], namespace['hermite']
+
+
+@lru_cache(maxsize=None)
+def attempt_function(n: int, f: Callable):
+    """
+    Return ``attempt(data, t, y, k1, h, t_new, rtol, atol) -> (y_new, k7, sum_sq_err)``.
+
+    One Dormand-Prince trial step written out for a state of ``n`` components, calling the
+    derivative function as ``f(data, t, y)``: unrolled arithmetic on locals runs several
+    times faster in CPython than loops over components, and compiles as it stands (``f`` is
+    a closure variable, so a compiler calls it directly). Each component may be a float or
+    a numpy array (a batch of systems in lockstep).
+    """
+    return _generated(n)[0](f)
+
+
+def hermite_function(n: int):
+    """
+    Return ``hermite(y0, f0, y1, f1, h, s)``, the cubic Hermite interpolant of ``n`` components.
+
+    At fraction ``s`` of a step of length ``h`` from ``(y0, f0)`` to ``(y1, f1)``: it matches
+    the state and its derivative at both ends, so it is accurate to fourth order in the step
+    size like the method itself.
+    """
+    return _generated(n)[1]
+
+
+def step_function(attempt, n: int, ops):
+    """
+    Return the one Dormand-Prince step, built on a trial step of :func:`attempt_function`.
+
+    ``step(data, t, y, k1, h, t_limit, max_step, rtol, atol)`` takes one accepted step from
+    ``t`` with the derivative output ``k1`` there, trying ``h`` (the last accepted step's
+    proposal) at most ``max_step`` long, never past ``t_limit`` [s]. :class:`Integrator`
+    runs it interpreted; the compiled kernel compiles the same function (``attempt``,
+    ``n`` and ``ops`` are closure variables).
+
+    It returns ``(status, t_new, y_new, k_new, h_next, attempts)``: :data:`STEP_OK` with
+    the new point, the next step's proposal and the trials it took (the last one accepted),
+    or :data:`STEP_UNDERFLOW` with the point unchanged.
+    """
+
+    def dp_step(data, t, y, k1, h, t_limit, max_step, rtol, atol):
+        h_next = h
+        h = ops.minimum(h, max_step)
+        last = False
+        if t + h >= t_limit:
+            h = t_limit - t
+            last = True
+        attempts = 0
+        while True:
+            t_new = t_limit if last else t + h
+            y_new, k7, acc = attempt(data, t, y, k1, h, t_new, rtol, atol)
+            attempts += 1
+            err_norm = ops.sqrt(acc / n)
+            if err_norm <= 1.0:
+                if not last:
+                    h_next = h * _grow(err_norm, ops)
+                return STEP_OK, t_new, y_new, k7, h_next, attempts
+            h *= _shrink(err_norm, ops)
+            last = False
+            if h < 1e-14 * ops.maximum(1.0, ops.absolute(t)):
+                return STEP_UNDERFLOW, t, y, k1, h_next, attempts
+
+    return dp_step
+
+
+def _apply(rhs, t, y):
+    """Call a Python derivative function in the ``f(data, t, y)`` form of the step."""
+    return rhs(t, y)
+
+
+@lru_cache(maxsize=None)
+def _interpreted_step(n: int):
+    return step_function(attempt_function(n, _apply), n, SCALAR_OPS)
 
 
 @dataclass(frozen=True)
@@ -192,12 +288,20 @@ class Integrator:
         self.rejected = 0
         self.evaluations = 0
         self.previous: Tuple[float, Tuple[float, ...], Tuple[float, ...]] = None
-        self._attempt = _attempt_function(self.n)
+        self._step = _interpreted_step(self.n)
+        self._hermite = hermite_function(self.n)
         self.set_rhs(rhs)
 
     def set_rhs(self, rhs: RhsFunction) -> None:
-        """Switch to a new derivative function (new inputs) from the current time on."""
+        """
+        Switch to a new derivative function (new inputs) from the current time on.
+
+        A derivative function may carry its own compiled step: a ``step`` attribute taking
+        ``(t, y, k1, h, t_limit, max_step, rtol, atol)`` and returning what
+        the step of :func:`step_function` returns (the kernel's derivative functions do).
+        """
         self.rhs = rhs
+        self._compiled_step = getattr(rhs, 'step', None)
         self.k1 = rhs(self.t, self.y)
         self.evaluations += 1
 
@@ -223,35 +327,24 @@ class Integrator:
             A tighter step limit than the options' for this step [s], e.g. during contact.
 
         """
-        f = self.rhs
         rtol, atol = self.options.rtol, self.options.atol
         if max_step is None or max_step > self.options.max_step:
             max_step = self.options.max_step
-        t, y, k1 = self.t, self.y, self.k1
-        h = min(self.h, max_step)
-        last = False
-        if t + h >= t_limit:
-            h = t_limit - t
-            last = True
-        attempt = self._attempt
-        while True:
-            t_new = t_limit if last else t + h
-            y_new, k7, acc = attempt(f, t, y, k1, h, t_new, rtol, atol)
-            self.evaluations += 6
-            err_norm = math.sqrt(acc / self.n)
-            if err_norm <= 1.0:
-                if not last:
-                    self.h = h * _grow(err_norm, SCALAR_OPS)
-                self.previous = (t, y, k1)
-                self.t, self.y, self.k1 = t_new, y_new, k7
-                self.steps += 1
-                return
-            self.rejected += 1
-            h *= _shrink(err_norm, SCALAR_OPS)
-            last = False
-            if h < 1e-14 * max(1.0, abs(t)):
-                raise SolverError(f'step size underflow at t = {t!r} s: the equations are too '
-                                  f'stiff there, or not finite')
+        if self._compiled_step is None:
+            out = self._step(self.rhs, self.t, self.y, self.k1, self.h, t_limit, max_step,
+                             rtol, atol)
+        else:
+            out = self._compiled_step(self.t, self.y, self.k1, self.h, t_limit, max_step,
+                                      rtol, atol)
+        status, t_new, y_new, k_new, self.h, attempts = out
+        self.evaluations += 6 * attempts
+        if status != STEP_OK:
+            self.rejected += attempts
+            raise SolverError(underflow_message(self.t))
+        self.rejected += attempts - 1
+        self.previous = (self.t, self.y, self.k1)
+        self.t, self.y, self.k1 = t_new, y_new, k_new
+        self.steps += 1
 
     def interpolate(self, t: float) -> Tuple[float, ...]:
         """
@@ -264,8 +357,9 @@ class Integrator:
         h = self.t - t0
         s = (t - t0) / h
         if not 0.0 <= s <= 1.0:
-            raise ValueError(f't = {t!r} s lies outside the last step [{t0!r}, {self.t!r}] s')
-        return _hermite(y0, f0, self.y, self.k1, h, s)
+            raise ParameterError('interpolation time', 's', t, f'[{t0!r}, {self.t!r}]',
+                                 'the last step')
+        return self._hermite(y0, f0, self.y, self.k1, h, s)
 
     def advance_to(self, t_target: float, points: List[tuple] = None) -> None:
         """
@@ -398,82 +492,132 @@ def integrate_batch(make_rhs: Callable[[np.ndarray], RhsFunction], y0: Sequence[
         Every accepted (and interpolated) point of every member.
 
     """
-    n = len(y0)
-    rtol, atol = options.rtol, options.atol
-    count = int(np.asarray(y0[0]).shape[0])
-    members = np.arange(count)
-    t = np.zeros(count)
-    end = np.asarray(t_end, dtype=float).copy()
-    # The state is one (n, members) array and the outputs one (outputs, members) array, so
-    # that each stage is a few whole-array operations whatever n is.
-    y = np.array([np.asarray(c, dtype=float) for c in y0])
-    h = np.full(count, min(options.first_step, options.max_step))
-    steps = np.zeros(count, dtype=np.int64)
-    rejected = np.zeros(count, dtype=np.int64)
-    evaluations = np.ones(count, dtype=np.int64)
-    f = _stacked(make_rhs(members))
-    k1 = f(t, y)
-    out_member, out_t, out_values = [members], [t.copy()], [np.concatenate((y, k1))]
-    while members.shape[0]:
-        limit = options.max_step if step_limit is None else np.minimum(step_limit(k1),
+    run = _Lockstep(make_rhs, y0, t_end, options)
+    while run.members.shape[0]:
+        trial = run.trial(step_limit)
+        run.check(trial)
+        if dense is not None and fractions:
+            run.sample_inside(trial, dense, fractions)
+        run.accept(trial)
+    return run.result()
+
+
+@dataclass(frozen=True)
+class _Trial:
+    """One lockstep trial step: sizes, ends, results and which members accept it."""
+
+    hh: np.ndarray
+    t_new: np.ndarray
+    y_new: np.ndarray
+    k7: np.ndarray
+    ok: np.ndarray
+    last: np.ndarray
+
+
+class _Lockstep:
+    """The state of :func:`integrate_batch`: the members still running, and the output."""
+
+    def __init__(self, make_rhs, y0, t_end, options: SolverOptions) -> None:
+        self.make_rhs = make_rhs
+        self.options = options
+        self.n = len(y0)
+        count = int(np.asarray(y0[0]).shape[0])
+        self.members = np.arange(count)
+        self.t = np.zeros(count)
+        self.end = np.asarray(t_end, dtype=float).copy()
+        # The state is one (n, members) array and the outputs one (outputs, members) array,
+        # so that each stage is a few whole-array operations whatever n is.
+        self.y = np.array([np.asarray(c, dtype=float) for c in y0])
+        self.h = np.full(count, min(options.first_step, options.max_step))
+        self.steps = np.zeros(count, dtype=np.int64)
+        self.rejected = np.zeros(count, dtype=np.int64)
+        self.evaluations = np.ones(count, dtype=np.int64)
+        self.f = _stacked(make_rhs(self.members))
+        self.k1 = self.f(self.t, self.y)
+        self.out_member = [self.members]
+        self.out_t = [self.t.copy()]
+        self.out_values = [np.concatenate((self.y, self.k1))]
+
+    def trial(self, step_limit) -> _Trial:
+        """Try one step on every member; return the trial and update the step sizes."""
+        options = self.options
+        t, h = self.t, self.h
+        limit = options.max_step if step_limit is None else np.minimum(step_limit(self.k1),
                                                                        options.max_step)
         hh = np.minimum(h, limit)
-        last = t + hh >= end
-        hh = np.where(last, end - t, hh)
-        t_new = np.where(last, end, t + hh)
-        y_new, k7, acc = _attempt_arrays(f, t, y, k1, hh, t_new, rtol, atol)
-        evaluations[members] += 6
-        err = np.sqrt(acc / n)
+        last = t + hh >= self.end
+        hh = np.where(last, self.end - t, hh)
+        t_new = np.where(last, self.end, t + hh)
+        y_new, k7, acc = _attempt_arrays(self.f, t, self.y, self.k1, hh, t_new, options.rtol,
+                                         options.atol)
+        self.evaluations[self.members] += 6
+        err = np.sqrt(acc / self.n)
         ok = err <= 1.0
         with np.errstate(divide='ignore'):
             shrink = _shrink(err, ARRAY_OPS)
-        h = np.where(ok, np.where(last, h, hh * _grow(err, ARRAY_OPS)), hh * shrink)
+        self.h = np.where(ok, np.where(last, h, hh * _grow(err, ARRAY_OPS)), hh * shrink)
+        return _Trial(hh, t_new, y_new, k7, ok, last)
+
+    def check(self, trial: _Trial) -> None:
+        """Raise a SolverError naming the member whose step underflowed or budget ran out."""
+        ok, h, t, members, options = trial.ok, self.h, self.t, self.members, self.options
         if np.any(h[~ok] < 1e-14 * np.maximum(1.0, t[~ok])):
             k = int(np.argmin(np.where(ok, np.inf, h)))
-            raise SolverError(f'step size underflow at t = {float(t[k])!r} s: the equations '
-                              f'are too stiff there, or not finite', member=int(members[k]))
-        over = steps[members] + rejected[members] >= options.max_steps
+            raise SolverError(underflow_message(float(t[k])), member=int(members[k]))
+        over = self.steps[members] + self.rejected[members] >= options.max_steps
         if np.any(over):
             k = int(np.argmax(over))
-            raise SolverError(budget_message(options.max_steps, float(t[k]), float(end[k]),
+            raise SolverError(budget_message(options.max_steps, float(t[k]),
+                                             float(self.end[k]),
                                              float(min(h[k], options.max_step))),
                               member=int(members[k]))
-        steps[members[ok]] += 1
-        rejected[members[~ok]] += 1
-        if dense is not None and fractions:
-            inside = ok & dense(k1, k7)
-            if inside.any():
-                sel = np.flatnonzero(inside)
-                ys0, f0 = y[:, sel], k1[:n, sel]
-                ys1, f1 = y_new[:, sel], k7[:n, sel]
-                hs = hh[sel]
-                f_sel = _stacked(make_rhs(members[sel]))
-                for frac in fractions:
-                    ts = t[sel] + frac * hs
-                    ys = _hermite_arrays(ys0, f0, ys1, f1, hs, frac)
-                    ks = f_sel(ts, ys)
-                    evaluations[members[sel]] += 1
-                    out_member.append(members[sel])
-                    out_t.append(ts)
-                    out_values.append(np.concatenate((ys, ks)))
+        self.steps[members[ok]] += 1
+        self.rejected[members[~ok]] += 1
+
+    def sample_inside(self, trial: _Trial, dense: Callable, fractions) -> None:
+        """Add interpolated points inside the accepted steps ``dense`` selects."""
+        inside = trial.ok & dense(self.k1, trial.k7)
+        if not inside.any():
+            return
+        n, members = self.n, self.members
+        sel = np.flatnonzero(inside)
+        ys0, f0 = self.y[:, sel], self.k1[:n, sel]
+        ys1, f1 = trial.y_new[:, sel], trial.k7[:n, sel]
+        hs = trial.hh[sel]
+        f_sel = _stacked(self.make_rhs(members[sel]))
+        for frac in fractions:
+            ts = self.t[sel] + frac * hs
+            ys = _hermite_arrays(ys0, f0, ys1, f1, hs, frac)
+            ks = f_sel(ts, ys)
+            self.evaluations[members[sel]] += 1
+            self.out_member.append(members[sel])
+            self.out_t.append(ts)
+            self.out_values.append(np.concatenate((ys, ks)))
+
+    def accept(self, trial: _Trial) -> None:
+        """Record the accepted points, move those members on and retire the finished."""
+        ok, members = trial.ok, self.members
         sel = np.flatnonzero(ok)
-        out_member.append(members[sel])
-        out_t.append(t_new[sel])
-        out_values.append(np.concatenate((y_new[:, sel], k7[:, sel])))
-        t = np.where(ok, t_new, t)
-        y = np.where(ok, y_new, y)
-        k1 = np.where(ok, k7, k1)
-        done = ok & last
+        self.out_member.append(members[sel])
+        self.out_t.append(trial.t_new[sel])
+        self.out_values.append(np.concatenate((trial.y_new[:, sel], trial.k7[:, sel])))
+        self.t = np.where(ok, trial.t_new, self.t)
+        self.y = np.where(ok, trial.y_new, self.y)
+        self.k1 = np.where(ok, trial.k7, self.k1)
+        done = ok & trial.last
         if done.any():
             keep = ~done
-            members, t, end, h = members[keep], t[keep], end[keep], h[keep]
-            y, k1 = y[:, keep], k1[:, keep]
-            if members.shape[0]:
-                f = _stacked(make_rhs(members))
-    return BatchIntegration(np.concatenate(out_member), np.concatenate(out_t),
-                            # Rows contiguous: each member's rows are gathered later.
-                            np.concatenate([v.T for v in out_values]), steps, rejected,
-                            evaluations)
+            self.members, self.t, self.end = members[keep], self.t[keep], self.end[keep]
+            self.h, self.y, self.k1 = self.h[keep], self.y[:, keep], self.k1[:, keep]
+            if self.members.shape[0]:
+                self.f = _stacked(self.make_rhs(self.members))
+
+    def result(self) -> BatchIntegration:
+        """Return every recorded point of every member."""
+        return BatchIntegration(np.concatenate(self.out_member), np.concatenate(self.out_t),
+                                # Rows contiguous: each member's rows are gathered later.
+                                np.concatenate([v.T for v in self.out_values]), self.steps,
+                                self.rejected, self.evaluations)
 
 
 def _stacked(rhs: RhsFunction) -> Callable:
@@ -488,7 +632,7 @@ def _attempt_arrays(f, t, y, k1, h, t_new, rtol, atol):
     """
     One Dormand-Prince trial step of a batch: ``(y_new, k7, sum_sq_err)``.
 
-    The arithmetic of :func:`_attempt_function`, term for term in the same order, on the
+    The arithmetic of :func:`attempt_function`, term for term in the same order, on the
     state as one ``(n, members)`` array instead of ``n`` separate components.
     """
     n = y.shape[0]
@@ -513,7 +657,7 @@ def _attempt_arrays(f, t, y, k1, h, t_new, rtol, atol):
 
 
 def _hermite_arrays(y0, f0, y1, f1, h, s):
-    """:func:`_hermite` on ``(n, members)`` arrays."""
+    """Return the interpolant of :func:`hermite_function` on ``(n, members)`` arrays."""
     s2 = s * s
     s3 = s2 * s
     h00 = 2.0 * s3 - 3.0 * s2 + 1.0
@@ -523,20 +667,14 @@ def _hermite_arrays(y0, f0, y1, f1, h, s):
     return h00 * y0 + h10 * f0 + h01 * y1 + h11 * f1
 
 
+def underflow_message(t: float) -> str:
+    """Return the message of a step whose size fell below rounding at ``t`` [s]."""
+    return (f'step size underflow at t = {t!r} s: the equations are too stiff there, or not '
+            f'finite')
+
+
 def budget_message(max_steps: int, t: float, t_end: float, h: float) -> str:
     """Return the message of a run that used up its step budget."""
     return (f'the integrator used its budget of {max_steps} steps by t = {t:.6g} s of '
             f'{t_end:.6g} s (step size then {h:.3g} s): the run is too long, or its '
             f'equations too stiff, for that budget')
-
-
-def _hermite(y0, f0, y1, f1, h, s):
-    """Cubic Hermite interpolant at fraction ``s`` of a step of length ``h``."""
-    s2 = s * s
-    s3 = s2 * s
-    h00 = 2.0 * s3 - 3.0 * s2 + 1.0
-    h10 = (s3 - 2.0 * s2 + s) * h
-    h01 = -2.0 * s3 + 3.0 * s2
-    h11 = (s3 - s2) * h
-    return tuple(h00 * a + h10 * da + h01 * b + h11 * db
-                 for a, da, b, db in zip(y0, f0, y1, f1))
