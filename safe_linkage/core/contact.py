@@ -43,7 +43,8 @@ import numpy as np
 from safe_linkage.core.scenario import Cover
 
 __all__ = ['foam_stress_derivative', 'shape_factor', 'bonded_layer_modulus',
-           'compression_modulus', 'ContactLaw', 'BatchContact']
+           'compression_modulus', 'ContactLaw', 'BatchContact', 'contact_force',
+           'table_force', 'bisect_right_of']
 
 
 def foam_stress_derivative(strain: float, cover: Cover) -> float:
@@ -217,16 +218,21 @@ class ContactLaw:
     _deltas: List[float] = field(init=False, repr=False, compare=False)
     _coeffs: List[tuple] = field(init=False, repr=False, compare=False)
     _batch: Optional['BatchContact'] = field(init=False, repr=False, compare=False)
+    _arrays: Tuple[np.ndarray, np.ndarray] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.has_cover:
             deltas, coeffs = _table(self.skull_stiffness, self.cover, self.knots,
                                     self.max_strain)
+            arrays = _table_arrays(self.skull_stiffness, self.cover, self.knots,
+                                   self.max_strain)
         else:
             deltas, coeffs = [0.0], [(0.0, self.skull_stiffness, 0.0, 0.0)]
+            arrays = _read_only(np.array(deltas), np.array(coeffs))
         object.__setattr__(self, '_deltas', deltas)
         object.__setattr__(self, '_coeffs', coeffs)
         object.__setattr__(self, '_batch', None)
+        object.__setattr__(self, '_arrays', arrays)
 
     @property
     def has_cover(self) -> bool:
@@ -242,6 +248,19 @@ class ContactLaw:
         ``(c0, c1, c2, c3) = coeffs[i]``, in [N], [N/m], [N/m²], [N/m³].
         """
         return self._deltas, self._coeffs
+
+    def arrays(self) -> Tuple[np.ndarray, np.ndarray]:
+        """
+        Return :meth:`table` as arrays, the input of :func:`table_force`.
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            The knots [m], shape ``(k,)``, and the coefficients, shape ``(k, 4)``, the
+            same numbers as :meth:`table` (read only: shared by every equal law).
+
+        """
+        return self._arrays
 
     def force(self, penetration: float) -> float:
         """Return the contact force [N] at a penetration [m]; zero when not touching."""
@@ -267,6 +286,61 @@ class ContactLaw:
         _, c1, c2, c3 = self._coeffs[i]
         u = penetration - self._deltas[i]
         return c1 + u * (2.0 * c2 + 3.0 * u * c3)
+
+
+@lru_cache(maxsize=64)
+def _table_arrays(k_h: float, cover: Cover, knots: int, max_strain: float):
+    deltas, coeffs = _table(k_h, cover, knots, max_strain)
+    return _read_only(np.array(deltas), np.array(coeffs))
+
+
+def _read_only(*arrays: np.ndarray) -> Tuple[np.ndarray, ...]:
+    for a in arrays:
+        a.flags.writeable = False
+    return arrays
+
+
+def contact_force(law, penetration):
+    """
+    Return the contact force [N] of a law at a penetration [m]: ``law.force(penetration)``.
+
+    The equations of motion call this: a :class:`ContactLaw` on floats, the members of a
+    :class:`BatchContact` on arrays, and in the compiled kernel a table of
+    :meth:`ContactLaw.arrays` (:func:`table_force`).
+    """
+    return law.force(penetration)
+
+
+def bisect_right_of(values, x: float) -> int:
+    """
+    Return the index after the last element of the sorted ``values`` not above ``x``.
+
+    :func:`bisect.bisect_right`, written out so that it compiles (numba), step for step the
+    same search.
+    """
+    lo, hi = 0, len(values)
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if x < values[mid]:
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo
+
+
+def table_force(table: Tuple[np.ndarray, np.ndarray], penetration: float) -> float:
+    """
+    Return the contact force [N] of a tabulated law at a penetration [m] (zero if apart).
+
+    The evaluation :meth:`ContactLaw.force` makes, on the arrays of
+    :meth:`ContactLaw.arrays`: the form the compiled kernel runs.
+    """
+    if penetration <= 0.0:
+        return 0.0
+    knots, coeffs = table
+    i = bisect_right_of(knots, penetration) - 1
+    u = penetration - knots[i]
+    return coeffs[i, 0] + u * (coeffs[i, 1] + u * (coeffs[i, 2] + u * coeffs[i, 3]))
 
 
 class BatchContact:
@@ -300,6 +374,10 @@ class BatchContact:
         self.first = np.array(firsts, dtype=np.intp)
         self.offset = np.array(offsets)
 
+    def of(self, members: np.ndarray) -> '_Members':
+        """Return the laws of the given members, with ``force(penetration)`` on arrays."""
+        return _Members(self, members)
+
     def force(self, pen: np.ndarray, members: np.ndarray) -> np.ndarray:
         """Return the contact force [N] of each member at its penetration [m]."""
         touching = pen > 0.0
@@ -315,3 +393,15 @@ class BatchContact:
         c0, c1, c2, c3 = self.coeffs[0][k], self.coeffs[1][k], self.coeffs[2][k], self.coeffs[3][k]
         out[touching] = c0 + u * (c1 + u * (c2 + u * c3))
         return out
+
+
+@dataclass(frozen=True)
+class _Members:
+    """Some members of a :class:`BatchContact`: their forces on arrays of penetrations."""
+
+    batch: BatchContact
+    members: np.ndarray
+
+    def force(self, penetration: np.ndarray) -> np.ndarray:
+        """Return each member's contact force [N] at its penetration [m]."""
+        return self.batch.force(penetration, self.members)

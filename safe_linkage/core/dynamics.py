@@ -25,23 +25,26 @@ The state vector is ``y = (theta, beta, x_h, theta', beta', x_h')``.
 
 from dataclasses import dataclass
 import math
-from typing import Callable, Dict, Mapping, Optional, Sequence, Tuple
+from typing import Callable, Dict, Mapping, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 
-from safe_linkage.core.contact import BatchContact, ContactLaw
+from safe_linkage.core.contact import BatchContact, contact_force, ContactLaw
 from safe_linkage.core.elementwise import ARRAY_OPS, SCALAR_OPS
 from safe_linkage.core.linkage import (axial_separating_force, effective_preload_force,
                                        preload_force, restoring_torque, stop_opening)
+from safe_linkage.core.motion import tracking_acceleration
 from safe_linkage.core.scenario import Scenario
 
-__all__ = ['ArmDynamics', 'BatchDynamics', 'build_rhs', 'EXTRA_NAMES', 'SLIP_SPEED']
+__all__ = ['ArmDynamics', 'BatchDynamics', 'EquationConstants', 'equation_constants',
+           'equations', 'build_rhs', 'EXTRA_NAMES', 'SLIP_SPEED']
 
 EXTRA_NAMES = ('contact_force', 'linkage_torque', 'threshold', 'penetration', 'base_torque')
 """Quantities the derivative function returns after the six derivatives [N, N·m, N·m, m, N·m]."""
 
-DriveFunction = Callable[[float, float, float], float]
-"""``drive(t, theta, theta_dot) -> theta''``: a prescribed base acceleration [rad/s²]."""
+DrivePlan = Tuple[float, ...]
+"""``(t0, c0, ..., c5, kp, kd)``: a driven segment to follow (see
+:func:`~safe_linkage.core.motion.tracking_acceleration`)."""
 
 RhsFunction = Callable[[float, Sequence[float]], Tuple[float, ...]]
 
@@ -191,7 +194,7 @@ class ArmDynamics:
     def derivative_function(self, preload: Optional[float] = None,
                             locked: Optional[bool] = None,
                             base_torque: float = 0.0,
-                            drive: Optional[DriveFunction] = None) -> RhsFunction:
+                            drive: Optional[DrivePlan] = None) -> RhsFunction:
         """
         Return ``f(t, y)`` giving the six state derivatives followed by :data:`EXTRA_NAMES`.
 
@@ -204,8 +207,9 @@ class ArmDynamics:
         base_torque
             Actuator torque at the base joint [N·m] (zero in the impact studies).
         drive
-            If given, the base joint follows this prescribed acceleration [rad/s²] and the
-            base torque is whatever that takes (``base_torque`` is then ignored).
+            If given, the base joint follows this driven segment
+            (:meth:`~safe_linkage.core.motion.Segment.tracking_plan`) and the base torque
+            is whatever that takes (``base_torque`` is then ignored).
 
         Returns
         -------
@@ -214,17 +218,132 @@ class ArmDynamics:
 
         """
         return build_rhs(SCALAR_OPS, self.rhs_parameters(preload, locked, base_torque),
-                         self.contact.force, drive)
+                         self.contact, drive)
 
 
-def build_rhs(ops, p: Mapping[str, object], contact_force: Callable,
-              drive: Optional[DriveFunction] = None) -> RhsFunction:
+class EquationConstants(NamedTuple):
     """
-    Return the derivative function ``f(t, y)`` of the impact model.
+    The constants of :func:`equations`: :meth:`ArmDynamics.rhs_parameters` in a fixed order.
+
+    Floats (or arrays of them for a batch), then the two flags: ``locked`` and ``sliding``
+    (some slide friction is not zero, so the head equation takes the friction term).
+    """
+
+    l1: float
+    l2: float
+    m22: float
+    j0: float
+    l1a: float
+    k_struct: float
+    d_link: float
+    k_s: float
+    r: float
+    f_si: float
+    m_dist: float
+    w_dist: float
+    b_stop: float
+    rc_a: float
+    rc_b: float
+    g1: float
+    ga: float
+    m_h: float
+    k_n: float
+    d_n: float
+    f_slide: float
+    tau_base: float
+    locked: bool
+    sliding: bool
+
+
+def equation_constants(p: Mapping[str, object]) -> EquationConstants:
+    """Return the :class:`EquationConstants` of :meth:`ArmDynamics.rhs_parameters`' output."""
+    names = EquationConstants._fields[:-1]
+    # Without a slide's friction the head equation is left as it was, at no cost.
+    sliding = bool(np.any(np.asarray(p['f_slide']) != 0.0))
+    return EquationConstants(*(p[name] for name in names), sliding)
+
+
+def equations(t, y, p: EquationConstants, law, drive: Optional[DrivePlan], ops):
+    """
+    Return the state derivatives and extras of the impact model at ``(t, y)``.
 
     This is the one statement of the equations of motion. With :data:`SCALAR_OPS` and float
     constants it runs one scenario; with :data:`ARRAY_OPS` and arrays of constants, each
-    state component an array, it runs a batch of scenarios in lockstep.
+    state component an array, it runs a batch of scenarios in lockstep; the compiled kernel
+    (:mod:`~safe_linkage.core.compiled`) compiles this same function.
+
+    Parameters
+    ----------
+    t
+        Time [s].
+    y
+        State ``(theta, beta, x_h, theta', beta', x_h')``.
+    p
+        The constants.
+    law
+        The contact law, evaluated by :func:`~safe_linkage.core.contact.contact_force`.
+    drive
+        None for a free base (base torque ``p.tau_base``), or a driven segment to follow
+        (:func:`~safe_linkage.core.motion.tracking_acceleration`, floats only): the base
+        torque is then solved from the first equation (inverse dynamics).
+    ops
+        :data:`SCALAR_OPS` or :data:`ARRAY_OPS`.
+
+    Returns
+    -------
+    tuple
+        ``(theta', beta', x_h', theta'', beta'', x_h'', force, torque, threshold,
+        penetration, base torque)``.
+
+    """
+    (l1, l2, m22, j0, l1a, k_struct, d_link, k_s, r, f_si, m_dist, w_dist, b_stop, rc_a, rc_b,
+     g1, ga, m_h, k_n, d_n, f_slide, tau_base, locked, sliding) = p
+    theta, beta, x, w, bd, v = y
+    cb = ops.cos(beta)
+    sb = ops.sin(beta)
+    ct = ops.cos(theta)
+    st = ops.sin(theta)
+    c12 = ct * cb - st * sb
+    s12 = st * cb + ct * sb
+    # The threshold drops with the axial pull on the distal side: centrifugal and weight.
+    f_eff = effective_preload_force(f_si, axial_separating_force(
+        m_dist, w, ops.sqrt(rc_a + rc_b * cb), w_dist, c12), ops)
+    tau = restoring_torque(beta, f_eff, k_s, r, k_struct, locked, ops, b_stop) + d_link * bd
+    # Contact along the head axis (+y).
+    pen = l1 * st + l2 * s12 - x
+    force = contact_force(law, pen)
+    j2 = l2 * c12
+    j1 = l1 * ct + j2
+    h = l1a * sb
+    q1 = h * (2.0 * w * bd + bd * bd) - force * j1 + tau_base - g1 * st - ga * s12
+    q2 = -h * w * w - force * j2 - tau - ga * s12
+    m12 = m22 + l1a * cb
+    m11 = j0 + 2.0 * l1a * cb
+    if drive is None:
+        det = m11 * m22 - m12 * m12
+        wd = (m22 * q1 - m12 * q2) / det
+        bdd = (m11 * q2 - m12 * q1) / det
+        torque = tau_base
+    else:
+        # The base follows the prescribed motion: the second equation gives beta'' and
+        # the first the torque the base actuator must add to q1 for it.
+        wd = tracking_acceleration(drive, t, theta, w)
+        bdd = (q2 - m12 * wd) / m22
+        torque = tau_base + m11 * wd + m12 * bdd - q1
+    head = force - k_n * x - d_n * v
+    if sliding:
+        # The slide's Coulomb friction opposes the head's motion, its sign smoothed over
+        # SLIP_SPEED so that the derivative stays continuous.
+        head = head - f_slide * v / ops.sqrt(v * v + SLIP_SPEED2)
+    vd = head / m_h
+    return (w, bd, v, wd, bdd, vd, force, tau, ops.where(locked, math.inf, r * f_eff), pen,
+            torque)
+
+
+def build_rhs(ops, p: Mapping[str, object], law,
+              drive: Optional[DrivePlan] = None) -> RhsFunction:
+    """
+    Return the derivative function ``f(t, y)`` of :func:`equations`.
 
     Parameters
     ----------
@@ -232,12 +351,11 @@ def build_rhs(ops, p: Mapping[str, object], contact_force: Callable,
         :data:`SCALAR_OPS` or :data:`ARRAY_OPS`.
     p
         Constants from :meth:`ArmDynamics.rhs_parameters` (floats, or arrays of them).
-    contact_force
-        Contact force [N] of a penetration [m] (zero when not touching).
+    law
+        The contact law (see :func:`equations`).
     drive
-        Optional prescribed base acceleration ``drive(t, theta, theta') -> theta''``
-        [rad/s²] (floats only): the base torque is then solved from the first equation
-        (inverse dynamics) instead of being the constant ``p['tau_base']``.
+        Optional driven segment for the base to follow (floats only), see
+        :meth:`ArmDynamics.derivative_function`.
 
     Returns
     -------
@@ -246,56 +364,10 @@ def build_rhs(ops, p: Mapping[str, object], contact_force: Callable,
         threshold, penetration, base torque)``.
 
     """
-    cos, sin, sqrt, where = ops.cos, ops.sin, ops.sqrt, ops.where
-    l1, l2, m22, j0, l1a = p['l1'], p['l2'], p['m22'], p['j0'], p['l1a']
-    k_struct, d_link, k_s, r, f_si = p['k_struct'], p['d_link'], p['k_s'], p['r'], p['f_si']
-    m_dist, rc_a, rc_b, g1, ga = p['m_dist'], p['rc_a'], p['rc_b'], p['g1'], p['ga']
-    m_h, k_n, d_n, tau_base, locked = p['m_h'], p['k_n'], p['d_n'], p['tau_base'], p['locked']
-    w_dist, b_stop, f_slide = p['w_dist'], p['b_stop'], p['f_slide']
-    # Without a slide's friction the head equation is left as it was, at no cost.
-    sliding = bool(np.any(np.asarray(f_slide) != 0.0))
-    inf = math.inf
+    constants = equation_constants(p)
 
     def rhs(t, y):
-        theta, beta, x, w, bd, v = y
-        cb = cos(beta)
-        sb = sin(beta)
-        ct = cos(theta)
-        st = sin(theta)
-        c12 = ct * cb - st * sb
-        s12 = st * cb + ct * sb
-        # The threshold drops with the axial pull on the distal side: centrifugal and weight.
-        f_eff = effective_preload_force(f_si, axial_separating_force(
-            m_dist, w, sqrt(rc_a + rc_b * cb), w_dist, c12), ops)
-        tau = restoring_torque(beta, f_eff, k_s, r, k_struct, locked, ops, b_stop) + d_link * bd
-        # Contact along the head axis (+y).
-        pen = l1 * st + l2 * s12 - x
-        force = contact_force(pen)
-        j2 = l2 * c12
-        j1 = l1 * ct + j2
-        h = l1a * sb
-        q1 = h * (2.0 * w * bd + bd * bd) - force * j1 + tau_base - g1 * st - ga * s12
-        q2 = -h * w * w - force * j2 - tau - ga * s12
-        m12 = m22 + l1a * cb
-        m11 = j0 + 2.0 * l1a * cb
-        if drive is None:
-            det = m11 * m22 - m12 * m12
-            wd = (m22 * q1 - m12 * q2) / det
-            bdd = (m11 * q2 - m12 * q1) / det
-            torque = tau_base
-        else:
-            # The base follows the prescribed motion: the second equation gives beta'' and
-            # the first the torque the base actuator must add to q1 for it.
-            wd = drive(t, theta, w)
-            bdd = (q2 - m12 * wd) / m22
-            torque = tau_base + m11 * wd + m12 * bdd - q1
-        head = force - k_n * x - d_n * v
-        if sliding:
-            # The slide's Coulomb friction opposes the head's motion, its sign smoothed over
-            # SLIP_SPEED so that the derivative stays continuous.
-            head = head - f_slide * v / sqrt(v * v + SLIP_SPEED2)
-        vd = head / m_h
-        return (w, bd, v, wd, bdd, vd, force, tau, where(locked, inf, r * f_eff), pen, torque)
+        return equations(t, y, constants, law, drive, ops)
 
     return rhs
 
@@ -324,9 +396,4 @@ class BatchDynamics:
     def derivative_function(self, members: np.ndarray) -> RhsFunction:
         """Return ``f(t, y)`` on arrays for the members with the given indices."""
         p = {key: value[members] for key, value in self.parameters.items()}
-        contact = self.contact
-
-        def force(pen: np.ndarray) -> np.ndarray:
-            return contact.force(pen, members)
-
-        return build_rhs(ARRAY_OPS, p, force)
+        return build_rhs(ARRAY_OPS, p, self.contact.of(members))

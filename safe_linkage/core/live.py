@@ -362,13 +362,9 @@ class LiveSimulator:
     # -- internals -----------------------------------------------------------------------
 
     def _rhs(self):
-        drive = None if self.released else self._drive
+        drive = None if self.released else self._segment.tracking_plan(_KP, _KD)
         return self._dynamics.derivative_function(preload=self.preload, locked=self.locked,
                                                   drive=drive)
-
-    def _drive(self, t: float, theta: float, rate: float) -> float:
-        p, v, a = self._segment.evaluate(t)
-        return a + _KP * (p - theta) + _KD * (v - rate)
 
     def _start(self, y: tuple) -> None:
         """(Re)start the integration at the current time from state ``y``."""
@@ -446,8 +442,9 @@ class LiveSimulator:
             return
         index = self.plan.segments.index(seg)
         if index + 1 < len(self.plan.segments):
-            # Driven to driven (the release is left above): the drive reads the segment.
+            # Driven to driven (the release is left above): the drive follows the next one.
             self._segment = self.plan.segments[index + 1]
+            self._stepper.set_rhs(self._rhs())
         elif self.auto_cycle:
             self._begin_cycle(skip_rest=False)
         else:

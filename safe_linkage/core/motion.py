@@ -27,8 +27,8 @@ from typing import List, Optional, Tuple
 
 from safe_linkage.core.errors import check_range, ParameterError
 
-__all__ = ['MotionSettings', 'Segment', 'MotionPlan', 'quintic', 'approach_plan',
-           'after_release_plan']
+__all__ = ['MotionSettings', 'Segment', 'MotionPlan', 'quintic', 'quintic_state',
+           'tracking_acceleration', 'approach_plan', 'after_release_plan']
 
 
 @dataclass(frozen=True)
@@ -155,12 +155,77 @@ class Segment:
 
     def evaluate(self, t: float) -> Tuple[float, float, float]:
         """Return ``(theta, theta', theta'')`` [rad, rad/s, rad/s²] at time ``t`` [s]."""
-        c0, c1, c2, c3, c4, c5 = self.coefficients
-        s = t - self.t0
-        p = c0 + s * (c1 + s * (c2 + s * (c3 + s * (c4 + s * c5))))
-        v = c1 + s * (2 * c2 + s * (3 * c3 + s * (4 * c4 + s * 5 * c5)))
-        a = 2 * c2 + s * (6 * c3 + s * (12 * c4 + s * 20 * c5))
-        return p, v, a
+        return quintic_state(self.coefficients, t - self.t0)
+
+    def tracking_plan(self, kp: float, kd: float) -> Tuple[float, ...]:
+        """
+        Return the input of :func:`tracking_acceleration` for this driven segment.
+
+        Parameters
+        ----------
+        kp, kd
+            Feedback gains on the position [1/s²] and rate [1/s] error.
+
+        Returns
+        -------
+        tuple
+            ``(t0, c0, ..., c5, kp, kd)``, plain floats.
+
+        """
+        return (float(self.t0),) + tuple(float(c) for c in self.coefficients) + (
+            float(kp), float(kd))
+
+
+def quintic_state(coefficients: Tuple[float, ...], s: float) -> Tuple[float, float, float]:
+    """
+    Return position, rate and acceleration of a quintic at ``s`` [s] into its piece.
+
+    Parameters
+    ----------
+    coefficients
+        ``(c0, ..., c5)`` from :func:`quintic`.
+    s
+        Time since the start of the piece [s].
+
+    Returns
+    -------
+    tuple
+        ``(p, p', p'')`` [rad, rad/s, rad/s²].
+
+    """
+    c0, c1, c2, c3, c4, c5 = coefficients
+    p = c0 + s * (c1 + s * (c2 + s * (c3 + s * (c4 + s * c5))))
+    v = c1 + s * (2 * c2 + s * (3 * c3 + s * (4 * c4 + s * 5 * c5)))
+    a = 2 * c2 + s * (6 * c3 + s * (12 * c4 + s * 20 * c5))
+    return p, v, a
+
+
+def tracking_acceleration(plan: Tuple[float, ...], t: float, theta: float,
+                          rate: float) -> float:
+    """
+    Return the base acceleration [rad/s²] that follows a driven segment (inverse dynamics).
+
+    The segment's own acceleration plus a feedback on the position and rate errors, which
+    only removes the drift integration error would leave.
+
+    Parameters
+    ----------
+    plan
+        ``(t0, c0, ..., c5, kp, kd)`` from :meth:`Segment.tracking_plan`.
+    t
+        Time [s].
+    theta, rate
+        The base joint's angle [rad] and rate [rad/s] now.
+
+    Returns
+    -------
+    float
+        The prescribed acceleration [rad/s²].
+
+    """
+    t0, c0, c1, c2, c3, c4, c5, kp, kd = plan
+    p, v, a = quintic_state((c0, c1, c2, c3, c4, c5), t - t0)
+    return a + kp * (p - theta) + kd * (v - rate)
 
 
 @dataclass(frozen=True)
