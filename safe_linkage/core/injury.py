@@ -228,7 +228,9 @@ def hic(time: np.ndarray, accel: np.ndarray, window: float = 0.036,
         # changes sign the magnitude touches zero between the samples, so the crossings
         # are inserted before taking |a|.
         t, a = with_zero_crossings(t, a)
-    return _hic(t, resultant(a), float(window))
+    with np.errstate(divide='ignore', invalid='ignore'):
+        value, t1, t2 = _hic(t, resultant(a), float(window))
+    return HicResult(float(value), float(t1), float(t2), float(window))
 
 
 def hic36_hic15(time: np.ndarray, accel: np.ndarray) -> Tuple[HicResult, HicResult]:
@@ -276,128 +278,165 @@ def with_zero_crossings(time: np.ndarray, signal: np.ndarray) -> Tuple[np.ndarra
     return np.insert(t, k + 1, tz), np.insert(a, k + 1, 0.0)
 
 
-def _hic(t: np.ndarray, a: np.ndarray, w: float) -> HicResult:
-    n = t.shape[0]
+def _hic(t: np.ndarray, a: np.ndarray, w: float) -> Tuple[float, float, float]:
+    """
+    Return ``(HIC, t1, t2)`` of the magnitude ``a`` [g] sampled at ``t`` [s], window ``w``.
+
+    Written in the numpy that numba compiles too (no lists of arrays, no keyword sorts):
+    the compiled kernel runs this same function once it is loaded. The candidates are
+    taken kind by kind (see the module's text), the best so far kept as
+    ``(rank, span, area, t1, t2)`` with ``rank = area⁵ / span³`` (HIC², no fractional
+    powers).
+    """
     dt = np.diff(t)
     slope = np.diff(a) / dt
-    cum = np.concatenate(([0.0], np.cumsum(0.5 * (a[:-1] + a[1:]) * dt)))
-    t0, t_end = float(t[0]), float(t[-1])
-    # Each candidate kind appends arrays of window starts, ends and integrals.
-    starts, stops, areas = [], [], []
-
-    # 1. Windows of full length, exactly: between breakpoints (sample times and sample times
-    #    less W) both ends stay on one segment each, so I(t1 + W) - I(t1) is quadratic.
+    cum = np.concatenate((np.zeros(1), np.cumsum(0.5 * (a[:-1] + a[1:]) * dt)))
+    t0, t_end = t[0], t[-1]
+    # t1 + W - t1 may exceed W by the rounding of the times.
+    limit = w + 4.0 * np.spacing(max(abs(t0), abs(t_end)))
+    best = (-1.0, 1.0, 0.0, t0, t0)
     if t_end - t0 > w:
-        # Two sorted runs: a stable sort merges them in linear time.
-        brk = np.sort(np.concatenate((t, t - w)), kind='stable')
-        brk = brk[(brk >= t0) & (brk <= t_end - w)]
-        if brk.shape[0] < 2:
-            brk = np.array([t0, t_end - w])
-        mid = 0.5 * (brk[:-1] + brk[1:])
-        p = np.minimum(np.maximum(np.searchsorted(t, mid, side='right') - 1, 0), n - 2)
-        q = np.minimum(np.maximum(np.searchsorted(t, mid + w, side='right') - 1, 0), n - 2)
-        # a(t1 + W) - a(t1) = 0 on the interval, linear in t1.
-        with np.errstate(divide='ignore', invalid='ignore'):
-            num = a[q] - slope[q] * (t[q] - w) - a[p] + slope[p] * t[p]
-            root = -num / (slope[q] - slope[p])
-        inside = np.isfinite(root) & (root > brk[:-1]) & (root < brk[1:])
-        # Each start lies on segment p (its end on segment q) of its interval.
-        first = np.concatenate((brk[:-1], brk[-1:], root[inside]))
-        ps = np.concatenate((p, p[-1:], p[inside]))
-        qs = np.concatenate((q, q[-1:], q[inside]))
-        u1 = first - t[ps]
-        u2 = first + w - t[qs]
-        area = (cum[qs] + a[qs] * u2 + 0.5 * slope[qs] * u2 * u2
-                - cum[ps] - a[ps] * u1 - 0.5 * slope[ps] * u1 * u1)
-        k = int(np.argmax(area))
-        # At a fixed span HIC grows with the integral: the best of them is enough.
-        starts.append(first[k:k + 1])
-        stops.append(np.minimum(first[k:k + 1] + w, t_end))  # no rounding past the record
-        areas.append(area[k:k + 1])
+        best = _full_windows(t, a, slope, cum, w, best, limit)
     else:
-        starts.append(np.array([t0]))
-        stops.append(np.array([t_end]))
-        areas.append(cum[-1:])
+        best = _better(best, t[:1], t[-1:], cum[-1:], limit)
     # Single segments: cheap, and a lower bound that helps the pruning below.
     short = np.flatnonzero(dt <= w)
-    starts.append(t[short])
-    stops.append(t[short + 1])
-    areas.append(cum[short + 1] - cum[short])
-    # t1 + W - t1 may exceed W by the rounding of the times.
-    limit = w + 4.0 * float(np.spacing(max(abs(t0), abs(t_end))))
-    best = _best(starts, stops, areas, limit)
+    best = _better(best, t[short], t[short + 1], cum[short + 1] - cum[short], limit)
     if best[0] <= 0.0:
-        return HicResult(0.0, t0, t0, w)
-
+        return 0.0, t0, t0
     # 2. Any other optimum has an end inside the record with dHIC/dt = 0 there, which is
     #    a(t) = 0.6 mean(a), and the second-order condition needs a rising at t1 and
     #    falling at t2. With mean(a) >= (H/W)^0.4 >= (H0/W)^0.4 only segments reaching
     #    0.6 (H0/W)^0.4 can hold such an end.
-    threshold = 0.6 * (best[0] / w) ** 0.4
+    threshold = 0.6 * (_value(best) / w) ** 0.4
     high = np.maximum(a[:-1], a[1:]) >= threshold
     rise = np.flatnonzero(high & (slope > 0.0))
     fall = np.flatnonzero(high & (slope < 0.0))
-    with np.errstate(divide='ignore', invalid='ignore'):
-        # 2a. t1 at the record's start, t2 stationary on a falling segment q:
-        #     0.7 s v² + (0.4 a_q + s E) v + (a_q E - 0.6 K) = 0, E = t_q - t0, K = I_q.
-        # 2b. t2 at the record's end, t1 stationary on a rising segment p:
-        #     -0.7 s u² + (s D - 0.4 a_p) u + (a_p D - 0.6 J) = 0, D = t_end - t_p,
-        #     J = I_end - I_p.
-        # Both kinds in one solve: the falling segments first, then the rising ones.
-        seg = np.concatenate((fall, rise))
-        at_start = np.arange(seg.shape[0]) < fall.shape[0]
-        gap = np.where(at_start, t[seg] - t0, t_end - t[seg])
-        sign = np.where(at_start, 1.0, -1.0)
-        s_seg, a_seg = slope[seg], a[seg]
-        for x in _quadratic_roots(0.7 * sign * s_seg, sign * (0.4 * a_seg) + s_seg * gap,
-                                  a_seg * gap - 0.6 * np.where(at_start, cum[seg],
-                                                               cum[-1] - cum[seg])):
-            x = _on_segment(x, dt[seg])
-            inner = t[seg] + x
-            starts.append(np.where(at_start, t0, inner))
-            stops.append(np.where(at_start, inner, t_end))
-            level = _cum_on(cum, a, slope, seg, x)
-            areas.append(np.where(at_start, level, cum[-1] - level))
-        # 2c. Both ends stationary: a(t1) = a(t2) = 0.6 mean(a) with t1 on a rising segment
-        #     p and t2 on a falling one q, so the two segments share a level of a.
-        p, q = _level_pairs(a, rise, fall)
-        keep = (q > p) & (t[q] - t[p + 1] <= w)
-        p, q = p[keep], q[keep]
-        if p.shape[0]:
-            for u, v in _interior_roots(a[p], slope[p], a[q], slope[q], t[q] - t[p],
-                                        cum[q] - cum[p]):
-                u, v = _on_segment(u, dt[p]), _on_segment(v, dt[q])
-                starts.append(t[p] + u)
-                stops.append(t[q] + v)
-                areas.append(_cum_on(cum, a, slope, q, v) - _cum_on(cum, a, slope, p, u))
-    h, t1, t2 = _best(starts, stops, areas, limit)
-    return HicResult(h, t1, t2, w)
+    best = _one_end_stationary(t, a, dt, slope, cum, rise, fall, best, limit)
+    best = _both_ends_stationary(t, a, dt, slope, cum, rise, fall, w, best, limit)
+    return _value(best), best[3], best[4]
 
 
-def _best(starts, stops, areas, w: float) -> Tuple[float, float, float]:
-    """Return ``(HIC, t1, t2)`` of the best window no longer than ``w`` [s]."""
-    t1 = np.concatenate(starts)
-    t2 = np.concatenate(stops)
-    area = np.maximum(np.concatenate(areas), 0.0)
+def _full_windows(t, a, slope, cum, w: float, best, limit: float):
+    """
+    Return the better of ``best`` and the best window of full length ``w``, found exactly.
+
+    Between breakpoints (sample times and sample times less ``w``) both ends stay on one
+    segment each, so ``I(t1 + w) - I(t1)`` is quadratic in ``t1``: its maximum is at a
+    breakpoint or where ``a(t1 + w) = a(t1)``.
+    """
+    n = t.shape[0]
+    t0, t_end = t[0], t[-1]
+    # Two sorted runs: a stable sort merges them in linear time.
+    both = np.concatenate((t, t - w))
+    brk = both[np.argsort(both, kind='mergesort')]
+    brk = brk[(brk >= t0) & (brk <= t_end - w)]
+    if brk.shape[0] < 2:
+        brk = np.array([t0, t_end - w])
+    mid = 0.5 * (brk[:-1] + brk[1:])
+    p = np.minimum(np.maximum(np.searchsorted(t, mid, side='right') - 1, 0), n - 2)
+    q = np.minimum(np.maximum(np.searchsorted(t, mid + w, side='right') - 1, 0), n - 2)
+    # a(t1 + W) - a(t1) = 0 on the interval, linear in t1.
+    num = a[q] - slope[q] * (t[q] - w) - a[p] + slope[p] * t[p]
+    root = -num / (slope[q] - slope[p])
+    inside = np.isfinite(root) & (root > brk[:-1]) & (root < brk[1:])
+    # Each start lies on segment p (its end on segment q) of its interval.
+    first = np.concatenate((brk[:-1], brk[-1:], root[inside]))
+    ps = np.concatenate((p, p[-1:], p[inside]))
+    qs = np.concatenate((q, q[-1:], q[inside]))
+    u1 = first - t[ps]
+    u2 = first + w - t[qs]
+    area = (cum[qs] + a[qs] * u2 + 0.5 * slope[qs] * u2 * u2
+            - cum[ps] - a[ps] * u1 - 0.5 * slope[ps] * u1 * u1)
+    k = np.argmax(area)
+    # At a fixed span HIC grows with the integral: the best of them is enough. No rounding
+    # past the record's end.
+    return _better(best, first[k:k + 1], np.minimum(first[k:k + 1] + w, t_end),
+                   area[k:k + 1], limit)
+
+
+def _one_end_stationary(t, a, dt, slope, cum, rise, fall, best, limit: float):
+    """
+    Return the better of ``best`` and the windows with one end at the record's edge.
+
+    2a. t1 at the record's start, t2 stationary on a falling segment q:
+    ``0.7 s v² + (0.4 a_q + s E) v + (a_q E - 0.6 K) = 0``, ``E = t_q - t0``, ``K = I_q``.
+    2b. t2 at the record's end, t1 stationary on a rising segment p:
+    ``-0.7 s u² + (s D - 0.4 a_p) u + (a_p D - 0.6 J) = 0``, ``D = t_end - t_p``,
+    ``J = I_end - I_p``.
+    """
+    t0, t_end = t[0], t[-1]
+    # Both kinds in one solve: the falling segments first, then the rising ones.
+    seg = np.concatenate((fall, rise))
+    at_start = np.arange(seg.shape[0]) < fall.shape[0]
+    gap = np.where(at_start, t[seg] - t0, t_end - t[seg])
+    sign = np.where(at_start, 1.0, -1.0)
+    s_seg, a_seg = slope[seg], a[seg]
+    for x in _quadratic_roots(0.7 * sign * s_seg, sign * (0.4 * a_seg) + s_seg * gap,
+                              a_seg * gap - 0.6 * np.where(at_start, cum[seg],
+                                                           cum[-1] - cum[seg])):
+        x = _on_segment(x, dt[seg])
+        inner = t[seg] + x
+        level = _cum_on(cum, a, slope, seg, x)
+        best = _better(best, np.where(at_start, t0, inner), np.where(at_start, inner, t_end),
+                       np.where(at_start, level, cum[-1] - level), limit)
+    return best
+
+
+def _both_ends_stationary(t, a, dt, slope, cum, rise, fall, w: float, best, limit: float):
+    """
+    Return the better of ``best`` and the windows with both ends stationary.
+
+    2c. ``a(t1) = a(t2) = 0.6 mean(a)`` with t1 on a rising segment p and t2 on a falling
+    one q, so the two segments share a level of ``a``.
+    """
+    p, q = _level_pairs(a, rise, fall)
+    keep = (q > p) & (t[q] - t[p + 1] <= w)
+    p, q = p[keep], q[keep]
+    if p.shape[0]:
+        for u, v in _interior_roots(a[p], slope[p], a[q], slope[q], t[q] - t[p],
+                                    cum[q] - cum[p]):
+            u, v = _on_segment(u, dt[p]), _on_segment(v, dt[q])
+            best = _better(best, t[p] + u, t[q] + v,
+                           _cum_on(cum, a, slope, q, v) - _cum_on(cum, a, slope, p, u), limit)
+    return best
+
+
+def _better(best, t1, t2, area, w: float):
+    """
+    Return the better of ``best`` and the best candidate window no longer than ``w`` [s].
+
+    ``best`` is ``(rank, span, area, t1, t2)`` with ``rank = area⁵ / span³`` (HIC²); among
+    equal ranks the earlier candidate stays.
+    """
+    area = np.maximum(area, 0.0)
     span = t2 - t1
     # NaN (no root) compares false, so it never counts.
     ok = (span > 0.0) & (span <= w)
     if not ok.any():
-        return 0.0, float(t1[0]), float(t1[0])
+        return best
     span = np.where(ok, span, 1.0)
-    # HIC² = area⁵ / span³ ranks the windows without fractional powers.
     area2 = area * area
     rank = np.where(ok, area2 * area2 * area / (span * span * span), -1.0)
-    k = int(np.argmax(rank))
-    value = float(span[k] * (area[k] / span[k]) ** 2.5)
-    return value, float(t1[k]), float(t2[k])
+    k = np.argmax(rank)
+    if rank[k] > best[0]:
+        return (rank[k], span[k], area[k], t1[k], t2[k])
+    return best
+
+
+def _value(best) -> float:
+    """Return the HIC of a window ``(rank, span, area, t1, t2)``."""
+    if best[0] < 0.0:
+        return 0.0
+    return best[1] * (best[2] / best[1]) ** 2.5
 
 
 def _on_segment(u: np.ndarray, length: np.ndarray) -> np.ndarray:
     """Keep offsets inside their segment ``[0, length]`` (NaN elsewhere)."""
     # A root on a segment's end may come out a rounding error outside it.
     slack = 1e-9 * length
-    return np.where((u >= -slack) & (u <= length + slack), np.clip(u, 0.0, length), np.nan)
+    return np.where((u >= -slack) & (u <= length + slack),
+                    np.minimum(np.maximum(u, 0.0), length), np.nan)
 
 
 def _cum_on(cum, a, slope, k, u):
@@ -414,13 +453,12 @@ def _level_pairs(a: np.ndarray, rise: np.ndarray,
     partners are a contiguous run of the other kind sorted by lower end, so the pairs come
     out of two sorted searches without forming all pairs.
     """
-    empty = np.zeros(0, dtype=np.intp)
     if rise.shape[0] == 0 or fall.shape[0] == 0:
-        return empty, empty
+        return rise[:0], fall[:0]
     lo_r, hi_r = a[rise], a[rise + 1]
     lo_f, hi_f = a[fall + 1], a[fall]
-    order_r = np.argsort(lo_r, kind='stable')
-    order_f = np.argsort(lo_f, kind='stable')
+    order_r = np.argsort(lo_r, kind='mergesort')
+    order_f = np.argsort(lo_f, kind='mergesort')
     sorted_r, sorted_f = lo_r[order_r], lo_f[order_f]
     # Rising segments whose lower end lies in [lo_f, hi_f] ...
     r_lo = np.searchsorted(sorted_r, lo_f, side='left')
@@ -438,7 +476,7 @@ def _level_pairs(a: np.ndarray, rise: np.ndarray,
 def _expand(lo: np.ndarray, hi: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
     """Return ``(i, j)`` for every ``j`` in ``range(lo[i], hi[i])``, over all ``i``."""
     counts = np.maximum(hi - lo, 0)
-    total = int(counts.sum())
+    total = counts.sum()
     owner = np.repeat(np.arange(lo.shape[0]), counts)
     offset = np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
     return owner, lo[owner] + offset
@@ -446,7 +484,7 @@ def _expand(lo: np.ndarray, hi: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
 
 def _interior_roots(ap, sp, aq, sq, d, j):
     """
-    Yield the (u, v) pairs solving a(t1) = a(t2) = 0.6 mean(a) inside a segment pair.
+    Return the (u, v) pairs solving a(t1) = a(t2) = 0.6 mean(a) inside a segment pair.
 
     With ``t1 = t_p + u``, ``t2 = t_q + v``, ``a(t1) = ap + sp u``, ``a(t2) = aq + sq v``,
     ``d = t_q - t_p`` and ``j = I_q - I_p``. The first condition makes one unknown linear in
@@ -458,29 +496,26 @@ def _interior_roots(ap, sp, aq, sq, d, j):
     qa = sp * (c1 - 1.0) - 0.3 * (sq * c1 * c1 - sp)
     qb = ap * (c1 - 1.0) + sp * (d + c0) - 0.6 * (aq * c1 + sq * c0 * c1 - ap)
     qc = ap * (d + c0) - 0.6 * (j + aq * c0 + 0.5 * sq * c0 * c0)
-    roots_u = _quadratic_roots(qa, qb, qc)
+    ru1, ru2 = _quadratic_roots(qa, qb, qc)
     e0, e1 = (aq - ap) / sp, sq / sp
     ra = sq * (1.0 - e1) - 0.3 * (sq - sp * e1 * e1)
     rb = aq * (1.0 - e1) + sq * (d - e0) - 0.6 * (aq - ap * e1 - sp * e0 * e1)
     rc = aq * (d - e0) - 0.6 * (j - ap * e0 - 0.5 * sp * e0 * e0)
-    roots_v = _quadratic_roots(ra, rb, rc)
-    for ru, rv in zip(roots_u, roots_v):
-        u = np.where(use_q, ru, e0 + e1 * rv)
-        v = np.where(use_q, c0 + c1 * ru, rv)
-        yield u, v
+    rv1, rv2 = _quadratic_roots(ra, rb, rc)
+    return ((np.where(use_q, ru1, e0 + e1 * rv1), np.where(use_q, c0 + c1 * ru1, rv1)),
+            (np.where(use_q, ru2, e0 + e1 * rv2), np.where(use_q, c0 + c1 * ru2, rv2)))
 
 
 def _quadratic_roots(qa: np.ndarray, qb: np.ndarray, qc: np.ndarray):
     """Return the real roots of ``qa u² + qb u + qc = 0`` elementwise (NaN where none)."""
-    with np.errstate(divide='ignore', invalid='ignore'):
-        disc = qb * qb - 4.0 * qa * qc
-        sq = np.sqrt(np.where(disc >= 0.0, disc, np.nan))
-        linear = np.abs(qa) < 1e-300
-        # Stable form: q = -(b + sign(b) sqrt(disc)) / 2, roots q/a and c/q.
-        q = -0.5 * (qb + np.copysign(sq, qb))
-        r1 = np.where(linear, -qc / qb, q / qa)
-        r2 = np.where(linear, np.nan, qc / q)
-    return [r1, r2]
+    disc = qb * qb - 4.0 * qa * qc
+    sq = np.sqrt(np.where(disc >= 0.0, disc, np.nan))
+    linear = np.abs(qa) < 1e-300
+    # Stable form: q = -(b + sign(b) sqrt(disc)) / 2, roots q/a and c/q.
+    q = -0.5 * (qb + np.copysign(sq, qb))
+    r1 = np.where(linear, -qc / qb, q / qa)
+    r2 = np.where(linear, np.nan, qc / q)
+    return r1, r2
 
 
 def cfc_filter(time: np.ndarray, signal: np.ndarray, cfc: float,
