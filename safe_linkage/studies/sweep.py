@@ -460,8 +460,6 @@ def sweep(base: Scenario, grid: Mapping[str, Sequence[Any]], *,
         assessment's :data:`~safe_linkage.core.pfl.PFL_TABLE_FIELDS` as ``pfl.*``.
 
     """
-    from tqdm import tqdm
-
     grid = {str(k): tuple(v) for k, v in grid.items()}
     check_grid(base, grid)
     region = region_for(region)
@@ -470,42 +468,62 @@ def sweep(base: Scenario, grid: Mapping[str, Sequence[Any]], *,
         raise ParameterError('chunk_size', '', chunk_size, '[1, inf)')
     keys = list(grid)
     total = grid_size(grid)
-    columns = result_columns(keys)
     base_key = _base_key(base, options, region)
-    store = _CsvStore(out, columns) if out is not None else None
-    done_rows: Dict[int, Dict[str, Any]] = {}
-    skip = set()
-    if store is not None:
-        decoders = [_decoder(c, grid) for c in columns]
-
-        def expected(case: int) -> Optional[str]:
-            if not 0 <= case < total:
-                return None
-            return _case_key(base_key, keys, grid_cases(grid, case, case + 1)[0])
-
-        mismatch = [c for c, cells in store.rows.items() if cells[1] != expected(c)]
-        if mismatch:
-            raise DataError(f'{out!r} holds results of a different sweep (case '
-                            f'{mismatch[0]} has other inputs, base scenario, solver '
-                            f'options or ISO/TS 15066 region); choose another --out or '
-                            f'delete the file')
-        # A chunk counts only when whole, so that a resumed chunk is the same batch.
-        whole = set()
-        for first in range(0, total, chunk_size):
-            last = min(first + chunk_size, total)
-            if all(c in store.rows for c in range(first, last)):
-                whole.add(first)
-        store.keep_only(lambda c, cells: (c // chunk_size) * chunk_size in whole)
-        skip = whole
-        for case, cells in store.rows.items():
-            done_rows[case] = {c: d(v) for c, d, v in zip(columns, decoders, cells)}
+    store = _CsvStore(out, result_columns(keys)) if out is not None else None
+    done_rows = _resumed_rows(store, grid, base_key, chunk_size) if store is not None else {}
+    skip = {first for first in range(0, total, chunk_size) if first in done_rows}
     jobs = [(base, keys, first, grid_cases(grid, first, first + chunk_size), options,
              base_key, region)
             for first in range(0, total, chunk_size) if first not in skip]
     if counts is not None:
         counts.update(resumed=len(done_rows), computed=total - len(done_rows))
-    results = _dask_results(jobs, dask) if dask else _local_results(
-        jobs, int(workers or os.cpu_count() or 1))
+    if dask:
+        results = _dask_results(jobs, dask)
+    else:
+        results = _local_results(jobs, int(workers or os.cpu_count() or 1))
+    _collect(results, store, done_rows, total, out, progress)
+    return [done_rows[c] for c in range(total)]
+
+
+def _resumed_rows(store: '_CsvStore', grid: Mapping[str, Sequence[Any]], base_key: str,
+                  chunk_size: int) -> Dict[int, Dict[str, Any]]:
+    """
+    Return the rows of whole finished chunks in ``store``, dropping the rest from it.
+
+    A file of another sweep (any case with other inputs, base scenario, solver options or
+    ISO/TS 15066 region) is refused with a DataError.
+    """
+    keys = list(grid)
+    total = grid_size(grid)
+    columns = store.columns
+
+    def expected(case: int) -> Optional[str]:
+        if not 0 <= case < total:
+            return None
+        return _case_key(base_key, keys, grid_cases(grid, case, case + 1)[0])
+
+    mismatch = [c for c, cells in store.rows.items() if cells[1] != expected(c)]
+    if mismatch:
+        raise DataError(f'{store.path!r} holds results of a different sweep (case '
+                        f'{mismatch[0]} has other inputs, base scenario, solver options or '
+                        f'ISO/TS 15066 region); choose another --out or delete the file')
+    # A chunk counts only when whole, so that a resumed chunk is the same batch.
+    whole = set()
+    for first in range(0, total, chunk_size):
+        last = min(first + chunk_size, total)
+        if all(c in store.rows for c in range(first, last)):
+            whole.add(first)
+    store.keep_only(lambda c, cells: (c // chunk_size) * chunk_size in whole)
+    decoders = [_decoder(c, grid) for c in columns]
+    return {case: {c: d(v) for c, d, v in zip(columns, decoders, cells)}
+            for case, cells in store.rows.items()}
+
+
+def _collect(results, store: Optional['_CsvStore'], done_rows: Dict[int, Dict[str, Any]],
+             total: int, out: Optional[str], progress: bool) -> None:
+    """Take the finished chunks as they come: into ``done_rows`` and appended to ``store``."""
+    from tqdm import tqdm
+
     bar = tqdm(total=total, initial=len(done_rows), unit='case', disable=not progress,
                file=sys.stderr, dynamic_ncols=True, smoothing=0.1)
     try:
@@ -523,4 +541,3 @@ def sweep(base: Scenario, grid: Mapping[str, Sequence[Any]], *,
         bar.close()
     if store is not None:
         store.finish()
-    return [done_rows[c] for c in range(total)]
