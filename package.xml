@@ -29,6 +29,8 @@
   <!-- Python libraries with rosdep keys. -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <!-- The compiled kernel (arm_sim, sweeps and batches); everything runs without it, slower. -->
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>

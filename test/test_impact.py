@@ -105,8 +105,9 @@ def test_adaptive_solution_matches_an_accurate_reference(overrides):
 
 
 def test_batch_gives_the_same_numbers_as_single_runs():
-    # The batch runs the same method, tolerances and contact sampling on numpy arrays; the
-    # single run uses Python floats. They agree to floating-point rounding, not bit for bit:
+    # The interpreted batch runs the same method, tolerances and contact sampling on numpy
+    # arrays in lockstep; the interpreted single run uses Python floats (the compiled kernel
+    # against both: test_kernel.py). They agree to floating-point rounding, not bit for bit:
     # numpy's SIMD kernels (AVX2, AVX-512) round sin/cos/sqrt differently from libm by a few
     # ulp per operation, and the stiff contact amplifies that over thousands of steps (1.8e-9
     # relative was seen on an AVX-512 machine). The claim is agreement far inside the
@@ -118,9 +119,9 @@ def test_batch_gives_the_same_numbers_as_single_runs():
         {'linkage.locked': True}, {'linkage.preload': 0.015}, {'cover.thickness': 0.0},
         {'impact.speed': 1.2, 'arm.payload': 1.0})] + [load_scenario('testbed')]
     for workers in (1, 2):
-        batch = simulate_batch(scenarios, workers=workers, options=options)
+        batch = simulate_batch(scenarios, workers=workers, options=options, kernel='numpy')
         for s, b in zip(scenarios, batch):
-            single = simulate(s, options=options)
+            single = simulate(s, options=options, kernel='numpy')
             assert b.scenario == s
             # The same step sequence until rounding tips an accept/reject decision that
             # sits on its threshold; from there the sequences differ but stay equally fine

@@ -35,7 +35,8 @@ ROOT = Path(__file__).resolve().parents[1]
 FOLDERS = ('safe_linkage', 'launch', 'test')
 
 ROSDEP_KEYS = {
-    'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-yaml',
+    'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'numba': 'python3-numba',
+    'yaml': 'python3-yaml',
     'matplotlib': 'python3-matplotlib', 'tqdm': 'python3-tqdm', 'pytest': 'python3-pytest',
     'hypothesis': 'python3-hypothesis', 'urdf_parser_py': 'urdfdom_py',
     'websockets': 'python3-websockets', 'lxml': 'python3-lxml',

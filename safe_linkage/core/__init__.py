@@ -24,6 +24,10 @@ Modules:
   series with the skull spring.
 - ``dynamics``: the 3-DOF equations of motion, on floats or on arrays (``elementwise``).
 - ``integrate``: the adaptive Dormand-Prince integrator, whole runs and step by step.
+- ``kernel``: the choice between the compiled kernel and the interpreted path (``kernel=``
+  of ``simulate``, ``simulate_batch``, sweeps and the live simulator), and the kernel's front.
+- ``compiled``: those same equations, integrator step and HIC compiled with numba (imported
+  only when the kernel is wanted).
 - ``impact``: ``simulate`` and ``simulate_batch``, the time series and the summary.
 - ``injury``: HIC (any window, t1/t2), the SAE J211 CFC filter, and ``ImpactFigures``,
   the one record of an impact's figures.

@@ -35,8 +35,10 @@ from safe_linkage.core.errors import check_range, SolverError
 from safe_linkage.core.events import contact_phases, ContactPhase
 from safe_linkage.core.injury import (FIGURE_NAMES, HasImpactFigures, hic36_hic15,
                                       ImpactFigures)
-from safe_linkage.core.integrate import (budget_message, integrate_batch, Integrator,
-                                         SolverOptions, SolverStats)
+from safe_linkage.core.integrate import (budget_message, IMPACT_BUDGET, IMPACT_UNDERFLOW,
+                                         integrate_batch, Integrator, SolverOptions,
+                                         SolverStats, underflow_message)
+from safe_linkage.core.kernel import check_kernel, choose, count_interpreted, Kernel, resolve
 from safe_linkage.core.linkage import LinkageLaw, spring_compression
 from safe_linkage.core.pfl import (assess, BodyRegion, CONTACT_AREA_SOURCE, PflAssessment,
                                    region_for)
@@ -220,6 +222,9 @@ class ImpactResult:
         Step limit near contact used [s].
     stats
         Solver statistics.
+    kernel
+        What integrated it: ``'compiled'`` (the kernel of :mod:`~safe_linkage.core.compiled`)
+        or ``'numpy'`` (interpreted, alone or in a lockstep batch).
 
     """
 
@@ -230,6 +235,7 @@ class ImpactResult:
     options: SolverOptions
     contact_max_step: float
     stats: SolverStats
+    kernel: str = 'numpy'
 
     def summary_text(self) -> str:
         """
@@ -316,7 +322,8 @@ def simulate(scenario: Scenario, *, options: SolverOptions = SolverOptions(),
              contact_max_step: float = DEFAULT_CONTACT_MAX_STEP,
              contact_substeps: int = DEFAULT_CONTACT_SUBSTEPS,
              contact_margin: float = 1e-3,
-             region: Union[BodyRegion, str, None] = None) -> ImpactResult:
+             region: Union[BodyRegion, str, None] = None,
+             kernel: str = 'auto') -> ImpactResult:
     """
     Simulate one impact from first contact for ``scenario.impact.duration`` seconds.
 
@@ -336,6 +343,9 @@ def simulate(scenario: Scenario, *, options: SolverOptions = SolverOptions(),
         The body region the summary's ISO/TS 15066 assessment is for: a
         :class:`~safe_linkage.core.pfl.BodyRegion`, its key in the shipped limits file, or
         None for the skull and forehead.
+    kernel
+        ``'auto'``, ``'compiled'`` or ``'numpy'``: run the compiled kernel or the
+        interpreted path (:mod:`~safe_linkage.core.kernel`; the same numbers to rounding).
 
     Returns
     -------
@@ -345,7 +355,29 @@ def simulate(scenario: Scenario, *, options: SolverOptions = SolverOptions(),
     """
     fractions = _contact_sampling(contact_max_step, contact_substeps, contact_margin)
     region = region_for(region)
+    compiled = choose(kernel, _expected_steps(scenario, options), single=True)
     dyn = ArmDynamics(scenario)
+    if compiled is not None:
+        t, v, stats = _compiled_run(compiled, scenario, dyn, options, contact_max_step,
+                                    contact_margin, fractions)
+    else:
+        t, v, stats = _interpreted_run(scenario, dyn, options, contact_max_step,
+                                       contact_margin, fractions)
+        count_interpreted(stats.steps + stats.rejected)
+    return _result(scenario, t, v, options, contact_max_step, stats, keep_series=True,
+                   region=region, kernel='numpy' if compiled is None else 'compiled')
+
+
+def _expected_steps(scenario: Scenario, options: SolverOptions) -> int:
+    """Return a lower bound of the steps one impact takes: its duration at the largest."""
+    return int(scenario.impact.duration / options.max_step)
+
+
+def _interpreted_run(scenario: Scenario, dyn: ArmDynamics, options: SolverOptions,
+                     contact_max_step: float, contact_margin: float,
+                     fractions: Tuple[float, ...]) -> Tuple[np.ndarray, np.ndarray,
+                                                            SolverStats]:
+    """Integrate one impact with the interpreted integrator: times, rows, statistics."""
     stepper = Integrator(dyn.derivative_function(), 0.0, dyn.initial_state(), options)
     end = scenario.impact.duration
     rows = [stepper.y + stepper.k1]
@@ -378,8 +410,25 @@ def simulate(scenario: Scenario, *, options: SolverOptions = SolverOptions(),
         rows.append(stepper.y + stepper.k1)
     work = stepper.stats()
     stats = SolverStats(work.steps, work.rejected, work.evaluations + extra)
-    return _result(scenario, np.array(times), np.array(rows), options, contact_max_step, stats,
-                   keep_series=True, region=region)
+    return np.array(times), np.array(rows), stats
+
+
+def _compiled_run(kernel: Kernel, scenario: Scenario, dyn: ArmDynamics,
+                  options: SolverOptions, contact_max_step: float, contact_margin: float,
+                  fractions: Tuple[float, ...]) -> Tuple[np.ndarray, np.ndarray, SolverStats]:
+    """Integrate one impact with the compiled kernel, as :func:`_interpreted_run` does."""
+    end = scenario.impact.duration
+    status, t, v, steps, rejected, evaluations, t_stop, h = kernel.impact(
+        dyn, end, options, contact_max_step, contact_margin, fractions)
+    if status == IMPACT_BUDGET:
+        raise SolverError(f'{scenario.name}: '
+                          + budget_message(options.max_steps, t_stop, end,
+                                           min(h, options.max_step))
+                          + f'; {likely_cause(scenario)}')
+    if status == IMPACT_UNDERFLOW:
+        raise SolverError(f'{scenario.name}: {underflow_message(t_stop)}; '
+                          f'{likely_cause(scenario)}')
+    return t, v, SolverStats(int(steps), int(rejected), int(evaluations))
 
 
 def likely_cause(scenario: Scenario) -> str:
@@ -433,7 +482,7 @@ def _near(k, margin: float):
 
 def _result(scenario: Scenario, t: np.ndarray, v: np.ndarray, options: SolverOptions,
             contact_max_step: float, stats: SolverStats, keep_series: bool,
-            region: BodyRegion) -> ImpactResult:
+            region: BodyRegion, kernel: str = 'numpy') -> ImpactResult:
     # Columns of v: the six states, the six derivatives, then the extras of the dynamics.
     series = TimeSeries(
         t=t, theta=v[:, 0], beta=v[:, 1], x_h=v[:, 2], theta_dot=v[:, 3], beta_dot=v[:, 4],
@@ -441,7 +490,8 @@ def _result(scenario: Scenario, t: np.ndarray, v: np.ndarray, options: SolverOpt
         linkage_torque=v[:, 13], threshold=v[:, 14], penetration=v[:, 15])
     phases = tuple(contact_phases(series.t, series.contact_force, series.head_accel))
     return ImpactResult(scenario, summarise(scenario, series, phases, region), phases,
-                        series if keep_series else None, options, contact_max_step, stats)
+                        series if keep_series else None, options, contact_max_step, stats,
+                        kernel)
 
 
 def summarise(scenario: Scenario, series: TimeSeries, phases: Iterable[ContactPhase],
@@ -487,10 +537,45 @@ def summarise(scenario: Scenario, series: TimeSeries, phases: Iterable[ContactPh
 
 
 def _simulate_chunk(job) -> List[ImpactResult]:
-    scenarios, options, contact_max_step, fractions, margin, keep_series, first, region = job
+    scenarios, options, contact_max_step, fractions, margin, keep_series, first, region, \
+        kernel = job
+    compiled = choose(kernel)
+    if compiled is not None:
+        return [_compiled_member(compiled, s, options, contact_max_step, fractions, margin,
+                                 keep_series, first + i, region)
+                for i, s in enumerate(scenarios)]
+    run = _lockstep_chunk(scenarios, options, contact_max_step, fractions, margin, first)
+    count_interpreted(int(np.sum(run.steps) + np.sum(run.rejected)))
+    results = []
+    for i, scenario in enumerate(scenarios):
+        t, v = run.rows_of(i)
+        stats = SolverStats(int(run.steps[i]), int(run.rejected[i]), int(run.evaluations[i]))
+        results.append(_result(scenario, t, v, options, contact_max_step, stats, keep_series,
+                               region))
+    return results
+
+
+def _compiled_member(compiled: Kernel, scenario: Scenario, options: SolverOptions,
+                     contact_max_step: float, fractions: Tuple[float, ...], margin: float,
+                     keep_series: bool, index: int, region: BodyRegion) -> ImpactResult:
+    """Run one member of a batch with the compiled kernel, naming it if it fails."""
+    try:
+        t, v, stats = _compiled_run(compiled, scenario, ArmDynamics(scenario), options,
+                                    contact_max_step, margin, fractions)
+    except SolverError as exc:
+        raise SolverError(f'{scenario.name} (scenario {index} of the batch): {exc}',
+                          member=index) from None
+    return _result(scenario, t, v, options, contact_max_step, stats, keep_series, region,
+                   'compiled')
+
+
+def _lockstep_chunk(scenarios: List[Scenario], options: SolverOptions,
+                    contact_max_step: float, fractions: Tuple[float, ...], margin: float,
+                    first: int):
+    """Integrate a chunk of scenarios in lockstep on numpy arrays (the interpreted path)."""
     batch = BatchDynamics(scenarios)
     try:
-        run = integrate_batch(
+        return integrate_batch(
             batch.derivative_function, batch.initial_state(),
             np.array([s.impact.duration for s in scenarios]), options,
             step_limit=lambda k: np.where(_near(k, margin), contact_max_step, np.inf),
@@ -502,13 +587,6 @@ def _simulate_chunk(job) -> List[ImpactResult]:
         bad = scenarios[exc.member]
         raise SolverError(f'{bad.name} (scenario {first + exc.member} of the batch): {exc}; '
                           f'{likely_cause(bad)}', member=first + exc.member) from None
-    results = []
-    for i, scenario in enumerate(scenarios):
-        t, v = run.rows_of(i)
-        stats = SolverStats(int(run.steps[i]), int(run.rejected[i]), int(run.evaluations[i]))
-        results.append(_result(scenario, t, v, options, contact_max_step, stats, keep_series,
-                               region))
-    return results
 
 
 def simulate_batch(scenarios: Iterable[Scenario], *, workers: Optional[int] = None,
@@ -518,7 +596,8 @@ def simulate_batch(scenarios: Iterable[Scenario], *, workers: Optional[int] = No
                    contact_margin: float = 1e-3,
                    keep_series: bool = False,
                    batch_size: int = DEFAULT_BATCH_SIZE,
-                   region: Union[BodyRegion, str, None] = None) -> List[ImpactResult]:
+                   region: Union[BodyRegion, str, None] = None,
+                   kernel: str = 'auto') -> List[ImpactResult]:
     """
     Simulate many scenarios at once.
 
@@ -543,6 +622,10 @@ def simulate_batch(scenarios: Iterable[Scenario], *, workers: Optional[int] = No
     region
         The body region of every summary's ISO/TS 15066 assessment, as for
         :func:`simulate`.
+    kernel
+        ``'auto'``, ``'compiled'`` or ``'numpy'``, as for :func:`simulate`. The compiled
+        kernel runs each member as :func:`simulate` does (the same numbers to the last
+        bit); the interpreted path runs a chunk in lockstep on numpy arrays.
 
     Returns
     -------
@@ -553,6 +636,7 @@ def simulate_batch(scenarios: Iterable[Scenario], *, workers: Optional[int] = No
     scenarios = list(scenarios)
     fractions = _contact_sampling(contact_max_step, contact_substeps, contact_margin)
     region = region_for(region)
+    check_kernel(kernel)
     if not scenarios:
         return []
     if workers is None:
@@ -561,8 +645,10 @@ def simulate_batch(scenarios: Iterable[Scenario], *, workers: Optional[int] = No
     batch_size = int(check_range('batch_size', '', batch_size, 1, 1e6))
     # Chunks small enough to balance the workers, large enough to keep arrays long.
     size = max(1, min(batch_size, math.ceil(len(scenarios) / workers)))
+    # One choice for every chunk, made (and the kernel loaded) before the workers fork.
+    kernel = resolve(kernel, sum(_expected_steps(s, options) for s in scenarios))
     jobs = [(scenarios[i:i + size], options, contact_max_step, fractions, contact_margin,
-             keep_series, i, region) for i in range(0, len(scenarios), size)]
+             keep_series, i, region, kernel) for i in range(0, len(scenarios), size)]
     if workers == 1 or len(jobs) == 1:
         return [r for job in jobs for r in _simulate_chunk(job)]
     # Fork is cheap and the core holds no threads; elsewhere use the platform default.

@@ -39,6 +39,7 @@ from typing import Dict, Optional, Tuple
 import numpy as np
 
 from safe_linkage.core.errors import check_range, DataError, ParameterError
+from safe_linkage.core.kernel import loaded_kernel
 from safe_linkage.core.scenario import GRAVITY
 
 __all__ = ['HicResult', 'ImpactFigures', 'HasImpactFigures', 'FIGURE_NAMES', 'hic',
@@ -228,8 +229,13 @@ def hic(time: np.ndarray, accel: np.ndarray, window: float = 0.036,
         # changes sign the magnitude touches zero between the samples, so the crossings
         # are inserted before taking |a|.
         t, a = with_zero_crossings(t, a)
-    with np.errstate(divide='ignore', invalid='ignore'):
-        value, t1, t2 = _hic(t, resultant(a), float(window))
+    magnitude = resultant(a)
+    compiled = loaded_kernel()
+    if compiled is not None:
+        value, t1, t2 = compiled.hic(t, magnitude, float(window))
+    else:
+        with np.errstate(divide='ignore', invalid='ignore'):
+            value, t1, t2 = _hic(t, magnitude, float(window))
     return HicResult(float(value), float(t1), float(t2), float(window))
 
 

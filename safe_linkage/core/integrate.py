@@ -44,7 +44,7 @@ from safe_linkage.core.errors import check_range, ParameterError, SolverError
 __all__ = ['SolverOptions', 'SolverStats', 'IntegrationResult', 'Integrator', 'integrate',
            'BatchIntegration', 'integrate_batch', 'budget_message', 'underflow_message',
            'attempt_function', 'hermite_function', 'step_function', 'STEP_OK',
-           'STEP_UNDERFLOW']
+           'STEP_UNDERFLOW', 'IMPACT_OK', 'IMPACT_UNDERFLOW', 'IMPACT_BUDGET']
 
 RhsFunction = Callable[[float, Sequence[float]], Tuple[float, ...]]
 
@@ -53,6 +53,10 @@ STEP_OK = 0
 
 STEP_UNDERFLOW = 1
 """Status of a step (:func:`step_function`): its size fell below rounding at the current time."""
+
+IMPACT_OK, IMPACT_UNDERFLOW, IMPACT_BUDGET = 0, 1, 2
+"""Outcomes of a whole compiled impact run: finished, a step size underflow, the step budget
+used up."""
 
 # Dormand-Prince 5(4) tableau.
 _C2, _C3, _C4, _C5 = 1 / 5, 3 / 10, 4 / 5, 8 / 9

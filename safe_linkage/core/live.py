@@ -37,6 +37,7 @@ import numpy as np
 from safe_linkage.core.dynamics import ArmDynamics
 from safe_linkage.core.errors import check_range, ParameterError
 from safe_linkage.core.integrate import Integrator, SolverOptions
+from safe_linkage.core.kernel import choose, INTERPRETED_BUDGET
 from safe_linkage.core.linkage import TensorMotor
 from safe_linkage.core.motion import (after_release_plan, approach_plan, MotionPlan,
                                       MotionSettings, Segment)
@@ -145,12 +146,18 @@ class LiveSimulator:
         Error control (the offline default unless given).
     auto_cycle
         Start a new approach after every return; otherwise wait for :meth:`start_cycle`.
+    kernel
+        ``'auto'``, ``'compiled'`` or ``'numpy'`` (:mod:`~safe_linkage.core.kernel`): a live
+        simulation runs on, so ``'auto'`` loads the compiled kernel where it can.
 
     """
 
     def __init__(self, scenario: Scenario, motion: MotionSettings,
                  sampling: SamplingSettings = SamplingSettings(),
-                 options: Optional[SolverOptions] = None, auto_cycle: bool = True) -> None:
+                 options: Optional[SolverOptions] = None, auto_cycle: bool = True,
+                 kernel: str = 'auto') -> None:
+        # Open-ended work: as much as the budget after which 'auto' loads the kernel.
+        self._kernel = choose(kernel, INTERPRETED_BUDGET)
         self.scenario = scenario
         self._dynamics = ArmDynamics(scenario)
         self.motion = motion
@@ -172,6 +179,11 @@ class LiveSimulator:
         self.reset()
 
     # -- inputs ------------------------------------------------------------------------
+
+    @property
+    def kernel(self) -> str:
+        """Return what integrates: ``'compiled'`` or ``'numpy'`` (interpreted)."""
+        return 'numpy' if self._kernel is None else 'compiled'
 
     @property
     def reach(self) -> float:
@@ -363,6 +375,9 @@ class LiveSimulator:
 
     def _rhs(self):
         drive = None if self.released else self._segment.tracking_plan(_KP, _KD)
+        if self._kernel is not None:
+            return self._kernel.derivative_function(self._dynamics, preload=self.preload,
+                                                    locked=self.locked, drive=drive)
         return self._dynamics.derivative_function(preload=self.preload, locked=self.locked,
                                                   drive=drive)
 

@@ -43,6 +43,7 @@ from safe_linkage.core.errors import (DataError, ParameterError, SafeLinkageErro
 from safe_linkage.core.export import export_value
 from safe_linkage.core.impact import DEFAULT_BATCH_SIZE, simulate_batch, SUMMARY_FIELDS
 from safe_linkage.core.integrate import SolverOptions
+from safe_linkage.core.kernel import check_kernel, resolve
 from safe_linkage.core.pfl import BodyRegion, PFL_TABLE_FIELDS, region_for
 from safe_linkage.core.scenario import field_catalogue, Scenario
 
@@ -215,7 +216,7 @@ def _case_key(base_key: str, keys: Sequence[str], combo: Sequence[Any]) -> str:
 
 def _run_chunk(job) -> List[Dict[str, Any]]:
     """Simulate one chunk of cases (in a worker process or on a Dask worker)."""
-    base, keys, first, combos, options, base_key, region = job
+    base, keys, first, combos, options, base_key, region, kernel = job
     scenarios = []
     for offset, combo in enumerate(combos):
         try:
@@ -226,7 +227,7 @@ def _run_chunk(job) -> List[Dict[str, Any]]:
                                 f'{exc}') from None
     try:
         results = simulate_batch(scenarios, workers=1, options=options,
-                                 batch_size=len(scenarios), region=region)
+                                 batch_size=len(scenarios), region=region, kernel=kernel)
     except SolverError as exc:
         case = first + (exc.member or 0)
         raise ScenarioError(f'case {case} ({_describe(keys, combos[exc.member or 0])}): '
@@ -415,7 +416,7 @@ def sweep(base: Scenario, grid: Mapping[str, Sequence[Any]], *,
           out: Optional[str] = None, dask: Optional[str] = None,
           chunk_size: int = DEFAULT_CHUNK, progress: bool = False,
           counts: Optional[Dict[str, int]] = None,
-          region: Any = None) -> List[Dict[str, Any]]:
+          region: Any = None, kernel: str = 'auto') -> List[Dict[str, Any]]:
     """
     Simulate every case of a grid over scenario fields and return one row per case.
 
@@ -439,9 +440,10 @@ def sweep(base: Scenario, grid: Mapping[str, Sequence[Any]], *,
         Address of a Dask distributed scheduler (``tcp://host:port``) to run the chunks
         on, instead of local processes.
     chunk_size
-        Cases per chunk: one lockstep batch, and the unit written and resumed. The rows do
-        not depend on the number of workers, but may differ in the last digits with the
-        chunk size (batch arithmetic rounds by a few ulp differently per batch layout).
+        Cases per chunk: one batch, and the unit written and resumed. With the compiled
+        kernel the rows depend neither on the workers nor on the chunk size; on the
+        interpreted path they may differ in the last digits with the chunk size (batch
+        arithmetic rounds by a few ulp differently per batch layout).
     progress
         Show a progress bar on standard error.
     counts
@@ -450,6 +452,10 @@ def sweep(base: Scenario, grid: Mapping[str, Sequence[Any]], *,
         The body region of every case's ISO/TS 15066 assessment: a
         :class:`~safe_linkage.core.pfl.BodyRegion`, a key of the shipped limits file, or
         None for the skull and forehead.
+    kernel
+        ``'auto'``, ``'compiled'`` or ``'numpy'`` (:mod:`~safe_linkage.core.kernel`): one
+        choice for the whole sweep (with ``'auto'``, by its size), which every worker and
+        Dask job follows; the kernel is loaded before the workers start.
 
     Returns
     -------
@@ -466,6 +472,7 @@ def sweep(base: Scenario, grid: Mapping[str, Sequence[Any]], *,
     chunk_size = int(chunk_size)
     if chunk_size < 1:
         raise ParameterError('chunk_size', '', chunk_size, '[1, inf)')
+    check_kernel(kernel)
     keys = list(grid)
     total = grid_size(grid)
     base_key = _base_key(base, options, region)
@@ -473,16 +480,29 @@ def sweep(base: Scenario, grid: Mapping[str, Sequence[Any]], *,
     done_rows = _resumed_rows(store, grid, base_key, chunk_size) if store is not None else {}
     skip = {first for first in range(0, total, chunk_size) if first in done_rows}
     jobs = [(base, keys, first, grid_cases(grid, first, first + chunk_size), options,
-             base_key, region)
+             base_key, region, kernel)
             for first in range(0, total, chunk_size) if first not in skip]
     if counts is not None:
         counts.update(resumed=len(done_rows), computed=total - len(done_rows))
+    jobs = _with_kernel(jobs, kernel, total * int(base.impact.duration / options.max_step))
     if dask:
         results = _dask_results(jobs, dask)
     else:
         results = _local_results(jobs, int(workers or os.cpu_count() or 1))
     _collect(results, store, done_rows, total, out, progress)
     return [done_rows[c] for c in range(total)]
+
+
+def _with_kernel(jobs: List[tuple], kernel: str, steps: int) -> List[tuple]:
+    """
+    Return the jobs with the one kernel choice for the whole sweep, made here.
+
+    ``steps`` is the whole sweep's (not what is left of it after a resume), so that a resumed
+    sweep takes the path an uninterrupted one takes.
+    """
+    # Before any worker starts: forked workers inherit a loaded kernel.
+    choice = resolve(kernel, steps)
+    return [job[:-1] + (choice,) for job in jobs]
 
 
 def _resumed_rows(store: '_CsvStore', grid: Mapping[str, Sequence[Any]], base_key: str,
