@@ -49,13 +49,13 @@ BIN = Path(sys.executable).parent
 CYCLE_S = 4.1
 
 
-def core_rate(sim_seconds: float) -> float:
-    """Return simulated seconds per wall second of LiveSimulator alone."""
+def core_rate(sim_seconds: float, kernel: str = 'auto') -> float:
+    """Return simulated seconds per wall second of LiveSimulator alone (as arm_sim runs it)."""
     from safe_linkage.core.live import LiveSimulator, SamplingSettings
     from safe_linkage.core.motion import MotionSettings
     from safe_linkage.core.scenario import load_scenario
     sim = LiveSimulator(load_scenario('reference_arm'), MotionSettings(tip_speed=2.0),
-                        SamplingSettings())
+                        SamplingSettings(), kernel=kernel)
     start = time.perf_counter()
     while sim.t < sim_seconds:
         sim.advance(sim.t + 0.02)
@@ -202,12 +202,13 @@ def main() -> None:
     samples = sum(1 for t, f in contact if any(a <= t <= b for a, b in phases))
     span = sum(b - a for a, b in phases)
     core = core_rate(sim_s)
+    interpreted = core_rate(sim_s, kernel='numpy')
     print(f'simulated {sim_s:.2f} s ({args.cycles} cycles with impact) in {wall:.2f} s wall')
     how = 'decoding' if args.decode else 'raw'
     print(f'real-time factor with controller, monitor and a subscriber on every topic '
           f'({how}): {rtf:.2f} (goal: at least 2)')
-    print(f'core LiveSimulator alone, same simulated time: {core:.2f} x real time; '
-          f'suite / core = {rtf / core:.2f}')
+    print(f'core LiveSimulator alone, same simulated time: {core:.2f} x real time (as '
+          f'arm_sim runs it; interpreted {interpreted:.2f}); suite / core = {rtf / core:.2f}')
     if span > 0:
         print(f'contact: {len(phases)} stretches, {span * 1e3:.1f} ms, {samples} force '
               f'samples seen: {samples / span:.0f} samples/s (contact_rate 20000)')
