@@ -23,8 +23,11 @@ the linkage's torque law, the contact table's evaluation, the base drive and the
 integrator's step (:func:`~safe_linkage.core.integrate.step_function`) are compiled as they
 are, with :data:`~safe_linkage.core.elementwise.SCALAR_OPS` itself as their elementary
 operations (numba learns its type here: each method compiles to the float function it
-stands for). What is written here is the glue: the entry points' plain-array arguments and
-the whole-impact loop, which samples as :func:`~safe_linkage.core.impact.simulate` does.
+stands for). HIC (:func:`~safe_linkage.core.injury.hic`) compiles as it stands too, with
+two of its primitives, a merge and a search of sorted arrays, given loops here that return
+numpy's results in linear time. What is written here is the glue: the entry points'
+plain-array arguments and the whole-impact loop, which samples as
+:func:`~safe_linkage.core.impact.simulate` does.
 
 Functions reach compiled code only by name or as closure variables, never as argument
 values: numba would embed a value's address, and such code cannot be cached.
@@ -258,6 +261,36 @@ def _contact_force(law, penetration):
     if isinstance(law, types.BaseTuple):
         return lambda law, penetration: contact.table_force(law, penetration)
     return None
+
+
+@overload(injury._merge_sorted)
+def _merge_sorted(a, b):
+    def merge(a, b):
+        out = np.empty(a.shape[0] + b.shape[0])
+        i = j = 0
+        for k in range(out.shape[0]):
+            if j == b.shape[0] or (i < a.shape[0] and a[i] <= b[j]):
+                out[k] = a[i]
+                i += 1
+            else:
+                out[k] = b[j]
+                j += 1
+        return out
+    return merge
+
+
+@overload(injury._search_sorted)
+def _search_sorted(values, keys):
+    def search(values, keys):
+        out = np.empty(keys.shape[0], dtype=np.intp)
+        i = 0
+        for k in range(keys.shape[0]):
+            # The first index whose value is above the key, as bisect_right finds it.
+            while i < values.shape[0] and not keys[k] < values[i]:
+                i += 1
+            out[k] = i
+        return out
+    return search
 
 
 _FLOATS = len(dynamics.EquationConstants._fields) - 2

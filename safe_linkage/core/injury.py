@@ -213,6 +213,26 @@ def hic(time: np.ndarray, accel: np.ndarray, window: float = 0.036,
 
     """
     check_range('HIC window', 's', window, 0.0, math.inf, low_open=True)
+    t, magnitude = _magnitude_record(time, accel, unit)
+    return _hic_result(t, magnitude, float(window))
+
+
+def hic36_hic15(time: np.ndarray, accel: np.ndarray) -> Tuple[HicResult, HicResult]:
+    """
+    Return HIC36 and HIC15 of a sampled acceleration [m/s²] (see :func:`hic`).
+
+    HIC15 <= HIC36 always; when the HIC36 window fits in 15 ms it is the HIC15 window too,
+    and HIC15 is not computed again. The record is checked and prepared once for both.
+    """
+    t, magnitude = _magnitude_record(time, accel, 'mps2')
+    h36 = _hic_result(t, magnitude, 0.036)
+    h15 = h36 if h36.t2 - h36.t1 <= 0.015 else _hic_result(t, magnitude, 0.015)
+    return h36, h15
+
+
+def _magnitude_record(time: np.ndarray, accel: np.ndarray,
+                      unit: str) -> Tuple[np.ndarray, np.ndarray]:
+    """Check a record; return its times [s] and the magnitude [g] HIC integrates."""
     if unit not in ('mps2', 'g'):
         raise ParameterError('acceleration unit', '', unit, "'mps2' or 'g'")
     t, a = _check_series(time, accel)
@@ -229,26 +249,18 @@ def hic(time: np.ndarray, accel: np.ndarray, window: float = 0.036,
         # changes sign the magnitude touches zero between the samples, so the crossings
         # are inserted before taking |a|.
         t, a = with_zero_crossings(t, a)
-    magnitude = resultant(a)
+    return t, resultant(a)
+
+
+def _hic_result(t: np.ndarray, magnitude: np.ndarray, window: float) -> HicResult:
+    """Return HIC of a prepared record, compiled where this process has the kernel."""
     compiled = loaded_kernel()
     if compiled is not None:
-        value, t1, t2 = compiled.hic(t, magnitude, float(window))
+        value, t1, t2 = compiled.hic(t, magnitude, window)
     else:
         with np.errstate(divide='ignore', invalid='ignore'):
-            value, t1, t2 = _hic(t, magnitude, float(window))
-    return HicResult(float(value), float(t1), float(t2), float(window))
-
-
-def hic36_hic15(time: np.ndarray, accel: np.ndarray) -> Tuple[HicResult, HicResult]:
-    """
-    Return HIC36 and HIC15 of a sampled acceleration [m/s²] (see :func:`hic`).
-
-    HIC15 <= HIC36 always; when the HIC36 window fits in 15 ms it is the HIC15 window too,
-    and HIC15 is not computed again.
-    """
-    h36 = hic(time, accel, 0.036)
-    h15 = h36 if h36.t2 - h36.t1 <= 0.015 else hic(time, accel, 0.015)
-    return h36, h15
+            value, t1, t2 = _hic(t, magnitude, window)
+    return HicResult(float(value), float(t1), float(t2), window)
 
 
 def with_zero_crossings(time: np.ndarray, signal: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
@@ -333,15 +345,13 @@ def _full_windows(t, a, slope, cum, w: float, best, limit: float):
     """
     n = t.shape[0]
     t0, t_end = t[0], t[-1]
-    # Two sorted runs: a stable sort merges them in linear time.
-    both = np.concatenate((t, t - w))
-    brk = both[np.argsort(both, kind='mergesort')]
+    brk = _merge_sorted(t, t - w)
     brk = brk[(brk >= t0) & (brk <= t_end - w)]
     if brk.shape[0] < 2:
         brk = np.array([t0, t_end - w])
     mid = 0.5 * (brk[:-1] + brk[1:])
-    p = np.minimum(np.maximum(np.searchsorted(t, mid, side='right') - 1, 0), n - 2)
-    q = np.minimum(np.maximum(np.searchsorted(t, mid + w, side='right') - 1, 0), n - 2)
+    p = np.minimum(np.maximum(_search_sorted(t, mid) - 1, 0), n - 2)
+    q = np.minimum(np.maximum(_search_sorted(t, mid + w) - 1, 0), n - 2)
     # a(t1 + W) - a(t1) = 0 on the interval, linear in t1.
     num = a[q] - slope[q] * (t[q] - w) - a[p] + slope[p] * t[p]
     root = -num / (slope[q] - slope[p])
@@ -359,6 +369,19 @@ def _full_windows(t, a, slope, cum, w: float, best, limit: float):
     # past the record's end.
     return _better(best, first[k:k + 1], np.minimum(first[k:k + 1] + w, t_end),
                    area[k:k + 1], limit)
+
+
+def _merge_sorted(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Return the values of two increasing arrays in increasing order."""
+    # Two sorted runs: a stable sort merges them in linear time (the kernel: a merge loop).
+    both = np.concatenate((a, b))
+    return both[np.argsort(both, kind='mergesort')]
+
+
+def _search_sorted(values: np.ndarray, keys: np.ndarray) -> np.ndarray:
+    """Return ``np.searchsorted(values, keys, side='right')`` for non-decreasing ``keys``."""
+    # The kernel walks both arrays once instead of bisecting for each key.
+    return np.searchsorted(values, keys, side='right')
 
 
 def _one_end_stationary(t, a, dt, slope, cum, rise, fall, best, limit: float):
