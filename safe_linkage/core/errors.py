@@ -129,22 +129,29 @@ def check_range(quantity: str, unit: str, value: Any, low: float = -math.inf,
         The value converted to float.
 
     """
-    left = '(' if low_open or low == -math.inf else '['
-    right = ')' if high_open or high == math.inf else ']'
-    valid = f'{left}{_fmt(low)}, {_fmt(high)}{right}'
     if isinstance(value, bool):
-        raise ParameterError(quantity, unit, value, valid, 'a boolean is not a number')
+        raise ParameterError(quantity, unit, value, _interval(low, high, low_open, high_open),
+                             'a boolean is not a number')
     try:
         number = float(value)
     except (TypeError, ValueError):
-        raise ParameterError(quantity, unit, value, valid, 'not a number') from None
+        raise ParameterError(quantity, unit, value, _interval(low, high, low_open, high_open),
+                             'not a number') from None
     if not math.isfinite(number):
-        raise ParameterError(quantity, unit, value, valid, 'not a finite number')
+        raise ParameterError(quantity, unit, value, _interval(low, high, low_open, high_open),
+                             'not a finite number')
     too_low = number <= low if low_open else number < low
     too_high = number >= high if high_open else number > high
     if too_low or too_high:
-        raise ParameterError(quantity, unit, value, valid)
+        raise ParameterError(quantity, unit, value, _interval(low, high, low_open, high_open))
     return number
+
+
+def _interval(low: float, high: float, low_open: bool, high_open: bool) -> str:
+    # Written only for a message: a sweep checks every field of every case.
+    left = '(' if low_open or low == -math.inf else '['
+    right = ')' if high_open or high == math.inf else ']'
+    return f'{left}{_fmt(low)}, {_fmt(high)}{right}'
 
 
 def _fmt(bound: float) -> str:
