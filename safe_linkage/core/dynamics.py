@@ -257,10 +257,14 @@ class EquationConstants(NamedTuple):
 
 def equation_constants(p: Mapping[str, object]) -> EquationConstants:
     """Return the :class:`EquationConstants` of :meth:`ArmDynamics.rhs_parameters`' output."""
-    names = EquationConstants._fields[:-1]
+    f_slide = p['f_slide']
     # Without a slide's friction the head equation is left as it was, at no cost.
-    sliding = bool(np.any(np.asarray(p['f_slide']) != 0.0))
-    return EquationConstants(*(p[name] for name in names), sliding)
+    sliding = (f_slide != 0.0 if isinstance(f_slide, float)
+               else bool(np.any(np.asarray(f_slide) != 0.0)))
+    return EquationConstants(*map(p.__getitem__, _CONSTANT_NAMES), sliding)
+
+
+_CONSTANT_NAMES = EquationConstants._fields[:-1]
 
 
 def equations(t, y, p: EquationConstants, law, drive: Optional[DrivePlan], ops):
