@@ -114,6 +114,23 @@ def test_the_compiled_impact_is_the_interpreted_one(name):
     assert_summaries_agree(interpreted.summary, compiled.summary)
 
 
+def test_a_run_beyond_its_budget_fails_as_the_interpreted_one_does():
+    from safe_linkage import SolverOptions
+    from safe_linkage.core.errors import SolverError
+    s = scenario('free')
+    messages = []
+    for kernel_name in ('numpy', 'compiled'):
+        with pytest.raises(SolverError) as caught:
+            simulate(s, options=SolverOptions(max_steps=100), kernel=kernel_name)
+        messages.append(str(caught.value))
+    assert messages[0] == messages[1]
+    assert 'budget of 100 steps' in messages[1] and 'fastest time scale' in messages[1]
+    with pytest.raises(SolverError, match=r'scenario 1 of the batch.*budget of 100') as caught:
+        simulate_batch([s.with_overrides({'impact.duration': 0.001}), s], workers=1,
+                       options=SolverOptions(max_steps=100), kernel='compiled')
+    assert caught.value.member == 1
+
+
 def test_the_options_act_in_the_compiled_path():
     # Each option changes the compiled result, so none is silently dropped by the kernel.
     def peak(name, **more):

@@ -415,19 +415,22 @@ def _interpreted_run(scenario: Scenario, dyn: ArmDynamics, options: SolverOption
 
 def _compiled_run(kernel: Kernel, scenario: Scenario, dyn: ArmDynamics,
                   options: SolverOptions, contact_max_step: float, contact_margin: float,
-                  fractions: Tuple[float, ...]) -> Tuple[np.ndarray, np.ndarray, SolverStats]:
-    """Integrate one impact with the compiled kernel, as :func:`_interpreted_run` does."""
+                  fractions: Tuple[float, ...], label: Optional[str] = None,
+                  member: Optional[int] = None) -> Tuple[np.ndarray, np.ndarray, SolverStats]:
+    """
+    Integrate one impact with the compiled kernel, as :func:`_interpreted_run` does.
+
+    A SolverError starts with ``label`` (the scenario's name by default) and carries
+    ``member``.
+    """
     end = scenario.impact.duration
     status, t, v, steps, rejected, evaluations, t_stop, h = kernel.impact(
         dyn, end, options, contact_max_step, contact_margin, fractions)
-    if status == IMPACT_BUDGET:
-        raise SolverError(f'{scenario.name}: '
-                          + budget_message(options.max_steps, t_stop, end,
-                                           min(h, options.max_step))
-                          + f'; {likely_cause(scenario)}')
-    if status == IMPACT_UNDERFLOW:
-        raise SolverError(f'{scenario.name}: {underflow_message(t_stop)}; '
-                          f'{likely_cause(scenario)}')
+    if status in (IMPACT_BUDGET, IMPACT_UNDERFLOW):
+        what = (budget_message(options.max_steps, t_stop, end, min(h, options.max_step))
+                if status == IMPACT_BUDGET else underflow_message(t_stop))
+        raise SolverError(f'{label or scenario.name}: {what}; {likely_cause(scenario)}',
+                          member=member)
     return t, v, SolverStats(int(steps), int(rejected), int(evaluations))
 
 
@@ -559,12 +562,9 @@ def _compiled_member(compiled: Kernel, scenario: Scenario, options: SolverOption
                      contact_max_step: float, fractions: Tuple[float, ...], margin: float,
                      keep_series: bool, index: int, region: BodyRegion) -> ImpactResult:
     """Run one member of a batch with the compiled kernel, naming it if it fails."""
-    try:
-        t, v, stats = _compiled_run(compiled, scenario, ArmDynamics(scenario), options,
-                                    contact_max_step, margin, fractions)
-    except SolverError as exc:
-        raise SolverError(f'{scenario.name} (scenario {index} of the batch): {exc}',
-                          member=index) from None
+    t, v, stats = _compiled_run(compiled, scenario, ArmDynamics(scenario), options,
+                                contact_max_step, margin, fractions,
+                                f'{scenario.name} (scenario {index} of the batch)', index)
     return _result(scenario, t, v, options, contact_max_step, stats, keep_series, region,
                    'compiled')
 
