@@ -43,6 +43,7 @@ from safe_linkage.core.errors import (DataError, ParameterError, SafeLinkageErro
 from safe_linkage.core.export import export_value
 from safe_linkage.core.impact import DEFAULT_BATCH_SIZE, simulate_batch, SUMMARY_FIELDS
 from safe_linkage.core.integrate import SolverOptions
+from safe_linkage.core.kernel import check_kernel, resolve
 from safe_linkage.core.pfl import BodyRegion, PFL_TABLE_FIELDS, region_for
 from safe_linkage.core.scenario import field_catalogue, Scenario
 
@@ -215,7 +216,7 @@ def _case_key(base_key: str, keys: Sequence[str], combo: Sequence[Any]) -> str:
 
 def _run_chunk(job) -> List[Dict[str, Any]]:
     """Simulate one chunk of cases (in a worker process or on a Dask worker)."""
-    base, keys, first, combos, options, base_key, region = job
+    base, keys, first, combos, options, base_key, region, kernel = job
     scenarios = []
     for offset, combo in enumerate(combos):
         try:
@@ -226,7 +227,7 @@ def _run_chunk(job) -> List[Dict[str, Any]]:
                                 f'{exc}') from None
     try:
         results = simulate_batch(scenarios, workers=1, options=options,
-                                 batch_size=len(scenarios), region=region)
+                                 batch_size=len(scenarios), region=region, kernel=kernel)
     except SolverError as exc:
         case = first + (exc.member or 0)
         raise ScenarioError(f'case {case} ({_describe(keys, combos[exc.member or 0])}): '
@@ -415,7 +416,7 @@ def sweep(base: Scenario, grid: Mapping[str, Sequence[Any]], *,
           out: Optional[str] = None, dask: Optional[str] = None,
           chunk_size: int = DEFAULT_CHUNK, progress: bool = False,
           counts: Optional[Dict[str, int]] = None,
-          region: Any = None) -> List[Dict[str, Any]]:
+          region: Any = None, kernel: str = 'auto') -> List[Dict[str, Any]]:
     """
     Simulate every case of a grid over scenario fields and return one row per case.
 
@@ -439,9 +440,10 @@ def sweep(base: Scenario, grid: Mapping[str, Sequence[Any]], *,
         Address of a Dask distributed scheduler (``tcp://host:port``) to run the chunks
         on, instead of local processes.
     chunk_size
-        Cases per chunk: one lockstep batch, and the unit written and resumed. The rows do
-        not depend on the number of workers, but may differ in the last digits with the
-        chunk size (batch arithmetic rounds by a few ulp differently per batch layout).
+        Cases per chunk: one batch, and the unit written and resumed. With the compiled
+        kernel the rows depend neither on the workers nor on the chunk size; on the
+        interpreted path they may differ in the last digits with the chunk size (batch
+        arithmetic rounds by a few ulp differently per batch layout).
     progress
         Show a progress bar on standard error.
     counts
@@ -450,6 +452,10 @@ def sweep(base: Scenario, grid: Mapping[str, Sequence[Any]], *,
         The body region of every case's ISO/TS 15066 assessment: a
         :class:`~safe_linkage.core.pfl.BodyRegion`, a key of the shipped limits file, or
         None for the skull and forehead.
+    kernel
+        ``'auto'``, ``'compiled'`` or ``'numpy'`` (:mod:`~safe_linkage.core.kernel`): one
+        choice for the whole sweep (with ``'auto'``, by its size), which every worker and
+        Dask job follows; the kernel is loaded before the workers start.
 
     Returns
     -------
@@ -460,52 +466,84 @@ def sweep(base: Scenario, grid: Mapping[str, Sequence[Any]], *,
         assessment's :data:`~safe_linkage.core.pfl.PFL_TABLE_FIELDS` as ``pfl.*``.
 
     """
-    from tqdm import tqdm
-
     grid = {str(k): tuple(v) for k, v in grid.items()}
     check_grid(base, grid)
     region = region_for(region)
     chunk_size = int(chunk_size)
     if chunk_size < 1:
         raise ParameterError('chunk_size', '', chunk_size, '[1, inf)')
+    check_kernel(kernel)
     keys = list(grid)
     total = grid_size(grid)
-    columns = result_columns(keys)
     base_key = _base_key(base, options, region)
-    store = _CsvStore(out, columns) if out is not None else None
-    done_rows: Dict[int, Dict[str, Any]] = {}
-    skip = set()
-    if store is not None:
-        decoders = [_decoder(c, grid) for c in columns]
-
-        def expected(case: int) -> Optional[str]:
-            if not 0 <= case < total:
-                return None
-            return _case_key(base_key, keys, grid_cases(grid, case, case + 1)[0])
-
-        mismatch = [c for c, cells in store.rows.items() if cells[1] != expected(c)]
-        if mismatch:
-            raise DataError(f'{out!r} holds results of a different sweep (case '
-                            f'{mismatch[0]} has other inputs, base scenario, solver '
-                            f'options or ISO/TS 15066 region); choose another --out or '
-                            f'delete the file')
-        # A chunk counts only when whole, so that a resumed chunk is the same batch.
-        whole = set()
-        for first in range(0, total, chunk_size):
-            last = min(first + chunk_size, total)
-            if all(c in store.rows for c in range(first, last)):
-                whole.add(first)
-        store.keep_only(lambda c, cells: (c // chunk_size) * chunk_size in whole)
-        skip = whole
-        for case, cells in store.rows.items():
-            done_rows[case] = {c: d(v) for c, d, v in zip(columns, decoders, cells)}
+    store = _CsvStore(out, result_columns(keys)) if out is not None else None
+    done_rows = _resumed_rows(store, grid, base_key, chunk_size) if store is not None else {}
+    skip = {first for first in range(0, total, chunk_size) if first in done_rows}
     jobs = [(base, keys, first, grid_cases(grid, first, first + chunk_size), options,
-             base_key, region)
+             base_key, region, kernel)
             for first in range(0, total, chunk_size) if first not in skip]
     if counts is not None:
         counts.update(resumed=len(done_rows), computed=total - len(done_rows))
-    results = _dask_results(jobs, dask) if dask else _local_results(
-        jobs, int(workers or os.cpu_count() or 1))
+    jobs = _with_kernel(jobs, kernel, total * int(base.impact.duration / options.max_step))
+    if dask:
+        results = _dask_results(jobs, dask)
+    else:
+        results = _local_results(jobs, int(workers or os.cpu_count() or 1))
+    _collect(results, store, done_rows, total, out, progress)
+    return [done_rows[c] for c in range(total)]
+
+
+def _with_kernel(jobs: List[tuple], kernel: str, steps: int) -> List[tuple]:
+    """
+    Return the jobs with the one kernel choice for the whole sweep, made here.
+
+    ``steps`` is the whole sweep's (not what is left of it after a resume), so that a resumed
+    sweep takes the path an uninterrupted one takes.
+    """
+    # Before any worker starts: forked workers inherit a loaded kernel.
+    choice = resolve(kernel, steps)
+    return [job[:-1] + (choice,) for job in jobs]
+
+
+def _resumed_rows(store: '_CsvStore', grid: Mapping[str, Sequence[Any]], base_key: str,
+                  chunk_size: int) -> Dict[int, Dict[str, Any]]:
+    """
+    Return the rows of whole finished chunks in ``store``, dropping the rest from it.
+
+    A file of another sweep (any case with other inputs, base scenario, solver options or
+    ISO/TS 15066 region) is refused with a DataError.
+    """
+    keys = list(grid)
+    total = grid_size(grid)
+    columns = store.columns
+
+    def expected(case: int) -> Optional[str]:
+        if not 0 <= case < total:
+            return None
+        return _case_key(base_key, keys, grid_cases(grid, case, case + 1)[0])
+
+    mismatch = [c for c, cells in store.rows.items() if cells[1] != expected(c)]
+    if mismatch:
+        raise DataError(f'{store.path!r} holds results of a different sweep (case '
+                        f'{mismatch[0]} has other inputs, base scenario, solver options or '
+                        f'ISO/TS 15066 region); choose another --out or delete the file')
+    # A chunk counts only when whole, so that a resumed chunk is the same batch.
+    whole = set()
+    for first in range(0, total, chunk_size):
+        last = min(first + chunk_size, total)
+        if all(c in store.rows for c in range(first, last)):
+            whole.add(first)
+    store.keep_only(lambda c, cells: (c // chunk_size) * chunk_size in whole)
+    decoders = [_decoder(c, grid) for c in columns]
+    return {case: {c: d(v) for c, d, v in zip(columns, decoders, cells)}
+            for case, cells in store.rows.items()}
+
+
+def _collect(results, store: Optional['_CsvStore'], done_rows: Dict[int, Dict[str, Any]],
+             total: int, out: Optional[str], progress: bool) -> None:
+    """Take the finished chunks as they come: into ``done_rows`` and appended to ``store``."""
+    from tqdm import tqdm
+
     bar = tqdm(total=total, initial=len(done_rows), unit='case', disable=not progress,
                file=sys.stderr, dynamic_ncols=True, smoothing=0.1)
     try:
@@ -523,4 +561,3 @@ def sweep(base: Scenario, grid: Mapping[str, Sequence[Any]], *,
         bar.close()
     if store is not None:
         store.finish()
-    return [done_rows[c] for c in range(total)]
