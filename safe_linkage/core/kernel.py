@@ -305,12 +305,32 @@ def count_interpreted(steps: int) -> None:
 
 
 def main() -> int:
-    """Load the kernel (compiling it into its cache if needed); say how it went."""
+    """
+    Load the kernel, compiling it into its cache if needed.
+
+    Says one line when it compiled (the cache gained files), nothing when the cache held
+    these sources already, so that a bootstrap with nothing to do stays quiet.
+    """
     logging.basicConfig(format='%(message)s')
+    before = _cache_files()
     kernel = load()
     if kernel is None:
         return 0  # the warning said why; everything runs interpreted
     from safe_linkage.core import compiled
+    if compiled.CACHE_ROOT is not None and _cache_files() <= before:
+        return 0
     where = compiled.CACHE_ROOT or 'nowhere (compiled at every start)'
     print(f'safe_linkage: compiled kernel ready, cached in {where}')
     return 0
+
+
+def _cache_files() -> set:
+    """Return the paths of the files under the kernel's cache (empty where it has none)."""
+    try:
+        from safe_linkage.core import compiled
+    except Exception:  # noqa: B902 - numba missing: load() says so
+        return set()
+    root = compiled.CACHE_ROOT
+    if root is None or not os.path.isdir(root):
+        return set()
+    return {os.path.join(d, f) for d, _, files in os.walk(root) for f in files}
