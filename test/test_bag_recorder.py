@@ -146,6 +146,15 @@ def test_sigkill_leaves_a_readable_bag_that_reindex_finalises(tmp_path, graph):
     try:
         # Matched, not only seen: the recorder subscribes at start, before this publisher.
         assert graph.spin_until(lambda: pub.get_subscription_count() > 0)
+        # The publisher has matched the recorder; the recorder may not have matched the
+        # publisher yet (discovery runs both ways, and a volatile sample sent before is not
+        # for it). A marker until one reached the file, so both sides are matched.
+        deadline = time.monotonic() + TIMEOUT
+        while open_bag(bag).message_count == 0 and time.monotonic() < deadline:
+            pub.publish(Float64(data=-1.0))
+            graph.executor.spin_once(timeout_sec=0.05)
+        assert open_bag(bag).message_count > 0, 'no marker reached the bag'
+        markers = open_bag(bag).message_count
         deadline = time.monotonic() + TIMEOUT
         # publish until some data has reached the file (the writer flushes every second)
         while time.monotonic() < deadline:
@@ -153,7 +162,7 @@ def test_sigkill_leaves_a_readable_bag_that_reindex_finalises(tmp_path, graph):
                 pub.publish(Float64(data=float(published)))
                 published += 1
             graph.executor.spin_once(timeout_sec=0.05)
-            if open_bag(bag).message_count >= 100:
+            if open_bag(bag).message_count >= markers + 100:
                 break
     finally:
         code = rec.stop(signal.SIGKILL)
@@ -161,7 +170,10 @@ def test_sigkill_leaves_a_readable_bag_that_reindex_finalises(tmp_path, graph):
     crashed = open_bag(bag)
     assert not crashed.finalised
     assert any('not finalised' in w for w in crashed.warnings)
-    got = [crashed.decode(m).data for m in crashed.messages()]
+    everything = [crashed.decode(m).data for m in crashed.messages()]
+    # The markers first (reliable and in order: none after the first numbered sample).
+    got = everything[everything.index(0.0):] if 0.0 in everything else []
+    assert set(everything[:len(everything) - len(got)]) == {-1.0}
     assert len(got) >= 100
     assert got == [float(i) for i in range(len(got))]  # in order, no gap, a prefix
     done = subprocess.run([str(BIN / 'safe-linkage'), 'bag', 'reindex', str(bag)],
@@ -170,7 +182,7 @@ def test_sigkill_leaves_a_readable_bag_that_reindex_finalises(tmp_path, graph):
     clean = open_bag(bag)
     assert clean.warnings == () and clean.finalised
     values, _ = rosbags_values(bag)
-    assert [m.data for m in values['/tensor_motor/position']] == got
+    assert [m.data for m in values['/tensor_motor/position']] == everything
 
 
 def test_sigterm_finalises_like_sigint(tmp_path, graph):

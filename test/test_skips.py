@@ -155,8 +155,10 @@ def test_a_broken_list_is_a_usage_error_naming_it(sample, text, words):
 
 
 def test_the_ci_list_parses_and_names_test_files_that_exist():
+    # It may expect nothing (it does today: every test of CI runs); each entry it has
+    # says why, with the text of the reason, and names test files that exist.
     entries = load_expected(str(ROOT / '.ci' / 'expected-skips.yaml'))
-    assert entries
+    assert isinstance(entries, (list, tuple))
     files = sorted(p.relative_to(ROOT).as_posix() for p in (ROOT / 'test').glob('test_*.py'))
     for entry in entries:
         assert entry.why and entry.reason
