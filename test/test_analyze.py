@@ -46,7 +46,7 @@ from safe_linkage.core.live import LiveSimulator, SAMPLE_FIELDS
 from safe_linkage.core.motion import MotionSettings
 from safe_linkage.core.scenario import load_scenario
 from scipy.optimize import brentq
-from support import BIN
+from support import safe_linkage
 from support.cdr import message, serialize, stamp
 from support.tolerances import SHARED_CODE
 
@@ -229,8 +229,7 @@ def sim_bags(tmp_path_factory):
 
 
 def run_cli(*args, env=None):
-    return subprocess.run([str(BIN / 'safe-linkage'), 'analyze', *map(str, args)],
-                          capture_output=True, text=True, timeout=300, env=env)
+    return safe_linkage('analyze', *args, env=env)
 
 
 def rel(a, b):

@@ -22,13 +22,12 @@ Broken bags are made by damaging a good one on purpose. The CLI runs as a real p
 
 import os
 import shutil
-import subprocess
 
 from mcap.reader import make_reader
 import pytest
 from rosbags.rosbag2 import Reader as RosbagsReader
 from safe_linkage.bag import BagError, BagWriter, format_info, open_bag, reindex
-from support import BIN
+from support import safe_linkage
 from support.cdr import message, serialize
 import yaml
 
@@ -81,9 +80,7 @@ def crashed(tmp_path):
 
 
 def cli(*args, cwd=None):
-    env = dict(os.environ, TZ='UTC')
-    return subprocess.run([str(BIN / 'safe-linkage'), *args], capture_output=True, text=True,
-                          timeout=120, env=env, cwd=cwd)
+    return safe_linkage(*args, cwd=cwd, utc=True)
 
 
 def test_reader_gives_topics_counts_and_decoded_values(good):

@@ -18,7 +18,6 @@ import csv
 import json
 import math
 import os
-from pathlib import Path
 import re
 import subprocess
 import sys
@@ -29,16 +28,11 @@ from safe_linkage import load_scenario, simulate
 from safe_linkage.bag.analyze import AnalyzeSettings
 from safe_linkage.core.errors import ParameterError, SafeLinkageError
 from safe_linkage.studies.safe_speed import safe_speed
-
-EXE = str(Path(sys.executable).parent / 'safe-linkage')
-
-
-def run(*args, cwd=None):
-    return subprocess.run([EXE, *args], capture_output=True, text=True, timeout=120, cwd=cwd)
+from support import SAFE_LINKAGE, safe_linkage as run
 
 
 def test_the_executable_is_on_the_environment_path():
-    assert os.access(EXE, os.X_OK)
+    assert os.access(SAFE_LINKAGE, os.X_OK)
     done = subprocess.run([sys.executable, '-m', 'safe_linkage', '--help'], capture_output=True,
                           text=True, timeout=60)
     assert done.returncode == 0 and 'simulate' in done.stdout

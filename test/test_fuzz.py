@@ -31,16 +31,15 @@ from hypothesis import given, HealthCheck, settings, strategies as st
 import pytest
 from safe_linkage.cli import main
 from safe_linkage.core.scenario import Arm, Cover, Head, Impact, Linkage, Motor
-from support import BIN
+from support import SAFE_LINKAGE
 
-EXE = str(BIN / 'safe-linkage')
 TIMEOUT_S = 300  # a hang detector, not a timing test: a run needs a few seconds at most
 SECTIONS = (Arm, Head, Cover, Linkage, Motor, Impact)
 
 
 def cli_keys():
     """Every key `safe-linkage fields` lists."""
-    done = subprocess.run([EXE, 'fields'], capture_output=True, text=True, timeout=60)
+    done = subprocess.run([SAFE_LINKAGE, 'fields'], capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr
     keys = []
     for line in done.stdout.splitlines():
@@ -128,7 +127,7 @@ def check_outcome(done, args):
        st.sampled_from([None, '0.004', '0.03']))
 def test_any_values_through_the_real_cli_exit_0_or_2_without_a_traceback(
         scenario, sets, duration):
-    args = [EXE, 'simulate', '--scenario', scenario, '--json']
+    args = [SAFE_LINKAGE, 'simulate', '--scenario', scenario, '--json']
     if duration is not None:
         args += ['--duration', duration]
     for text in sets:

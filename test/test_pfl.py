@@ -24,8 +24,6 @@ from decimal import Decimal, getcontext
 import json
 import math
 from pathlib import Path
-import subprocess
-import sys
 
 from hypothesis import given, settings, strategies as st
 import pytest
@@ -34,9 +32,9 @@ from safe_linkage.core.pfl import (assess, energy_model, limits_from_dict, load_
                                    PFL_FIELDS, region_for)
 from safe_linkage.core.risk import ais3_risk
 from safe_linkage.core.scenario import load_scenario
+from support import safe_linkage as run
 import yaml
 
-EXE = str(Path(sys.executable).parent / 'safe-linkage')
 CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'iso_ts_15066.yaml'
 
 # ISO/TS 15066:2016 Table A.2 (force [N]; pressure of each area [N/cm²]) and Table A.3
@@ -62,10 +60,6 @@ STANDARD = {
     'thighs_knees': (220, 50, 75, True, {'thigh_muscle': 250, 'kneecap': 220}),
     'lower_legs': (130, 60, 75, True, {'middle_of_shin': 220, 'calf_muscle': 210}),
 }
-
-
-def run(*args):
-    return subprocess.run([EXE, *args], capture_output=True, text=True, timeout=300)
 
 
 # -- the limits file -----------------------------------------------------------------------

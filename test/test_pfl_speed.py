@@ -22,22 +22,15 @@ closed form of its energy model.
 
 import json
 import math
-from pathlib import Path
-import subprocess
-import sys
 
 import pytest
 from safe_linkage import load_scenario, simulate
 from safe_linkage.core.pfl import region_for
 from safe_linkage.studies.safe_speed import pfl_safe_speeds
+from support import safe_linkage as run
 
-EXE = str(Path(sys.executable).parent / 'safe-linkage')
 SKULL_FORCE = 130.0   # ISO/TS 15066 Table A.2, skull and forehead [N]
 CHEST_FORCE = 140.0   # chest [N]; transient contact 2 x 140 = 280 N
-
-
-def run(*args):
-    return subprocess.run([EXE, *args], capture_output=True, text=True, timeout=600)
 
 
 def test_under_the_standards_assumptions_the_search_meets_the_closed_form():

@@ -31,12 +31,11 @@ import os
 from pathlib import Path
 import re
 import subprocess
-import sys
 
 import pytest
 from safe_linkage import load_scenario, simulate
+from support import SAFE_LINKAGE, safe_linkage as run
 
-EXE = str(Path(sys.executable).parent / 'safe-linkage')
 FULL = os.environ.get('SAFE_LINKAGE_FULL_REPRODUCE') == '1'
 PNG_SIGNATURE = b'\x89PNG\r\n\x1a\n'
 # Batch and single runs share the method, tolerances and contact sampling; they differ by
@@ -46,10 +45,6 @@ PNG_SIGNATURE = b'\x89PNG\r\n\x1a\n'
 BATCH_VS_SINGLE = 1e-8
 DEPRECATED = ('safe-linkage: "reproduce" is deprecated and goes in the next release; use '
               '"reference-table" or "paper-studies OUTDIR"')
-
-
-def run(*args, timeout=300):
-    return subprocess.run([EXE, *args], capture_output=True, text=True, timeout=timeout)
 
 
 @pytest.fixture(scope='module')
@@ -409,7 +404,7 @@ def test_bad_outdir_is_one_error_line_and_exit_2(tmp_path, case, command):
 ])
 def test_each_new_command_refuses_the_other_modes_options(tmp_path, args, message):
     # Where `reproduce` had to refuse a mix of its two modes, each command has only its own.
-    done = subprocess.run([EXE, *args], capture_output=True, text=True, timeout=60,
+    done = subprocess.run([SAFE_LINKAGE, *args], capture_output=True, text=True, timeout=60,
                           cwd=tmp_path)
     assert done.returncode == 2 and 'Traceback' not in done.stderr and done.stdout == ''
     assert message in done.stderr.splitlines()[-1]

@@ -15,9 +15,6 @@
 """safe-speed and min-preload: answers checked by independent simulations."""
 
 import json
-from pathlib import Path
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -25,12 +22,7 @@ from safe_linkage import load_scenario, min_preload, safe_speed, simulate
 from safe_linkage.core.live import LiveSimulator
 from safe_linkage.core.motion import MotionSettings
 from safe_linkage.core.preload import PreloadRule
-
-EXE = str(Path(sys.executable).parent / 'safe-linkage')
-
-
-def _run(*args):
-    return subprocess.run([EXE, *args], capture_output=True, text=True, timeout=300)
+from support import safe_linkage as _run
 
 
 def test_safe_speed_brackets_the_hic36_limit():

@@ -21,7 +21,6 @@ import json
 import os
 import re
 import signal
-import subprocess
 import time
 
 import pytest
@@ -30,9 +29,8 @@ from safe_linkage.core.impact import ImpactSummary
 from safe_linkage.core.injury import ImpactFigures
 from safe_linkage.core.pfl import PFL_TABLE_FIELDS
 from safe_linkage.studies.sweep import parse_grid
-from support import BIN, Process
+from support import BIN, Process, SAFE_LINKAGE, safe_linkage as _run
 
-EXE = str(BIN / 'safe-linkage')
 DASK = str(BIN / 'dask')
 
 # The sweep runs cases in lockstep batches on numpy arrays, simulate() on Python floats:
@@ -83,10 +81,6 @@ def test_grid_ranges_are_inclusive_and_typed():
     assert grid['arm.plane'] == ('horizontal', 'vertical')
 
 
-def _run(*args, **kwargs):
-    return subprocess.run([EXE, *args], capture_output=True, text=True, timeout=300, **kwargs)
-
-
 def _data_rows(path):
     if not path.exists():
         return 0
@@ -96,8 +90,8 @@ def _data_rows(path):
 
 def _interrupt(out, sig):
     """Start a real sweep, let it write some chunks, send ``sig``; return its status."""
-    proc = Process([EXE, 'sweep', *RESUME_ARGS, '--out', out], name=out.stem, logs=out.parent,
-                   merge=False, group=True)
+    proc = Process([SAFE_LINKAGE, 'sweep', *RESUME_ARGS, '--out', out], name=out.stem,
+                   logs=out.parent, merge=False, group=True)
     try:
         deadline = time.monotonic() + 120
         while _data_rows(out) < 6 and time.monotonic() < deadline:

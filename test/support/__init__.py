@@ -17,6 +17,8 @@ The tests' own support code: helpers the test modules import, never collected as
 
 - :mod:`support.paths`: ``BIN`` (the console scripts of the Python running the tests),
   ``ROOT`` (the source tree) and ``PACKAGE``.
+- :mod:`support.cli`: ``SAFE_LINKAGE`` (the package's command) and :func:`safe_linkage`,
+  which runs it as a real process.
 - :mod:`support.process`: the one wrapper of a started process, :class:`Process` (output
   to files, ended by signal, bounded in time), and :class:`NodeProcess`, a node's console
   script as ``ros2 run`` starts it.
@@ -36,10 +38,13 @@ The tests' own support code: helpers the test modules import, never collected as
   ``conftest.py``).
 
 The ``graph`` and ``procs`` fixtures that use them are in ``test/conftest.py``. Importing
-this package imports only :mod:`support.paths` and :mod:`support.process` (no ROS).
+this package imports only :mod:`support.paths`, :mod:`support.cli` and
+:mod:`support.process` (no ROS).
 """
 
+from .cli import SAFE_LINKAGE, safe_linkage
 from .paths import BIN, PACKAGE, ROOT
 from .process import NodeProcess, Process, TIMEOUT
 
-__all__ = ['BIN', 'NodeProcess', 'PACKAGE', 'Process', 'ROOT', 'TIMEOUT']
+__all__ = ['BIN', 'NodeProcess', 'PACKAGE', 'Process', 'ROOT', 'SAFE_LINKAGE', 'TIMEOUT',
+           'safe_linkage']
