@@ -108,3 +108,29 @@ def colcon_install(tmp_path_factory):
     env = dict(os.environ, PATH=f'{BIN}{os.pathsep}{os.environ.get("PATH", "")}')
     env.pop('AMENT_PREFIX_PATH', None)
     return colcon_build(tmp_path_factory.mktemp('colcon'), env, str(BIN / 'colcon')) / PACKAGE
+
+
+@pytest.fixture(scope='session')
+def suite_run(tmp_path_factory):
+    """
+    Record the real suite once for the session: ``safe-linkage run --bag --report``, a locked
+    and a free impact of the reference arm; return the bag folder, the report (parsed
+    strictly: a NaN or an infinity in it fails) and the run's output.
+
+    In real time (``--real-time-factor 1``), as a user runs it: as fast as possible, on a
+    busy machine, the simulator could outrun the controller's process, which then raises
+    the preload on the torque it sees (and says so); the tests compare with its rule.
+    """
+    import subprocess
+    from support import SAFE_LINKAGE, strict_json
+
+    out = tmp_path_factory.mktemp('suite')
+    bag, report = out / 'bag', out / 'report.json'
+    done = subprocess.run(
+        [SAFE_LINKAGE, 'run', '--scenario', 'reference_arm', '--cycles', 'locked,free',
+         '--duration', '6.5', '--real-time-factor', '1', '--bag', str(bag), '--report',
+         str(report)],
+        capture_output=True, text=True, timeout=300, cwd=out)
+    assert done.returncode == 0, done.stdout + done.stderr
+    parsed = strict_json(report.read_text(encoding='utf-8'))
+    return bag, parsed, done.stdout + done.stderr

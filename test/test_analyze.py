@@ -30,7 +30,6 @@ percentage. Accelerometer bags hold a half-sine pulse whose HIC is known in clos
 Every bad input goes through the real command-line process.
 """
 
-import json
 import math
 import shutil
 import subprocess
@@ -46,7 +45,7 @@ from safe_linkage.core.live import LiveSimulator, SAMPLE_FIELDS
 from safe_linkage.core.motion import MotionSettings
 from safe_linkage.core.scenario import load_scenario
 from scipy.optimize import brentq
-from support import safe_linkage
+from support import safe_linkage, strict_json
 from support.cdr import message, serialize, stamp
 from support.tolerances import SHARED_CODE
 
@@ -310,7 +309,7 @@ def test_compare_reductions_match_the_offline_core(sim_bags):
     free, offline_free = sim_bags['free']
     out = run_cli(locked, free, '--compare', '--json')
     assert out.returncode == 0, out.stderr
-    payload = json.loads(out.stdout)
+    payload = strict_json(out.stdout)
     rows = {r['key']: r for r in payload['comparison']['rows']}
     for key in ('hic36', 'hic15', 'peak_force_n', 'peak_accel_mps2'):
         expected = 100.0 * (1.0 - getattr(offline_free, key) / getattr(offline_locked, key))
@@ -366,7 +365,7 @@ def test_analyze_runs_without_rclpy(sim_bags):
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          timeout=300)
     assert out.returncode == 0, out.stderr
-    first = json.loads(out.stdout)['bags'][0]['impacts'][0]
+    first = strict_json(out.stdout)['bags'][0]['impacts'][0]
     assert rel(first['hic36'], offline.hic36) < APPROACH_LEFTOVERS
 
 
@@ -425,7 +424,7 @@ def test_accelerometer_bag_half_sine_hic(tmp_path, kind):
     topic = write_accel_bag(tmp_path / kind, kind)
     out = run_cli(tmp_path / kind, '--topic-accel', topic, '--units', 'g', '--json')
     assert out.returncode == 0, out.stderr
-    bag = json.loads(out.stdout)['bags'][0]
+    bag = strict_json(out.stdout)['bags'][0]
     assert bag['detection'] == 'acceleration' and bag['force_topic'] is None
     [impact] = bag['impacts']
     c, fraction = half_sine_constant()
@@ -440,7 +439,7 @@ def test_accelerometer_bag_half_sine_hic(tmp_path, kind):
     assert impact['peak_force_n'] is None
     # Read in m/s² instead, the same numbers are g: HIC scales by g^-2.5.
     out = run_cli(tmp_path / kind, '--topic-accel', topic, '--json', '--accel-on', '49')
-    plain = json.loads(out.stdout)['bags'][0]['impacts'][0]
+    plain = strict_json(out.stdout)['bags'][0]['impacts'][0]
     assert rel(plain['hic36'], expected * G ** -2.5) < 0.002
 
 
@@ -450,8 +449,8 @@ def test_cfc_1000_removes_ringing_on_uniform_data(tmp_path):
     filtered = run_cli(tmp_path / 'ringing', '--topic-accel', topic, '--units', 'g',
                        '--cfc', '1000', '--json')
     assert raw.returncode == 0 and filtered.returncode == 0, filtered.stderr
-    raw_i = json.loads(raw.stdout)['bags'][0]['impacts'][0]
-    f_i = json.loads(filtered.stdout)['bags'][0]['impacts'][0]
+    raw_i = strict_json(raw.stdout)['bags'][0]['impacts'][0]
+    f_i = strict_json(filtered.stdout)['bags'][0]['impacts'][0]
     # 5 kHz lies well above the CFC 1000 corner (2077.5 Hz): a 2-pole Butterworth run
     # both ways passes 1 / (1 + (5000 / 2077.5)^4) = 3 % of it.
     assert raw_i['peak_accel_g'] > PULSE_A + 3.0
@@ -553,12 +552,12 @@ def test_bag_cut_short_is_analysed_with_a_warning(sim_bags, tmp_path):
     warnings = out.stderr.splitlines()
     assert warnings and all(w.startswith('warning: ') for w in warnings)
     assert any('not finalised' in w and 'skipped the last' in w for w in warnings)
-    bag = json.loads(out.stdout)['bags'][0]
+    bag = strict_json(out.stdout)['bags'][0]
     assert bag['warnings']
     first = bag['impacts'][0]
     assert rel(first['hic36'], offline.hic36) < APPROACH_LEFTOVERS
     # The file and its analysis hold less than the whole recording.
-    full = json.loads(run_cli(good, '--json').stdout)['bags'][0]
+    full = strict_json(run_cli(good, '--json').stdout)['bags'][0]
     assert bag['accel_samples'] < full['accel_samples']
 
 

@@ -273,11 +273,17 @@ def test_rate_scales_the_clock_and_start_offset_moves_its_start(graph, small_bag
     assert status == 0, text
     assert burst == want, _missing('/burst', burst, want)
     # /clock may have ticked before this subscription matched; what arrived is in order,
-    # rate / hz of bag time apart (1 ns: integer rounding of each tick), up to the end.
+    # on the schedule's grid of rate / hz of bag time (1 ns: integer rounding of each tick),
+    # up to the end. Its QoS keeps the last 10 (as rosbag2's clock does): a subscriber that
+    # falls behind on a busy machine loses ticks, so a gap is a whole number of steps; the
+    # most common gap is one step (a wrong rate could not give that).
     assert ticks and ticks[-1] == last, f'/clock: {len(ticks)} ticks, last {ticks[-1:]}'
     step = rate / hz * 1e9
+    gaps = [b - a for a, b in zip(ticks[:-2], ticks[1:-1])]
     for a, b in zip(ticks[:-2], ticks[1:-1]):
-        assert abs((b - a) - step) <= 1, (a, b, step)
+        k = round((b - a) / step)
+        assert k >= 1 and abs((b - a) - k * step) <= k, (a, b, step)
+    assert sum(abs(g - step) <= 1 for g in gaps) > len(gaps) / 2, (step, gaps[:50])
     # The first tick that arrived is one of the schedule's: first + k step, k whole.
     assert ticks[0] >= first
     assert abs((ticks[0] - first) / step - round((ticks[0] - first) / step)) < 1e-6
@@ -326,16 +332,9 @@ _NOT_REPLAYED = {'/clock', '/parameter_events', '/rosout', '/diagnostics', '/imp
 
 
 @pytest.fixture(scope='module')
-def suite_bag(tmp_path_factory):
-    """Record the real suite (``safe-linkage run --bag``): a locked and a free impact."""
-    out = tmp_path_factory.mktemp('suite')
-    bag = out / 'bag'
-    done = subprocess.run(
-        [str(BIN / 'safe-linkage'), 'run', '--scenario', 'reference_arm', '--cycles',
-         'locked,free', '--duration', '6.5', '--bag', str(bag)],
-        capture_output=True, text=True, timeout=300, cwd=out)
-    assert done.returncode == 0, done.stdout + done.stderr
-    return bag
+def suite_bag(suite_run):
+    """The real suite's bag (``safe-linkage run --bag``): a locked and a free impact."""
+    return suite_run[0]
 
 
 def _report_values(msg):

@@ -15,7 +15,6 @@
 """The safe-linkage command line, run as a user would: a real process, real files."""
 
 import csv
-import json
 import math
 import os
 import re
@@ -28,7 +27,7 @@ from safe_linkage import load_scenario, simulate
 from safe_linkage.bag.analyze import AnalyzeSettings
 from safe_linkage.core.errors import ParameterError, SafeLinkageError
 from safe_linkage.studies.safe_speed import safe_speed
-from support import SAFE_LINKAGE, safe_linkage as run
+from support import SAFE_LINKAGE, safe_linkage as run, strict_json
 
 
 def test_the_executable_is_on_the_environment_path():
@@ -45,7 +44,7 @@ def test_simulate_json_has_the_documented_fields_and_matches_the_api():
     done = run('simulate', '--scenario', 'reference_arm', '--locked', '--duration', '0.05',
                '--json')
     assert done.returncode == 0, done.stderr
-    out = json.loads(done.stdout)
+    out = strict_json(done.stdout)
     for key in ('peak_force_n', 'peak_accel_mps2', 'hic36', 'hic36_t1_s', 'hic36_t2_s',
                 'hic15', 'max_linkage_angle_rad'):
         assert isinstance(out[key], float)
@@ -59,7 +58,7 @@ def test_simulate_options_reach_the_scenario():
                '--impact-speed', '1.5', '--payload', '0.5', '--set', 'head.mass=4.0',
                '--duration', '0.03', '--json')
     assert done.returncode == 0, done.stderr
-    out = json.loads(done.stdout)
+    out = strict_json(done.stdout)
     expected = simulate(load_scenario('reference_arm', {
         'linkage.preload': 0.03, 'linkage.locked': False, 'cover.thickness': 0.0,
         'impact.speed': 1.5, 'arm.payload': 0.5, 'head.mass': 4.0,
@@ -82,7 +81,7 @@ def test_simulate_writes_csv_and_plot(tmp_path):
     data = np.array(rows[1:], dtype=float)
     assert data[-1, 0] == pytest.approx(0.03)
     assert png_path.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
-    assert json.loads(json_path.read_text(encoding='utf-8'))['peak_force_n'] > 0
+    assert strict_json(json_path.read_text(encoding='utf-8'))['peak_force_n'] > 0
 
 
 @pytest.mark.parametrize('args, message', [
@@ -127,11 +126,11 @@ def test_hic_of_a_half_sine_recording(tmp_path):
     for path, unit in ((g_file, 'g'), (si_file, 'mps2')):
         done = run('hic', str(path), '--units', unit, '--json')
         assert done.returncode == 0, done.stderr
-        out = json.loads(done.stdout)
+        out = strict_json(done.stdout)
         assert out['hic'] == pytest.approx(expected, rel=1e-4)
         assert out['t1_s'] < 0.005 < out['t2_s']
-    short = json.loads(run('hic', str(g_file), '--units', 'g', '--window', '0.002',
-                           '--json').stdout)
+    short = strict_json(run('hic', str(g_file), '--units', 'g', '--window', '0.002',
+                            '--json').stdout)
     assert short['t2_s'] - short['t1_s'] <= 0.002 + 1e-12 and short['hic'] < expected
 
 
@@ -141,9 +140,9 @@ def test_hic_with_cfc_filter_and_three_axes(tmp_path):
     mag = 80.0 * np.exp(-((t - 0.025) / 0.003) ** 2)
     path = tmp_path / 'tri.csv'
     np.savetxt(path, np.column_stack((t, 0.6 * mag, 0.8 * mag, 0.0 * mag)), delimiter=',')
-    plain = json.loads(run('hic', str(path), '--units', 'g', '--json').stdout)
-    filtered = json.loads(run('hic', str(path), '--units', 'g', '--cfc', '1000',
-                              '--json').stdout)
+    plain = strict_json(run('hic', str(path), '--units', 'g', '--json').stdout)
+    filtered = strict_json(run('hic', str(path), '--units', 'g', '--cfc', '1000',
+                               '--json').stdout)
     # A smooth 3 ms pulse passes CFC 1000 almost untouched.
     assert filtered['hic'] == pytest.approx(plain['hic'], rel=1e-3)
     gauss = 80.0 ** 2.5 * 0.003 * math.sqrt(math.pi / 2.5)  # upper bound: whole pulse
@@ -188,7 +187,7 @@ def test_reference_table_writes_the_report(tmp_path, command, stderr):
     done = run(command, '--out', str(tmp_path / 'report'))
     assert done.returncode == 0, done.stderr
     assert done.stderr == stderr
-    report = json.loads((tmp_path / 'report' / 'report.json').read_text(encoding='utf-8'))
+    report = strict_json((tmp_path / 'report' / 'report.json').read_text(encoding='utf-8'))
     assert report['locked']['paper'] == {'peak_force_n': 1404.0, 'peak_accel_mps2': 427.0,
                                          'hic36': 20.81}
     assert len(report['free']) == 6
@@ -201,10 +200,10 @@ def test_a_contact_cut_off_by_the_end_of_the_run_is_flagged():
     assert done.returncode == 0, done.stderr
     assert 'truncated' in done.stdout and 'not final' in done.stdout
     assert done.stderr.startswith('warning: ') and 'not final' in done.stderr
-    out = json.loads(run('simulate', '--duration', '0.004', '--json').stdout)
+    out = strict_json(run('simulate', '--duration', '0.004', '--json').stdout)
     assert out['contact_truncated'] is True
     whole = run('simulate', '--duration', '0.05', '--json')
-    assert json.loads(whole.stdout)['contact_truncated'] is False and whole.stderr == ''
+    assert strict_json(whole.stdout)['contact_truncated'] is False and whole.stderr == ''
 
 
 @pytest.mark.parametrize('args, message', [

@@ -21,10 +21,11 @@ from pathlib import Path
 import pytest
 from safe_linkage import names
 from safe_linkage.bag.analyze import ImpactAnalysis
-from safe_linkage.core.export import export_value
+from safe_linkage.core.export import export_value, json_text
 from safe_linkage.core.impact import simulate
 from safe_linkage.core.injury import ImpactFigures
 from safe_linkage.core.scenario import load_scenario
+from support import strict_json
 
 # The keys of ``safe-linkage simulate --json``, in the order the command has always written
 # them (the order of the summary's fields before the figures became one record), then the
@@ -80,6 +81,23 @@ def test_json_form_converts_inside_a_dict_and_dumps_strictly():
     out = export_value({'hic36': math.nan, 'path': Path('x'), 'n': 2})
     assert out == {'hic36': None, 'path': 'x', 'n': 2}
     json.dumps(out, allow_nan=False)  # raises if a NaN or infinity were left
+
+
+def test_json_text_is_strict_inside_lists_and_tuples_too():
+    payload = {'impacts': [{'threshold_nm': math.inf, 'hic36': 1.5}], 'range': (-math.inf, 2.0),
+               'nested': [[math.nan]]}
+    text = json_text(payload)
+    assert strict_json(text) == {'impacts': [{'threshold_nm': None, 'hic36': 1.5}],
+                                 'range': [None, 2.0], 'nested': [[None]]}
+
+
+@pytest.mark.parametrize('token', ['NaN', 'Infinity', '-Infinity'])
+def test_the_tests_parser_refuses_what_rfc_8259_does_not_have(token):
+    # Python's json reads these; a browser's JSON.parse and jq do not: the tests' parser
+    # must refuse them, or a test reading the package's JSON could not catch one.
+    assert json.loads(f'{{"x": {token}}}')['x'] != 0
+    with pytest.raises(ValueError, match=token):
+        strict_json(f'{{"x": {token}}}')
 
 
 def test_the_simulation_summary_writes_its_keys_in_the_documented_order():

@@ -35,7 +35,7 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import get_typestore, Stores
 from safe_linkage.core.dynamics import ArmDynamics
 from safe_linkage.core.scenario import load_scenario
-from support import BIN
+from support import BIN, strict_json
 from test_robot_model import urdf_poses, world_of
 from urdf_parser_py.urdf import URDF
 
@@ -53,7 +53,7 @@ def bag_path(tmp_path_factory):
          '--duration', '2.5', '--bag', str(path), '--report', str(out / 'report.json')],
         capture_output=True, text=True, timeout=300, cwd=out)
     assert done.returncode == 0, done.stdout + done.stderr
-    assert json.loads((out / 'report.json').read_text())['impacts'], done.stdout
+    assert strict_json((out / 'report.json').read_text())['impacts'], done.stdout
     return path
 
 

@@ -23,7 +23,6 @@ subprocess timeout below only turns a hang into a failure, and is set generously
 """
 
 import dataclasses
-import json
 import math
 import subprocess
 
@@ -31,7 +30,7 @@ from hypothesis import given, HealthCheck, settings, strategies as st
 import pytest
 from safe_linkage.cli import main
 from safe_linkage.core.scenario import Arm, Cover, Head, Impact, Linkage, Motor
-from support import SAFE_LINKAGE
+from support import SAFE_LINKAGE, strict_json
 
 TIMEOUT_S = 300  # a hang detector, not a timing test: a run needs a few seconds at most
 SECTIONS = (Arm, Head, Cover, Linkage, Motor, Impact)
@@ -115,7 +114,7 @@ def check_outcome(done, args):
         lines = done.stderr.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith('error: '), (args, done.stderr)
     else:
-        out = json.loads(done.stdout)
+        out = strict_json(done.stdout)
         for key in ('peak_force_n', 'peak_accel_mps2', 'hic36', 'hic15',
                     'max_linkage_angle_rad', 'max_spring_compression_m'):
             assert math.isfinite(out[key]) and out[key] >= 0.0, (args, key, out[key])

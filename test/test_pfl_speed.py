@@ -20,14 +20,13 @@ it, and, where the model is made to meet the standard's own assumptions, against
 closed form of its energy model.
 """
 
-import json
 import math
 
 import pytest
 from safe_linkage import load_scenario, simulate
 from safe_linkage.core.pfl import region_for
 from safe_linkage.studies.safe_speed import pfl_safe_speeds
-from support import safe_linkage as run
+from support import safe_linkage as run, strict_json
 
 SKULL_FORCE = 130.0   # ISO/TS 15066 Table A.2, skull and forehead [N]
 CHEST_FORCE = 140.0   # chest [N]; transient contact 2 x 140 = 280 N
@@ -82,13 +81,13 @@ def test_a_head_impact_reports_its_transient_rule():
             in text)
     assert 'no 2×' in text and 'p(AIS>=3) from HIC36' in text
     done = run('simulate', '--duration', '0.03', '--impact-speed', '0.5', '--json')
-    pfl = json.loads(done.stdout)['pfl']
+    pfl = strict_json(done.stdout)['pfl']
     assert pfl['transient_permissible'] is False and pfl['transient_force_limit_n'] is None
     assert pfl['transient_rule'].startswith('no transient values: transient contact')
     assert pfl['limits_basis'] == 'quasi-static' and pfl['force_limit_n'] == SKULL_FORCE
     # A region with transient values reports its 2 x instead.
-    chest = json.loads(run('simulate', '--duration', '0.03', '--impact-speed', '0.5',
-                           '--region', 'chest', '--json').stdout)['pfl']
+    chest = strict_json(run('simulate', '--duration', '0.03', '--impact-speed', '0.5',
+                            '--region', 'chest', '--json').stdout)['pfl']
     assert chest['transient_force_limit_n'] == 2 * CHEST_FORCE == chest['force_limit_n']
 
 
@@ -104,7 +103,7 @@ def test_safe_speed_pfl_as_a_user_runs_it():
     done = run('safe-speed', '--criterion', 'pfl', '--region', 'skull_forehead', '--payload',
                '1', '--duration', '0.05', '--tolerance', '0.005', '--json')
     assert done.returncode == 0, done.stderr
-    out = json.loads(done.stdout)
+    out = strict_json(done.stdout)
     assert out['region'] == 'skull_forehead' and out['transient_permissible'] is False
     # The energy model: m_R = 6/2 + 1 = 4 kg, mu = 2.0952 kg, v = 130 / 560.61 = 0.2319 m/s.
     assert out['energy_model']['robot_mass_kg'] == 4.0
@@ -116,7 +115,7 @@ def test_safe_speed_pfl_as_a_user_runs_it():
         for key, inside in (('safe_speed_mps', True), ('upper_speed_mps', False)):
             again = run('simulate', '--payload', '1', '--duration', '0.05', *extra,
                         '--impact-speed', repr(out[label][key]), '--json')
-            pfl = json.loads(again.stdout)['pfl']
+            pfl = strict_json(again.stdout)['pfl']
             assert pfl['within_limits'] is inside, (label, key)
             assert pfl['verdict'] == 'not permissible'
             checks += 1
@@ -151,7 +150,7 @@ def test_min_preload_with_the_pfl_criterion():
     done = run('min-preload', '--payload', '1', '--impact-speed', '0.7', '--duration', '0.05',
                '--criterion', 'pfl', '--tolerance', '0.01', '--workers', '1', '--json')
     assert done.returncode == 0, done.stderr
-    out = json.loads(done.stdout)
+    out = strict_json(done.stdout)
     pfl = out['pfl']
     assert pfl['region'] == 'skull_forehead'
     for label in ('this_preload', 'no_preload', 'locked'):

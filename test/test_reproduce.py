@@ -25,7 +25,6 @@ checked to do the same with a deprecation line on standard error.
 """
 
 import csv
-import json
 import math
 import os
 from pathlib import Path
@@ -34,7 +33,7 @@ import subprocess
 
 import pytest
 from safe_linkage import load_scenario, simulate
-from support import SAFE_LINKAGE, safe_linkage as run
+from support import SAFE_LINKAGE, safe_linkage as run, strict_json
 
 FULL = os.environ.get('SAFE_LINKAGE_FULL_REPRODUCE') == '1'
 PNG_SIGNATURE = b'\x89PNG\r\n\x1a\n'
@@ -53,7 +52,7 @@ def report(tmp_path_factory):
     done = run('paper-studies', str(folder), '--json', *(() if FULL else ('--quick',)))
     assert done.returncode == 0, done.stderr
     assert done.stderr == ''
-    return folder, json.loads(done.stdout)
+    return folder, strict_json(done.stdout)
 
 
 def read_csv(path):
@@ -324,7 +323,7 @@ def test_the_former_spelling_writes_the_same_report(report, tmp_path):
     done = run('reproduce', str(old), '--json', *(() if FULL else ('--quick',)))
     assert done.returncode == 0, done.stderr
     assert done.stderr == DEPRECATED + '\n'
-    mine = json.loads(done.stdout)
+    mine = strict_json(done.stdout)
     assert sorted(mine) == sorted(written)
     assert mine['cases'] == written['cases']
     for key in ('figures', 'tables'):

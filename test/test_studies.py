@@ -14,7 +14,6 @@
 
 """safe-speed and min-preload: answers checked by independent simulations."""
 
-import json
 
 import numpy as np
 import pytest
@@ -22,14 +21,14 @@ from safe_linkage import load_scenario, min_preload, safe_speed, simulate
 from safe_linkage.core.live import LiveSimulator
 from safe_linkage.core.motion import MotionSettings
 from safe_linkage.core.preload import PreloadRule
-from support import safe_linkage as _run
+from support import safe_linkage as _run, strict_json
 
 
 def test_safe_speed_brackets_the_hic36_limit():
     done = _run('safe-speed', '--duration', '0.05', '--preload', '0.02', '--tolerance',
                 '0.005', '--json')
     assert done.returncode == 0, done.stderr
-    out = json.loads(done.stdout)
+    out = strict_json(done.stdout)
     speed = out['safe_speed_mps']
     base = load_scenario('reference_arm', {'impact.duration': 0.05, 'linkage.preload': 0.02})
     at = simulate(base.with_overrides({'impact.speed': speed})).summary
@@ -103,7 +102,7 @@ def test_min_preload_cli_reports_threshold_and_hic_cost():
     done = _run('min-preload', '--payload', '2', '--impact-speed', '1.5', '--duration', '0.05',
                 '--json')
     assert done.returncode == 0, done.stderr
-    out = json.loads(done.stdout)
+    out = strict_json(done.stdout)
     base = load_scenario('reference_arm', {'arm.payload': 2.0, 'impact.duration': 0.05,
                                            'impact.speed': 1.5, 'linkage.locked': False})
     at = simulate(base.with_overrides({'linkage.preload': out['preload_m']})).summary

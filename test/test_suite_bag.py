@@ -26,9 +26,7 @@ min_threshold, plus the centrifugal pull, by equations (1)-(2)), which the bag's
 must be too.
 """
 
-import json
 import re
-import subprocess
 
 import pytest
 from rosbags.rosbag2 import Reader as RosbagsReader
@@ -37,7 +35,6 @@ from safe_linkage.bag.analyze import analyze_bag
 from safe_linkage.core.impact import simulate
 from safe_linkage.core.motion import MotionSettings
 from safe_linkage.core.scenario import load_scenario
-from support import BIN
 from support.tolerances import LIVE_GRID, SHARED_CODE
 from test_preload import distal_loads
 
@@ -68,21 +65,21 @@ def rule_preload_at_impact(scenario):
 
 
 @pytest.fixture(scope='module')
-def suite_run(tmp_path_factory):
-    """Return the bag folder, the report and the output of one ``safe-linkage run --bag``."""
-    out = tmp_path_factory.mktemp('suite')
-    bag, report = out / 'bag', out / 'report.json'
-    done = subprocess.run(
-        [str(BIN / 'safe-linkage'), 'run', '--scenario', 'reference_arm', '--cycles',
-         'locked,free', '--duration', '6.5', '--bag', str(bag), '--report', str(report)],
-        capture_output=True, text=True, timeout=300, cwd=out)
-    assert done.returncode == 0, done.stdout + done.stderr
-    return bag, json.loads(report.read_text()), done.stdout + done.stderr
-
-
-@pytest.fixture(scope='module')
 def suite_bag(suite_run):
     return suite_run[:2]
+
+
+def controller_warnings(bag):
+    """Return what preload_controller said on /diagnostics other than OK (log time, text)."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    said = []
+    with RosbagsReader(bag) as reader:
+        conns = [c for c in reader.connections if c.topic == '/diagnostics']
+        for conn, t, raw in reader.messages(connections=conns):
+            for status in store.deserialize_cdr(raw, conn.msgtype).status:
+                if 'preload_controller' in status.name and status.level != 0:
+                    said.append((round(t * 1e-9, 3), status.message))
+    return 'preload_controller did not follow the loads: ' + repr(sorted(set(said))[:10])
 
 
 def test_bag_analysis_equals_the_monitor_and_the_core(suite_bag):
@@ -138,7 +135,7 @@ def test_bag_analysis_equals_the_monitor_and_the_core(suite_bag):
     # which moves the centrifugal pull by 2e-6).
     print(f'x_so at the free impact: {1e3 * free.preload_m:.5f} mm in the bag, the rule '
           f'{1e3 * preload:.5f} mm')
-    assert free.preload_m == pytest.approx(preload, rel=1e-5)
+    assert free.preload_m == pytest.approx(preload, rel=1e-5), controller_warnings(bag)
     assert free.impact_speed_mps == pytest.approx(base.impact.speed, rel=1e-5)
     offline = simulate(base.with_overrides({'linkage.locked': False,
                                             'linkage.preload': preload})).summary

@@ -21,7 +21,6 @@ and sets parameters, as a user's tools would. The expectations come from the off
 (``simulate()``) and from the measured topics themselves, never from the node under test.
 """
 
-import json
 import math
 import signal
 import subprocess
@@ -37,7 +36,7 @@ from safe_linkage.nodes import topics
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
 from std_srvs.srv import SetBool, Trigger
-from support import BIN, NodeProcess, TIMEOUT
+from support import BIN, NodeProcess, strict_json, TIMEOUT
 from support.graph import RESEND
 from support.streams import describe_gaps, grid_gaps, pair_by_stamp, stream_holes
 from support.tolerances import LIVE_GRID
@@ -535,7 +534,7 @@ def test_bringup_stopped_during_a_contact_reports_the_impact_as_cut_short(tmp_pa
           f'{force_on} N since {above[0] * 1e-9:.6f} s')
     assert status == 130, f'exit status {status}\n{text}'
     assert 'Traceback' not in text, text
-    impacts = json.loads(report.read_text())['impacts']
+    impacts = strict_json(report.read_text())['impacts']
     assert len(impacts) == 1, (impacts, text)
     impact = impacts[0]
     assert impact['truncated'] is True, (impact, text)

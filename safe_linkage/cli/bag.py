@@ -21,12 +21,12 @@ then. The others run without ROS.
 """
 
 import argparse
-import json
 import math
 from typing import List
 
 from safe_linkage.cli.common import flag_names, warn
 from safe_linkage.core.errors import check_range
+from safe_linkage.core.export import json_text
 
 __all__ = ['COMMANDS', 'FORWARDED', 'add_parser', 'run']
 
@@ -163,7 +163,7 @@ def _analyze(args: argparse.Namespace) -> int:
     if args.json:
         payload = {'bags': [a.to_dict() for a in analyses],
                    'comparison': comparison.to_dict() if comparison else None}
-        print(json.dumps(payload))
+        print(json_text(payload))
     else:
         print('\n\n'.join(format_analysis(a) for a in analyses))
         if comparison is not None:

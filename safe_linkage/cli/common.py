@@ -21,7 +21,6 @@ error of a rejected value (the library names the quantity, the command line its 
 
 import argparse
 from contextlib import contextmanager
-import json
 import os
 import sys
 from typing import Any, Callable, Dict, Iterator, Mapping, Sequence, Tuple
@@ -29,8 +28,8 @@ from typing import Any, Callable, Dict, Iterator, Mapping, Sequence, Tuple
 from safe_linkage.core.errors import DataError, ParameterError, ScenarioError
 from safe_linkage.core.integrate import SolverOptions
 
-__all__ = ['EXIT_USAGE', 'add_pfl_options', 'add_scenario_options', 'dump_json', 'flag_names',
-           'parse_assignment', 'pfl_region', 'scenario_overrides', 'strict_json', 'warn',
+__all__ = ['EXIT_USAGE', 'add_pfl_options', 'add_scenario_options', 'flag_names',
+           'parse_assignment', 'pfl_region', 'scenario_overrides', 'warn',
            'write_out']
 
 EXIT_USAGE = 2
@@ -149,13 +148,6 @@ def pfl_region(args: argparse.Namespace):
         return region_for(args.region, args.limits, args.area)
 
 
-def strict_json(payload: Any) -> str:
-    """Return ``payload`` as strict JSON text: NaN and infinity become null."""
-    from safe_linkage.core.export import export_value
-
-    return json.dumps(export_value(payload), allow_nan=False)
-
-
 @contextmanager
 def flag_names(flags: Mapping[str, str]) -> Iterator[None]:
     """
@@ -175,15 +167,6 @@ def flag_names(flags: Mapping[str, str]) -> Iterator[None]:
             raise
         raise ParameterError(flags[exc.quantity], exc.unit, exc.value, exc.valid_range,
                              exc.reason) from None
-
-
-def dump_json(payload: Dict[str, Any], path: str) -> None:
-    """Write ``payload`` as indented strict JSON (NaN and infinity as null), newline-ended."""
-    from safe_linkage.core.export import export_value
-
-    with open(path, 'w', encoding='utf-8') as stream:
-        json.dump(export_value(payload), stream, indent=2, allow_nan=False)
-        stream.write('\n')
 
 
 def write_out(path: str, writer: Callable[[str], None]) -> None:

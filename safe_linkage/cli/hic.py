@@ -15,10 +15,10 @@
 """``hic``: the Head Injury Criterion of an accelerometer recording (CSV)."""
 
 import argparse
-import json
 import math
 
 from safe_linkage.core.errors import check_range
+from safe_linkage.core.export import json_text
 from safe_linkage.core.injury import cfc_filter, hic
 from safe_linkage.core.recording import read_accel_csv
 
@@ -52,8 +52,8 @@ def run(args: argparse.Namespace) -> int:
         accel = cfc_filter(t, accel, args.cfc)
     result = hic(t, accel, args.window, unit=args.units)
     if args.json:
-        print(json.dumps({'hic': result.value, 't1_s': result.t1, 't2_s': result.t2,
-                          'window_s': result.window}))
+        print(json_text({'hic': result.value, 't1_s': result.t1, 't2_s': result.t2,
+                         'window_s': result.window}))
     else:
         print(f'HIC (window {1e3 * result.window:g} ms) = {result.value:.4f}, '
               f't1 = {result.t1:.6f} s, t2 = {result.t2:.6f} s')

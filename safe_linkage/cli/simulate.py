@@ -23,10 +23,11 @@ import argparse
 import os
 import sys
 
-from safe_linkage.cli.common import (add_pfl_options, add_scenario_options, dump_json,
-                                     parse_assignment, pfl_region, scenario_overrides,
-                                     strict_json, warn, write_out)
+from safe_linkage.cli.common import (add_pfl_options, add_scenario_options,
+                                     parse_assignment, pfl_region, scenario_overrides, warn,
+                                     write_out)
 from safe_linkage.core.errors import DataError
+from safe_linkage.core.export import json_text, write_json
 from safe_linkage.core.impact import simulate
 from safe_linkage.core.integrate import SolverOptions
 from safe_linkage.core.scenario import field_catalogue, load_scenario, scenario_search_path
@@ -87,9 +88,9 @@ def _simulate(args: argparse.Namespace) -> int:
                            'evaluations': result.stats.evaluations,
                            'rtol': result.options.rtol, 'atol': result.options.atol})
     if args.json_file:
-        write_out(args.json_file, lambda path: dump_json(payload, path))
+        write_out(args.json_file, lambda path: write_json(payload, path))
     if args.json:
-        print(strict_json(payload))
+        print(json_text(payload))
     else:
         print(result.summary_text())
     warn(result.warnings(duration_name='--duration'))

@@ -20,13 +20,13 @@ studies); it still works, with a deprecation line on standard error, for one rel
 """
 
 import argparse
-import json
 import sys
 from typing import Dict, Optional
 
 from safe_linkage.cli.common import (add_pfl_options, add_scenario_options, flag_names,
-                                     pfl_region, scenario_overrides, strict_json)
+                                     pfl_region, scenario_overrides)
 from safe_linkage.core.errors import check_range, DataError, ScenarioError
+from safe_linkage.core.export import json_text
 from safe_linkage.core.impact import DEFAULT_BATCH_SIZE
 from safe_linkage.core.integrate import SolverOptions
 from safe_linkage.core.scenario import load_scenario
@@ -93,7 +93,7 @@ def _write_reference_table(folder: str, as_json: bool) -> int:
     report = reference_report()
     paths = write_report(report, folder)
     if as_json:
-        print(json.dumps(report))
+        print(json_text(report))
     else:
         print(open(paths[0], encoding='utf-8').read())
         print(f'written: {", ".join(paths)}')
@@ -109,9 +109,9 @@ def _write_paper_studies(outdir: str, quick: bool, workers: Optional[int],
         check_range('--workers', '', workers, 1, 1024)
     done = write_paper_report(outdir, QUICK if quick else FULL, workers)
     if as_json:
-        print(json.dumps({'report': done.report, 'figures': list(done.figures),
-                          'tables': list(done.tables), 'cases': done.cases,
-                          'elapsed_s': done.elapsed_s}))
+        print(json_text({'report': done.report, 'figures': list(done.figures),
+                         'tables': list(done.tables), 'cases': done.cases,
+                         'elapsed_s': done.elapsed_s}))
     else:
         print(f'{done.report}: {len(done.figures)} figures, {len(done.tables)} CSV files, '
               f'{done.cases} impacts in {done.elapsed_s:.1f} s')
@@ -277,7 +277,7 @@ def _safe_speed(args: argparse.Namespace) -> int:
         found = safe_speed(scenario, limit, args.metric, tolerance,
                            SolverOptions(rtol=args.rtol))
     if args.json:
-        print(json.dumps(dict(found.to_dict(), scenario=scenario.name)))
+        print(json_text(dict(found.to_dict(), scenario=scenario.name)))
     else:
         unit = ' N' if args.metric == 'peak-force' else ''
         s = found.summary
@@ -312,7 +312,7 @@ def _pfl_safe_speed(args: argparse.Namespace) -> int:
         report = pfl_speed_report(scenario, region, args.preload, tolerance,
                                   SolverOptions(rtol=args.rtol), args.workers or 2)
     if args.json:
-        print(strict_json(dict(report.to_dict(), scenario=scenario.name)))
+        print(json_text(dict(report.to_dict(), scenario=scenario.name)))
     else:
         print(_pfl_speed_text(scenario, report))
     truncated = [label for label, found in (('locked', report.locked), ('free', report.free))
@@ -451,7 +451,7 @@ def _min_preload(args: argparse.Namespace) -> int:
                              for label, i, v in zip(('this_preload', 'no_preload', 'locked'),
                                                     (found.impact, found.impact_free,
                                                      found.impact_locked), speeds)}}
-        print(strict_json(out))
+        print(json_text(out))
         return 0
     print(f'scenario {scenario.name}, payload {scenario.arm.payload:g} kg, cruise '
           f'{motion.tip_speed:g} m/s: lowest preload x_so = {1e3 * found.preload_m:.4g} mm '

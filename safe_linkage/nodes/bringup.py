@@ -28,7 +28,6 @@ impact's report, and errors on stderr.
 
 import argparse
 import ctypes
-import json
 import math
 import os
 import signal
@@ -43,7 +42,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 from safe_linkage import names
 from safe_linkage.core.errors import SafeLinkageError
-from safe_linkage.core.export import export_value
+from safe_linkage.core.export import write_json
 from safe_linkage.nodes import topics
 from safe_linkage.nodes.foxglove_live import add_foxglove_argument, foxglove_view
 from safe_linkage.nodes.runner import events_executor, shutting_down_ok
@@ -290,12 +289,9 @@ def _spin_until(executor, done: Callable[[], bool], timeout: float = math.inf,
 def _write_report(args: argparse.Namespace, reports: List[dict]) -> None:
     # Strict JSON: a NaN (HIC not measured, a context unknown) or an infinite threshold (a
     # locked linkage) is null, as in analyze --json.
-    impacts = [export_value(dict(r['values'], level=r['level'])) for r in reports]
-    with open(args.report, 'w', encoding='utf-8') as stream:
-        json.dump({'scenario': args.scenario, 'duration_s': args.duration,
-                   'payload_kg': args.payload, 'bag': args.bag, 'impacts': impacts},
-                  stream, indent=2, default=_jsonable, allow_nan=False)
-        stream.write('\n')
+    impacts = [dict(r['values'], level=r['level']) for r in reports]
+    write_json({'scenario': args.scenario, 'duration_s': args.duration,
+                'payload_kg': args.payload, 'bag': args.bag, 'impacts': impacts}, args.report)
 
 
 def _start_recorder(bag: str, argv: List[str]) -> subprocess.Popen:
@@ -423,10 +419,6 @@ def _stop_recorder(recorder: subprocess.Popen, timeout: float = 60.0) -> int:
 def _seen(monitor) -> int:
     counts = monitor.detector.force_counts
     return counts.accepted + counts.duplicated + counts.out_of_order + counts.not_finite
-
-
-def _jsonable(value):
-    return str(value)
 
 
 def _print_reports(reports: list) -> None:

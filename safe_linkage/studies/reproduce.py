@@ -20,11 +20,11 @@ free cases are this implementation's own figures, reported side by side with the
 case. Nothing is tuned to meet a number.
 """
 
-import json
 import os
 from typing import Dict, List, Sequence
 
 from safe_linkage.core.errors import DataError
+from safe_linkage.core.export import write_json
 from safe_linkage.core.impact import simulate_batch
 from safe_linkage.core.scenario import load_scenario
 
@@ -98,8 +98,7 @@ def _write_report(report: Dict[str, object], folder: str) -> List[str]:
     os.makedirs(folder, exist_ok=True)
     md = os.path.join(folder, 'report.md')
     js = os.path.join(folder, 'report.json')
-    with open(js, 'w', encoding='utf-8') as stream:
-        json.dump(report, stream, indent=2)
+    write_json(report, js)
     locked = report['locked']
     ours, paper, diff = locked['ours'], locked['paper'], locked['relative_difference']
     lines = [

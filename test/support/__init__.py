@@ -17,8 +17,9 @@ The tests' own support code: helpers the test modules import, never collected as
 
 - :mod:`support.paths`: ``BIN`` (the console scripts of the Python running the tests),
   ``ROOT`` (the source tree) and ``PACKAGE``.
-- :mod:`support.cli`: ``SAFE_LINKAGE`` (the package's command) and :func:`safe_linkage`,
-  which runs it as a real process.
+- :mod:`support.cli`: ``SAFE_LINKAGE`` (the package's command), :func:`safe_linkage`,
+  which runs it as a real process, and :func:`strict_json`, the strict parser every test
+  reads the package's JSON with.
 - :mod:`support.process`: the one wrapper of a started process, :class:`Process` (output
   to files, ended by signal, bounded in time), and :class:`NodeProcess`, a node's console
   script as ``ros2 run`` starts it.
@@ -42,9 +43,9 @@ this package imports only :mod:`support.paths`, :mod:`support.cli` and
 :mod:`support.process` (no ROS).
 """
 
-from .cli import SAFE_LINKAGE, safe_linkage
+from .cli import SAFE_LINKAGE, safe_linkage, strict_json
 from .paths import BIN, PACKAGE, ROOT
 from .process import NodeProcess, Process, TIMEOUT
 
 __all__ = ['BIN', 'NodeProcess', 'PACKAGE', 'Process', 'ROOT', 'SAFE_LINKAGE', 'TIMEOUT',
-           'safe_linkage']
+           'safe_linkage', 'strict_json']

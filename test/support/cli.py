@@ -15,6 +15,7 @@
 
 """The ``safe-linkage`` command of the Python running the tests, run as a real process."""
 
+import json
 import os
 import subprocess
 from typing import Mapping, Optional
@@ -42,3 +43,14 @@ def safe_linkage(*args, cwd=None, env: Optional[Mapping[str, str]] = None,
         environment['TZ'] = 'UTC'
     return subprocess.run([SAFE_LINKAGE, *map(str, args)], capture_output=True, text=True,
                           timeout=timeout, cwd=cwd, env=environment)
+
+
+def strict_json(text: str):
+    """
+    Parse ``text`` as strict RFC 8259 JSON: ``NaN``, ``Infinity`` and ``-Infinity`` (which
+    Python's own parser accepts and ``JSON.parse`` refuses) raise ``ValueError``.
+    """
+    def refuse(token):
+        raise ValueError(f'{token} is not JSON (RFC 8259): {text[:200]!r}')
+
+    return json.loads(text, parse_constant=refuse)
