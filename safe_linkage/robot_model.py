@@ -33,7 +33,7 @@ from xml.etree import ElementTree as ET
 import numpy as np
 
 from safe_linkage import frames
-from safe_linkage.core.preload import threshold_for_preload
+from safe_linkage.core.linkage import threshold_for_preload
 from safe_linkage.core.scenario import Scenario
 from safe_linkage.names import JOINT_NAMES
 

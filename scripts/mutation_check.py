@@ -62,13 +62,13 @@ class Break:
 BREAKS = (
     Break('controller margin', 'the rule ignores its margin (threshold = load, not '
           'margin x load)',
-          'safe_linkage/core/preload.py',
+          'safe_linkage/core/preload/rule.py',
           'return max(self.margin * abs(load_nm), self.min_threshold)',
           'return max(abs(load_nm), self.min_threshold)',
           ('test/test_preload.py',)),
     Break('preload conversion', 'threshold to x_so adds the axial pull with the wrong sign '
           '(equations (1)-(2) with F_si - F_c)',
-          'safe_linkage/core/preload.py',
+          'safe_linkage/core/linkage.py',
           'return max(threshold_nm / linkage.radius + axial_n, 0.0) / linkage.spring_stiffness',
           'return max(threshold_nm / linkage.radius - axial_n, 0.0) / linkage.spring_stiffness',
           ('test/test_preload.py',)),

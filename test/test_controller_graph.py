@@ -101,7 +101,7 @@ def status_of(msg, name):
     return None
 
 
-#: How the controller's ERROR findings begin (core/preload.py); every other finding it lists
+#: How the controller's ERROR findings begin (core/preload/); every other finding it lists
 #: is a WARN. Its status lists every finding above OK, the worst first, joined by '; '.
 ERROR_FINDINGS = ('linkage open out of contact', 'refused:', 'the motion is under way but',
                   'the loads need x_so')

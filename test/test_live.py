@@ -22,9 +22,10 @@ import pytest
 from safe_linkage import load_scenario, simulate
 from safe_linkage.core.errors import ParameterError
 from safe_linkage.core.injury import hic
+from safe_linkage.core.linkage import linkage_load
 from safe_linkage.core.live import LiveSimulator, SAMPLE_FIELDS, SampleBlock, SamplingSettings
 from safe_linkage.core.motion import approach_plan, MotionSettings
-from safe_linkage.core.preload import linkage_load, PreloadRule, required_preload
+from safe_linkage.core.preload.rule import PreloadRule, required_preload
 from support.tolerances import LIVE_GRID
 
 FINE = 20000.0   # Hz, the default fine grid

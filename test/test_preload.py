@@ -21,14 +21,16 @@ import numpy as np
 import pytest
 from safe_linkage import load_scenario, simulate
 from safe_linkage.core.errors import ParameterError, SafeLinkageError
-from safe_linkage.core.linkage import TensorMotor
-from safe_linkage.core.preload import (check_linkage, check_manual, closed_linkage_torque,
-                                       control_step, ControllerSettings, ERROR, fuse_payload,
-                                       impact_table, linkage_load, LinkageLoad, LinkageWatch, OK,
-                                       PayloadEstimator, plan_payload, plan_schedule,
-                                       prediction_tables, preload_for_threshold,
-                                       preload_schedule, PreloadRule, required_preload,
-                                       summarize, threshold_for_preload, WARN)
+from safe_linkage.core.linkage import (closed_linkage_torque, linkage_load, LinkageLoad,
+                                       preload_for_threshold, TensorMotor,
+                                       threshold_for_preload)
+from safe_linkage.core.preload.controller import check_manual, control_step, ControllerSettings
+from safe_linkage.core.preload.findings import ERROR, OK, summarize, WARN
+from safe_linkage.core.preload.payload import fuse_payload, PayloadEstimator, plan_payload
+from safe_linkage.core.preload.prediction import impact_table, prediction_tables
+from safe_linkage.core.preload.rule import PreloadRule, required_preload
+from safe_linkage.core.preload.schedule import plan_schedule, preload_schedule
+from safe_linkage.core.preload.watch import check_linkage, LinkageWatch
 from safe_linkage.studies.min_preload import min_preload
 
 G = 9.80665

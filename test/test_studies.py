@@ -24,7 +24,7 @@ import pytest
 from safe_linkage import load_scenario, min_preload, safe_speed, simulate
 from safe_linkage.core.live import LiveSimulator
 from safe_linkage.core.motion import MotionSettings
-from safe_linkage.core.preload import PreloadRule
+from safe_linkage.core.preload.rule import PreloadRule
 
 EXE = str(Path(sys.executable).parent / 'safe-linkage')
 

@@ -30,8 +30,8 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 import pytest
 from safe_linkage.core.impact import simulate
+from safe_linkage.core.linkage import linkage_load
 from safe_linkage.core.motion import MotionSettings
-from safe_linkage.core.preload import linkage_load
 from safe_linkage.core.scenario import load_scenario
 from safe_linkage.nodes import topics
 from sensor_msgs.msg import JointState

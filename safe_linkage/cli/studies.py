@@ -380,7 +380,7 @@ def _verdict_text(pfl) -> str:
 
 def _add_min_preload(sub) -> None:
     from safe_linkage.core.motion import MotionSettings
-    from safe_linkage.core.preload import PreloadRule
+    from safe_linkage.core.preload.rule import PreloadRule
 
     mp = sub.add_parser(
         'min-preload', help='lowest preload that holds a payload through a motion cycle',
@@ -422,7 +422,7 @@ def _add_min_preload(sub) -> None:
 
 def _min_preload(args: argparse.Namespace) -> int:
     from safe_linkage.core.motion import MotionSettings
-    from safe_linkage.core.preload import PreloadRule
+    from safe_linkage.core.preload.rule import PreloadRule
     from safe_linkage.studies.min_preload import min_preload, permissible_speeds
 
     pfl = args.criterion == 'pfl'

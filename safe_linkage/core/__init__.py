@@ -19,7 +19,8 @@ Modules:
 
 - ``errors``: the exception hierarchy (quantity, unit, value, valid range).
 - ``scenario``: frozen, validated parameter sets, loaded from YAML with overrides.
-- ``linkage``: equations (1)-(6), the torque law with its stop, the tensor motor.
+- ``linkage``: equations (1)-(6), the torque law with its stop, the tensor motor, the loads
+  a closed linkage carries for a base motion.
 - ``contact``: the cover (Avalle foam, or an elastomer layer confined by its bonded faces) in
   series with the skull spring.
 - ``dynamics``: the 3-DOF equations of motion, on floats or on arrays (``elementwise``).
@@ -39,7 +40,8 @@ Modules:
 - ``events``: contact phases, and the event detector the monitor and the bag analysis share.
 - ``live``: the impact model stepped on with a motion cycle and run-time inputs (arm_sim).
 - ``motion``: the base joint's motion cycle.
-- ``preload``: the loads on the linkage, the threshold that holds them and the preload.
+- ``preload``: the preload controller's rule, schedule, payload estimate, watch, control step
+  and impact prediction, a module each (the loads they plan for are ``linkage``'s).
 - ``export``: the one way a figure is written to JSON or CSV.
 
 Nothing here imports rclpy.

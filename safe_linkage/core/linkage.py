@@ -15,6 +15,10 @@
 """
 The flexible linkage: equations (1)-(6), torque law and tensor-motor transmissions.
 
+The conversions between spring compression and threshold under an axial pull (equations
+(1)-(2)), and the loads a closed linkage carries for a base motion, are here too: the
+preload controller, the robot description and the studies all take them from this module.
+
 Also the axial load on the preload (the centrifugal pull and the axial weight of the distal
 side), the mechanism's limits (where the spring goes solid, the rotation limit) and the
 continuous torque law used by the dynamics, with its mechanical stop.
@@ -24,10 +28,11 @@ Angles are in [rad], torques in [N·m], forces in [N], lengths in [m].
 
 from dataclasses import dataclass
 import math
+from typing import Dict, Mapping
 
 from safe_linkage.core.elementwise import SCALAR_OPS
 from safe_linkage.core.errors import check_range, ParameterError
-from safe_linkage.core.scenario import Linkage, Motor
+from safe_linkage.core.scenario import Linkage, Motor, Scenario
 
 __all__ = [
     'preload_force',
@@ -43,6 +48,13 @@ __all__ = [
     'linkage_potential_energy',
     'LinkageLaw',
     'TensorMotor',
+    'threshold_for_preload',
+    'preload_for_threshold',
+    'LinkageLoad',
+    'linkage_load',
+    'linkage_load_from',
+    'closed_linkage_torque',
+    'closed_torque_from',
 ]
 
 
@@ -366,3 +378,115 @@ class TensorMotor:
     def time_to_reach(self, position: float, target: float) -> float:
         """Return the time [s] the speed-limited motor needs from ``position`` to ``target``."""
         return abs(target - position) / self.motor.max_speed
+
+
+@dataclass(frozen=True)
+class LinkageLoad:
+    """
+    Loads on a closed linkage at one instant.
+
+    Attributes
+    ----------
+    torque_nm
+        Torque across the linkage needed to keep it closed [N·m] (magnitude).
+    axial_n
+        Force along the distal link pulling the faces apart [N] (negative pushes them
+        together).
+
+    """
+
+    torque_nm: float
+    axial_n: float
+
+
+def linkage_load(scenario: Scenario, theta: float, rate: float, accel: float,
+                 beta: float = 0.0) -> LinkageLoad:
+    """
+    Return the loads on the linkage for a base motion, the linkage closed.
+
+    With the linkage closed (``beta'' = 0``), the second equation of motion gives the torque
+    across it: ``(m22 + l1 a cos beta) theta'' + l1 a sin(beta) theta'^2
+    + g a sin(theta + beta)`` (``a``: the distal first moment; gravity only in the vertical
+    plane, along +x). The axial force is the distal side's centrifugal pull
+    ``m omega² r_c`` plus, in the vertical plane, its weight along the link
+    ``m g cos(theta + beta)``.
+
+    Parameters
+    ----------
+    scenario
+        Arm, payload and plane.
+    theta, rate, accel
+        Base angle [rad], rate [rad/s] and acceleration [rad/s²].
+    beta
+        Linkage rotation [rad] (0 when closed).
+
+    Returns
+    -------
+    LinkageLoad
+        Torque [N·m] and axial force [N].
+
+    """
+    return linkage_load_from(_parameters(scenario), theta, rate, accel, beta)
+
+
+def linkage_load_from(p: Mapping[str, float], theta: float, rate: float, accel: float,
+                      beta: float) -> LinkageLoad:
+    """
+    Return :func:`linkage_load` from the dynamics' constants ``p`` (``rhs_parameters()``).
+
+    For callers that evaluate many samples of one scenario.
+    """
+    torque = closed_torque_from(p, theta, rate, accel, beta)
+    # As the dynamics reduce the threshold: the pull and the weight only where the scenario
+    # has them (linkage.centrifugal, linkage.axial_weight, the vertical plane).
+    axial = axial_separating_force(p['m_dist'], rate,
+                                   math.sqrt(p['rc_a'] + p['rc_b'] * math.cos(beta)),
+                                   p['w_dist'], math.cos(theta + beta))
+    return LinkageLoad(abs(torque), axial)
+
+
+def closed_torque_from(p: Mapping[str, float], theta: float, rate: float, accel: float,
+                       beta: float) -> float:
+    """Return :func:`closed_linkage_torque` from the dynamics' constants ``p`` [N·m]."""
+    return ((p['m22'] + p['l1a'] * math.cos(beta)) * accel
+            + p['l1a'] * math.sin(beta) * rate * rate + p['ga'] * math.sin(theta + beta))
+
+
+def closed_linkage_torque(scenario: Scenario, theta: float, rate: float, accel: float,
+                          beta: float = 0.0) -> float:
+    """
+    Return the signed torque the closed linkage must carry [N·m].
+
+    The magnitude is :func:`linkage_load`'s; the sign is the dynamics': the linkage's
+    restoring torque (``joint_states`` effort of the linkage joint) of a closed linkage is
+    minus this, up to its damping and the ringing of the structural spring.
+    """
+    return closed_torque_from(_parameters(scenario), theta, rate, accel, beta)
+
+
+def threshold_for_preload(linkage: Linkage, preload: float, axial_n: float = 0.0) -> float:
+    """
+    Return the threshold [N·m] of a spring compression ``x_so`` [m] under an axial pull [N].
+
+    Equations (1)-(2) with the preload force reduced by the pull:
+    ``T_i = r max(K_s x_so - F_axial, 0)``. The one conversion from preload to threshold.
+    """
+    return threshold_torque(linkage.radius, effective_preload_force(
+        preload_force(linkage.spring_stiffness, preload), axial_n))
+
+
+def preload_for_threshold(linkage: Linkage, threshold_nm: float, axial_n: float = 0.0) -> float:
+    """
+    Return the spring compression ``x_so`` [m] that gives a threshold [N·m] under a pull [N].
+
+    The inverse of :func:`threshold_for_preload`: ``x_so = max(T / r + F_axial, 0) / K_s``.
+    Not clipped to the spring's travel: compare with ``linkage.max_preload``.
+    """
+    return max(threshold_nm / linkage.radius + axial_n, 0.0) / linkage.spring_stiffness
+
+
+def _parameters(scenario: Scenario) -> Dict[str, float]:
+    """Return the constants of the equations of motion of a scenario (its dynamics')."""
+    # Imported here: the dynamics are built on this module's torque law.
+    from safe_linkage.core.dynamics import ArmDynamics
+    return ArmDynamics(scenario).rhs_parameters()

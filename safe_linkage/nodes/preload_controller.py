@@ -15,16 +15,17 @@
 """
 ``preload_controller``: keeps the linkage's threshold just above the payload and inertial loads.
 
-The rule and every check are the core's (:mod:`safe_linkage.core.preload`): required
-threshold = ``margin`` times the torque the closed linkage carries (never below
-``min_threshold``), plus the axial pull, converted to x_so with equations (1)-(2). The
-controller schedules the preload over ``motion/plan`` so the speed-limited tensor motor is
-there before the load is, and plans for the largest payload its sources give (``payload_mass``,
-the latched ``arm/payload``, and its own least-squares estimate from the measured linkage
-torque). It checks itself on every sample it receives: out of contact a closed linkage
-carries less than threshold / margin and flexes no more than the structural spring allows.
-It publishes whether the preload is in place for the planned motion on
-``preload_controller/ready`` (latched), which ``arm_sim`` waits for before an approach.
+The rule and every check are the core's (:mod:`safe_linkage.core.preload`, one concern a
+module: rule, schedule, payload, watch, controller, prediction): required threshold =
+``margin`` times the torque the closed linkage carries (never below ``min_threshold``), plus
+the axial pull, converted to x_so with equations (1)-(2). The controller schedules the
+preload over ``motion/plan`` so the speed-limited tensor motor is there before the load is,
+and plans for the largest payload its sources give (``payload_mass``, the latched
+``arm/payload``, and its own least-squares estimate from the measured linkage torque). It
+checks itself on every sample it receives: out of contact a closed linkage carries less than
+threshold / margin and flexes no more than the structural spring allows. It publishes
+whether the preload is in place for the planned motion on ``preload_controller/ready``
+(latched), which ``arm_sim`` waits for before an approach.
 
 The control step runs on the simulation clock: once per ``1 / rate`` of joint_states stamps.
 """
@@ -45,10 +46,12 @@ from safe_linkage import names
 from safe_linkage.core.dynamics import ArmDynamics
 from safe_linkage.core.errors import SafeLinkageError
 from safe_linkage.core.linkage import TensorMotor
-from safe_linkage.core.preload import (control_step, ControllerSettings, ControlStep, ERROR,
-                                       fuse_payload, ImpactTable, LinkageWatch, OK,
-                                       PayloadEstimator, plan_payload, prediction_tables,
-                                       Readiness, summarize, WARN)
+from safe_linkage.core.preload.controller import control_step, ControllerSettings, ControlStep
+from safe_linkage.core.preload.findings import ERROR, LEVEL_NAMES, summarize, WARN
+from safe_linkage.core.preload.payload import fuse_payload, PayloadEstimator, plan_payload
+from safe_linkage.core.preload.prediction import ImpactTable, prediction_tables
+from safe_linkage.core.preload.schedule import Readiness
+from safe_linkage.core.preload.watch import LinkageWatch
 from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.params import (declare_float, declare_scenario, describe,
                                        scenario_overrides, start_up_override, values_of)
@@ -65,7 +68,6 @@ _SETTINGS = ('payload_mass', 'payload_tolerance', 'margin', 'min_threshold', 'mo
 """The parameters that are :class:`ControllerSettings`' fields."""
 
 _LATEST = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
-_LEVEL_NAMES = {OK: 'OK', WARN: 'WARN', ERROR: 'ERROR'}
 
 
 def _declare(node: Node, name: str, default: float, description: str,
@@ -434,7 +436,7 @@ class PreloadController(Node):
                   'motor_position_m': float(self._motor_position)
                   if self._motor_position is not None else nan,
                   'setpoint_m': float(self.setpoint) if self.setpoint is not None else nan,
-                  'ready': _LEVEL_NAMES[self._ready.level] if self._ready else 'unknown',
+                  'ready': LEVEL_NAMES[self._ready.level] if self._ready else 'unknown',
                   'control_lag_s': float(self._lag),
                   'input_age_s': float(age),
                   'plan_points': len(self._plan_points)}

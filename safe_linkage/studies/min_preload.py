@@ -15,7 +15,7 @@
 """
 The lowest preload that holds a payload through a motion cycle, and what it costs.
 
-The rule is the preload controller's (:mod:`safe_linkage.core.preload`): at every instant
+The rule is the preload controller's (:mod:`safe_linkage.core.preload.rule`): at every instant
 of the nominal cycle (:func:`~safe_linkage.core.motion.approach_plan`) the linkage load
 follows from the base motion, and the preload must give ``margin`` times its torque (at
 least ``min_threshold``) after the axial pull. Here the whole cycle is planned offline
@@ -33,9 +33,9 @@ import numpy as np
 from safe_linkage.core.errors import check_range, ParameterError
 from safe_linkage.core.impact import ImpactSummary, simulate
 from safe_linkage.core.integrate import SolverOptions
+from safe_linkage.core.linkage import linkage_load, threshold_for_preload
 from safe_linkage.core.motion import approach_plan, MotionSettings
-from safe_linkage.core.preload import (linkage_load, PreloadRule, required_preload,
-                                       threshold_for_preload)
+from safe_linkage.core.preload.rule import PreloadRule, required_preload
 from safe_linkage.core.scenario import Scenario
 from scipy.optimize import minimize_scalar
 

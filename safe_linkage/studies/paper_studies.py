@@ -31,9 +31,8 @@ from safe_linkage.core.dynamics import ArmDynamics
 from safe_linkage.core.errors import check_range
 from safe_linkage.core.impact import ImpactResult
 from safe_linkage.core.linkage import (axial_separating_force, effective_preload_force,
-                                       LinkageLaw, post_threshold_stiffness, preload_force,
-                                       threshold_torque)
-from safe_linkage.core.preload import preload_for_threshold
+                                       LinkageLaw, post_threshold_stiffness,
+                                       preload_for_threshold, preload_force, threshold_torque)
 from safe_linkage.core.scenario import field_catalogue, Scenario
 
 __all__ = [
