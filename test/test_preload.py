@@ -24,13 +24,15 @@ from safe_linkage.core.errors import ParameterError, SafeLinkageError
 from safe_linkage.core.linkage import (closed_linkage_torque, linkage_load, LinkageLoad,
                                        preload_for_threshold, TensorMotor,
                                        threshold_for_preload)
-from safe_linkage.core.preload.controller import check_manual, control_step, ControllerSettings
+from safe_linkage.core.preload.controller import (check_manual, control_step, ControllerSettings,
+                                                  ControlState)
 from safe_linkage.core.preload.findings import ERROR, OK, summarize, WARN
 from safe_linkage.core.preload.payload import fuse_payload, PayloadEstimator, plan_payload
 from safe_linkage.core.preload.prediction import impact_table, prediction_tables
 from safe_linkage.core.preload.rule import PreloadRule, required_preload
 from safe_linkage.core.preload.schedule import plan_schedule, preload_schedule
-from safe_linkage.core.preload.watch import check_linkage, LinkageWatch
+from safe_linkage.core.preload.watch import (check_linkage, estimation_accel, HeldFinding,
+                                             JointSample, LinkageWatch, Overload, WatchLimits)
 from safe_linkage.studies.min_preload import min_preload
 
 G = 9.80665
@@ -494,39 +496,45 @@ def test_control_step_auto_manual_overload_and_the_spring_limit():
     agree = fuse_payload(0.0, None, None, 0.2)
     rel = 1e-12   # one product and one quotient
     # Auto, at rest, no plan: the floor (0.5 N·m), and a WARN that only the present is covered.
-    step = control_step(ControllerSettings(), scenario, None, 1.0, 0.0, 0.0, None, motor,
-                        agree)
+    step = control_step(ControlState(ControllerSettings(), scenario, motor, agree),
+                        JointSample(1.0, 0.0, 0.0))
     assert step.setpoint == pytest.approx(0.5 / R_KS, rel=rel)
     assert step.required_threshold == 0.5 and step.load_nm == 0.0
     assert step.level == WARN and step.message.startswith('no motion plan on motion/plan')
     assert step.readiness is None
     # A measured overload of 10 N·m raises it until its time is up.
-    held = control_step(ControllerSettings(), scenario, None, 1.0, 0.0, 0.0, None, motor,
-                        agree, overload=(10.0, 1.5))
+    held = control_step(ControlState(ControllerSettings(), scenario, motor, agree,
+                                     overload=Overload(10.0, 1.5)),
+                        JointSample(1.0, 0.0, 0.0))
     assert held.setpoint == pytest.approx(10.0 / R_KS, rel=rel)
     assert held.required_threshold == 10.0
-    over = control_step(ControllerSettings(), scenario, None, 2.0, 0.0, 0.0, None, motor,
-                        agree, overload=(10.0, 1.5))
+    over = control_step(ControlState(ControllerSettings(), scenario, motor, agree,
+                                     overload=Overload(10.0, 1.5)),
+                        JointSample(2.0, 0.0, 0.0))
     assert over.setpoint == pytest.approx(0.5 / R_KS, rel=rel)
     # Beyond the spring: clipped to its 60 mm, and ERROR naming both.
-    beyond = control_step(ControllerSettings(), scenario, None, 1.0, 0.0, 0.0, None, motor,
-                          agree, overload=(100.0, 1.5))
+    beyond = control_step(ControlState(ControllerSettings(), scenario, motor, agree,
+                                       overload=Overload(100.0, 1.5)),
+                          JointSample(1.0, 0.0, 0.0))
     assert beyond.setpoint == 0.06 and beyond.level == ERROR
     assert f'x_so = {1e5 / R_KS:.2f} mm, beyond the usable 60.00 mm' in beyond.message
     # Manual threshold 5 N·m: held whatever the load; ready once the motor is there.
     manual = ControllerSettings(mode='manual', manual_threshold=5.0)
-    there = control_step(manual, scenario, None, 1.0, 0.0, 0.0, 5.0 / R_KS, motor, agree)
+    there = control_step(ControlState(manual, scenario, motor, agree, motor_position_m=5.0 / R_KS),
+                         JointSample(1.0, 0.0, 0.0))
     assert there.setpoint == pytest.approx(5.0 / R_KS, rel=rel)
     assert there.required_threshold == 5.0
     assert (there.level, there.message) == (OK, 'manual') and there.readiness.ready
     # On its way from 1 mm: WARN, and the time it needs at the full speed 0.05 / (2 pi) m/s.
-    away = control_step(manual, scenario, None, 1.0, 0.0, 0.0, 0.001, motor, agree)
+    away = control_step(ControlState(manual, scenario, motor, agree, motor_position_m=0.001),
+                        JointSample(1.0, 0.0, 0.0))
     assert away.readiness.level == WARN
     assert away.readiness.time_needed_s == pytest.approx(
         (5.0 / R_KS - 0.001) / (0.05 / (2 * math.pi)), rel=1e-9)
     # A manual overload is reported, not acted on; a lag past lead_time is a WARN.
-    told = control_step(manual, scenario, None, 1.0, 0.0, 0.0, None, motor, agree,
-                        overload=(10.0, 1.5), check=(WARN, 'margin used up', 1.5), lag=0.4)
+    told = control_step(ControlState(manual, scenario, motor, agree, overload=Overload(10.0, 1.5),
+                                     check=HeldFinding(WARN, 'margin used up', 1.5), lag_s=0.4),
+                        JointSample(1.0, 0.0, 0.0))
     assert told.setpoint == pytest.approx(5.0 / R_KS, rel=rel) and told.level == WARN
     assert 'margin used up' in told.message and 'control lags 0.400 s' in told.message
     # Its findings without the samples' one, for a later sample's finding to join.
@@ -534,8 +542,9 @@ def test_control_step_auto_manual_overload_and_the_spring_limit():
     assert any(m.startswith('control lags') for _, m in told.findings)
     # The payload's verdict is among the findings.
     disagree = fuse_payload(0.0, 1.0, None, 0.2)
-    assert disagree.message in control_step(ControllerSettings(), scenario, None, 1.0, 0.0,
-                                            0.0, None, motor, disagree).message
+    assert disagree.message in control_step(ControlState(ControllerSettings(), scenario, motor,
+                                                         disagree),
+                                            JointSample(1.0, 0.0, 0.0)).message
 
 
 def test_control_step_follows_the_schedule_and_refuses_what_the_spring_cannot_hold():
@@ -547,12 +556,16 @@ def test_control_step_follows_the_schedule_and_refuses_what_the_spring_cannot_ho
     x = INERTIA * 40.0 / R_KS
     # Ahead of the step, at rest: the schedule's setpoint (9 x / 8, the bound), not the
     # present load's (none).
-    step = control_step(settings, scenario, schedule, 1.8, 0.0, 0.0, 9 * x / 8, motor, agree)
+    step = control_step(ControlState(settings, scenario, motor, agree, schedule=schedule,
+                                     motor_position_m=9 * x / 8),
+                        JointSample(1.8, 0.0, 0.0))
     assert step.setpoint == pytest.approx(9 * x / 8, rel=1e-9) and step.readiness.ready
     assert (step.level, step.message) == (OK, 'following the loads')
     # A spring with 2 mm of usable travel cannot hold it: ERROR from the readiness.
     small = scenario.with_overrides({'linkage.max_preload': 0.002, 'linkage.preload': 0.0})
-    tight = control_step(settings, small, schedule, 1.8, 0.0, 0.0, 0.0, motor, agree)
+    tight = control_step(ControlState(settings, small, motor, agree, schedule=schedule,
+                                      motor_position_m=0.0),
+                         JointSample(1.8, 0.0, 0.0))
     assert tight.level == ERROR and tight.message.startswith('refused: the planned motion')
 
 
@@ -570,10 +583,14 @@ def test_linkage_watch_gives_a_contact_time_to_close_and_holds_what_it_found():
                              0.01, 0.3)
     est = PayloadEstimator(scenario)
     watch = LinkageWatch()
+    limits = WatchLimits(1.2, k, 1e-4)
 
     def sample(t, beta, effort, threshold=3.0):
-        return watch.examine(t, 0.0, 0.0, beta, effort, threshold, schedule, 1.2, k, 1e-4,
-                             est)
+        measured = JointSample(t, 0.0, 0.0, beta, effort)
+        accel = estimation_accel(measured, threshold, schedule, limits)
+        if accel is not None:
+            est.add(0.0, 0.0, accel, beta, effort)
+        return watch.examine(measured, threshold, schedule, limits)
 
     # Closed and within the margin: nothing to report.
     assert sample(0.5, 2.0 / k, 2.0) is None
@@ -612,14 +629,21 @@ def test_linkage_watch_feeds_the_estimate_only_clearly_closed_approach_samples()
     schedule = plan_schedule(scenario, PreloadRule(), points, 0.01, 0.3)
     est = PayloadEstimator(scenario)
     watch = LinkageWatch()
+    limits = WatchLimits(1.0, k, 1e-4)
     t = 0.75   # in the acceleration (rest 0.5 s, accelerating 0.5 s): informative
     assert schedule.approach and schedule.unbroken_at(t) and schedule.accel_at(t) != 0.0
+
+    def examine(effort):
+        measured = JointSample(t, -0.5, 1.0, effort / k, effort)
+        accel = estimation_accel(measured, 3.0, schedule, limits)
+        if accel is not None:
+            est.add(-0.5, 1.0, accel, effort / k, effort)
+        return watch.examine(measured, 3.0, schedule, limits)
+
     # 98 % of the threshold: taken; 99 %: not (an open linkage caps the torque there).
-    assert watch.examine(t, -0.5, 1.0, 2.94 / k, 2.94, 3.0, schedule, 1.0, k, 1e-4,
-                         est) is None
+    assert examine(2.94) is None
     assert est.estimate().samples == 1
-    assert watch.examine(t, -0.5, 1.0, 2.97 / k, 2.97, 3.0, schedule, 1.0, k, 1e-4,
-                         est) is None
+    assert examine(2.97) is None
     assert est.estimate().samples == 1
 
 

@@ -46,12 +46,14 @@ from safe_linkage import names
 from safe_linkage.core.dynamics import ArmDynamics
 from safe_linkage.core.errors import SafeLinkageError
 from safe_linkage.core.linkage import TensorMotor
-from safe_linkage.core.preload.controller import control_step, ControllerSettings, ControlStep
+from safe_linkage.core.preload.controller import (control_step, ControllerSettings,
+                                                  ControlState, ControlStep)
 from safe_linkage.core.preload.findings import ERROR, LEVEL_NAMES, summarize, WARN
 from safe_linkage.core.preload.payload import fuse_payload, PayloadEstimator, plan_payload
 from safe_linkage.core.preload.prediction import ImpactTable, prediction_tables
 from safe_linkage.core.preload.schedule import Readiness
-from safe_linkage.core.preload.watch import LinkageWatch
+from safe_linkage.core.preload.watch import (estimation_accel, JointSample, LinkageWatch,
+                                             WatchLimits)
 from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.params import (declare_float, declare_scenario, describe,
                                        scenario_overrides, start_up_override, values_of)
@@ -317,17 +319,21 @@ class PreloadController(Node):
         """Check the linkage and feed the estimator with one measured sample."""
         if len(msg.position) < 2 or len(msg.effort) < 2 or self._locked:
             return
-        check = self._watch.examine(t, msg.position[0], msg.velocity[0], msg.position[1],
-                                    msg.effort[1], self._threshold, self._schedule,
-                                    self.rule.margin,
-                                    self.scenario.linkage.structural_stiffness,
-                                    self.settings.flex_tolerance, self._estimator)
+        sample = JointSample(t, msg.position[0], msg.velocity[0], msg.position[1],
+                             msg.effort[1])
+        limits = WatchLimits(self.rule.margin, self.scenario.linkage.structural_stiffness,
+                             self.settings.flex_tolerance)
+        check = self._watch.examine(sample, self._threshold, self._schedule, limits)
+        accel = estimation_accel(sample, self._threshold, self._schedule, limits)
+        if accel is not None:
+            self._estimator.add(sample.theta_rad, sample.rate_rad_s, accel, sample.beta_rad,
+                                sample.effort_nm)
         if check is not None:
             # Reported at once, beside what the last control step found (the watch's held
             # finding in place of the one that step saw): a sample's finding does not hide
             # the others until the next step.
             others = self._step.findings if self._step is not None else ()
-            level, message = summarize((*others, self._watch.check[:2]), check.message)
+            level, message = summarize((*others, self._watch.check.finding), check.message)
             self._set_state(message, level)
 
     # -- the loop -----------------------------------------------------------------------
@@ -367,10 +373,10 @@ class PreloadController(Node):
             self._rebuild()
         self.steps += 1
         self._step_stamps = (t if self.steps == 1 else self._step_stamps[0], t)
-        step = control_step(self.settings, self.planning, self._schedule, t,
-                            joints.position[0], joints.velocity[0], self._motor_position,
-                            self.motor, self._fusion, self._watch.overload,
-                            self._watch.check, self._lag)
+        state = ControlState(self.settings, self.planning, self.motor, self._fusion,
+                             self._schedule, self._motor_position, self._watch.overload,
+                             self._watch.check, self._lag)
+        step = control_step(state, JointSample(t, joints.position[0], joints.velocity[0]))
         self._step = step
         self._load = step.load_nm
         self.required_threshold = step.required_threshold

@@ -23,20 +23,23 @@ says where that does not cover the load or the plan.
 
 from dataclasses import dataclass
 import math
-from typing import Optional, Sequence, Tuple
+from typing import List, Optional, Sequence, Tuple
 
 from safe_linkage.core.errors import check_range, ParameterError, SafeLinkageError
-from safe_linkage.core.linkage import (linkage_load, preload_for_threshold, TensorMotor,
-                                       threshold_for_preload)
-from safe_linkage.core.preload.findings import ERROR, OK, summarize, WARN
+from safe_linkage.core.linkage import (linkage_load, LinkageLoad, preload_for_threshold,
+                                       TensorMotor, threshold_for_preload)
+from safe_linkage.core.preload.findings import ERROR, Finding, OK, summarize, WARN
 from safe_linkage.core.preload.payload import PayloadFusion
 from safe_linkage.core.preload.rule import PreloadRule, required_preload
 from safe_linkage.core.preload.schedule import (plan_schedule, preload_speed, PreloadSchedule,
                                                 Readiness, READY_SPEED_FRACTION,
                                                 SCHEDULE_GRID, SCHEDULE_SPEED_FRACTION)
+from safe_linkage.core.preload.watch import (HeldFinding, JointSample, NO_FINDING,
+                                             NO_OVERLOAD, Overload)
 from safe_linkage.core.scenario import Linkage, Scenario
 
-__all__ = ['MODES', 'ControllerSettings', 'ControlStep', 'control_step', 'check_manual']
+__all__ = ['MODES', 'ControllerSettings', 'ControlState', 'ControlStep', 'control_step',
+           'check_manual']
 
 
 MODES = ('auto', 'manual')
@@ -201,8 +204,8 @@ class ControlStep:
         Every finding above OK, the worst first, joined by ``'; '``; ``'manual'`` or
         ``'following the loads'`` when there is none.
     findings
-        ``(level, message)`` of every finding of the step but the measured samples' (the
-        ``check`` it was given), so a later sample's finding can be reported with them.
+        Every finding of the step but the measured samples' (the state's ``check``), so a
+        later sample's finding can be reported with them.
 
     """
 
@@ -212,15 +215,49 @@ class ControlStep:
     readiness: Optional[Readiness]
     level: int
     message: str
-    findings: Tuple[Tuple[int, str], ...] = ()
+    findings: Tuple[Finding, ...] = ()
 
 
-def control_step(settings: ControllerSettings, scenario: Scenario,
-                 schedule: Optional[PreloadSchedule], t: float, theta: float, rate: float,
-                 motor_position: Optional[float], motor: TensorMotor, payload: PayloadFusion,
-                 overload: Tuple[float, float] = (0.0, -math.inf),
-                 check: Tuple[int, str, float] = (OK, '', -math.inf),
-                 lag: float = math.nan) -> ControlStep:
+@dataclass(frozen=True)
+class ControlState:
+    """
+    What a control step knows besides the sample: settings, plan, motor, payload, the watch.
+
+    Attributes
+    ----------
+    settings
+        The controller's settings.
+    scenario
+        The planning scenario (the payload planned for).
+    motor
+        The tensor motor (its speed limit).
+    payload
+        The fused payload, whose verdict is one of the findings.
+    schedule
+        The schedule over the motion plan, None without one.
+    motor_position_m
+        The motor's preload [m], None when not received.
+    overload
+        The measured overload the watch holds.
+    check
+        The last finding on a measured sample the watch holds.
+    lag_s
+        How far the step runs behind the simulator [s] (nan when not known).
+
+    """
+
+    settings: ControllerSettings
+    scenario: Scenario
+    motor: TensorMotor
+    payload: PayloadFusion
+    schedule: Optional[PreloadSchedule] = None
+    motor_position_m: Optional[float] = None
+    overload: Overload = NO_OVERLOAD
+    check: HeldFinding = NO_FINDING
+    lag_s: float = math.nan
+
+
+def control_step(state: ControlState, sample: JointSample) -> ControlStep:
     """
     Return the setpoint, the required threshold and the findings of one control step.
 
@@ -230,28 +267,10 @@ def control_step(settings: ControllerSettings, scenario: Scenario,
 
     Parameters
     ----------
-    settings
-        The controller's settings.
-    scenario
-        The planning scenario (the payload planned for).
-    schedule
-        The schedule over the motion plan, None without one.
-    t
-        Time of the step [s, sim time].
-    theta, rate
-        Measured base angle [rad] and rate [rad/s].
-    motor_position
-        The motor's preload [m], None when not received.
-    motor
-        The tensor motor (its speed limit).
-    payload
-        The fused payload, whose verdict is one of the findings.
-    overload
-        ``(required threshold [N·m], until t [s])`` of a measured overload.
-    check
-        ``(level, message, until t [s])`` of the last check on a measured sample.
-    lag
-        How far the step runs behind the simulator [s] (nan when not known).
+    state
+        Settings, planning scenario, schedule, motor, payload and what the watch holds.
+    sample
+        The measured sample the step is taken at (its time, base angle and rate).
 
     Returns
     -------
@@ -259,72 +278,99 @@ def control_step(settings: ControllerSettings, scenario: Scenario,
         The decision.
 
     """
-    link = scenario.linkage
-    rule = settings.rule
+    settings, schedule, t = state.settings, state.schedule, sample.t_s
+    link = state.scenario.linkage
     manual = settings.mode == 'manual'
-    levels = [(payload.level, payload.message)]
+    levels = [Finding(state.payload.level, state.payload.message)]
     accel = schedule.accel_at(t) if schedule is not None else None
-    present = linkage_load(scenario, theta, rate, accel or 0.0)
-    ready = None
+    present = linkage_load(state.scenario, sample.theta_rad, sample.rate_rad_s, accel or 0.0)
     if manual:
-        threshold = settings.manual_threshold
-        if threshold > 0:
-            setpoint = preload_for_threshold(link, threshold, present.axial_n)
-        else:
-            setpoint = settings.manual_preload
-            threshold = threshold_for_preload(link, setpoint, present.axial_n)
-        required_threshold = threshold
-        levels.append(check_manual(threshold, present.torque_nm, rule.margin))
-        if schedule is not None:
-            peak = schedule.peak_required
-            if setpoint < peak - 1e-6:
-                levels.append((WARN, f'manual x_so {1e3 * setpoint:.2f} mm below the '
-                               f'{1e3 * peak:.2f} mm the planned motion needs'))
+        setpoint, required_threshold = _manual(state, present, levels)
     else:
-        setpoint = required_preload(scenario, present, rule)
-        required_threshold = rule.threshold(present.torque_nm)
-        if schedule is None:
-            levels.append((WARN, 'no motion plan on motion/plan: only the present load '
-                           'is covered'))
-        else:
-            setpoint = max(setpoint, schedule.setpoint_at(t))
-    need, until = overload
-    if t < until and not manual:
-        # A measured overload raises the preload in auto mode; manual mode holds what it
-        # was told (for experiments) and reports only.
-        setpoint = max(setpoint, preload_for_threshold(link, need, present.axial_n))
-        required_threshold = max(required_threshold, need)
-    if manual and motor_position is not None:
-        # Manual: ready once the motor holds the operator's x_so (whether that covers the
-        # load is the WARN above, not the interlock's call).
-        gap = min(setpoint, link.max_preload) - motor_position
-        ready = Readiness(OK if gap <= 1e-6 else WARN, (
-            f'manual: x_so {1e3 * motor_position:.2f} mm' if gap <= 1e-6 else
-            f'waiting: the motor moves to the manual x_so {1e3 * setpoint:.2f} mm'),
-            setpoint, max(gap, 0.0) / preload_speed(motor), 0.0)
-    elif schedule is not None and motor_position is not None:
-        ready = schedule.readiness(t, motor_position, link.max_preload,
-                                   preload_speed(motor, READY_SPEED_FRACTION))
-        if ready.level == ERROR:
-            levels.append((ERROR, ready.message))
-        elif ready.level == WARN and rate != 0.0:
-            # The arm moves while the motor cannot be in time (interlock off, or no arm_sim
-            # that waits): the motor cannot serve this motion.
-            levels.append((ERROR, 'the motion is under way but the motor cannot serve it: '
-                           + ready.message.replace('waiting: ', '')))
+        setpoint, required_threshold = _auto(state, present, t, levels)
+    ready = _readiness(state, setpoint, sample, levels)
     if setpoint > link.max_preload:
-        levels.append((ERROR, f'the loads need x_so = {1e3 * setpoint:.2f} mm, beyond the '
-                       f'usable {1e3 * link.max_preload:.2f} mm of the spring: the linkage '
-                       'may open in work'))
-    if lag > settings.lead_time:
-        levels.append((WARN, f'control lags {lag:.3f} s of sim time behind the simulator, '
-                       f'more than lead_time {settings.lead_time:g} s'))
+        levels.append(Finding(ERROR, f'the loads need x_so = {1e3 * setpoint:.2f} mm, beyond '
+                              f'the usable {1e3 * link.max_preload:.2f} mm of the spring: the '
+                              'linkage may open in work'))
+    if state.lag_s > settings.lead_time:
+        levels.append(Finding(WARN, f'control lags {state.lag_s:.3f} s of sim time behind the '
+                              f'simulator, more than lead_time {settings.lead_time:g} s'))
     findings = tuple(levels)
-    if t < check[2]:
-        levels.append(check[:2])
+    if t < state.check.until_s:
+        levels.append(state.check.finding)
     level, message = summarize(levels, 'manual' if manual else 'following the loads')
     return ControlStep(min(max(setpoint, 0.0), link.max_preload), required_threshold,
                        present.torque_nm, ready, level, message, findings)
+
+
+def _manual(state: ControlState, present: LinkageLoad,
+            levels: List[Finding]) -> Tuple[float, float]:
+    """Return the manual setpoint [m] and threshold [N·m]; add its findings to ``levels``."""
+    settings, link = state.settings, state.scenario.linkage
+    threshold = settings.manual_threshold
+    if threshold > 0:
+        setpoint = preload_for_threshold(link, threshold, present.axial_n)
+    else:
+        setpoint = settings.manual_preload
+        threshold = threshold_for_preload(link, setpoint, present.axial_n)
+    levels.append(Finding(*check_manual(threshold, present.torque_nm, settings.margin)))
+    if state.schedule is not None:
+        peak = state.schedule.peak_required
+        if setpoint < peak - 1e-6:
+            levels.append(Finding(WARN, f'manual x_so {1e3 * setpoint:.2f} mm below the '
+                                  f'{1e3 * peak:.2f} mm the planned motion needs'))
+    # A measured overload is reported, not acted on: manual mode holds what it was told
+    # (for experiments).
+    return setpoint, threshold
+
+
+def _auto(state: ControlState, present: LinkageLoad, t: float,
+          levels: List[Finding]) -> Tuple[float, float]:
+    """Return the auto setpoint [m] and required threshold [N·m]; add its findings."""
+    rule, schedule = state.settings.rule, state.schedule
+    setpoint = required_preload(state.scenario, present, rule)
+    required_threshold = rule.threshold(present.torque_nm)
+    if schedule is None:
+        levels.append(Finding(WARN, 'no motion plan on motion/plan: only the present load '
+                              'is covered'))
+    else:
+        setpoint = max(setpoint, schedule.setpoint_at(t))
+    need, until = state.overload
+    if t < until:
+        # A measured overload raises the preload in auto mode.
+        setpoint = max(setpoint, preload_for_threshold(state.scenario.linkage, need,
+                                                       present.axial_n))
+        required_threshold = max(required_threshold, need)
+    return setpoint, required_threshold
+
+
+def _readiness(state: ControlState, setpoint: float, sample: JointSample,
+               levels: List[Finding]) -> Optional[Readiness]:
+    """Return whether the motor is where the plan (or the operator) needs it; add findings."""
+    position, link, motor = state.motor_position_m, state.scenario.linkage, state.motor
+    if position is None:
+        return None
+    if state.settings.mode == 'manual':
+        # Manual: ready once the motor holds the operator's x_so (whether that covers the
+        # load is the WARN above, not the interlock's call).
+        gap = min(setpoint, link.max_preload) - position
+        return Readiness(OK if gap <= 1e-6 else WARN, (
+            f'manual: x_so {1e3 * position:.2f} mm' if gap <= 1e-6 else
+            f'waiting: the motor moves to the manual x_so {1e3 * setpoint:.2f} mm'),
+            setpoint, max(gap, 0.0) / preload_speed(motor), 0.0)
+    if state.schedule is None:
+        return None
+    ready = state.schedule.readiness(sample.t_s, position, link.max_preload,
+                                     preload_speed(motor, READY_SPEED_FRACTION))
+    if ready.level == ERROR:
+        levels.append(Finding(ERROR, ready.message))
+    elif ready.level == WARN and sample.rate_rad_s != 0.0:
+        # The arm moves while the motor cannot be in time (interlock off, or no arm_sim
+        # that waits): the motor cannot serve this motion.
+        levels.append(Finding(ERROR, 'the motion is under way but the motor cannot serve it: '
+                              + ready.message.replace('waiting: ', '')))
+    return ready
 
 
 def check_manual(held_threshold: float, load_nm: float, margin: float) -> Tuple[int, str]:

@@ -23,14 +23,86 @@ measured, for :data:`HOLD_S`.
 
 from dataclasses import dataclass
 import math
-from typing import Optional, Tuple
+from typing import NamedTuple, Optional
 
-from safe_linkage.core.preload.findings import ERROR, OK, WARN
-from safe_linkage.core.preload.payload import PayloadEstimator
+from safe_linkage.core.preload.findings import ERROR, Finding, OK, WARN
 from safe_linkage.core.preload.schedule import PreloadSchedule
 
-__all__ = ['LinkageCheck', 'check_linkage', 'LinkageWatch', 'HOLD_S', 'SETTLE_S',
-           'CLEARLY_CLOSED']
+__all__ = ['JointSample', 'WatchLimits', 'Overload', 'HeldFinding', 'NO_OVERLOAD',
+           'NO_FINDING', 'LinkageCheck', 'check_linkage', 'LinkageWatch',
+           'estimation_accel', 'HOLD_S', 'SETTLE_S', 'CLEARLY_CLOSED']
+
+
+class JointSample(NamedTuple):
+    """
+    One measured sample of the arm (a ``joint_states`` message).
+
+    Attributes
+    ----------
+    t_s
+        Its stamp [s, sim time].
+    theta_rad, rate_rad_s
+        Base angle [rad] and base rate [rad/s].
+    beta_rad
+        Linkage rotation [rad].
+    effort_nm
+        Linkage torque (the linkage joint's effort) [N·m].
+
+    """
+
+    t_s: float
+    theta_rad: float
+    rate_rad_s: float
+    beta_rad: float = 0.0
+    effort_nm: float = 0.0
+
+
+@dataclass(frozen=True)
+class WatchLimits:
+    """
+    What a sample of a closed linkage is judged by.
+
+    Attributes
+    ----------
+    margin
+        The rule's margin [-].
+    structural_stiffness_nm_per_rad
+        Stiffness below the threshold [N·m/rad].
+    flex_tolerance_rad
+        How far past the structural flex ``|beta|`` may be and still count as closed [rad].
+
+    """
+
+    margin: float
+    structural_stiffness_nm_per_rad: float
+    flex_tolerance_rad: float
+
+
+class Overload(NamedTuple):
+    """A measured overload: the threshold that covers it [N·m], held until ``until_s`` [s]."""
+
+    threshold_nm: float
+    until_s: float
+
+
+class HeldFinding(NamedTuple):
+    """A finding on a measured sample, reported until ``until_s`` [s, sim time]."""
+
+    level: int
+    message: str
+    until_s: float
+
+    @property
+    def finding(self) -> Finding:
+        """Return the finding without its time."""
+        return Finding(self.level, self.message)
+
+
+NO_OVERLOAD = Overload(0.0, -math.inf)
+"""No overload measured."""
+
+NO_FINDING = HeldFinding(OK, '', -math.inf)
+"""No finding held."""
 
 
 @dataclass(frozen=True)
@@ -125,51 +197,39 @@ class LinkageWatch:
     Out of contact the linkage must be closed (:func:`check_linkage`). A sample where the
     plan says nothing (released, or unplanned) gives the linkage :data:`SETTLE_S` to close
     again; a WARN or an ERROR raises the preload to cover what was measured and keeps its
-    finding for :data:`HOLD_S`. Clearly closed samples of an approach, before its contact,
-    feed the payload estimate.
+    finding for :data:`HOLD_S`. Which samples feed the payload estimate is
+    :func:`estimation_accel`'s call, not the watch's.
 
     Attributes
     ----------
     overload
-        ``(required threshold [N·m], until t [s])`` of the measured overload.
+        The measured overload held.
     check
-        ``(level, message, until t [s])`` of the worst recent finding.
+        The worst recent finding, held.
 
     """
 
     def __init__(self) -> None:
-        self.overload: Tuple[float, float] = (0.0, -math.inf)
-        self.check: Tuple[int, str, float] = (OK, '', -math.inf)
+        self.overload: Overload = NO_OVERLOAD
+        self.check: HeldFinding = NO_FINDING
         self._released_until = -math.inf
 
-    def examine(self, t: float, theta: float, rate: float, beta: float, effort: float,
-                threshold: Optional[float], schedule: Optional[PreloadSchedule],
-                margin: float, structural_stiffness: float, flex_tolerance: float,
-                estimator: PayloadEstimator) -> Optional[LinkageCheck]:
+    def examine(self, sample: JointSample, threshold: Optional[float],
+                schedule: Optional[PreloadSchedule],
+                limits: WatchLimits) -> Optional[LinkageCheck]:
         """
         Check one sample; return its finding when it is above OK, else None.
 
         Parameters
         ----------
-        t
-            The sample's time [s, sim time].
-        theta, rate, beta
-            Measured base angle [rad], base rate [rad/s] and linkage rotation [rad].
-        effort
-            Measured linkage torque [N·m].
+        sample
+            The measured sample.
         threshold
             The linkage's threshold [N·m], None when not received.
         schedule
             The schedule over the motion plan, None without one.
-        margin
-            The rule's margin [-].
-        structural_stiffness
-            Stiffness below the threshold [N·m/rad].
-        flex_tolerance
-            How far past the structural flex ``|beta|`` may be and still count as closed
-            [rad].
-        estimator
-            The payload estimator the clearly closed samples go to.
+        limits
+            Margin, structural stiffness and flex tolerance.
 
         Returns
         -------
@@ -177,6 +237,7 @@ class LinkageWatch:
             A WARN or an ERROR to report now.
 
         """
+        t = sample.t_s
         accel = schedule.accel_at(t) if schedule is not None else None
         if accel is None:
             # Released (the contact) or unplanned: the linkage may open; give it time to
@@ -185,27 +246,45 @@ class LinkageWatch:
             return None
         if threshold is None or not math.isfinite(threshold):
             return None
-        check = check_linkage(effort, beta, threshold, margin, structural_stiffness,
-                              flex_tolerance)
+        check = _check(sample, threshold, limits)
         if t < self._released_until:
             if check.level == ERROR:
                 return None   # still open from the contact, within the time it has to close
             self._released_until = -math.inf
         if check.level == OK:
-            # The estimate takes only samples that are clearly closed, where the plan is
-            # the motion the arm really follows (not the nominal plan after a contact: a
-            # wrong acceleration would bias it). And only in an approach plan (from rest
-            # into motion), before its contact: after a contact the closed linkage rings
-            # for seconds (light damping), and the samples that ring past CLEARLY_CLOSED
-            # are cut on one side only, which biases it as well.
-            if abs(effort) <= CLEARLY_CLOSED * threshold and schedule.approach \
-                    and schedule.unbroken_at(t):
-                estimator.add(theta, rate, accel, beta, effort)
             return None
         # The margin is used up or the linkage is open: say so now and raise the preload
         # to cover what was measured, for a while.
-        self.overload = (max(check.required_nm, self.overload[0]
-                             if t < self.overload[1] else 0.0), t + HOLD_S)
-        if check.level >= self.check[0] or t >= self.check[2]:
-            self.check = (check.level, check.message, t + HOLD_S)
+        held = self.overload.threshold_nm if t < self.overload.until_s else 0.0
+        self.overload = Overload(max(check.required_nm, held), t + HOLD_S)
+        if check.level >= self.check.level or t >= self.check.until_s:
+            self.check = HeldFinding(check.level, check.message, t + HOLD_S)
         return check
+
+
+def estimation_accel(sample: JointSample, threshold: Optional[float],
+                     schedule: Optional[PreloadSchedule],
+                     limits: WatchLimits) -> Optional[float]:
+    """
+    Return the plan's base acceleration [rad/s²] where the payload estimate takes a sample.
+
+    The estimate takes only samples that are clearly closed (the check OK and the torque at
+    most :data:`CLEARLY_CLOSED` of the threshold), where the plan is the motion the arm
+    really follows (not the nominal plan after a contact: a wrong acceleration would bias
+    it). And only in an approach plan (from rest into motion), before its contact: after a
+    contact the closed linkage rings for seconds (light damping), and the samples that ring
+    past :data:`CLEARLY_CLOSED` are cut on one side only, which biases it as well. None for
+    every other sample.
+    """
+    if schedule is None or threshold is None or not math.isfinite(threshold):
+        return None
+    accel = schedule.accel_at(sample.t_s)
+    if accel is None or abs(sample.effort_nm) > CLEARLY_CLOSED * threshold \
+            or not schedule.approach or not schedule.unbroken_at(sample.t_s):
+        return None
+    return accel if _check(sample, threshold, limits).level == OK else None
+
+
+def _check(sample: JointSample, threshold: float, limits: WatchLimits) -> LinkageCheck:
+    return check_linkage(sample.effort_nm, sample.beta_rad, threshold, limits.margin,
+                         limits.structural_stiffness_nm_per_rad, limits.flex_tolerance_rad)
