@@ -125,11 +125,11 @@ BREAKS = (
           'self._report(self.detector.add_force(t, math.sqrt(',
           'self._report(self.detector.add_force(t, 1.005 * math.sqrt(',
           ('test/test_analyze.py', '-k', 'monitor or compare')),
-    Break('controller floor', "the controller node's min_threshold defaults to 0.6 N·m, "
+    Break('controller floor', "the controller's min_threshold defaults to 0.6 N·m, "
           'not the documented 0.5 N·m',
-          'safe_linkage/nodes/preload_controller.py',
-          "_declare(self, 'min_threshold', 0.5,",
-          "_declare(self, 'min_threshold', 0.6,",
+          'safe_linkage/core/preload/rule.py',
+          'min_threshold: float = 0.5',
+          'min_threshold: float = 0.6',
           ('test/test_suite_bag.py',)),
 )
 

@@ -24,46 +24,17 @@ from safe_linkage.core.errors import ParameterError, SafeLinkageError
 from safe_linkage.core.linkage import (closed_linkage_torque, linkage_load, LinkageLoad,
                                        preload_for_threshold, TensorMotor,
                                        threshold_for_preload)
-from safe_linkage.core.preload.controller import (check_manual, control_step, ControllerSettings,
-                                                  ControlState)
+from safe_linkage.core.preload.controller import check_manual, control_step, ControlState
 from safe_linkage.core.preload.findings import ERROR, OK, summarize, WARN
 from safe_linkage.core.preload.payload import fuse_payload, PayloadEstimator, plan_payload
 from safe_linkage.core.preload.prediction import impact_table, prediction_tables
 from safe_linkage.core.preload.rule import PreloadRule, required_preload
 from safe_linkage.core.preload.schedule import plan_schedule, preload_schedule
+from safe_linkage.core.preload.settings import ControllerSettings
 from safe_linkage.core.preload.watch import (check_linkage, estimation_accel, HeldFinding,
                                              JointSample, LinkageWatch, Overload, WatchLimits)
 from safe_linkage.studies.min_preload import min_preload
-
-G = 9.80665
-
-
-def distal_loads(arm, theta, rate, accel, beta, g, elements=2000):
-    """
-    Torque and axial pull the linkage must carry, from Newton's law on mass elements.
-
-    The distal link (a uniform rod, cut into ``elements`` pieces at their midpoints) and
-    the tip payload turn rigidly with the base (beta fixed). Each piece at ``s`` from the
-    linkage point P needs the force ``dm (a - g)``; the linkage supplies their sum and their
-    moment about P. Gravity points along +x (the dynamics' vertical plane).
-    """
-    e_t = np.array([math.cos(theta), math.sin(theta)])
-    phi = theta + beta
-    e_p = np.array([math.cos(phi), math.sin(phi)])
-    ds = arm.l2 / elements
-    s = (np.arange(elements) + 0.5) * ds
-    dm = np.full(elements, arm.m2 / elements)
-    s = np.append(s, arm.l2)
-    dm = np.append(dm, arm.payload)
-    pos = arm.l1 * e_t[None, :] + s[:, None] * e_p[None, :]   # from the base joint
-    perp = np.stack((-pos[:, 1], pos[:, 0]), axis=1)
-    acc = -rate * rate * pos + accel * perp                    # rigid rotation about the base
-    need = dm[:, None] * (acc - np.array([g, 0.0]))            # force each piece must get
-    arm_p = s[:, None] * e_p[None, :]                          # from P
-    torque = float(np.sum(arm_p[:, 0] * need[:, 1] - arm_p[:, 1] * need[:, 0]))
-    axial = float(-np.sum(need @ e_p))                         # outward pull on the faces
-    return torque, axial
-
+from support.newton import approach_points, distal_loads, G
 
 # Midpoint rule on the rod: exact for the first moment, 1/(4 N²) relative on the second
 # (N = 2000: 6e-8); 1e-6 stands for that quadrature error.
@@ -268,13 +239,6 @@ def test_closed_linkage_torque_has_the_sign_of_newtons_law(theta, rate, accel, b
     scale = abs(torque) + 1.0
     assert closed_linkage_torque(scenario, theta, rate, accel, beta) == pytest.approx(
         torque, rel=QUAD, abs=QUAD * scale)
-
-
-def approach_points(t0=0.0, rest=0.5, accel_time=0.5, cruise=0.6, dt=0.01):
-    from safe_linkage.core.motion import approach_plan, MotionSettings
-    plan = approach_plan(MotionSettings(rest_time=rest, accel_time=accel_time,
-                                        cruise_time=cruise), 0.7, t0)
-    return plan, plan.points(t0, plan.end, dt)
 
 
 def test_schedule_answers_at_any_time_and_says_where_the_plan_breaks():

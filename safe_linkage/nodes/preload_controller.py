@@ -30,6 +30,7 @@ whether the preload is in place for the planned motion on ``preload_controller/r
 The control step runs on the simulation clock: once per ``1 / rate`` of joint_states stamps.
 """
 
+import dataclasses
 import math
 import sys
 import threading
@@ -43,17 +44,14 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from safe_linkage import names
-from safe_linkage.core.dynamics import ArmDynamics
 from safe_linkage.core.errors import SafeLinkageError
-from safe_linkage.core.linkage import TensorMotor
-from safe_linkage.core.preload.controller import (control_step, ControllerSettings,
-                                                  ControlState, ControlStep)
-from safe_linkage.core.preload.findings import ERROR, LEVEL_NAMES, summarize, WARN
-from safe_linkage.core.preload.payload import fuse_payload, PayloadEstimator, plan_payload
+from safe_linkage.core.linkage import Linkage
+from safe_linkage.core.preload.controller import Controller, ControlStep
+from safe_linkage.core.preload.findings import ERROR, LEVEL_NAMES, WARN
 from safe_linkage.core.preload.prediction import ImpactTable, prediction_tables
-from safe_linkage.core.preload.schedule import Readiness
-from safe_linkage.core.preload.watch import (estimation_accel, JointSample, LinkageWatch,
-                                             WatchLimits)
+from safe_linkage.core.preload.settings import ControllerSettings, MODES
+from safe_linkage.core.preload.watch import JointSample
+from safe_linkage.core.scenario import Scenario
 from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.params import (declare_float, declare_scenario, describe,
                                        scenario_overrides, start_up_override, values_of)
@@ -64,20 +62,35 @@ from trajectory_msgs.msg import JointTrajectory
 
 __all__ = ['PreloadController', 'main']
 
-_SETTINGS = ('payload_mass', 'payload_tolerance', 'margin', 'min_threshold', 'mode',
-             'manual_preload', 'manual_threshold', 'input_timeout', 'lead_time', 'rate',
-             'flex_tolerance')
+_SETTINGS = tuple(f.name for f in dataclasses.fields(ControllerSettings))
 """The parameters that are :class:`ControllerSettings`' fields."""
 
 _LATEST = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
 
 
-def _declare(node: Node, name: str, default: float, description: str,
-             read_only: bool = False) -> float:
-    """Declare a float parameter with the unit and range of its settings field."""
-    unit, low, high = ControllerSettings.RANGES[name]
-    return declare_float(node, name, default, description, unit, low, high,
-                         read_only=read_only)
+def _declare_settings(node: Node, payload_kg: float, link: Linkage) -> None:
+    """
+    Declare a parameter for every settings field: its default, unit, range and description.
+
+    All of them are :class:`ControllerSettings`'; two defaults are the scenario's (the payload
+    declared, and the manual x_so its ``linkage.preload``), and ``manual_preload``'s bound is
+    the spring's (its usable compression is checked at a change).
+    """
+    defaults = ControllerSettings()
+    from_scenario = {'payload_mass': payload_kg, 'manual_preload': link.preload}
+    for name in _SETTINGS:
+        text = ControllerSettings.DESCRIPTIONS[name]
+        default = from_scenario.get(name, getattr(defaults, name))
+        if name == 'mode':
+            node.declare_parameter(name, default, describe(
+                text, kind=str, constraints=' or '.join(repr(m) for m in MODES)))
+            continue
+        unit, low, high = ControllerSettings.RANGES[name]
+        constraints = ''
+        if name == 'manual_preload':
+            high, constraints = link.spring_free_length, 'at most linkage.max_preload'
+        declare_float(node, name, default, text, unit, low, high,
+                      read_only=name in ControllerSettings.READ_ONLY, constraints=constraints)
 
 
 class PreloadController(Node):
@@ -87,46 +100,45 @@ class PreloadController(Node):
         super().__init__(names.PRELOAD_CONTROLLER, **kwargs)
         # One payload parameter: payload_mass. arm.payload is not declared; given at start-up
         # it is the same quantity and must agree.
-        self.scenario = declare_scenario(self, skip=('arm.payload',))
+        scenario = declare_scenario(self, skip=('arm.payload',))
         given = start_up_override(self, 'arm.payload')
-        default = self.scenario.arm.payload if given is None else float(given.value)
-        link = self.scenario.linkage
-        payload = _declare(self, 'payload_mass', default,
-                           'payload at the distal tip, as declared (the one payload '
-                           'parameter; arm.payload at start-up is an alias)')
+        default = scenario.arm.payload if given is None else float(given.value)
+        _declare_settings(self, default, scenario.linkage)
+        payload = self.get_parameter('payload_mass').value
         if given is not None and abs(float(given.value) - payload) > 1e-12:
             raise SafeLinkageError(
                 f'arm.payload = {given.value!r} kg disagrees with payload_mass = {payload!r} '
                 'kg; preload_controller has one payload parameter: set payload_mass')
-        _declare(self, 'payload_tolerance', 0.2,
-                 'largest difference between payload sources (payload_mass, arm/payload, '
-                 'the estimate) that still agrees; beyond it WARN and plan for the largest')
-        _declare(self, 'margin', 1.2, 'required threshold over the load')
-        _declare(self, 'min_threshold', 0.5, 'floor of the required threshold')
-        self.declare_parameter('mode', 'auto', describe(
-            "'auto' follows the loads; 'manual' holds manual_threshold if it is above 0, "
-            'else manual_preload', kind=str, constraints="'auto' or 'manual'"))
-        declare_float(self, 'manual_preload', link.preload, 'x_so held in manual mode', 'm',
-                      0.0, link.spring_free_length, constraints='at most linkage.max_preload')
-        _declare(self, 'manual_threshold', 0.0,
-                 'threshold held in manual mode (0: use manual_preload)')
-        _declare(self, 'input_timeout', 0.5,
-                 'joint_states older than this (wall clock) is stale: the setpoint is held '
-                 'and /diagnostics reports ERROR')
-        _declare(self, 'lead_time', 0.3,
-                 'how much earlier than the motor needs the preload is raised (sim time)')
-        _declare(self, 'rate', 50.0, 'control rate, in simulated time (joint_states stamps)',
-                 read_only=True)
-        _declare(self, 'flex_tolerance', 1e-4,
-                 'how far the linkage rotation may pass the structural flex threshold / k out '
-                 'of contact before the linkage counts as open')
         # Declared values are within the descriptors' ranges, which are the settings'; the
         # limits from the spring are checked at a change (manual mode reports at run time
         # what the spring cannot hold).
         self.settings = self._settings()
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
+        self._create_topics()
 
+        self._joints: Optional[JointState] = None
+        self._joints_wall = None
+        self._next_control = -math.inf
+        # Control steps taken and the joint_states stamps of the first and the last [s]: the
+        # closing line says them, so the rate can be checked on stamps (simulated time).
+        self.steps = 0
+        self._step_stamps = (math.nan, math.nan)
+        self._step: Optional[ControlStep] = None
+        self._last_t = -math.inf
+        self._lag = math.nan
+        self._ready_sent = None
+        self.state = ('waiting for joint_states', WARN)
+        self._sent_level = None
+        self._table_lock = threading.Lock()
+        self._tables = {}
+        self._table_version = 0
+        self.controller = Controller(scenario, self.settings, on_replan=self._start_tables)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.timer = self.create_timer(1.0 / self.settings.rate, self._tick, clock=steady)
+        self.diag_timer = self.create_timer(1.0, self._diag_tick, clock=steady)
+
+    def _create_topics(self) -> None:
         self.pub_setpoint = self.create_publisher(Float64, topics.MOTOR_SETPOINT,
                                                   topics.COMMAND_QOS)
         self.pub_required = self.create_publisher(Float64, topics.REQUIRED_THRESHOLD,
@@ -150,57 +162,12 @@ class PreloadController(Node):
         self.create_subscription(Float64, topics.ARM_PAYLOAD, self._on_payload,
                                  topics.STATE_QOS)
 
-        self._joints: Optional[JointState] = None
-        self._joints_wall = None
-        self._plan_points: List[tuple] = []
-        self._plan_stamp = math.nan
-        self._schedule = None
-        self._locked = self.scenario.linkage.locked
-        self._motor_position = None
-        self._threshold = None
-        self._latched_payload = None
-        self._estimator = PayloadEstimator(self.scenario)
-        self._estimate = self._estimator.estimate()
-        # The last estimate that settled [kg]: planned for until a new one settles, so that
-        # a window whose spread grows (samples near a contact) does not drop the plan back
-        # to a declared payload the estimate has shown wrong.
-        self._settled_kg: Optional[float] = None
-        self._fusion = fuse_payload(payload, None, None, 0.2)
-        self._next_control = -math.inf
-        # Control steps taken and the joint_states stamps of the first and the last [s]: the
-        # closing line says them, so the rate can be checked on stamps (simulated time).
-        self.steps = 0
-        self._step_stamps = (math.nan, math.nan)
-        self._watch = LinkageWatch()
-        self._step: Optional[ControlStep] = None
-        self._last_t = -math.inf
-        self._lag = math.nan
-        self._load = math.nan
-        self._ready: Optional[Readiness] = None
-        self._ready_sent = None
-        self.setpoint: Optional[float] = None
-        self.required_threshold = None
-        self.state = ('waiting for joint_states', WARN)
-        self._sent_level = None
-        self._table_lock = threading.Lock()
-        self._tables = {}
-        self._table_version = 0
-        self._rebuild()
-        steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.timer = self.create_timer(1.0 / self.settings.rate, self._tick, clock=steady)
-        self.diag_timer = self.create_timer(1.0, self._diag_tick, clock=steady)
-
     # -- configuration ------------------------------------------------------------------
 
-    def _planning_scenario(self, changes: dict = None, payload: float = None):
-        changes = changes or {}
-        overrides = dict(scenario_overrides([Parameter(k, value=v)
-                                             for k, v in changes.items()]))
-        if payload is None:
-            payload = self._fusion.planned_kg if hasattr(self, '_fusion') else \
-                changes.get('payload_mass', self.get_parameter('payload_mass').value)
-        overrides['arm.payload'] = payload
-        return self.scenario.with_overrides(overrides)
+    @property
+    def setpoint(self) -> Optional[float]:
+        """Return the last control step's setpoint [m], None before the first."""
+        return self._step.setpoint if self._step is not None else None
 
     def _settings(self, changes: dict = None) -> ControllerSettings:
         """Return the settings of the parameters, with ``changes`` in place of theirs."""
@@ -214,8 +181,10 @@ class PreloadController(Node):
             if 'arm.payload' in changes:
                 raise SafeLinkageError('arm.payload is not a preload_controller parameter: '
                                        'set payload_mass [kg]')
-            scenario = self._planning_scenario(
-                changes, changes.get('payload_mass', self.get_parameter('payload_mass').value))
+            overrides = dict(scenario_overrides([Parameter(k, value=v)
+                                                 for k, v in changes.items()]))
+            scenario = self.controller.planning_for(
+                overrides, changes.get('payload_mass', self.get_parameter('payload_mass').value))
             self._settings(changes).checked_for(scenario.linkage)
         except (SafeLinkageError, ValueError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
@@ -224,40 +193,17 @@ class PreloadController(Node):
     def _apply(self, parameters: List[Parameter]) -> None:
         self.settings = self._settings()
         overrides = scenario_overrides(parameters)
-        if overrides:
-            self.scenario = self.scenario.with_overrides(overrides)
-            self._estimator = PayloadEstimator(self.scenario)
-            self._settled_kg = None
-        self._fuse()
-        self._rebuild()
+        scenario = self.controller.scenario.with_overrides(overrides) if overrides else None
+        self.controller.configure(self.settings, scenario)
 
-    def _fuse(self) -> bool:
-        """Fuse the payload sources; return whether the planned payload changed."""
-        est = self._estimate
-        if est.settled:
-            self._settled_kg = est.mass_kg
-        fusion = fuse_payload(self.settings.payload_mass, self._latched_payload,
-                              self._settled_kg, self.settings.payload_tolerance)
-        fusion = plan_payload(fusion, self._fusion.planned_kg)
-        changed = abs(fusion.planned_kg - self._fusion.planned_kg) > 1e-12
-        self._fusion = fusion
-        return changed
-
-    def _rebuild(self) -> None:
-        """Recompute the planning scenario, the schedule and (in the background) the tables."""
-        self.planning = self._planning_scenario()
-        self.rule = self.settings.rule
-        self.motor = TensorMotor(self.planning.motor, self.planning.linkage.max_preload)
-        self._dyn = ArmDynamics(self.planning)
-        self._build_schedule()
+    def _start_tables(self, scenario: Scenario) -> None:
+        """Recompute the impact prediction for a new planning scenario, in the background."""
         self._table_version += 1
-        version = self._table_version
-        scenario = self.planning
-        thread = threading.Thread(target=self._compute_tables, args=(scenario, version),
-                                  daemon=True)
+        thread = threading.Thread(target=self._compute_tables,
+                                  args=(scenario, self._table_version), daemon=True)
         thread.start()
 
-    def _compute_tables(self, scenario, version: int) -> None:
+    def _compute_tables(self, scenario: Scenario, version: int) -> None:
         try:
             tables = prediction_tables(scenario)
         except SafeLinkageError as exc:
@@ -290,51 +236,29 @@ class PreloadController(Node):
             self._control()
 
     def _on_plan(self, msg: JointTrajectory) -> None:
-        self._plan_points = convert.plan_points(msg)
-        self._plan_stamp = convert.seconds(msg.header.stamp)
-        self._build_schedule()
+        self.controller.take_plan(convert.plan_points(msg), convert.seconds(msg.header.stamp))
         self._ready_sent = None   # answer for the new plan at the next step
 
     def _on_locked(self, msg: Bool) -> None:
-        self._locked = bool(msg.data)
+        self.controller.take_locked(msg.data)
 
     def _on_motor(self, msg: Float64) -> None:
-        self._motor_position = msg.data
+        self.controller.take_motor_position(msg.data)
 
     def _on_threshold(self, msg: Float64) -> None:
-        self._threshold = msg.data
+        self.controller.take_threshold(msg.data)
 
     def _on_payload(self, msg: Float64) -> None:
-        self._latched_payload = float(msg.data)
-        if self._fuse():
-            self._rebuild()
-
-    def _build_schedule(self) -> None:
-        self._schedule = self.settings.schedule(self.planning, self._plan_points, self.motor,
-                                                self._plan_stamp)
-
-    # -- the checks on every sample -------------------------------------------------------
+        self.controller.take_payload(msg.data)
 
     def _examine(self, msg: JointState, t: float) -> None:
         """Check the linkage and feed the estimator with one measured sample."""
-        if len(msg.position) < 2 or len(msg.effort) < 2 or self._locked:
+        if len(msg.position) < 2 or len(msg.effort) < 2:
             return
-        sample = JointSample(t, msg.position[0], msg.velocity[0], msg.position[1],
-                             msg.effort[1])
-        limits = WatchLimits(self.rule.margin, self.scenario.linkage.structural_stiffness,
-                             self.settings.flex_tolerance)
-        check = self._watch.examine(sample, self._threshold, self._schedule, limits)
-        accel = estimation_accel(sample, self._threshold, self._schedule, limits)
-        if accel is not None:
-            self._estimator.add(sample.theta_rad, sample.rate_rad_s, accel, sample.beta_rad,
-                                sample.effort_nm)
-        if check is not None:
-            # Reported at once, beside what the last control step found (the watch's held
-            # finding in place of the one that step saw): a sample's finding does not hide
-            # the others until the next step.
-            others = self._step.findings if self._step is not None else ()
-            level, message = summarize((*others, self._watch.check.finding), check.message)
-            self._set_state(message, level)
+        found = self.controller.take_sample(JointSample(t, msg.position[0], msg.velocity[0],
+                                                        msg.position[1], msg.effort[1]))
+        if found is not None:
+            self._set_state(found.message, found.level)
 
     # -- the loop -----------------------------------------------------------------------
 
@@ -365,26 +289,17 @@ class PreloadController(Node):
         t = convert.seconds(joints.header.stamp)
         if self.get_parameter('use_sim_time').value:
             self._lag = max(self.get_clock().now().nanoseconds * 1e-9 - t, 0.0)
-        est = self._estimator.estimate()
-        self._estimate = est
-        if math.isfinite(est.mass_kg):
-            self.pub_estimate.publish(Float64(data=float(est.mass_kg)))
-        if self._fuse():
-            self._rebuild()
         self.steps += 1
         self._step_stamps = (t if self.steps == 1 else self._step_stamps[0], t)
-        state = ControlState(self.settings, self.planning, self.motor, self._fusion,
-                             self._schedule, self._motor_position, self._watch.overload,
-                             self._watch.check, self._lag)
-        step = control_step(state, JointSample(t, joints.position[0], joints.velocity[0]))
+        step = self.controller.step(JointSample(t, joints.position[0], joints.velocity[0]),
+                                    self._lag)
         self._step = step
-        self._load = step.load_nm
-        self.required_threshold = step.required_threshold
-        self.setpoint = step.setpoint
-        self.pub_setpoint.publish(Float64(data=float(self.setpoint)))
-        self.pub_required.publish(Float64(data=float(self.required_threshold)))
+        est = self.controller.estimate
+        if math.isfinite(est.mass_kg):
+            self.pub_estimate.publish(Float64(data=float(est.mass_kg)))
+        self.pub_setpoint.publish(Float64(data=float(step.setpoint)))
+        self.pub_required.publish(Float64(data=float(step.required_threshold)))
         self._publish_prediction(joints)
-        self._ready = step.readiness
         self._publish_ready()
         self._set_state(step.message, step.level)
 
@@ -394,27 +309,29 @@ class PreloadController(Node):
             self._publish_diagnostics()   # at once on a change of level
 
     def _publish_ready(self, force: bool = False) -> None:
-        ready = self._ready
+        ready = self._step.readiness if self._step is not None else None
         if ready is None:
             return
-        key = (ready.level, self._plan_stamp)
+        ctl = self.controller
+        key = (ready.level, ctl.plan_stamp)
         if not force and key == self._ready_sent:
             return
         self._ready_sent = key
         self.pub_ready.publish(convert.status(
             'preload_controller/ready', ready.level, ready.message,
-            {'plan_stamp': float(self._plan_stamp), 'required_preload_m': ready.required_m,
+            {'plan_stamp': float(ctl.plan_stamp), 'required_preload_m': ready.required_m,
              'time_needed_s': ready.time_needed_s, 'time_left_s': ready.time_left_s,
-             'motor_position_m': float(self._motor_position)}))
+             'motor_position_m': float(ctl.motor_position_m)}))
 
     def _publish_prediction(self, joints: JointState) -> None:
+        ctl = self.controller
         with self._table_lock:
-            table: Optional[ImpactTable] = self._tables.get(self._locked)
+            table: Optional[ImpactTable] = self._tables.get(ctl.locked)
         if table is None:
             return
         y = tuple(joints.position[:3]) + tuple(joints.velocity[:3])
-        speed = math.hypot(*self._dyn.tip_velocity(y))
-        preload = self._motor_position if self._motor_position is not None else self.setpoint
+        speed = math.hypot(*ctl.dynamics.tip_velocity(y))
+        preload = ctl.motor_position_m if ctl.motor_position_m is not None else self.setpoint
         hic36, force = table.predict(speed, preload)
         self.pub_hic.publish(Float64(data=float(hic36)))
         self.pub_force.publish(Float64(data=float(force)))
@@ -422,30 +339,27 @@ class PreloadController(Node):
     def _publish_diagnostics(self) -> None:
         message, level = self.state
         self._sent_level = level
-        nan = float('nan')
+        ctl, step, nan = self.controller, self._step, math.nan
         age = math.inf if self._joints_wall is None else time.monotonic() - self._joints_wall
-        est = self._estimate
-        sources = self._fusion.sources
+        est, sources = ctl.estimate, ctl.fusion.sources
+        ready = step.readiness if step is not None else None
         values = {'mode': self.settings.mode,
-                  'required_threshold_nm': float(self.required_threshold)
-                  if self.required_threshold is not None else nan,
-                  'actual_threshold_nm': float(self._threshold)
-                  if self._threshold is not None else nan,
-                  'load_nm': float(self._load),
-                  'margin': float(self.rule.margin),
-                  'payload_planned_kg': float(self._fusion.planned_kg),
+                  'required_threshold_nm': _number(step and step.required_threshold),
+                  'actual_threshold_nm': _number(ctl.threshold_nm),
+                  'load_nm': _number(step and step.load_nm),
+                  'margin': float(self.settings.margin),
+                  'payload_planned_kg': float(ctl.fusion.planned_kg),
                   'payload_declared_kg': float(sources.get('declared', nan)),
                   'payload_arm_kg': float(sources.get('arm/payload', nan)),
                   'payload_estimate_kg': float(est.mass_kg),
                   'payload_estimate_stderr_kg': float(est.stderr_kg),
                   'payload_estimate_settled': bool(est.settled),
-                  'motor_position_m': float(self._motor_position)
-                  if self._motor_position is not None else nan,
-                  'setpoint_m': float(self.setpoint) if self.setpoint is not None else nan,
-                  'ready': LEVEL_NAMES[self._ready.level] if self._ready else 'unknown',
+                  'motor_position_m': _number(ctl.motor_position_m),
+                  'setpoint_m': _number(self.setpoint),
+                  'ready': LEVEL_NAMES[ready.level] if ready else 'unknown',
                   'control_lag_s': float(self._lag),
                   'input_age_s': float(age),
-                  'plan_points': len(self._plan_points)}
+                  'plan_points': len(ctl.plan_points)}
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.status = [convert.status(names.PRELOAD_CONTROLLER, level, message, values)]
@@ -458,6 +372,11 @@ class PreloadController(Node):
               f'joint_states stamps {first!r} to {last!r} s (rate {self.settings.rate:g} Hz '
               'of simulated time)', file=sys.stderr, flush=True)
         super().destroy_node()
+
+
+def _number(value: Optional[float]) -> float:
+    """Return a value as a float, nan for None (not known yet)."""
+    return math.nan if value is None else float(value)
 
 
 def main(args=None) -> None:

@@ -30,6 +30,8 @@ The tests' own support code: helpers the test modules import, never collected as
   store, so bag tests need no ROS.
 - :mod:`support.monitor_feeder`: a sensor feeder process for the monitor tests and the
   samples it publishes (run as ``python monitor_feeder.py PLAN.json``).
+- :mod:`support.newton`: the tests' own Newton's law for the loads on a closed linkage, and
+  an approach plan.
 - :mod:`support.tolerances`: the tolerances several modules share, each with what it
   stands for.
 - :mod:`support.skips`: the pytest plugin behind ``SAFE_LINKAGE_EXPECTED_SKIPS`` (loaded by

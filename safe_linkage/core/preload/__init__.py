@@ -21,7 +21,9 @@ The preload controller's core, ROS-free: one concern a module.
   and whether the motor is ready for it.
 - ``payload``: the payload planned for: the least-squares estimate and every source fused.
 - ``watch``: the check that the linkage is closed out of contact, on every sample.
-- ``controller``: the settings and the control step.
+- ``controller``: the ROS-free ``Controller`` (what the node forwards every message to) and
+  its control step.
+- ``settings``: the controller's settings, each default, unit, range and description once.
 - ``prediction``: predicted head-impact figures against tip speed and preload.
 - ``findings``: the levels, the record of a finding, and how findings are summed up.
 

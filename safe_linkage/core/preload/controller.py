@@ -13,7 +13,12 @@
 # limitations under the License.
 
 """
-The preload controller's step: its settings, and the setpoint and findings at one instant.
+The preload controller without ROS: the :class:`Controller`, and its step at one instant.
+
+A :class:`Controller` holds what the controller knows between messages (the estimator, the
+watch, the payload fusion with its latch, the schedule); a node forwards each message to it
+and publishes what it returns. Its step (:func:`control_step`) is a plain function of a
+:class:`ControlState` and the sample.
 
 Auto mode keeps the threshold at the rule's (:mod:`safe_linkage.core.preload.rule`) for
 the present load, raised to the schedule's setpoint over the motion plan and, for a while
@@ -23,163 +28,24 @@ says where that does not cover the load or the plan.
 
 from dataclasses import dataclass
 import math
-from typing import List, Optional, Sequence, Tuple
+from typing import Callable, List, Mapping, Optional, Sequence, Tuple
 
-from safe_linkage.core.errors import check_range, ParameterError, SafeLinkageError
+from safe_linkage.core.dynamics import ArmDynamics
 from safe_linkage.core.linkage import (linkage_load, LinkageLoad, preload_for_threshold,
                                        TensorMotor, threshold_for_preload)
 from safe_linkage.core.preload.findings import ERROR, Finding, OK, summarize, WARN
-from safe_linkage.core.preload.payload import PayloadFusion
-from safe_linkage.core.preload.rule import PreloadRule, required_preload
-from safe_linkage.core.preload.schedule import (plan_schedule, preload_speed, PreloadSchedule,
-                                                Readiness, READY_SPEED_FRACTION,
-                                                SCHEDULE_GRID, SCHEDULE_SPEED_FRACTION)
-from safe_linkage.core.preload.watch import (HeldFinding, JointSample, NO_FINDING,
-                                             NO_OVERLOAD, Overload)
-from safe_linkage.core.scenario import Linkage, Scenario
+from safe_linkage.core.preload.payload import (fuse_payload, PayloadEstimator, PayloadFusion,
+                                               plan_payload)
+from safe_linkage.core.preload.rule import required_preload
+from safe_linkage.core.preload.schedule import (preload_speed, PreloadSchedule, Readiness,
+                                                READY_SPEED_FRACTION)
+from safe_linkage.core.preload.settings import ControllerSettings
+from safe_linkage.core.preload.watch import (estimation_accel, HeldFinding, JointSample,
+                                             LinkageWatch, NO_FINDING, NO_OVERLOAD, Overload,
+                                             WatchLimits)
+from safe_linkage.core.scenario import Scenario
 
-__all__ = ['MODES', 'ControllerSettings', 'ControlState', 'ControlStep', 'control_step',
-           'check_manual']
-
-
-MODES = ('auto', 'manual')
-"""The controller's modes: follow the loads, or hold what the operator set."""
-
-
-@dataclass(frozen=True)
-class ControllerSettings:
-    """
-    The preload controller's settings (its ROS parameters), checked on construction.
-
-    Each range is :attr:`RANGES`' (the parameter descriptors take theirs from it). Limits
-    that depend on the spring are checked against a linkage by :meth:`checked_for`.
-
-    Parameters
-    ----------
-    payload_mass
-        Payload at the distal tip, as declared [kg].
-    payload_tolerance
-        Largest difference between payload sources that still agrees [kg].
-    margin
-        Required threshold over the load [-].
-    min_threshold
-        Floor of the required threshold [N·m].
-    mode
-        ``'auto'`` follows the loads; ``'manual'`` holds ``manual_threshold`` if it is above
-        0, else ``manual_preload``.
-    manual_preload
-        x_so held in manual mode [m].
-    manual_threshold
-        Threshold held in manual mode [N·m] (0: use ``manual_preload``).
-    input_timeout
-        Age of joint_states (wall clock) past which it is stale [s].
-    lead_time
-        How much earlier than the motor needs the preload is raised [s, sim time].
-    rate
-        Control rate in simulated time [Hz].
-    flex_tolerance
-        How far the linkage rotation may pass the structural flex out of contact before
-        the linkage counts as open [rad].
-
-    Raises
-    ------
-    ParameterError
-        For a value outside its range, naming it, its unit, the value and the range.
-    SafeLinkageError
-        For an unknown mode.
-
-    """
-
-    payload_mass: float = 0.0
-    payload_tolerance: float = 0.2
-    margin: float = 1.2
-    min_threshold: float = 0.5
-    mode: str = 'auto'
-    manual_preload: float = 0.0
-    manual_threshold: float = 0.0
-    input_timeout: float = 0.5
-    lead_time: float = 0.3
-    rate: float = 50.0
-    flex_tolerance: float = 1e-4
-
-    RANGES = {
-        'payload_mass': ('kg', 0.0, 1000.0),
-        'payload_tolerance': ('kg', 0.0, 1000.0),
-        'margin': ('', 1.0, 10.0),
-        'min_threshold': ('N·m', 0.0, 1000.0),
-        'manual_preload': ('m', 0.0, math.inf),
-        'manual_threshold': ('N·m', 0.0, 1000.0),
-        'input_timeout': ('s', 0.01, 60.0),
-        'lead_time': ('s', 0.0, 10.0),
-        'rate': ('Hz', 1.0, 1000.0),
-        'flex_tolerance': ('rad', 0.0, 1.0),
-    }
-    """``{name: (unit, low, high)}``: closed ranges. ``manual_preload``'s upper bound is the
-    spring's usable compression, see :meth:`checked_for`."""
-
-    def __post_init__(self) -> None:
-        PreloadRule(self.margin, self.min_threshold)   # its checks first, with its messages
-        if self.mode not in MODES:
-            raise SafeLinkageError(f"mode = {self.mode!r} is invalid; valid: 'auto' or 'manual'")
-        for name, (unit, low, high) in self.RANGES.items():
-            object.__setattr__(self, name, check_range(name, unit, getattr(self, name), low,
-                                                       high))
-
-    @property
-    def rule(self) -> PreloadRule:
-        """Return the rule these settings give (margin and floor)."""
-        return PreloadRule(self.margin, self.min_threshold)
-
-    def checked_for(self, linkage: Linkage) -> 'ControllerSettings':
-        """
-        Return these settings after checking the manual values against a linkage's spring.
-
-        Raises
-        ------
-        ParameterError
-            When ``manual_preload`` exceeds ``linkage.max_preload``, or ``manual_threshold``
-            the threshold at it (equations (1)-(2)).
-
-        """
-        if self.manual_preload > linkage.max_preload:
-            raise ParameterError('manual_preload', 'm', self.manual_preload,
-                                 f'[0, {linkage.max_preload:g}]',
-                                 'the usable compression of the spring, linkage.max_preload')
-        top = threshold_for_preload(linkage, linkage.max_preload)
-        if self.manual_threshold > top:
-            raise ParameterError('manual_threshold', 'N·m', self.manual_threshold,
-                                 f'[0, {top:.4g}]', 'r K_s linkage.max_preload')
-        return self
-
-    def schedule(self, scenario: Scenario, points: Sequence[tuple], motor: TensorMotor,
-                 stamp: float = 0.0) -> Optional['PreloadSchedule']:
-        """
-        Return the controller's schedule over a plan's points, or None for an empty plan.
-
-        :func:`plan_schedule` with these settings' rule and lead, on a grid of
-        :data:`SCHEDULE_GRID`, for a motor at :data:`SCHEDULE_SPEED_FRACTION` of the tensor
-        motor's preload speed limit.
-
-        Parameters
-        ----------
-        scenario
-            The planning scenario (the payload planned for).
-        points
-            ``(t, theta, theta', theta'')`` of the plan [s, rad, rad/s, rad/s²].
-        motor
-            The tensor motor.
-        stamp
-            The plan's stamp [s].
-
-        Returns
-        -------
-        PreloadSchedule or None
-            The schedule.
-
-        """
-        return plan_schedule(scenario, self.rule, points,
-                             preload_speed(motor, SCHEDULE_SPEED_FRACTION), self.lead_time,
-                             SCHEDULE_GRID, stamp)
+__all__ = ['Controller', 'ControlState', 'ControlStep', 'control_step', 'check_manual']
 
 
 @dataclass(frozen=True)
@@ -384,3 +250,190 @@ def check_manual(held_threshold: float, load_nm: float, margin: float) -> Tuple[
         return WARN, (f'manual threshold {held_threshold:.3f} N·m below margin x load = '
                       f'{margin:g} x {abs(load_nm):.3f} N·m = {need:.3f} N·m')
     return OK, 'manual'
+
+
+ReplanCallback = Callable[[Scenario], None]
+"""Called with the new planning scenario each time the controller replans."""
+
+
+class Controller:
+    """
+    The preload controller without ROS: what it holds between messages, and its answers.
+
+    It holds the payload estimator, the linkage watch, the payload fusion with its latch on
+    the last settled estimate, and the schedule over the motion plan. A node forwards every
+    message to it (:meth:`take_sample`, :meth:`take_plan`, :meth:`take_payload`, ...) and
+    publishes what :meth:`step` and :meth:`take_sample` return.
+
+    Parameters
+    ----------
+    scenario
+        The scenario as declared (its payload is not the one planned for: see
+        :attr:`fusion`).
+    settings
+        The controller's settings.
+    on_replan
+        Called with the planning scenario at construction and each time it is rebuilt
+        (e.g. to recompute the impact prediction for it).
+
+    Attributes
+    ----------
+    planning
+        The scenario planned for: the declared one with the fused payload.
+    fusion
+        The payload planned for and what every source said.
+    estimate
+        The estimator's last estimate (at the last control step).
+    schedule
+        The schedule over the motion plan, None without one.
+    last_step
+        The last control step's decision, None before the first.
+
+    """
+
+    def __init__(self, scenario: Scenario, settings: ControllerSettings,
+                 on_replan: Optional[ReplanCallback] = None) -> None:
+        self.scenario = scenario
+        self.settings = settings
+        self._on_replan = on_replan
+        self.estimator = PayloadEstimator(scenario)
+        self.estimate = self.estimator.estimate()
+        self.watch = LinkageWatch()
+        self.latched_payload_kg: Optional[float] = None
+        # The last estimate that settled [kg]: planned for until a new one settles, so that
+        # a window whose spread grows (samples near a contact) does not drop the plan back
+        # to a declared payload the estimate has shown wrong.
+        self.settled_kg: Optional[float] = None
+        self.fusion = fuse_payload(settings.payload_mass, None, None,
+                                   settings.payload_tolerance)
+        self.plan_points: List[tuple] = []
+        self.plan_stamp = math.nan
+        self.schedule: Optional[PreloadSchedule] = None
+        self.locked = scenario.linkage.locked
+        self.motor_position_m: Optional[float] = None
+        self.threshold_nm: Optional[float] = None
+        self.last_step: Optional[ControlStep] = None
+        self._replan()
+
+    # -- configuration ------------------------------------------------------------------
+
+    def planning_for(self, overrides: Mapping[str, object], payload_kg: float) -> Scenario:
+        """Return the declared scenario with ``overrides`` and a payload [kg] in place."""
+        return self.scenario.with_overrides({**overrides, 'arm.payload': payload_kg})
+
+    def configure(self, settings: ControllerSettings,
+                  scenario: Optional[Scenario] = None) -> None:
+        """
+        Take new settings and, where given, a new declared scenario; then replan.
+
+        A new scenario is a new arm: the estimator starts again and the settled estimate
+        is forgotten.
+        """
+        self.settings = settings
+        if scenario is not None:
+            self.scenario = scenario
+            self.estimator = PayloadEstimator(scenario)
+            self.settled_kg = None
+        self._fuse()
+        self._replan()
+
+    # -- inputs -------------------------------------------------------------------------
+
+    def take_plan(self, points: Sequence[tuple], stamp: float) -> None:
+        """Take a motion plan: ``(t, theta, theta', theta'')`` points and its stamp [s]."""
+        self.plan_points = list(points)
+        self.plan_stamp = float(stamp)
+        self._build_schedule()
+
+    def take_payload(self, payload_kg: float) -> None:
+        """Take the simulator's latched ``arm/payload`` [kg]; replan if the plan changes."""
+        self.latched_payload_kg = float(payload_kg)
+        if self._fuse():
+            self._replan()
+
+    def take_locked(self, locked: bool) -> None:
+        """Take whether the linkage is locked (a locked linkage is not watched)."""
+        self.locked = bool(locked)
+
+    def take_motor_position(self, preload_m: float) -> None:
+        """Take the tensor motor's preload [m]."""
+        self.motor_position_m = float(preload_m)
+
+    def take_threshold(self, threshold_nm: float) -> None:
+        """Take the linkage's threshold [N·m]."""
+        self.threshold_nm = float(threshold_nm)
+
+    def take_sample(self, sample: JointSample) -> Optional[Finding]:
+        """
+        Check one measured sample and feed the estimate; return what to report now, or None.
+
+        The watch's finding on the sample, when above OK, is reported at once beside what
+        the last control step found (the watch's held finding in place of the one that step
+        saw): a sample's finding does not hide the others until the next step.
+        """
+        if self.locked:
+            return None
+        limits = WatchLimits(self.settings.margin, self.scenario.linkage.structural_stiffness,
+                             self.settings.flex_tolerance)
+        check = self.watch.examine(sample, self.threshold_nm, self.schedule, limits)
+        accel = estimation_accel(sample, self.threshold_nm, self.schedule, limits)
+        if accel is not None:
+            self.estimator.add(sample.theta_rad, sample.rate_rad_s, accel, sample.beta_rad,
+                               sample.effort_nm)
+        if check is None:
+            return None
+        others = self.last_step.findings if self.last_step is not None else ()
+        return summarize((*others, self.watch.check.finding), check.message)
+
+    def step(self, sample: JointSample, lag_s: float = math.nan) -> ControlStep:
+        """
+        Take one control step at a sample: the estimate, the payload planned for, the step.
+
+        Parameters
+        ----------
+        sample
+            The measured sample (its time, base angle and rate).
+        lag_s
+            How far the step runs behind the simulator [s] (nan when not known).
+
+        Returns
+        -------
+        ControlStep
+            The setpoint, the required threshold and every finding.
+
+        """
+        self.estimate = self.estimator.estimate()
+        if self._fuse():
+            self._replan()
+        state = ControlState(self.settings, self.planning, self.motor, self.fusion,
+                             self.schedule, self.motor_position_m, self.watch.overload,
+                             self.watch.check, lag_s)
+        self.last_step = control_step(state, sample)
+        return self.last_step
+
+    # -- the payload latch and the plan ---------------------------------------------------
+
+    def _fuse(self) -> bool:
+        """Fuse the payload sources; return whether the planned payload changed."""
+        est = self.estimate
+        if est.settled:
+            self.settled_kg = est.mass_kg
+        fusion = fuse_payload(self.settings.payload_mass, self.latched_payload_kg,
+                              self.settled_kg, self.settings.payload_tolerance)
+        fusion = plan_payload(fusion, self.fusion.planned_kg)
+        changed = abs(fusion.planned_kg - self.fusion.planned_kg) > 1e-12
+        self.fusion = fusion
+        return changed
+
+    def _replan(self) -> None:
+        """Rebuild the planning scenario, the motor and the schedule; tell ``on_replan``."""
+        self.planning = self.planning_for({}, self.fusion.planned_kg)
+        self.motor = TensorMotor(self.planning.motor, self.planning.linkage.max_preload)
+        self.dynamics = ArmDynamics(self.planning)
+        self._build_schedule()
+        if self._on_replan is not None:
+            self._on_replan(self.planning)
+
+    def _build_schedule(self) -> None:
+        self.schedule = self.settings.schedule(self.planning, self.plan_points, self.motor,
+                                               self.plan_stamp)

@@ -48,10 +48,13 @@ class PreloadRule:
     margin: float = 1.2
     min_threshold: float = 0.5
 
+    RANGES = {'margin': ('', 1.0, 10.0), 'min_threshold': ('N·m', 0.0, 1000.0)}
+    """``{name: (unit, low, high)}``: closed ranges."""
+
     def __post_init__(self) -> None:
-        object.__setattr__(self, 'margin', check_range('margin', '', self.margin, 1.0, 10.0))
-        object.__setattr__(self, 'min_threshold', check_range(
-            'min_threshold', 'N·m', self.min_threshold, 0.0, 1000.0))
+        for name, (unit, low, high) in self.RANGES.items():
+            object.__setattr__(self, name, check_range(name, unit, getattr(self, name), low,
+                                                       high))
 
     def threshold(self, load_nm: float) -> float:
         """Return the required threshold [N·m] for a load [N·m]."""
