@@ -30,7 +30,8 @@ topic the messages arm_sim published, the contact samples among them, what the m
 took and what the bag holds (read from the bag itself). At 1 the target is at least 0.98
 over the run and 0.95 in every cycle; at 0 (as fast as it can) the ratio is the speed.
 
-Run with ``.venv/bin/python bench/bench_launch.py`` (``--duration 120``); to keep the margin
+Run with ``.venv/bin/python bench/bench_launch.py`` (``--duration 120``; ``--quick``: one
+case at real-time factor 0 for 4 s, to check it runs); to keep the margin
 the issue asks for, run it again beside ``stress-ng --cpu 1``. Nothing here is a test:
 timings depend on the machine. Output under ``out/bench_launch/`` (ignored by git).
 """
@@ -199,7 +200,12 @@ def main() -> None:
                         metavar='X', help='cases to run (default: 1 0)')
     parser.add_argument('--out', type=Path, default=ROOT / 'out' / 'bench_launch',
                         help='folder for logs and bags (default: out/bench_launch)')
+    parser.add_argument('--quick', action='store_true',
+                        help="one case, real_time_factor 0, for 4 s (the nodes' start-up "
+                             'and shut-down come on top)')
     args = parser.parse_args()
+    if args.quick:
+        args.duration, args.real_time_factor = 4.0, [0.0]
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     os.environ.setdefault('ROS_DOMAIN_ID', str(150 + os.getpid() % 50))
     out = args.out / time.strftime('%Y%m%d_%H%M%S')

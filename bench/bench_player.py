@@ -27,7 +27,8 @@ ratio, how far behind schedule the latest message went out and how many went out
 is the player publishing as fast as it can; its throughput over the 20 kHz pair's 40,000
 messages/s is the headroom.
 
-Run with ``.venv/bin/python bench/bench_player.py`` (``--duration 5 --rates 1 2``).
+Run with ``.venv/bin/python bench/bench_player.py`` (``--duration 5 --rates 1 2``;
+``--quick``: 0.5 s of bag at rate 1).
 Nothing here is a test: timings depend on the machine.
 """
 
@@ -171,9 +172,13 @@ def main() -> int:
     parser.add_argument('--counts', help=argparse.SUPPRESS)
     parser.add_argument('--depth', type=int, default=100000, help=argparse.SUPPRESS)
     parser.add_argument('--expect', type=int, default=0, help=argparse.SUPPRESS)
+    parser.add_argument('--quick', action='store_true',
+                        help='0.5 s of bag, played at rate 1 (and the full-speed baseline)')
     args = parser.parse_args()
     if args.role == 'sink':
         return role_sink(args)
+    if args.quick:
+        args.duration, args.rates = 0.5, [1.0]
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                ROS_DOMAIN_ID=os.environ.get('SAFE_LINKAGE_BENCH_DOMAIN', '64'))
     workdir = Path(args.out) / time.strftime('%Y_%m_%d-%H_%M_%S')

@@ -24,7 +24,8 @@ published and recorded per topic (lost = published - recorded), the throughput r
 CPU share of the recorder and of the baseline [% of one core] and their ratio, the time
 ``safe-linkage analyze`` takes on the bag (its own process), and the bag path.
 
-Run with ``.venv/bin/python bench/bench_recorder.py`` (``--duration 30 --rate 5500``).
+Run with ``.venv/bin/python bench/bench_recorder.py`` (``--duration 30 --rate 5500``;
+``--quick``: 2 s at 2000 messages/s).
 Nothing here is a test: timings depend on the machine.
 """
 
@@ -177,7 +178,11 @@ def main():
                         help='folder for the bag and logs (default: %(default)s)')
     parser.add_argument('--role', choices=('publish', 'sink'), help=argparse.SUPPRESS)
     parser.add_argument('--counts', help=argparse.SUPPRESS)
+    parser.add_argument('--quick', action='store_true',
+                        help='2 s of publishing at 2000 messages/s')
     args = parser.parse_args()
+    if args.quick:
+        args.duration, args.rate = 2.0, 2000.0
     if args.role == 'publish':
         return role_publish(args)
     if args.role == 'sink':

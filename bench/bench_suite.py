@@ -31,8 +31,8 @@ recorder in its own) over ``--run-duration`` seconds of simulated time and over 
 timed from start to exit; the steady speed is the difference of the simulated times over the
 difference of the wall times, so start-up and shut-down cancel out (the goal: at least 3).
 
-Run with ``.venv/bin/python bench/bench_suite.py`` (``--cycles 2``). Nothing here is a
-test: timings depend on the machine.
+Run with ``.venv/bin/python bench/bench_suite.py`` (``--cycles 2``; ``--quick``: one cycle
+and a timed run of 1 s). Nothing here is a test: timings depend on the machine.
 """
 
 import argparse
@@ -82,7 +82,8 @@ def run_rate(duration: float) -> None:
         long = timed_run(duration, Path(tmp) / 'long')
     rate = (duration - 0.5) / (long - short)
     print(f'safe-linkage run --bag: {duration:g} s simulated in {long:.2f} s wall, 0.5 s in '
-          f'{short:.2f} s; steady real-time factor {rate:.2f} (goal: at least 3)')
+          f'{short:.2f} s; steady real-time factor {rate:.2f} (goal: at least 3)'
+          + ('; runs this short are no figure, start-up dominates' if duration < 5 else ''))
 
 
 def main() -> None:
@@ -93,7 +94,11 @@ def main() -> None:
                         help='decode every message in Python instead of counting raw bytes')
     parser.add_argument('--run-duration', type=float, default=13.0, metavar='S',
                         help='simulated time of the timed safe-linkage run [s] (0: skip)')
+    parser.add_argument('--quick', action='store_true',
+                        help='one motion cycle, and the timed run over 1 s of simulated time')
     args = parser.parse_args()
+    if args.quick:
+        args.cycles, args.run_duration = 1, 1.0
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     os.environ.setdefault('ROS_DOMAIN_ID', str(150 + os.getpid() % 50))
 
