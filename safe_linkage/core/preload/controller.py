@@ -180,7 +180,7 @@ def _manual(state: ControlState, present: LinkageLoad,
     else:
         setpoint = settings.manual_preload
         threshold = threshold_for_preload(link, setpoint, present.axial_n)
-    levels.append(Finding(*check_manual(threshold, present.torque_nm, settings.margin)))
+    levels.append(check_manual(threshold, present.torque_nm, settings.margin))
     if state.schedule is not None:
         peak = state.schedule.peak_required
         if setpoint < peak - 1e-6:
@@ -239,17 +239,17 @@ def _readiness(state: ControlState, setpoint: float, sample: JointSample,
     return ready
 
 
-def check_manual(held_threshold: float, load_nm: float, margin: float) -> Tuple[int, str]:
+def check_manual(held_threshold: float, load_nm: float, margin: float) -> Finding:
     """
-    Return ``(level, message)`` for a manually held threshold [N·m] against a load [N·m].
+    Return the finding on a manually held threshold [N·m] against a load [N·m].
 
     WARN when the threshold is below ``margin`` times the load: the linkage may open in work.
     """
     need = margin * abs(load_nm)
     if held_threshold < need:
-        return WARN, (f'manual threshold {held_threshold:.3f} N·m below margin x load = '
-                      f'{margin:g} x {abs(load_nm):.3f} N·m = {need:.3f} N·m')
-    return OK, 'manual'
+        return Finding(WARN, f'manual threshold {held_threshold:.3f} N·m below margin x load '
+                       f'= {margin:g} x {abs(load_nm):.3f} N·m = {need:.3f} N·m')
+    return Finding(OK, 'manual')
 
 
 ReplanCallback = Callable[[Scenario], None]
