@@ -45,13 +45,12 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from safe_linkage import names
 from safe_linkage.core.errors import SafeLinkageError
-from safe_linkage.core.linkage import Linkage
 from safe_linkage.core.preload.controller import Controller, ControlStep
 from safe_linkage.core.preload.findings import ERROR, LEVEL_NAMES, WARN
 from safe_linkage.core.preload.prediction import ImpactTable, prediction_tables
 from safe_linkage.core.preload.settings import ControllerSettings, MODES
 from safe_linkage.core.preload.watch import JointSample
-from safe_linkage.core.scenario import Scenario
+from safe_linkage.core.scenario import Linkage, Scenario
 from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.params import (declare_float, declare_scenario, describe,
                                        scenario_overrides, start_up_override, values_of)
@@ -113,6 +112,10 @@ class PreloadController(Node):
         # limits from the spring are checked at a change (manual mode reports at run time
         # what the spring cannot hold).
         self.settings = self._settings()
+        self._table_lock = threading.Lock()
+        self._tables = {}
+        self._table_version = 0
+        self.controller = Controller(scenario, self.settings, on_replan=self._start_tables)
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
         self._create_topics()
@@ -130,10 +133,6 @@ class PreloadController(Node):
         self._ready_sent = None
         self.state = ('waiting for joint_states', WARN)
         self._sent_level = None
-        self._table_lock = threading.Lock()
-        self._tables = {}
-        self._table_version = 0
-        self.controller = Controller(scenario, self.settings, on_replan=self._start_tables)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.timer = self.create_timer(1.0 / self.settings.rate, self._tick, clock=steady)
         self.diag_timer = self.create_timer(1.0, self._diag_tick, clock=steady)
