@@ -27,6 +27,11 @@ threshold / margin and flexes no more than the structural spring allows. It publ
 whether the preload is in place for the planned motion on ``preload_controller/ready``
 (latched), which ``arm_sim`` waits for before an approach.
 
+The node forwards every message to the ROS-free
+:class:`~safe_linkage.core.preload.controller.Controller`, which holds the estimator, the
+watch, the payload fusion and the schedule, and publishes what it returns; it keeps the
+timers, the wall-clock input watch, the impact prediction's background thread and the
+parameters (declared from :class:`~safe_linkage.core.preload.settings.ControllerSettings`).
 The control step runs on the simulation clock: once per ``1 / rate`` of joint_states stamps.
 """
 
