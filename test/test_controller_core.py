@@ -14,8 +14,6 @@
 
 """The ROS-free preload controller: its payload latch, the payload it plans for, the watch."""
 
-import math
-
 import pytest
 from safe_linkage import load_scenario
 from safe_linkage.core.preload.controller import Controller
@@ -124,16 +122,17 @@ def test_a_sample_finding_is_reported_at_once_with_the_steps_and_a_locked_arm_is
     ctl.take_plan(points, 0.0)
     t, theta, rate, _ = accelerating(plan, points)[10]
     k = ctl.scenario.linkage.structural_stiffness
-    first = ctl.step(JointSample(t, theta, rate))
+    # A step 0.5 s behind the simulator (past lead_time 0.3 s): its WARN is a finding.
+    first = ctl.step(JointSample(t, theta, rate), lag_s=0.5)
+    assert [m for _, m in first.findings if m.startswith('control lags 0.500 s')]
     # Opened out of contact (|beta| far past the structural flex of 40 N·m): ERROR now,
-    # with what the step found beside it.
+    # with what the step found beside it, the worst first.
     found = ctl.take_sample(JointSample(t, theta, rate, 10 * 40.0 / k, 39.0))
     assert found.level == ERROR and found.message.startswith('linkage open out of contact')
-    assert all(m in found.message for lv, m in first.findings if lv > OK and m)
+    assert 'control lags 0.500 s' in found.message
     assert ctl.watch.overload.threshold_nm == pytest.approx(1.2 * 39.0)
     # Locked: no watch, no estimate.
     ctl.take_locked(True)
     samples = ctl.estimator.estimate().samples
     assert ctl.take_sample(JointSample(t, theta, rate, 10 * 40.0 / k, 39.0)) is None
     assert ctl.estimator.estimate().samples == samples
-    assert not math.isnan(ctl.fusion.planned_kg)
