@@ -113,9 +113,10 @@ def colcon_install(tmp_path_factory):
 @pytest.fixture(scope='session')
 def suite_run(tmp_path_factory):
     """
-    Record the real suite once for the session: ``safe-linkage run --bag --report``, a locked
-    and a free impact of the reference arm; return the bag folder, the report (parsed
-    strictly: a NaN or an infinity in it fails) and the run's output.
+    Record the real suite once for the session; return its bag, report and output.
+
+    ``safe-linkage run --bag --report``: a locked and a free impact of the reference arm.
+    The report is parsed strictly (a NaN or an infinity in it fails).
 
     In real time (``--real-time-factor 1``), as a user runs it: as fast as possible, on a
     busy machine, the simulator could outrun the controller's process, which then raises

@@ -333,7 +333,7 @@ _NOT_REPLAYED = {'/clock', '/parameter_events', '/rosout', '/diagnostics', '/imp
 
 @pytest.fixture(scope='module')
 def suite_bag(suite_run):
-    """The real suite's bag (``safe-linkage run --bag``): a locked and a free impact."""
+    """Return the real suite's bag (``safe-linkage run --bag``): a locked and a free impact."""
     return suite_run[0]
 
 

@@ -38,8 +38,8 @@ from std_msgs.msg import Bool, Float64
 from std_srvs.srv import SetBool, Trigger
 from support import NodeProcess
 from support.graph import RESEND
+from support.newton import distal_loads
 from support.tolerances import LIVE_GRID
-from test_preload import distal_loads
 from trajectory_msgs.msg import JointTrajectory
 
 pytestmark = [pytest.mark.slow, pytest.mark.e2e]

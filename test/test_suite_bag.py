@@ -35,8 +35,8 @@ from safe_linkage.bag.analyze import analyze_bag
 from safe_linkage.core.impact import simulate
 from safe_linkage.core.motion import MotionSettings
 from safe_linkage.core.scenario import load_scenario
+from support.newton import distal_loads
 from support.tolerances import LIVE_GRID, SHARED_CODE
-from test_preload import distal_loads
 
 pytestmark = [pytest.mark.slow, pytest.mark.e2e]
 

@@ -38,9 +38,9 @@ from std_msgs.msg import Bool, Float64
 from std_srvs.srv import SetBool, Trigger
 from support import BIN, NodeProcess, strict_json, TIMEOUT
 from support.graph import RESEND
+from support.newton import distal_loads
 from support.streams import describe_gaps, grid_gaps, pair_by_stamp, stream_holes
 from support.tolerances import LIVE_GRID
-from test_preload import distal_loads
 
 pytestmark = [pytest.mark.slow, pytest.mark.e2e]
 

@@ -47,8 +47,10 @@ def safe_linkage(*args, cwd=None, env: Optional[Mapping[str, str]] = None,
 
 def strict_json(text: str):
     """
-    Parse ``text`` as strict RFC 8259 JSON: ``NaN``, ``Infinity`` and ``-Infinity`` (which
-    Python's own parser accepts and ``JSON.parse`` refuses) raise ``ValueError``.
+    Parse ``text`` as strict RFC 8259 JSON.
+
+    ``NaN``, ``Infinity`` and ``-Infinity`` (which Python's own parser accepts and
+    ``JSON.parse`` refuses) raise ``ValueError``.
     """
     def refuse(token):
         raise ValueError(f'{token} is not JSON (RFC 8259): {text[:200]!r}')
