@@ -199,7 +199,12 @@ def _start(suite: _Suite, args: argparse.Namespace, argv: List[str]) -> None:
     if args.bag:
         suite.recorder = _start_recorder(args.bag, argv)
     suite.executor = events_executor()
-    suite.monitor = ImpactMonitor(parameter_overrides=[Parameter('use_sim_time', value=True)])
+    from safe_linkage.core.scenario import load_scenario
+
+    # The pressure of the ISO/TS 15066 verdict is over the simulated cover's area.
+    area = load_scenario(args.scenario).cover.area
+    suite.monitor = ImpactMonitor(parameter_overrides=[
+        Parameter('use_sim_time', value=True), Parameter('pfl_contact_area', value=area)])
     _add(suite, suite.monitor)
     if not args.no_controller:
         _add(suite, PreloadController(parameter_overrides=ctl_params))

@@ -32,6 +32,14 @@ had at the impact's start stamp, held from the stamped streams ``tip/twist``,
 context stream that has a publisher has passed its start, at most until the contact
 streams are ``max_delay`` past its end (or ``event_timeout`` without any message); a
 report made without one of them says so in its ``problems``.
+
+Every report carries the impact's ISO/TS 15066 assessment (``pfl.*``, from
+:mod:`safe_linkage.core.pfl_measured`, as ``analyze`` writes it) and the Prasad–Mertz
+``ais3_risk`` from HIC36, for the body region of ``pfl_region`` in ``pfl_limits``, the
+pressure over ``pfl_contact_area``; an impact over the region's limits is WARN. Transient
+contact with the skull, the forehead or the face is reported ``not permissible`` whatever
+the force (the standard gives no transient values for them), with how it compares with
+their quasi-static values.
 """
 
 from collections import deque
@@ -53,6 +61,10 @@ from safe_linkage import names
 from safe_linkage.core.context import ImpactContext
 from safe_linkage.core.errors import check_range, ParameterError
 from safe_linkage.core.events import DetectorSettings, EventDetector, ImpactEvent
+from safe_linkage.core.pfl import BodyRegion
+from safe_linkage.core.pfl_measured import (CONTACT_AREA, CONTACT_AREA_RANGE,
+                                            measured_assessment, measured_region, MeasuredPfl,
+                                            report_values)
 from safe_linkage.core.scenario import GRAVITY
 from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.params import declare, declare_float, describe, values_of
@@ -70,6 +82,7 @@ _RESTART_KEYS = ('force_on', 'force_off', 'merge_window', 'max_delay', 'min_acce
 _CONTEXT_HORIZON = 30.0  # s of stamp time of context samples kept (an event lasts < 5 s)
 # The ROS parameter of each DetectorSettings field: the core names the quantity, a refusal
 # names the parameter the user set.
+_PFL_PARAMETERS = {'limits': 'pfl_limits', 'region': 'pfl_region', 'area': 'pfl_area'}
 _DETECTOR_PARAMETERS = {'on_threshold': 'force_on', 'off_threshold': 'force_off',
                         'merge_window': 'merge_window', 'max_delay': 'max_delay',
                         'min_accel_rate': 'min_accel_rate', 'cfc': 'cfc'}
@@ -105,19 +118,22 @@ class ImpactLimits:
                                      f'[0, {kind}_error = {error!r}]')
 
 
-def event_level(event: ImpactEvent, limits: ImpactLimits) -> bytes:
+def event_level(event: ImpactEvent, limits: ImpactLimits,
+                pfl: Optional[MeasuredPfl] = None) -> bytes:
     """
-    Return OK, WARN or ERROR for an event against HIC36 and peak-force limits.
+    Return OK, WARN or ERROR for an event against HIC36, peak-force and ISO/TS 15066 limits.
 
     An impact whose HIC could not be measured is ERROR (its injury figure is unknown); one
-    with doubtful data (``event.problems``) is at least WARN.
+    with doubtful data (``event.problems``), or whose force or pressure exceeds the body
+    region's limits (``pfl``), is at least WARN.
     """
     if not event.measured:
         return DiagnosticStatus.ERROR
     if event.hic36 > limits.hic36_error or event.peak_force_n > limits.peak_force_error:
         return DiagnosticStatus.ERROR
     if (event.hic36 > limits.hic36_warn or event.peak_force_n > limits.peak_force_warn
-            or event.problems or event.truncated):
+            or event.problems or event.truncated
+            or (pfl is not None and pfl.assessment.within_limits is False)):
         return DiagnosticStatus.WARN
     return DiagnosticStatus.OK
 
@@ -214,6 +230,22 @@ class ImpactMonitor(Node):
                       'SAE J211 channel frequency class the head acceleration is filtered '
                       'with, zero phase, per impact; 0: no filter', 'Hz', 0.0, 1e5,
                       read_only=True, constraints='0 or the class, e.g. 1000')
+        self.declare_parameter('pfl_limits', '', describe(
+            'ISO/TS 15066 limits file every impact is assessed against: a YAML file or a '
+            'name on the configuration path; empty: the shipped iso_ts_15066', kind=str,
+            constraints='a limits file that loads (docs/pfl.md)'))
+        self.declare_parameter('pfl_region', '', describe(
+            'body region of the ISO/TS 15066 assessment, a key of the limits file; empty: '
+            'its default_region (skull_forehead)', kind=str,
+            constraints='a region of pfl_limits'))
+        self.declare_parameter('pfl_area', '', describe(
+            "the region's area whose pressure limit applies; empty: its lowest (temple for "
+            'skull_forehead)', kind=str, constraints='an area of pfl_region'))
+        declare_float(self, 'pfl_contact_area', CONTACT_AREA,
+                      'contact area the peak force is spread over for the ISO/TS 15066 '
+                      "pressure (a force sensor measures none: the cover's, cover.area)",
+                      'm²', *CONTACT_AREA_RANGE)
+        self.pfl_region = self._pfl_region()
         self._accel_kind = self._choice('accel_type', 'AccelStamped', convert.ACCEL_MESSAGES,
                                         'message type of head/accel')
         self._force_kind = self._choice('force_type', 'WrenchStamped', convert.FORCE_MESSAGES,
@@ -231,7 +263,7 @@ class ImpactMonitor(Node):
         self.reports = 0
         self._held: List[ImpactEvent] = []   # closed, waiting for their context
         self._started = time.monotonic()
-        self._last_impact: Optional[Tuple[bytes, str]] = None
+        self._last_impact: Optional[Tuple[bytes, str, dict]] = None
         self._level: Optional[bytes] = None
         self._published_at = -math.inf
         self.pub_report = self.create_publisher(DiagnosticArray, topics.IMPACT_REPORT,
@@ -319,6 +351,13 @@ class ImpactMonitor(Node):
         return ParameterError(_DETECTOR_PARAMETERS.get(exc.quantity, exc.quantity), exc.unit,
                               exc.value, exc.valid_range, reason)
 
+    def _pfl_region(self, changes: Optional[dict] = None) -> BodyRegion:
+        """Return the body region assessed (with ``changes``); a refusal names the parameter."""
+        changes = changes or {}
+        get = {key: changes.get(name, self.get_parameter(name).value)
+               for key, name in _PFL_PARAMETERS.items()}
+        return measured_region(get['limits'], get['region'], get['area'], _PFL_PARAMETERS)
+
     def limits(self, changes: Optional[dict] = None) -> ImpactLimits:
         """Return the HIC36 and peak-force limits in force (with ``changes``)."""
         changes = changes or {}
@@ -331,14 +370,19 @@ class ImpactMonitor(Node):
         try:
             self._settings(changes)
             self.limits(changes)
+            if set(_PFL_PARAMETERS.values()) & set(changes):
+                self._pfl_region(changes)
         except ParameterError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
 
     def _apply(self, parameters: List[Parameter]) -> None:
-        if set(_RESTART_KEYS) & set(values_of(parameters)):
+        changed = set(values_of(parameters))
+        if set(_RESTART_KEYS) & changed:
             # The detector's thresholds hold from the next event on.
             self.detector.settings = self._settings()
+        if set(_PFL_PARAMETERS.values()) & changed:
+            self.pfl_region = self._pfl_region()   # from the next report on
 
     def close(self, reason: str = '') -> List[ImpactEvent]:
         """
@@ -472,8 +516,9 @@ class ImpactMonitor(Node):
         msg.header.stamp = self.get_clock().now().to_msg()
         streams = convert.status('impact_monitor: streams', level,
                                  '; '.join(problems) or 'both streams arriving', values)
-        impact_level, line = self._last_impact or (DiagnosticStatus.OK, 'no impact yet')
-        impact = convert.status('impact_monitor: last impact', impact_level, line, {})
+        impact_level, line, judged = self._last_impact or (DiagnosticStatus.OK,
+                                                           'no impact yet', {})
+        impact = convert.status('impact_monitor: last impact', impact_level, line, judged)
         msg.status = [streams, impact]
         self.pub_diag.publish(msg)
 
@@ -547,7 +592,10 @@ class ImpactMonitor(Node):
             counts[f'{name}_not_finite'] = c.not_finite
         values = event_values(event, context)
         values.update(counts)
-        level = event_level(event, self.limits())
+        pfl = measured_assessment(event.peak_force_n, event.hic36, self.pfl_region,
+                                  self.get_parameter('pfl_contact_area').value)
+        values.update(report_values(pfl))
+        level = event_level(event, self.limits(), pfl)
         hic36 = (f'{event.hic36:.2f} ({1e3 * event.hic36_t1_s:.1f}-'
                  f'{1e3 * event.hic36_t2_s:.1f} ms)' if event.measured
                  else 'not measured')
@@ -556,7 +604,8 @@ class ImpactMonitor(Node):
         line = (f'impact {event.index}: HIC36 {hic36}, HIC15 '
                 f'{event.hic15:.2f}, peak force {event.peak_force_n:.1f} N, peak accel '
                 f'{event.peak_accel_mps2:.1f} m/s², at {context["impact_speed_mps"]:.3f} '
-                f'm/s, {lock}, threshold {context["threshold_nm"]:.3g} N·m: {_LEVELS[level]}'
+                f'm/s, {lock}, threshold {context["threshold_nm"]:.3g} N·m, '
+                f'{_pfl_text(pfl)}: {_LEVELS[level]}'
                 + (' (truncated)' if event.truncated else '')
                 + (f' [{"; ".join(event.problems)}]' if event.problems else ''))
         msg = DiagnosticArray()
@@ -570,7 +619,18 @@ class ImpactMonitor(Node):
             self.get_logger().info(line)
         else:
             self.get_logger().warning(line)
-        self._last_impact = (level, line)
+        self._last_impact = (level, line, report_values(pfl))
+
+
+def _pfl_text(pfl: MeasuredPfl) -> str:
+    """Return the ISO/TS 15066 verdict of a report's line, with the force over its limit."""
+    a = pfl.assessment
+    ratio = '' if a.force_ratio is None else (
+        f', force {a.force_ratio:.3g} × {a.force_limit_n:g} N')
+    within = '' if a.within_limits is None or a.verdict != 'not permissible' else (
+        ', within its quasi-static limits' if a.within_limits
+        else ', over its quasi-static limits')
+    return f'ISO/TS 15066 {a.region}: {a.verdict}{within}{ratio}, p(AIS>=3) {pfl.ais3_risk:.3g}'
 
 
 def main(args=None) -> None:
