@@ -303,6 +303,28 @@ def test_the_analysis_equals_the_monitor_fed_the_same_messages(sim_bags, name):
                                                         rel=SHARED_CODE), 'threshold_nm'
         else:
             assert impact.threshold_nm == math.inf
+        # The same ISO/TS 15066 assessment and AIS risk: every pfl.* key the monitor wrote,
+        # the same text or, for a number, the same number to round-off.
+        assert impact.ais3_risk == pytest.approx(report['ais3_risk'], rel=SHARED_CODE)
+        ours = {key: as_report(text) for key, text in impact.pfl.key_values()}
+        theirs = {key: value for key, value in report.items() if key.startswith('pfl.')}
+        assert set(ours) == set(theirs) and len(ours) == 26
+        for key, value in ours.items():
+            if isinstance(value, float):
+                assert value == pytest.approx(theirs[key], rel=SHARED_CODE), key
+            else:
+                assert value == theirs[key], key
+        assert report['pfl.verdict'] == 'not permissible'   # the head: transient contact
+
+
+def as_report(text):
+    """Return a key-value text as a parsed report holds it (bool, float, else the text)."""
+    if text in ('true', 'false'):
+        return text == 'true'
+    try:
+        return float(text)
+    except ValueError:
+        return text
 
 
 @pytest.mark.e2e
@@ -343,6 +365,17 @@ def test_text_csv_and_plots(sim_bags, tmp_path):
         rows = list(csv.DictReader(stream))
     assert rows[0]['bag'] == 'locked'
     assert rel(float(rows[0]['hic36']), offline.hic36) < APPROACH_LEFTOVERS
+    # The ISO/TS 15066 columns, by hand: the skull and forehead's 130 N and 110 N/cm² over
+    # the default 4 cm².
+    force = float(rows[0]['peak_force_n'])
+    assert rows[0]['pfl.region'] == 'skull_forehead' and rows[0]['pfl.area'] == 'temple'
+    assert rows[0]['pfl.verdict'] == 'not permissible'
+    assert rows[0]['pfl.within_limits'] == ('true' if force <= 130.0 else 'false')
+    assert float(rows[0]['pfl.force_ratio']) == pytest.approx(force / 130.0, rel=1e-12)
+    assert float(rows[0]['pfl.peak_pressure_pa']) == pytest.approx(force / 4e-4, rel=1e-12)
+    assert float(rows[0]['pfl.energy_j']) == pytest.approx(force ** 2 / 3e5, rel=1e-12)
+    assert 'ISO/TS 15066, skull and forehead (temple), transient contact: not permissible' \
+        in out.stdout and 'p(AIS>=3)' in out.stdout
     with open(tmp_path / 'csv' / 'locked_impact1.csv', newline='') as stream:
         series = list(csv.DictReader(stream))
     peak = max(float(r['force_n']) for r in series if r['force_n'])
@@ -350,6 +383,40 @@ def test_text_csv_and_plots(sim_bags, tmp_path):
     for image in ('locked_impact1.png', 'free_impact1.png', 'overlay.png'):
         data = (tmp_path / 'plots' / image).read_bytes()
         assert data[:8] == b'\x89PNG\r\n\x1a\n' and len(data) > 10_000
+
+
+def strict(text):
+    """Return JSON text parsed, failing on NaN or Infinity (strict JSON has neither)."""
+    def refuse(name):
+        raise AssertionError(f'not strict JSON: {name}')
+    return json.loads(text, parse_constant=refuse)
+
+
+@pytest.mark.e2e
+def test_the_region_options_and_strict_json(sim_bags):
+    locked, _ = sim_bags['locked']
+    out = run_cli(locked, '--json', '--region', 'chest', '--area', 'pectoral_muscle',
+                  '--contact-area', '0.001')
+    assert out.returncode == 0, out.stderr
+    first = strict(out.stdout)['bags'][0]['impacts'][0]
+    pfl = first['pfl']
+    assert (pfl['region'], pfl['area'], pfl['contact_area_m2']) == \
+        ('chest', 'pectoral_muscle', 0.001)
+    # The chest permits transient contact: twice its 140 N and 170 N/cm².
+    assert pfl['limits_basis'] == 'transient' and pfl['force_limit_n'] == 280.0
+    assert pfl['pressure_limit_pa'] == pytest.approx(340e4, rel=1e-15)
+    assert pfl['force_ratio'] == pytest.approx(first['peak_force_n'] / 280.0, rel=1e-12)
+    assert pfl['verdict'] == ('within limits' if pfl['within_limits'] else 'exceeds limits')
+    assert 0.0 <= first['ais3_risk'] < 1.0
+    assert first['threshold_nm'] is None  # inf, locked: null in strict JSON
+    # The head's missing transient limit is null too.
+    head = strict(run_cli(locked, '--json').stdout)['bags'][0]['impacts'][0]['pfl']
+    assert head['transient_force_limit_n'] is None and head['verdict'] == 'not permissible'
+    one_error_line(run_cli(locked, '--region', 'elbow'), "--region = 'elbow' is invalid",
+                   "'skull_forehead'")
+    one_error_line(run_cli(locked, '--region', 'face', '--area', 'temple'),
+                   "--area = 'temple' is invalid", "'masticatory_muscle'")
+    one_error_line(run_cli(locked, '--contact-area', '1'), '--contact-area = 1.0 m² is invalid')
 
 
 @pytest.mark.e2e

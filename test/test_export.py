@@ -49,7 +49,8 @@ ANALYZE_KEYS = ['index', 'start_s', 'end_s', 'duration_s', 'hic36', 'hic36_t1_s'
                 'hic36_t2_s', 'hic15', 'hic15_t1_s', 'hic15_t2_s', 'peak_force_n',
                 'peak_force_time_s', 'peak_accel_mps2', 'contacts', 'truncated',
                 'impact_speed_mps', 'threshold_nm', 'preload_m', 'payload_kg', 'locked',
-                'max_linkage_angle_rad', 'monitor', 'problems', 'peak_accel_g']
+                'max_linkage_angle_rad', 'monitor', 'problems', 'peak_accel_g', 'ais3_risk',
+                'pfl']
 
 
 @pytest.mark.parametrize('value, json_value, cell', [
@@ -104,11 +105,30 @@ def test_an_analysed_impact_writes_its_keys_in_the_documented_order():
         max_linkage_angle_rad=None)
     out = impact.to_dict()
     assert list(out) == ANALYZE_KEYS
+    assert out['ais3_risk'] is None and out['pfl'] is None   # not judged: null
+    judged = analyze_impact_judged()
+    assert list(judged['pfl']) == PFL_KEYS
+    json.dumps(judged, allow_nan=False)
+    assert judged['pfl']['verdict'] == 'not assessed'   # found from the acceleration: no force
     assert out['peak_force_n'] is None and impact.peak_force_n is None
     assert out['threshold_nm'] is None  # inf has no JSON form
     assert out['hic15_t2_s'] == 1.004
     # g is standard gravity, 9.80665 m/s² by definition; one IEEE division, so exact.
     assert out['peak_accel_g'] == 100.0 / 9.80665
+
+
+def analyze_impact_judged():
+    """Return to_dict of an impact with its assessment, as analyze makes one."""
+    from safe_linkage.core.pfl import region_for
+    from safe_linkage.core.pfl_measured import measured_assessment
+    judged = measured_assessment(None, 100.0, region_for())
+    return ImpactAnalysis(
+        index=1, start_s=1.0, end_s=1.01, duration_s=0.01,
+        figures=ImpactFigures(None, 100.0, 2.0, 1.001, 1.004, 2.0, 1.001, 1.004),
+        peak_force_time_s=None, contacts=1, truncated=False, impact_speed_mps=2.0,
+        threshold_nm=math.inf, preload_m=None, payload_kg=1.0, locked=True,
+        max_linkage_angle_rad=None, ais3_risk=judged.ais3_risk,
+        pfl=judged.assessment).to_dict()
 
 
 def test_a_private_name_is_spelled_out_under_its_node():

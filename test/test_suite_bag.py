@@ -218,3 +218,25 @@ def test_the_report_and_the_analysis_agree_exactly_on_every_context(suite_run):
         # locked linkage's, is null there as in analyze --json).
         assert {key: json_report[key] for key in keys} == \
             {key: impact.to_dict()[key] for key in keys}
+        # The ISO/TS 15066 assessment and the AIS risk: the same keys, and the same values
+        # (the texts exactly; a number to round-off, its peak force being the monitor's
+        # to SHARED_CODE), in the report message, the report file and the analysis.
+        pfl_keys = {key for key in live if key.startswith('pfl.')}
+        ours = dict(impact.pfl.key_values())
+        assert set(ours) == pfl_keys and len(pfl_keys) == 26
+        assert {key for key in json_report if key.startswith('pfl.')} == pfl_keys
+        mine = impact.to_dict()['pfl']
+        for key in sorted(pfl_keys):
+            name = key[len('pfl.'):]
+            if isinstance(getattr(impact.pfl, name), float):
+                assert float(ours[key]) == pytest.approx(float(live[key]), rel=SHARED_CODE), key
+                assert mine[name] == pytest.approx(json_report[key], rel=SHARED_CODE), key
+            else:
+                assert ours[key] == live[key], key
+                assert mine[name] == json_report[key], key
+        assert impact.ais3_risk == pytest.approx(float(live['ais3_risk']), rel=SHARED_CODE)
+        assert impact.ais3_risk == pytest.approx(json_report['ais3_risk'], rel=SHARED_CODE)
+        # Transient contact with the head, whatever its force: not permissible.
+        assert live['pfl.verdict'] == 'not permissible', live['pfl.reason']
+        assert live['pfl.transient_force_limit_n'] == '' and \
+            json_report['pfl.transient_force_limit_n'] is None

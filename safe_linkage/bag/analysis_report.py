@@ -25,6 +25,7 @@ import numpy as np
 from safe_linkage.bag.analyze import BagAnalysis, Comparison, ImpactAnalysis
 from safe_linkage.core.errors import DataError
 from safe_linkage.core.export import export_value
+from safe_linkage.core.pfl import PFL_TABLE_FIELDS
 
 __all__ = ['format_analysis', 'format_comparison', 'write_csv', 'output_names',
            'ensure_folder', 'IMPACT_CSV_FIELDS']
@@ -34,8 +35,10 @@ IMPACT_CSV_FIELDS = ('bag', 'index', 'start_s', 'end_s', 'duration_s', 'hic36', 
                      'peak_force_time_s', 'peak_accel_mps2', 'peak_accel_g', 'contacts',
                      'truncated', 'impact_speed_mps', 'threshold_nm', 'preload_m',
                      'payload_kg', 'locked', 'max_linkage_angle_rad', 'monitor_hic36',
-                     'monitor_hic15', 'monitor_peak_force_n', 'monitor_peak_accel_mps2')
-"""Columns of ``impacts.csv``: one row per impact of every bag."""
+                     'monitor_hic15', 'monitor_peak_force_n', 'monitor_peak_accel_mps2',
+                     'ais3_risk') + tuple(f'pfl.{name}' for name in PFL_TABLE_FIELDS)
+"""Columns of ``impacts.csv``: one row per impact of every bag (the ISO/TS 15066 assessment's
+columns as a sweep writes them, :data:`~safe_linkage.core.pfl.PFL_TABLE_FIELDS`)."""
 
 
 def _num(value: Optional[float], fmt: str, unit: str = '') -> str:
@@ -108,6 +111,11 @@ def format_analysis(analysis: BagAnalysis) -> str:
         lines.append(f'    peak accel   {i.peak_accel_mps2:10.1f} m/s² ({i.peak_accel_g:.2f} g)'
                      f'{_monitor(i, "peak_accel_mps2", ".1f")}')
         lines.append(f'    max |beta|   {_num(i.max_linkage_angle_rad, "10.4f", "rad")}')
+        if i.ais3_risk is not None:
+            lines.append(f'    p(AIS>=3)    {_num(i.ais3_risk, "10.3g")}  (Prasad–Mertz, '
+                         'from HIC36)')
+        if i.pfl is not None:
+            lines.extend(f'  {line}' for line in i.pfl.text_lines())
     return '\n'.join(lines)
 
 
@@ -192,6 +200,9 @@ def write_csv(analyses: Sequence[BagAnalysis], folder: os.PathLike) -> List[Path
                 monitor = i.monitor or {}
                 for key in ('hic36', 'hic15', 'peak_force_n', 'peak_accel_mps2'):
                     values[f'monitor_{key}'] = monitor.get(key)
+                values['ais3_risk'] = i.ais3_risk
+                if i.pfl is not None:
+                    values.update({f'pfl.{k}': getattr(i.pfl, k) for k in PFL_TABLE_FIELDS})
                 writer.writerow([export_value(values.get(k), text=True)
                                  for k in IMPACT_CSV_FIELDS])
     written.append(summary)

@@ -20,7 +20,11 @@ Offline analysis of recorded impacts: the live monitor's figures, recomputed fro
 (:func:`~safe_linkage.core.events.detect_events`, so both report alike) and adds the context
 of each impact from the other topics: tip speed, linkage threshold and preload at impact,
 payload, lock, and the largest linkage rotation. The monitor's own ``impact/report`` found
-in the bag is kept beside each impact. :func:`compare` puts several bags side by side.
+in the bag is kept beside each impact, and each impact is judged as the monitor judges it:
+the Prasad–Mertz ``ais3_risk`` from HIC36 and the ISO/TS 15066 assessment (``pfl``, for
+:attr:`AnalyzeSettings.region`, the pressure over :attr:`AnalyzeSettings.contact_area_m2`;
+:mod:`safe_linkage.core.pfl_measured`, the monitor's code). :func:`compare` puts several bags
+side by side.
 
 Acceleration may come from any ``geometry_msgs/AccelStamped`` (``accel.linear``),
 ``sensor_msgs/Imu`` (``linear_acceleration``) or ``geometry_msgs/Vector3Stamped``
@@ -55,6 +59,9 @@ from safe_linkage.core.events import (ACCEL_FIELDS, detect_events, DetectorSetti
                                       FORCE_FIELDS, ImpactEvent)
 from safe_linkage.core.export import export_value
 from safe_linkage.core.injury import cfc_filter, HasImpactFigures, ImpactFigures
+from safe_linkage.core.pfl import BodyRegion, PflAssessment, region_for
+from safe_linkage.core.pfl_measured import (CONTACT_AREA, CONTACT_AREA_RANGE,
+                                            measured_assessment)
 from safe_linkage.core.scenario import GRAVITY
 from safe_linkage.names import (CLOCK, CONTACT_WRENCH, HEAD_ACCEL, IMPACT_REPORT, JOINT_STATES,
                                 LINKAGE_JOINT, LINKAGE_STATE, MOTOR_JOINT, MOTOR_STATE,
@@ -107,6 +114,14 @@ class AnalyzeSettings:
     detector
         Force thresholds [N], merge window and margin [s] of the event detector (the
         monitor's defaults).
+    region
+        The body region of every impact's ISO/TS 15066 assessment
+        (:func:`~safe_linkage.core.pfl_measured.measured_region`); None: the shipped
+        file's default, the skull and forehead.
+    contact_area_m2
+        The contact area the assessment's pressure is over [m²] (a bag records no contact
+        area: the cover's, by default the reference arm's 4 cm², as the monitor's
+        ``pfl_contact_area``).
 
     """
 
@@ -116,8 +131,11 @@ class AnalyzeSettings:
     cfc: Optional[float] = None
     accel_on: Optional[float] = None
     detector: DetectorSettings = DetectorSettings()
+    region: Optional[BodyRegion] = None
+    contact_area_m2: float = CONTACT_AREA
 
     def __post_init__(self) -> None:
+        check_range('contact_area', 'm²', self.contact_area_m2, *CONTACT_AREA_RANGE)
         if self.units not in _UNITS:
             raise ParameterError('units', '', self.units, "'mps2' or 'g'")
         if self.cfc is not None:
@@ -197,6 +215,11 @@ class ImpactAnalysis(HasImpactFigures):
     problems
         What makes the figures doubtful (the detector's words, as the monitor reports
         them): acceleration missing (HIC NaN), gaps, a low sample rate, bad samples.
+    ais3_risk
+        Prasad–Mertz ``p(AIS >= 3)`` from HIC36 [-] (NaN when HIC36 was not measured).
+    pfl
+        The impact against the body region's ISO/TS 15066 limits, as the monitor judges it
+        (``not assessed`` when impacts were found from the acceleration: no force).
     series
         The impact's samples.
 
@@ -218,6 +241,8 @@ class ImpactAnalysis(HasImpactFigures):
     max_linkage_angle_rad: Optional[float]
     monitor: Optional[Dict[str, Any]] = None
     problems: Tuple[str, ...] = ()
+    ais3_risk: Optional[float] = None
+    pfl: Optional[PflAssessment] = None
     series: Optional[ImpactSeries] = field(default=None, repr=False, compare=False)
 
     @property
@@ -232,6 +257,8 @@ class ImpactAnalysis(HasImpactFigures):
             value = getattr(self, name)
             out[name] = list(value) if name == 'problems' else export_value(value)
         out['peak_accel_g'] = export_value(self.peak_accel_g)
+        out['ais3_risk'] = export_value(self.ais3_risk)
+        out['pfl'] = None if self.pfl is None else self.pfl.to_dict()
         return out
 
 
@@ -240,7 +267,8 @@ _ANALYSIS_KEYS = ('index', 'start_s', 'end_s', 'duration_s', 'hic36', 'hic36_t1_
                   'peak_force_time_s', 'peak_accel_mps2', 'contacts', 'truncated',
                   'impact_speed_mps', 'threshold_nm', 'preload_m', 'payload_kg', 'locked',
                   'max_linkage_angle_rad', 'monitor', 'problems')
-"""The keys of :meth:`ImpactAnalysis.to_dict` before ``peak_accel_g``, in order."""
+"""The keys of :meth:`ImpactAnalysis.to_dict` before ``peak_accel_g``, ``ais3_risk`` and
+``pfl`` (a dictionary of :data:`~safe_linkage.core.pfl.PFL_FIELDS`), in order."""
 
 
 @dataclass(frozen=True)
@@ -556,6 +584,7 @@ def analyze_bag(path: os.PathLike, settings: AnalyzeSettings = AnalyzeSettings()
                           if 'impact' in s.name and any(kv.key == 'hic36' for kv in s.values))
     impacts = []
     margin = settings.detector.margin
+    region = settings.region if settings.region is not None else region_for()
     for n, event in enumerate(events):
         nxt = events[n + 1].start_s if n + 1 < len(events) else math.inf
         series = None
@@ -565,7 +594,8 @@ def analyze_bag(path: os.PathLike, settings: AnalyzeSettings = AnalyzeSettings()
             kf = (ft >= lo) & (ft <= hi)
             series = ImpactSeries(at[ka], mag[ka], ft[kf], fv[kf])
         impacts.append(_impact(event, detection, ctx, min(nxt, event.end_s + _BETA_HORIZON),
-                               _match(event, parsed), series))
+                               _match(event, parsed), series, region,
+                               settings.contact_area_m2))
     return BagAnalysis(
         path=reader.path, accel_topic=accel_topic, accel_type=accel_type,
         force_topic=force_topic, detection=detection, units=settings.units, cfc=settings.cfc,
@@ -620,12 +650,16 @@ def _match(event: ImpactEvent, reports: List[Dict[str, Any]]) -> Optional[Dict[s
 def _impact(event: ImpactEvent, detection: str,
             ctx: Tuple[ImpactContext, Tuple[np.ndarray, np.ndarray]],
             beta_until: float, monitor: Optional[Dict[str, Any]],
-            series: Optional[ImpactSeries]) -> ImpactAnalysis:
+            series: Optional[ImpactSeries], region: BodyRegion,
+            contact_area_m2: float) -> ImpactAnalysis:
     streams, (bt, bv) = ctx
     held = streams.at(event.start_s)
     k = (bt >= event.start_s) & (bt <= beta_until) & np.isfinite(bv)
     beta = float(np.max(np.abs(bv[k]))) if np.any(k) else None
     by_force = detection == 'force'
+    # The monitor's assessment of the same figures (core/pfl_measured.py).
+    judged = measured_assessment(event.peak_force_n if by_force else None, event.hic36,
+                                 region, contact_area_m2)
     return ImpactAnalysis(
         index=event.index, start_s=event.start_s, end_s=event.end_s,
         duration_s=event.duration_s,
@@ -638,7 +672,8 @@ def _impact(event: ImpactEvent, detection: str,
         preload_m=held['preload_m'],
         payload_kg=held['payload_kg'],
         locked=held['locked'],
-        max_linkage_angle_rad=beta, monitor=monitor, problems=event.problems, series=series)
+        max_linkage_angle_rad=beta, monitor=monitor, problems=event.problems,
+        ais3_risk=judged.ais3_risk, pfl=judged.assessment, series=series)
 
 
 # -- comparison -----------------------------------------------------------------------

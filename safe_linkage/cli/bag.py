@@ -21,11 +21,10 @@ then. The others run without ROS.
 """
 
 import argparse
-import json
 import math
 from typing import List
 
-from safe_linkage.cli.common import flag_names, warn
+from safe_linkage.cli.common import add_pfl_options, flag_names, pfl_region, strict_json, warn
 from safe_linkage.core.errors import check_range
 
 __all__ = ['COMMANDS', 'FORWARDED', 'add_parser', 'run']
@@ -123,6 +122,11 @@ def _add_analyze(sub) -> None:
     an.add_argument('--merge-window', type=float, default=0.036, metavar='S',
                     help='a contact this soon after the last belongs to the same impact [s] '
                          '(default: %(default)s)')
+    add_pfl_options(an)
+    an.add_argument('--contact-area', type=float, default=4.0e-4, metavar='M2',
+                    help='contact area the ISO/TS 15066 pressure is over [m²]: a bag records '
+                         "none, give the cover's (default: %(default)g, the reference arm's, "
+                         "as the monitor's pfl_contact_area)")
     an.add_argument('--json', action='store_true',
                     help="print one JSON object: every bag, its impacts with the monitor's "
                          'values beside, warnings, and the comparison')
@@ -145,10 +149,13 @@ def _analyze(args: argparse.Namespace) -> int:
     check_range('--impact', '', args.impact, 1, math.inf)
     detector = DetectorSettings(on_threshold=args.force_on, off_threshold=args.force_off,
                                 merge_window=args.merge_window)
-    with flag_names({'units': '--units', 'cfc': '--cfc', 'accel_on': '--accel-on'}):
+    region = pfl_region(args)
+    with flag_names({'units': '--units', 'cfc': '--cfc', 'accel_on': '--accel-on',
+                     'contact_area': '--contact-area'}):
         settings = AnalyzeSettings(
             accel_topic=args.topic_accel, force_topic=args.topic_force, units=args.units,
-            cfc=args.cfc, accel_on=args.accel_on, detector=detector)
+            cfc=args.cfc, accel_on=args.accel_on, detector=detector, region=region,
+            contact_area_m2=args.contact_area)
     keep = bool(args.csv or args.plot)
     analyses = [analyze_bag(b, settings, progress=args.progress, keep_series=keep)
                 for b in args.bags]
@@ -163,7 +170,7 @@ def _analyze(args: argparse.Namespace) -> int:
     if args.json:
         payload = {'bags': [a.to_dict() for a in analyses],
                    'comparison': comparison.to_dict() if comparison else None}
-        print(json.dumps(payload))
+        print(strict_json(payload))
     else:
         print('\n\n'.join(format_analysis(a) for a in analyses))
         if comparison is not None:

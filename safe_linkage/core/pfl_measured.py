@@ -25,10 +25,10 @@ carry the same keys and the same values. The assessment itself is
 
 from dataclasses import dataclass
 import math
-from typing import Dict, Mapping, Optional, Tuple
+from typing import Any, Dict, Mapping, Optional
 
 from safe_linkage.core.errors import check_range, LimitsError, ParameterError
-from safe_linkage.core.pfl import assess, BodyRegion, PflAssessment, region_for
+from safe_linkage.core.pfl import assess, BodyRegion, PFL_FIELDS, PflAssessment, region_for
 from safe_linkage.core.risk import ais3_risk
 
 __all__ = ['CONTACT_AREA', 'CONTACT_AREA_RANGE', 'MEASURED_AREA_SOURCE', 'MeasuredPfl',
@@ -134,9 +134,9 @@ def measured_assessment(peak_force_n: Optional[float], hic36: float, region: Bod
     return MeasuredPfl(assess(force, region, area, MEASURED_AREA_SOURCE), risk)
 
 
-def report_values(measured: MeasuredPfl) -> Dict[str, str]:
+def report_values(measured: MeasuredPfl) -> Dict[str, Any]:
     """
-    Return ``ais3_risk`` and the assessment's ``pfl.*`` as a report's key-value texts.
+    Return ``ais3_risk`` and the assessment's ``pfl.*`` as a report's key-values.
 
     Parameters
     ----------
@@ -146,9 +146,12 @@ def report_values(measured: MeasuredPfl) -> Dict[str, str]:
     Returns
     -------
     dict
-        ``{'ais3_risk': text, 'pfl.region': text, ...}``: every field of the assessment,
-        each as a CSV cell writes it (a float's repr, ``true``/``false``, None empty).
+        ``{'ais3_risk': float, 'pfl.region': str, ...}``: every field of the assessment
+        (:data:`~safe_linkage.core.pfl.PFL_FIELDS`) with its value, None where there is
+        none; a key-value's text is the value as a CSV cell writes it (a float's repr,
+        ``true``/``false``, None empty), as :meth:`PflAssessment.key_values` gives it.
 
     """
-    pairs: Tuple[Tuple[str, str], ...] = measured.assessment.key_values()
-    return {'ais3_risk': repr(float(measured.ais3_risk)), **dict(pairs)}
+    a = measured.assessment
+    return {'ais3_risk': float(measured.ais3_risk),
+            **{f'pfl.{name}': getattr(a, name) for name in PFL_FIELDS}}

@@ -144,10 +144,12 @@ def plan_points(msg: JointTrajectory) -> list:
 
 
 def key_values(values: dict) -> list:
-    """Return ``[KeyValue]`` from a mapping; floats with full precision."""
+    """Return ``[KeyValue]`` from a mapping; floats with full precision, None empty."""
     out = []
     for key, value in values.items():
-        if isinstance(value, bool):
+        if value is None:
+            text = ''
+        elif isinstance(value, bool):
             text = 'true' if value else 'false'
         elif isinstance(value, float):
             text = repr(value)
