@@ -34,7 +34,8 @@ __all__ = [
     'MOTOR_SETPOINT',
     'TIP_TWIST', 'ARM_PAYLOAD', 'MOTION_PLAN', 'MARKERS', 'IMPACT_REPORT', 'DIAGNOSTICS', 'TF',
     'TF_STATIC', 'ROBOT_DESCRIPTION', 'PARAMETER_EVENTS', 'ROSOUT', 'REQUIRED_THRESHOLD',
-    'PREDICTED_HIC36', 'PREDICTED_PEAK_FORCE', 'START_IMPACT', 'RESET', 'ESTIMATED_PAYLOAD',
+    'PREDICTED_HIC36', 'PREDICTED_PEAK_FORCE', 'PERMISSIBLE_SPEED',
+    'PERMISSIBLE_SPEED_ENERGY_MODEL', 'START_IMPACT', 'RESET', 'ESTIMATED_PAYLOAD',
     'CONTROLLER_READY', 'SUITE_TOPICS', 'RECORDED_TOPICS',
     # joints
     'BASE_JOINT', 'LINKAGE_JOINT', 'HEAD_JOINT', 'JOINT_NAMES', 'MOTOR_JOINT',
@@ -110,6 +111,11 @@ ROSOUT = '/rosout'
 REQUIRED_THRESHOLD = '~/required_threshold'
 PREDICTED_HIC36 = '~/predicted_hic36'
 PREDICTED_PEAK_FORCE = '~/predicted_peak_force'
+PERMISSIBLE_SPEED = '~/permissible_speed'
+"""Latched Float64 [m/s]: the highest simulated impact speed within the ISO/TS 15066 limits
+of the controller's pfl_region, locked or at the present preload."""
+PERMISSIBLE_SPEED_ENERGY_MODEL = '~/permissible_speed_energy_model'
+"""Latched Float64 [m/s]: the ISO/TS 15066 energy model's v_rel,max for the region and arm."""
 START_IMPACT = '~/start_impact'
 RESET = '~/reset'
 ESTIMATED_PAYLOAD = '~/estimated_payload'
@@ -124,7 +130,9 @@ SUITE_TOPICS = (JOINT_STATES, CONTACT_WRENCH, HEAD_ACCEL, LINKAGE_THRESHOLD, LIN
                 IMPACT_REPORT, private(PRELOAD_CONTROLLER, REQUIRED_THRESHOLD),
                 private(PRELOAD_CONTROLLER, PREDICTED_HIC36),
                 private(PRELOAD_CONTROLLER, PREDICTED_PEAK_FORCE),
-                private(PRELOAD_CONTROLLER, ESTIMATED_PAYLOAD), CONTROLLER_READY,
+                private(PRELOAD_CONTROLLER, ESTIMATED_PAYLOAD),
+                private(PRELOAD_CONTROLLER, PERMISSIBLE_SPEED),
+                private(PRELOAD_CONTROLLER, PERMISSIBLE_SPEED_ENERGY_MODEL), CONTROLLER_READY,
                 ROBOT_DESCRIPTION, TF, TF_STATIC)
 """The suite's own topics, relative, as a recorder subscribes to them by default."""
 

@@ -26,6 +26,11 @@ carries less than threshold / margin and flexes no more than the structural spri
 It publishes whether the preload is in place for the planned motion on
 ``preload_controller/ready`` (latched), which ``arm_sim`` waits for before an approach.
 
+With a body region (``pfl_region``), it publishes the ISO/TS 15066 permissible speed of the
+motion ahead, by the energy model and by the simulated contact at its present preload
+(:mod:`safe_linkage.studies.permissible`), and goes WARN on /diagnostics when the planned
+impact speed (``impact.speed``) exceeds either. It never changes the motion for it.
+
 The control step runs on the simulation clock: once per ``1 / rate`` of joint_states stamps.
 """
 
@@ -45,6 +50,7 @@ from safe_linkage import names
 from safe_linkage.core.dynamics import ArmDynamics
 from safe_linkage.core.errors import SafeLinkageError
 from safe_linkage.core.linkage import TensorMotor
+from safe_linkage.core.pfl_measured import measured_region
 from safe_linkage.core.preload import (control_step, ControllerSettings, ControlStep, ERROR,
                                        fuse_payload, ImpactTable, LinkageWatch, OK,
                                        PayloadEstimator, plan_payload, prediction_tables,
@@ -53,6 +59,7 @@ from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.params import (declare_float, declare_scenario, describe,
                                        scenario_overrides, start_up_override, values_of)
 from safe_linkage.nodes.runner import events_executor, run_node, shutting_down_ok
+from safe_linkage.studies.permissible import PermissibleSpeed, PermissibleSpeedWatch
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
 from trajectory_msgs.msg import JointTrajectory
@@ -63,6 +70,8 @@ _SETTINGS = ('payload_mass', 'payload_tolerance', 'margin', 'min_threshold', 'mo
              'manual_preload', 'manual_threshold', 'input_timeout', 'lead_time', 'rate',
              'flex_tolerance')
 """The parameters that are :class:`ControllerSettings`' fields."""
+
+_PFL_PARAMETERS = {'limits': 'pfl_limits', 'region': 'pfl_region', 'area': 'pfl_area'}
 
 _LATEST = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
 _LEVEL_NAMES = {OK: 'OK', WARN: 'WARN', ERROR: 'ERROR'}
@@ -116,6 +125,20 @@ class PreloadController(Node):
         _declare(self, 'flex_tolerance', 1e-4,
                  'how far the linkage rotation may pass the structural flex threshold / k out '
                  'of contact before the linkage counts as open')
+        self.declare_parameter('pfl_region', '', describe(
+            'body region whose ISO/TS 15066 permissible speed is published and checked '
+            'against the planned impact speed (WARN above it); empty: none', kind=str,
+            constraints='empty or a region of pfl_limits'))
+        self.declare_parameter('pfl_area', '', describe(
+            "the region's area whose pressure limit applies; empty: its lowest", kind=str,
+            constraints='an area of pfl_region'))
+        self.declare_parameter('pfl_limits', '', describe(
+            'ISO/TS 15066 limits file: a YAML file or a name on the configuration path; '
+            'empty: the shipped iso_ts_15066', kind=str,
+            constraints='a limits file that loads (docs/pfl.md)'))
+        self._pfl_watch = self._pfl_watch_for()
+        self._pfl: Optional[PermissibleSpeed] = None
+        self._pfl_sent = None
         # Declared values are within the descriptors' ranges, which are the settings'; the
         # limits from the spring are checked at a change (manual mode reports at run time
         # what the spring cannot hold).
@@ -132,6 +155,10 @@ class PreloadController(Node):
                                                topics.COMMAND_QOS)
         self.pub_estimate = self.create_publisher(Float64, topics.ESTIMATED_PAYLOAD,
                                                   topics.STATE_QOS)
+        self.pub_permissible = self.create_publisher(Float64, topics.PERMISSIBLE_SPEED,
+                                                     topics.STATE_QOS)
+        self.pub_permissible_energy = self.create_publisher(
+            Float64, topics.PERMISSIBLE_SPEED_ENERGY_MODEL, topics.STATE_QOS)
         self.pub_ready = self.create_publisher(DiagnosticStatus, topics.CONTROLLER_READY,
                                                topics.STATE_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
@@ -204,9 +231,21 @@ class PreloadController(Node):
         return ControllerSettings(**{name: changes.get(name, self.get_parameter(name).value)
                                      for name in _SETTINGS})
 
+    def _pfl_watch_for(self, changes: dict = None) -> Optional[PermissibleSpeedWatch]:
+        """Return the permissible-speed watch of the pfl_* parameters (None: no region)."""
+        changes = changes or {}
+        get = {key: changes.get(name, self.get_parameter(name).value)
+               for key, name in _PFL_PARAMETERS.items()}
+        if not get['region']:
+            return None
+        return PermissibleSpeedWatch(measured_region(get['limits'], get['region'],
+                                                     get['area'], _PFL_PARAMETERS))
+
     def _validate(self, parameters: List[Parameter]) -> SetParametersResult:
         changes = values_of(parameters)
         try:
+            if set(_PFL_PARAMETERS.values()) & set(changes):
+                self._pfl_watch_for(changes)
             if 'arm.payload' in changes:
                 raise SafeLinkageError('arm.payload is not a preload_controller parameter: '
                                        'set payload_mass [kg]')
@@ -218,6 +257,8 @@ class PreloadController(Node):
         return SetParametersResult(successful=True)
 
     def _apply(self, parameters: List[Parameter]) -> None:
+        if set(_PFL_PARAMETERS.values()) & set(values_of(parameters)):
+            self._pfl_watch, self._pfl, self._pfl_sent = self._pfl_watch_for(), None, None
         self.settings = self._settings()
         overrides = scenario_overrides(parameters)
         if overrides:
@@ -376,14 +417,43 @@ class PreloadController(Node):
         self.pub_setpoint.publish(Float64(data=float(self.setpoint)))
         self.pub_required.publish(Float64(data=float(self.required_threshold)))
         self._publish_prediction(joints)
+        self._publish_permissible()
         self._ready = step.readiness
         self._publish_ready()
         self._set_state(step.message, step.level)
 
     def _set_state(self, message: str, level: int) -> None:
         self.state = (message, level)
-        if level != self._sent_level:
+        if self._reported_state()[1] != self._sent_level:
             self._publish_diagnostics()   # at once on a change of level
+
+    def _reported_state(self):
+        """Return the state with the planned speed's ISO/TS 15066 verdict: (message, level)."""
+        message, level = self.state
+        if self._pfl is None:
+            return message, level
+        exceeded, text = self._pfl.exceeded_by(self.planning.impact.speed)
+        if not exceeded:
+            return message, level   # the speeds are in the status's values
+        # The findings above OK, the worst first.
+        joined = f'{message}; {text}' if level >= WARN else f'{text}; {message}'
+        return joined, max(level, WARN)
+
+    def _publish_permissible(self) -> None:
+        """With a pfl_region: publish the permissible speed at the present preload."""
+        watch = self._pfl_watch
+        if watch is None:
+            return
+        preload = self._motor_position if self._motor_position is not None else self.setpoint
+        self._pfl = watch.update(self.planning, bool(self._locked), float(preload))
+        energy, simulated = self._pfl.energy_model_mps, self._pfl.simulated_mps
+        sent = (repr(energy), repr(simulated))
+        if sent == self._pfl_sent:
+            return
+        self._pfl_sent = sent
+        self.pub_permissible_energy.publish(Float64(data=float(energy)))
+        if math.isfinite(simulated):
+            self.pub_permissible.publish(Float64(data=float(simulated)))
 
     def _publish_ready(self, force: bool = False) -> None:
         ready = self._ready
@@ -412,7 +482,7 @@ class PreloadController(Node):
         self.pub_force.publish(Float64(data=float(force)))
 
     def _publish_diagnostics(self) -> None:
-        message, level = self.state
+        message, level = self._reported_state()
         self._sent_level = level
         nan = float('nan')
         age = math.inf if self._joints_wall is None else time.monotonic() - self._joints_wall
@@ -438,6 +508,15 @@ class PreloadController(Node):
                   'control_lag_s': float(self._lag),
                   'input_age_s': float(age),
                   'plan_points': len(self._plan_points)}
+        pfl = self._pfl
+        values.update({
+            'pfl_region': pfl.region if pfl is not None else '',
+            'planned_speed_mps': float(self.planning.impact.speed),
+            'permissible_speed_mps': pfl.simulated_mps if pfl is not None else nan,
+            'permissible_speed_locked': pfl.locked if pfl is not None else None,
+            'permissible_speed_preload_m': pfl.preload_m if pfl is not None else nan,
+            'permissible_speed_energy_model_mps': pfl.energy_model_mps if pfl is not None
+            else nan})
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.status = [convert.status(names.PRELOAD_CONTROLLER, level, message, values)]

@@ -28,7 +28,8 @@ from safe_linkage.names import (ARM_PAYLOAD, CLOCK, CONTACT_WRENCH, CONTROLLER_R
                                 ESTIMATED_PAYLOAD, HEAD_ACCEL, IMPACT_REPORT, JOINT_STATES,
                                 LINKAGE_LOCK_SERVICE, LINKAGE_LOCKED, LINKAGE_STATE,
                                 LINKAGE_THRESHOLD, MARKERS, MOTION_PLAN, MOTOR_POSITION,
-                                MOTOR_SETPOINT, MOTOR_STATE, PARAMETER_EVENTS, PREDICTED_HIC36,
+                                MOTOR_SETPOINT, MOTOR_STATE, PARAMETER_EVENTS, PERMISSIBLE_SPEED,
+                                PERMISSIBLE_SPEED_ENERGY_MODEL, PREDICTED_HIC36,
                                 PREDICTED_PEAK_FORCE, PRELOAD_CONTROLLER, private,
                                 REQUIRED_THRESHOLD, RESET, ROBOT_DESCRIPTION, ROSOUT, START_IMPACT,
                                 SUITE_TOPICS, TF, TF_STATIC, TIP_TWIST)
@@ -40,7 +41,8 @@ __all__ = [
     'TIP_TWIST',
     'ARM_PAYLOAD', 'MOTION_PLAN', 'MARKERS', 'IMPACT_REPORT', 'DIAGNOSTICS',
     'TF', 'TF_STATIC', 'ROBOT_DESCRIPTION', 'TF_QOS', 'REQUIRED_THRESHOLD', 'PREDICTED_HIC36',
-    'PREDICTED_PEAK_FORCE', 'START_IMPACT', 'RESET', 'ESTIMATED_PAYLOAD', 'CONTROLLER_READY',
+    'PREDICTED_PEAK_FORCE', 'PERMISSIBLE_SPEED', 'PERMISSIBLE_SPEED_ENERGY_MODEL',
+    'START_IMPACT', 'RESET', 'ESTIMATED_PAYLOAD', 'CONTROLLER_READY',
     'MEASUREMENT_QOS', 'STATE_QOS', 'COMMAND_QOS', 'REPORT_QOS', 'CLOCK_QOS', 'SUITE_TOPICS',
     'ROSOUT_QOS', 'OFFERED',
 ]
@@ -107,6 +109,8 @@ OFFERED = {
     _controller(PREDICTED_HIC36): ('std_msgs/msg/Float64', COMMAND_QOS),
     _controller(PREDICTED_PEAK_FORCE): ('std_msgs/msg/Float64', COMMAND_QOS),
     _controller(ESTIMATED_PAYLOAD): ('std_msgs/msg/Float64', STATE_QOS),
+    _controller(PERMISSIBLE_SPEED): ('std_msgs/msg/Float64', STATE_QOS),
+    _controller(PERMISSIBLE_SPEED_ENERGY_MODEL): ('std_msgs/msg/Float64', STATE_QOS),
     CONTROLLER_READY: ('diagnostic_msgs/msg/DiagnosticStatus', STATE_QOS),
     IMPACT_REPORT: ('diagnostic_msgs/msg/DiagnosticArray', REPORT_QOS),
     DIAGNOSTICS: ('diagnostic_msgs/msg/DiagnosticArray', COMMAND_QOS),
