@@ -33,6 +33,8 @@ Modules:
   the one record of an impact's figures.
 - ``pfl``: ISO/TS 15066 power and force limiting: the body-region limits (loaded from
   ``config/iso_ts_15066.yaml``), an impact's verdict, the Annex A.3 energy model.
+- ``pfl_measured``: the ISO/TS 15066 assessment and AIS risk of a measured impact, as the
+  monitor and the bag analysis both report it (the pressure over a configured area).
 - ``risk``: injury risk curves (the Prasad–Mertz AIS≥3 risk from HIC36).
 - ``sensor``: an accelerometer's band and range applied to a simulated acceleration, and the
   first peak of a record.

@@ -67,7 +67,8 @@ from safe_linkage.core.pfl_measured import (CONTACT_AREA, CONTACT_AREA_RANGE,
                                             report_values)
 from safe_linkage.core.scenario import GRAVITY
 from safe_linkage.nodes import convert, topics
-from safe_linkage.nodes.params import declare, declare_float, describe, values_of
+from safe_linkage.nodes.params import (declare, declare_float, declare_pfl, describe,
+                                       PFL_PARAMETERS, pfl_values, values_of)
 from safe_linkage.nodes.runner import events_executor, run_node
 from sensor_msgs.msg import JointState
 
@@ -82,7 +83,6 @@ _RESTART_KEYS = ('force_on', 'force_off', 'merge_window', 'max_delay', 'min_acce
 _CONTEXT_HORIZON = 30.0  # s of stamp time of context samples kept (an event lasts < 5 s)
 # The ROS parameter of each DetectorSettings field: the core names the quantity, a refusal
 # names the parameter the user set.
-_PFL_PARAMETERS = {'limits': 'pfl_limits', 'region': 'pfl_region', 'area': 'pfl_area'}
 _DETECTOR_PARAMETERS = {'on_threshold': 'force_on', 'off_threshold': 'force_off',
                         'merge_window': 'merge_window', 'max_delay': 'max_delay',
                         'min_accel_rate': 'min_accel_rate', 'cfc': 'cfc'}
@@ -230,17 +230,9 @@ class ImpactMonitor(Node):
                       'SAE J211 channel frequency class the head acceleration is filtered '
                       'with, zero phase, per impact; 0: no filter', 'Hz', 0.0, 1e5,
                       read_only=True, constraints='0 or the class, e.g. 1000')
-        self.declare_parameter('pfl_limits', '', describe(
-            'ISO/TS 15066 limits file every impact is assessed against: a YAML file or a '
-            'name on the configuration path; empty: the shipped iso_ts_15066', kind=str,
-            constraints='a limits file that loads (docs/pfl.md)'))
-        self.declare_parameter('pfl_region', '', describe(
-            'body region of the ISO/TS 15066 assessment, a key of the limits file; empty: '
-            'its default_region (skull_forehead)', kind=str,
-            constraints='a region of pfl_limits'))
-        self.declare_parameter('pfl_area', '', describe(
-            "the region's area whose pressure limit applies; empty: its lowest (temple for "
-            'skull_forehead)', kind=str, constraints='an area of pfl_region'))
+        declare_pfl(self, 'body region every impact is assessed against (ISO/TS 15066), a '
+                    'key of the limits file; empty: its default_region (skull_forehead)',
+                    'a region of pfl_limits')
         declare_float(self, 'pfl_contact_area', CONTACT_AREA,
                       'contact area the peak force is spread over for the ISO/TS 15066 '
                       "pressure (a force sensor measures none: the cover's, cover.area)",
@@ -353,10 +345,8 @@ class ImpactMonitor(Node):
 
     def _pfl_region(self, changes: Optional[dict] = None) -> BodyRegion:
         """Return the body region assessed (with ``changes``); a refusal names the parameter."""
-        changes = changes or {}
-        get = {key: changes.get(name, self.get_parameter(name).value)
-               for key, name in _PFL_PARAMETERS.items()}
-        return measured_region(get['limits'], get['region'], get['area'], _PFL_PARAMETERS)
+        get = pfl_values(self, changes)
+        return measured_region(get['limits'], get['region'], get['area'], PFL_PARAMETERS)
 
     def limits(self, changes: Optional[dict] = None) -> ImpactLimits:
         """Return the HIC36 and peak-force limits in force (with ``changes``)."""
@@ -370,7 +360,7 @@ class ImpactMonitor(Node):
         try:
             self._settings(changes)
             self.limits(changes)
-            if set(_PFL_PARAMETERS.values()) & set(changes):
+            if set(PFL_PARAMETERS.values()) & set(changes):
                 self._pfl_region(changes)
         except ParameterError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
@@ -381,7 +371,7 @@ class ImpactMonitor(Node):
         if set(_RESTART_KEYS) & changed:
             # The detector's thresholds hold from the next event on.
             self.detector.settings = self._settings()
-        if set(_PFL_PARAMETERS.values()) & changed:
+        if set(PFL_PARAMETERS.values()) & changed:
             self.pfl_region = self._pfl_region()   # from the next report on
 
     def close(self, reason: str = '') -> List[ImpactEvent]:

@@ -34,8 +34,13 @@ from rclpy.parameter import Parameter
 from safe_linkage.core.errors import ParameterError
 from safe_linkage.core.scenario import load_scenario, Scenario, SECTIONS
 
-__all__ = ['describe', 'declare', 'declare_float', 'declare_scenario', 'scenario_overrides',
-           'scenario_keys', 'start_up_override', 'values_of']
+__all__ = ['describe', 'declare', 'declare_float', 'declare_pfl', 'declare_scenario',
+           'PFL_PARAMETERS', 'pfl_values', 'scenario_overrides', 'scenario_keys',
+           'start_up_override', 'values_of']
+
+PFL_PARAMETERS = {'limits': 'pfl_limits', 'region': 'pfl_region', 'area': 'pfl_area'}
+"""The ISO/TS 15066 parameters of a node, by the quantity each gives
+(:func:`~safe_linkage.core.pfl_measured.measured_region` names them in its refusals)."""
 
 _TYPES = {float: ParameterType.PARAMETER_DOUBLE, bool: ParameterType.PARAMETER_BOOL,
           str: ParameterType.PARAMETER_STRING, int: ParameterType.PARAMETER_INTEGER}
@@ -124,6 +129,36 @@ def declare_float(node: Node, name: str, default: float, description: str, unit:
     """Declare a float parameter with its unit and range; return its value."""
     return declare(node, name, float(default), describe(
         description, unit, low, high, read_only, float, constraints), unit)
+
+
+def declare_pfl(node: Node, region: str, constraints: str) -> None:
+    """
+    Declare ``pfl_limits``, ``pfl_region`` and ``pfl_area``: what an ISO/TS 15066 verdict is for.
+
+    Parameters
+    ----------
+    node
+        The node.
+    region, constraints
+        The description of ``pfl_region`` for this node, and what values it takes.
+
+    """
+    node.declare_parameter('pfl_limits', '', describe(
+        'ISO/TS 15066 limits file: a YAML file or a name on the configuration path; empty: '
+        'the shipped iso_ts_15066', kind=str, constraints='a limits file that loads '
+        '(docs/pfl.md)'))
+    node.declare_parameter('pfl_region', '', describe(region, kind=str,
+                                                      constraints=constraints))
+    node.declare_parameter('pfl_area', '', describe(
+        "the region's area whose ISO/TS 15066 pressure limit applies; empty: its lowest "
+        '(temple for skull_forehead)', kind=str, constraints='an area of pfl_region'))
+
+
+def pfl_values(node: Node, changes: Optional[Dict[str, Any]] = None) -> Dict[str, Any]:
+    """Return ``{'limits': ..., 'region': ..., 'area': ...}`` of the node, with ``changes``."""
+    changes = changes or {}
+    return {key: changes.get(name, node.get_parameter(name).value)
+            for key, name in PFL_PARAMETERS.items()}
 
 
 def scenario_keys() -> Dict[str, Any]:

@@ -56,8 +56,9 @@ from safe_linkage.core.preload import (control_step, ControllerSettings, Control
                                        PayloadEstimator, plan_payload, prediction_tables,
                                        Readiness, summarize, WARN)
 from safe_linkage.nodes import convert, topics
-from safe_linkage.nodes.params import (declare_float, declare_scenario, describe,
-                                       scenario_overrides, start_up_override, values_of)
+from safe_linkage.nodes.params import (declare_float, declare_pfl, declare_scenario, describe,
+                                       PFL_PARAMETERS, pfl_values, scenario_overrides,
+                                       start_up_override, values_of)
 from safe_linkage.nodes.runner import events_executor, run_node, shutting_down_ok
 from safe_linkage.studies.permissible import PermissibleSpeed, PermissibleSpeedWatch
 from sensor_msgs.msg import JointState
@@ -70,8 +71,6 @@ _SETTINGS = ('payload_mass', 'payload_tolerance', 'margin', 'min_threshold', 'mo
              'manual_preload', 'manual_threshold', 'input_timeout', 'lead_time', 'rate',
              'flex_tolerance')
 """The parameters that are :class:`ControllerSettings`' fields."""
-
-_PFL_PARAMETERS = {'limits': 'pfl_limits', 'region': 'pfl_region', 'area': 'pfl_area'}
 
 _LATEST = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
 _LEVEL_NAMES = {OK: 'OK', WARN: 'WARN', ERROR: 'ERROR'}
@@ -125,17 +124,9 @@ class PreloadController(Node):
         _declare(self, 'flex_tolerance', 1e-4,
                  'how far the linkage rotation may pass the structural flex threshold / k out '
                  'of contact before the linkage counts as open')
-        self.declare_parameter('pfl_region', '', describe(
-            'body region whose ISO/TS 15066 permissible speed is published and checked '
-            'against the planned impact speed (WARN above it); empty: none', kind=str,
-            constraints='empty or a region of pfl_limits'))
-        self.declare_parameter('pfl_area', '', describe(
-            "the region's area whose pressure limit applies; empty: its lowest", kind=str,
-            constraints='an area of pfl_region'))
-        self.declare_parameter('pfl_limits', '', describe(
-            'ISO/TS 15066 limits file: a YAML file or a name on the configuration path; '
-            'empty: the shipped iso_ts_15066', kind=str,
-            constraints='a limits file that loads (docs/pfl.md)'))
+        declare_pfl(self, 'body region whose ISO/TS 15066 permissible speed is published '
+                    'and checked against the planned impact speed (WARN above it); empty: '
+                    'none', 'empty or a region of pfl_limits')
         self._pfl_watch = self._pfl_watch_for()
         self._pfl: Optional[PermissibleSpeed] = None
         self._pfl_sent = None
@@ -233,18 +224,16 @@ class PreloadController(Node):
 
     def _pfl_watch_for(self, changes: dict = None) -> Optional[PermissibleSpeedWatch]:
         """Return the permissible-speed watch of the pfl_* parameters (None: no region)."""
-        changes = changes or {}
-        get = {key: changes.get(name, self.get_parameter(name).value)
-               for key, name in _PFL_PARAMETERS.items()}
+        get = pfl_values(self, changes)
         if not get['region']:
             return None
         return PermissibleSpeedWatch(measured_region(get['limits'], get['region'],
-                                                     get['area'], _PFL_PARAMETERS))
+                                                     get['area'], PFL_PARAMETERS))
 
     def _validate(self, parameters: List[Parameter]) -> SetParametersResult:
         changes = values_of(parameters)
         try:
-            if set(_PFL_PARAMETERS.values()) & set(changes):
+            if set(PFL_PARAMETERS.values()) & set(changes):
                 self._pfl_watch_for(changes)
             if 'arm.payload' in changes:
                 raise SafeLinkageError('arm.payload is not a preload_controller parameter: '
@@ -257,7 +246,7 @@ class PreloadController(Node):
         return SetParametersResult(successful=True)
 
     def _apply(self, parameters: List[Parameter]) -> None:
-        if set(_PFL_PARAMETERS.values()) & set(values_of(parameters)):
+        if set(PFL_PARAMETERS.values()) & set(values_of(parameters)):
             self._pfl_watch, self._pfl, self._pfl_sent = self._pfl_watch_for(), None, None
         self.settings = self._settings()
         overrides = scenario_overrides(parameters)

@@ -25,6 +25,8 @@ Modules:
   candidate cause of a difference as a named variant of the testbed.
 - ``sweep``: a grid over any scenario fields into a resumable CSV, local or on Dask.
 - ``safe_speed``: the highest impact speed within an injury limit.
+- ``permissible``: the ISO/TS 15066 permissible speed of the motion ahead, kept up to date
+  with the preload (the preload controller's, both methods).
 - ``min_preload``: the lowest preload that holds a payload through a motion cycle.
 """
 
