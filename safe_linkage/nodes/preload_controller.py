@@ -247,6 +247,8 @@ class PreloadController(Node):
 
     def _apply(self, parameters: List[Parameter]) -> None:
         if set(PFL_PARAMETERS.values()) & set(values_of(parameters)):
+            if self._pfl_watch is not None:
+                self._pfl_watch.close()
             self._pfl_watch, self._pfl, self._pfl_sent = self._pfl_watch_for(), None, None
         self.settings = self._settings()
         overrides = scenario_overrides(parameters)
@@ -517,6 +519,8 @@ class PreloadController(Node):
         print(f'[preload_controller] preload_controller: {self.steps} control steps on '
               f'joint_states stamps {first!r} to {last!r} s (rate {self.settings.rate:g} Hz '
               'of simulated time)', file=sys.stderr, flush=True)
+        if self._pfl_watch is not None:
+            self._pfl_watch.close()
         super().destroy_node()
 
 

@@ -19,14 +19,16 @@ Two methods, as ``safe-linkage safe-speed --criterion pfl`` gives them: the ISO/
 energy model (:func:`~safe_linkage.core.pfl.energy_model`, at once: ``m_R`` from the arm's
 masses, ``A`` the cover's area) and the simulated contact's search
 (:func:`~safe_linkage.studies.safe_speed.pfl_safe_speeds`, a few seconds: the arm locked, or
-free at the present preload). :class:`PermissibleSpeedWatch` runs the search in a thread of
-its own whenever the lock or the preload has moved by more than :data:`PRELOAD_STEP` since
-the last one, one search at a time, and says whether the planned impact speed exceeds
-either answer. It never changes the motion.
+free at the present preload). :class:`PermissibleSpeedWatch` runs the search whenever the
+lock or the preload has moved by more than :data:`PRELOAD_STEP` since the last one, one
+search at a time, in a worker process of its own (started with ``spawn``, so the search
+never holds the caller's interpreter: a node's control loop goes on while it runs), and
+says whether the planned impact speed exceeds either answer. It never changes the motion.
 """
 
 from dataclasses import dataclass
 import math
+import multiprocessing
 import threading
 from typing import Optional, Tuple
 
@@ -119,6 +121,8 @@ class PermissibleSpeedWatch:
     def __init__(self, region: BodyRegion, tolerance: float = SEARCH_TOLERANCE) -> None:
         self.region = region
         self.tolerance = tolerance
+        self._worker = None   # (process, connection), started at the first search
+        self._closed = False
         self._lock = threading.Lock()
         self._searched: Optional[Tuple[bool, float]] = None   # (locked, preload) asked last
         self._running = False
@@ -159,7 +163,7 @@ class PermissibleSpeedWatch:
             asked = self._searched
             moved = asked is None or asked[0] != locked or (
                 not locked and abs(asked[1] - preload_m) > PRELOAD_STEP)
-            if moved and not self._running:
+            if moved and not self._running and not self._closed:
                 self._running = True
                 self._searched = (locked, preload_m)
                 threading.Thread(target=self._search, args=(scenario, locked, preload_m),
@@ -171,22 +175,65 @@ class PermissibleSpeedWatch:
         was_locked, preload, speed, error = found
         return PermissibleSpeed(self.region.key, energy, speed, was_locked, preload, error)
 
-    def _search(self, scenario: Scenario, locked: bool, preload_m: float) -> None:
-        from safe_linkage.studies.safe_speed import pfl_safe_speeds
+    def close(self) -> None:
+        """End the worker process (a search under way is abandoned)."""
+        with self._lock:
+            self._closed = True
+            worker, self._worker = self._worker, None
+        if worker is not None:
+            process, conn = worker
+            process.terminate()
+            process.join(5.0)
+            conn.close()
 
+    def _search(self, scenario: Scenario, locked: bool, preload_m: float) -> None:
         result = (locked, preload_m, math.nan, 'the search ended without an answer')
         try:
             changes = {'linkage.locked': locked}
             if not locked:
                 changes['linkage.preload'] = preload_m
             member = scenario.with_overrides(changes)
-            (found,) = pfl_safe_speeds([(member, self.region)], self.tolerance)
-            result = (locked, preload_m, found.speed_mps, '')
+            with self._lock:
+                if self._closed:
+                    return
+                if self._worker is None:
+                    context = multiprocessing.get_context('spawn')
+                    conn, child = context.Pipe()
+                    process = context.Process(target=_serve, args=(child,), daemon=True,
+                                              name='permissible_speed')
+                    process.start()
+                    child.close()
+                    self._worker = (process, conn)
+                conn = self._worker[1]
+            conn.send((member, self.region, self.tolerance))
+            speed, error = conn.recv()   # waits without holding the interpreter
+            result = (locked, preload_m, speed, error)
         except SafeLinkageError as exc:
             result = (locked, preload_m, math.nan, str(exc))
+        except (EOFError, OSError):
+            result = (locked, preload_m, math.nan, 'the search process ended')
         finally:
             # Whatever ended the search, the next update may start another.
             with self._lock:
                 self._found = result
                 self._running = False
                 self.searches += 1
+
+
+def _serve(conn) -> None:
+    """Answer searches in the worker process: ``(scenario, region, tolerance)`` in, a speed out."""
+    from safe_linkage.studies.safe_speed import pfl_safe_speeds
+
+    try:
+        while True:
+            try:
+                member, region, tolerance = conn.recv()
+            except EOFError:
+                return   # the node has gone
+            try:
+                (found,) = pfl_safe_speeds([(member, region)], tolerance)
+                conn.send((found.speed_mps, ''))
+            except SafeLinkageError as exc:
+                conn.send((math.nan, str(exc)))
+    except KeyboardInterrupt:
+        return   # a stop of the node's process group: the node ends its own way
