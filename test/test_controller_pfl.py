@@ -108,9 +108,9 @@ def test_the_permissible_speed_is_published_and_a_faster_plan_is_warn(tmp_path, 
     # Between the two: over the energy model alone, named alone.
     (result,) = graph.set_parameters('preload_controller', **{'impact.speed': 0.5})
     assert result.successful, result.reason
-    assert graph.spin_until(lambda: listen.last('preload_controller')[0] == WARN, timeout=60)
-    message = listen.last('preload_controller')[1]
-    assert 'exceeds the permissible speed of the energy model (' in message, message
+    assert graph.spin_until(lambda: listen.last('preload_controller')[0] == WARN and (
+        'planned impact speed 0.5 m/s exceeds the permissible speed of the energy model ('
+        in listen.last('preload_controller')[1]), timeout=60), listen.last('preload_controller')
 
     # A region not in the file is refused, naming the parameter; the region stays.
     (result,) = graph.set_parameters('preload_controller', pfl_region='elbow')
