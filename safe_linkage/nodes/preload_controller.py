@@ -32,6 +32,12 @@ The node forwards every message to the ROS-free
 watch, the payload fusion and the schedule, and publishes what it returns; it keeps the
 timers, the wall-clock input watch, the impact prediction's background thread and the
 parameters (declared from :class:`~safe_linkage.core.preload.settings.ControllerSettings`).
+
+With a body region (``pfl_region``), it publishes the ISO/TS 15066 permissible speed of the
+motion ahead, by the energy model and by the simulated contact at its present preload
+(:mod:`safe_linkage.studies.permissible`), and goes WARN on /diagnostics when the planned
+impact speed (``impact.speed``) exceeds either. It never changes the motion for it.
+
 The control step runs on the simulation clock: once per ``1 / rate`` of joint_states stamps.
 """
 
@@ -50,6 +56,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from safe_linkage import names
 from safe_linkage.core.errors import SafeLinkageError
+from safe_linkage.core.pfl_measured import measured_region
 from safe_linkage.core.preload.controller import Controller, ControlStep
 from safe_linkage.core.preload.findings import ERROR, LEVEL_NAMES, WARN
 from safe_linkage.core.preload.prediction import ImpactTable, prediction_tables
@@ -57,9 +64,11 @@ from safe_linkage.core.preload.settings import ControllerSettings, MODES
 from safe_linkage.core.preload.watch import JointSample
 from safe_linkage.core.scenario import Linkage, Scenario
 from safe_linkage.nodes import convert, topics
-from safe_linkage.nodes.params import (declare_float, declare_scenario, describe,
-                                       scenario_overrides, start_up_override, values_of)
+from safe_linkage.nodes.params import (declare_float, declare_pfl, declare_scenario, describe,
+                                       PFL_PARAMETERS, pfl_values, scenario_overrides,
+                                       start_up_override, values_of)
 from safe_linkage.nodes.runner import events_executor, run_node, shutting_down_ok
+from safe_linkage.studies.permissible import PermissibleSpeed, PermissibleSpeedWatch
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
 from trajectory_msgs.msg import JointTrajectory
@@ -113,6 +122,12 @@ class PreloadController(Node):
             raise SafeLinkageError(
                 f'arm.payload = {given.value!r} kg disagrees with payload_mass = {payload!r} '
                 'kg; preload_controller has one payload parameter: set payload_mass')
+        declare_pfl(self, 'body region whose ISO/TS 15066 permissible speed is published '
+                    'and checked against the planned impact speed (WARN above it); empty: '
+                    'none', 'empty or a region of pfl_limits')
+        self._pfl_watch = self._pfl_watch_for()
+        self._pfl: Optional[PermissibleSpeed] = None
+        self._pfl_sent = None
         # Declared values are within the descriptors' ranges, which are the settings'; the
         # limits from the spring are checked at a change (manual mode reports at run time
         # what the spring cannot hold).
@@ -152,6 +167,10 @@ class PreloadController(Node):
                                                topics.COMMAND_QOS)
         self.pub_estimate = self.create_publisher(Float64, topics.ESTIMATED_PAYLOAD,
                                                   topics.STATE_QOS)
+        self.pub_permissible = self.create_publisher(Float64, topics.PERMISSIBLE_SPEED,
+                                                     topics.STATE_QOS)
+        self.pub_permissible_energy = self.create_publisher(
+            Float64, topics.PERMISSIBLE_SPEED_ENERGY_MODEL, topics.STATE_QOS)
         self.pub_ready = self.create_publisher(DiagnosticStatus, topics.CONTROLLER_READY,
                                                topics.STATE_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
@@ -179,9 +198,19 @@ class PreloadController(Node):
         return ControllerSettings(**{name: changes.get(name, self.get_parameter(name).value)
                                      for name in _SETTINGS})
 
+    def _pfl_watch_for(self, changes: dict = None) -> Optional[PermissibleSpeedWatch]:
+        """Return the permissible-speed watch of the pfl_* parameters (None: no region)."""
+        get = pfl_values(self, changes)
+        if not get['region']:
+            return None
+        return PermissibleSpeedWatch(measured_region(get['limits'], get['region'],
+                                                     get['area'], PFL_PARAMETERS))
+
     def _validate(self, parameters: List[Parameter]) -> SetParametersResult:
         changes = values_of(parameters)
         try:
+            if set(PFL_PARAMETERS.values()) & set(changes):
+                self._pfl_watch_for(changes)
             if 'arm.payload' in changes:
                 raise SafeLinkageError('arm.payload is not a preload_controller parameter: '
                                        'set payload_mass [kg]')
@@ -195,6 +224,10 @@ class PreloadController(Node):
         return SetParametersResult(successful=True)
 
     def _apply(self, parameters: List[Parameter]) -> None:
+        if set(PFL_PARAMETERS.values()) & set(values_of(parameters)):
+            if self._pfl_watch is not None:
+                self._pfl_watch.close()
+            self._pfl_watch, self._pfl, self._pfl_sent = self._pfl_watch_for(), None, None
         self.settings = self._settings()
         overrides = scenario_overrides(parameters)
         scenario = self.controller.scenario.with_overrides(overrides) if overrides else None
@@ -304,13 +337,43 @@ class PreloadController(Node):
         self.pub_setpoint.publish(Float64(data=float(step.setpoint)))
         self.pub_required.publish(Float64(data=float(step.required_threshold)))
         self._publish_prediction(joints)
+        self._publish_permissible()
         self._publish_ready()
         self._set_state(step.message, step.level)
 
     def _set_state(self, message: str, level: int) -> None:
         self.state = (message, level)
-        if level != self._sent_level:
+        if self._reported_state()[1] != self._sent_level:
             self._publish_diagnostics()   # at once on a change of level
+
+    def _reported_state(self):
+        """Return the state with the planned speed's ISO/TS 15066 verdict: (message, level)."""
+        message, level = self.state
+        if self._pfl is None:
+            return message, level
+        exceeded, text = self._pfl.exceeded_by(self.controller.planning.impact.speed)
+        if not exceeded:
+            return message, level   # the speeds are in the status's values
+        # The findings above OK, the worst first.
+        joined = f'{message}; {text}' if level >= WARN else f'{text}; {message}'
+        return joined, max(level, WARN)
+
+    def _publish_permissible(self) -> None:
+        """With a pfl_region: publish the permissible speed at the present preload."""
+        watch = self._pfl_watch
+        if watch is None:
+            return
+        ctl = self.controller
+        preload = ctl.motor_position_m if ctl.motor_position_m is not None else self.setpoint
+        self._pfl = watch.update(ctl.planning, bool(ctl.locked), float(preload))
+        energy, simulated = self._pfl.energy_model_mps, self._pfl.simulated_mps
+        sent = (repr(energy), repr(simulated))
+        if sent == self._pfl_sent:
+            return
+        self._pfl_sent = sent
+        self.pub_permissible_energy.publish(Float64(data=float(energy)))
+        if math.isfinite(simulated):
+            self.pub_permissible.publish(Float64(data=float(simulated)))
 
     def _publish_ready(self, force: bool = False) -> None:
         ready = self._step.readiness if self._step is not None else None
@@ -341,7 +404,7 @@ class PreloadController(Node):
         self.pub_force.publish(Float64(data=float(force)))
 
     def _publish_diagnostics(self) -> None:
-        message, level = self.state
+        message, level = self._reported_state()
         self._sent_level = level
         ctl, step, nan = self.controller, self._step, math.nan
         age = math.inf if self._joints_wall is None else time.monotonic() - self._joints_wall
@@ -364,6 +427,15 @@ class PreloadController(Node):
                   'control_lag_s': float(self._lag),
                   'input_age_s': float(age),
                   'plan_points': len(ctl.plan_points)}
+        pfl = self._pfl
+        values.update({
+            'pfl_region': pfl.region if pfl is not None else '',
+            'planned_speed_mps': float(ctl.planning.impact.speed),
+            'permissible_speed_mps': pfl.simulated_mps if pfl is not None else nan,
+            'permissible_speed_locked': pfl.locked if pfl is not None else None,
+            'permissible_speed_preload_m': pfl.preload_m if pfl is not None else nan,
+            'permissible_speed_energy_model_mps': pfl.energy_model_mps if pfl is not None
+            else nan})
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.status = [convert.status(names.PRELOAD_CONTROLLER, level, message, values)]
@@ -375,6 +447,8 @@ class PreloadController(Node):
         print(f'[preload_controller] preload_controller: {self.steps} control steps on '
               f'joint_states stamps {first!r} to {last!r} s (rate {self.settings.rate:g} Hz '
               'of simulated time)', file=sys.stderr, flush=True)
+        if self._pfl_watch is not None:
+            self._pfl_watch.close()
         super().destroy_node()
 
 
