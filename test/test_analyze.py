@@ -383,20 +383,13 @@ def test_text_csv_and_plots(sim_bags, tmp_path):
         assert data[:8] == b'\x89PNG\r\n\x1a\n' and len(data) > 10_000
 
 
-def strict(text):
-    """Return JSON text parsed, failing on NaN or Infinity (strict JSON has neither)."""
-    def refuse(name):
-        raise AssertionError(f'not strict JSON: {name}')
-    return json.loads(text, parse_constant=refuse)
-
-
 @pytest.mark.e2e
 def test_the_region_options_and_strict_json(sim_bags):
     locked, _ = sim_bags['locked']
     out = run_cli(locked, '--json', '--region', 'chest', '--area', 'pectoral_muscle',
                   '--contact-area', '0.001')
     assert out.returncode == 0, out.stderr
-    first = strict(out.stdout)['bags'][0]['impacts'][0]
+    first = strict_json(out.stdout)['bags'][0]['impacts'][0]
     pfl = first['pfl']
     assert (pfl['region'], pfl['area'], pfl['contact_area_m2']) == \
         ('chest', 'pectoral_muscle', 0.001)
@@ -408,7 +401,7 @@ def test_the_region_options_and_strict_json(sim_bags):
     assert 0.0 <= first['ais3_risk'] < 1.0
     assert first['threshold_nm'] is None  # inf, locked: null in strict JSON
     # The head's missing transient limit is null too.
-    head = strict(run_cli(locked, '--json').stdout)['bags'][0]['impacts'][0]['pfl']
+    head = strict_json(run_cli(locked, '--json').stdout)['bags'][0]['impacts'][0]['pfl']
     assert head['transient_force_limit_n'] is None and head['verdict'] == 'not permissible'
     one_error_line(run_cli(locked, '--region', 'elbow'), "--region = 'elbow' is invalid",
                    "'skull_forehead'")

@@ -33,7 +33,7 @@ from safe_linkage.bag import BagError, BagWriter, QosProfile
 from safe_linkage.bag.play import (DEFAULT_DEPTH, load_playback, MAX_DEPTH, playback_qos,
                                    PlaySettings, schedule)
 from safe_linkage.core.errors import ParameterError
-from support import BIN, NodeProcess, Process
+from support import BIN, NodeProcess, Process, safe_linkage
 from support.tolerances import SHARED_CODE
 
 T0 = 1_000_000_000  # bag start [ns]
@@ -320,8 +320,7 @@ def test_a_missing_or_empty_bag_is_one_error_line(tmp_path):
             assert done.returncode == 2, done
             assert done.stderr.startswith('error: ') and words in done.stderr, done.stderr
             assert 'Traceback' not in done.stdout + done.stderr
-    done = subprocess.run([str(BIN / 'safe-linkage'), 'bag', 'play', str(tmp_path / 'x'),
-                           '--rate', '-2'], capture_output=True, text=True, timeout=HANG_S)
+    done = safe_linkage('bag', 'play', tmp_path / 'x', '--rate', '-2', timeout=HANG_S)
     assert done.returncode == 2 and 'rate' in done.stderr and '(0, 1000]' in done.stderr
 
 

@@ -22,7 +22,6 @@ are read back with rosbags and compared with what was published here. One case e
 """
 
 import signal
-import subprocess
 import time
 
 from geometry_msgs.msg import WrenchStamped
@@ -37,7 +36,7 @@ from safe_linkage.bag import open_bag
 from safe_linkage.nodes.bag_recorder import BagRecorder
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
-from support import BIN, NodeProcess
+from support import NodeProcess, safe_linkage
 from support.graph import RESEND
 
 pytestmark = pytest.mark.e2e
@@ -176,8 +175,7 @@ def test_sigkill_leaves_a_readable_bag_that_reindex_finalises(tmp_path, graph):
     assert set(everything[:len(everything) - len(got)]) == {-1.0}
     assert len(got) >= 100
     assert got == [float(i) for i in range(len(got))]  # in order, no gap, a prefix
-    done = subprocess.run([str(BIN / 'safe-linkage'), 'bag', 'reindex', str(bag)],
-                          capture_output=True, text=True, timeout=120)
+    done = safe_linkage('bag', 'reindex', bag)
     assert done.returncode == 0, done.stderr
     clean = open_bag(bag)
     assert clean.warnings == () and clean.finalised

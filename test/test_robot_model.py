@@ -25,7 +25,6 @@ Tolerance 1e-12 m: a handful of floating-point products of metre-sized numbers.
 """
 
 import math
-import subprocess
 
 import numpy as np
 import pytest
@@ -33,7 +32,7 @@ from safe_linkage import frames
 from safe_linkage.core.dynamics import ArmDynamics
 from safe_linkage.core.scenario import load_scenario
 from safe_linkage.robot_model import urdf_text
-from support import BIN
+from support import safe_linkage
 from urdf_parser_py.urdf import URDF
 
 TOL = 1e-12
@@ -182,19 +181,14 @@ def test_contact_force_in_the_tip_frame_is_along_the_head_axis(theta, beta):
 
 def test_urdf_command_writes_the_model(tmp_path):
     out = tmp_path / 'testbed.urdf'
-    done = subprocess.run([str(BIN / 'safe-linkage'), 'urdf', '--scenario', 'testbed',
-                           '--payload', '0.5', '-o', str(out)],
-                          capture_output=True, text=True, timeout=60)
+    done = safe_linkage('urdf', '--scenario', 'testbed', '--payload', '0.5', '-o', out)
     assert done.returncode == 0, done.stderr
     robot = URDF.from_xml_string(out.read_text())
     tip = next(link for link in robot.links if link.name == frames.TIP)
     assert tip.inertial.mass == 0.5
-    printed = subprocess.run([str(BIN / 'safe-linkage'), 'urdf', '--scenario', 'testbed',
-                              '--set', 'arm.payload=0.5'],
-                             capture_output=True, text=True, timeout=60)
+    printed = safe_linkage('urdf', '--scenario', 'testbed', '--set', 'arm.payload=0.5')
     assert printed.returncode == 0 and printed.stdout == out.read_text()
-    bad = subprocess.run([str(BIN / 'safe-linkage'), 'urdf', '--set', 'arm.l2=7'],
-                         capture_output=True, text=True, timeout=60)
+    bad = safe_linkage('urdf', '--set', 'arm.l2=7')
     assert bad.returncode == 2 and bad.stdout == ''
     assert bad.stderr.startswith('error: arm.l2 = 7') and 'm' in bad.stderr \
         and '[0.05, 3]' in bad.stderr

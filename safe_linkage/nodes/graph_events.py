@@ -98,7 +98,8 @@ class GraphEvents:
         The node whose graph guard condition is waited on; it must outlive :meth:`close`.
     callback
         Called without arguments, in the node's executor (as a task), once per burst of
-        changes; the first call comes once the node is in an executor.
+        changes. Changes seen before the node is in an executor are called for once it is
+        (the wait loop looks every 0.1 s).
     fallback_period
         Where graph events cannot be had: the period [s, steady clock] of a timer calling
         ``callback`` instead.
@@ -111,6 +112,9 @@ class GraphEvents:
         self._callback = callback
         self._stop = threading.Event()
         self._pending = threading.Lock()   # held while a task is queued and not yet run
+        # A change seen before the node was in an executor (or while the executor took no
+        # task): made up as soon as it is, so that no change goes without a callback after.
+        self._missed = False
         self._thread: Optional[threading.Thread] = None
         self._timer = None
         self._wait_set = None
@@ -147,6 +151,8 @@ class GraphEvents:
                 return
             ret = rcl.rcl_wait(ws, _WAIT_NS)   # ctypes lets go of the GIL meanwhile
             if ret == _RCL_RET_TIMEOUT:
+                if self._missed and not self._stop.is_set():
+                    self._queue()
                 continue
             if ret != _RCL_RET_OK:
                 return   # the context was shut down: the node is on its way out
@@ -155,12 +161,18 @@ class GraphEvents:
 
     def _queue(self) -> None:
         executor = self._node.executor
-        if executor is None or not self._pending.acquire(blocking=False):
-            return   # not spun yet (its first look comes with its start), or one is queued
+        if executor is None:
+            self._missed = True   # not spun yet: called once it is (the wait loop looks)
+            return
+        if not self._pending.acquire(blocking=False):
+            return   # one is queued and not yet run: it sees this change too
         try:
             executor.create_task(self._run)
         except Exception:  # noqa: B902 - an executor shutting down takes no task
             self._pending.release()
+            self._missed = True
+            return
+        self._missed = False
 
     def _run(self) -> None:
         self._pending.release()
