@@ -59,6 +59,7 @@ from safe_linkage.core.events import (ACCEL_FIELDS, detect_events, DetectorSetti
                                       FORCE_FIELDS, ImpactEvent)
 from safe_linkage.core.export import export_value
 from safe_linkage.core.injury import cfc_filter, HasImpactFigures, ImpactFigures
+from safe_linkage.core.levels import Level
 from safe_linkage.core.pfl import BodyRegion, PflAssessment, region_for
 from safe_linkage.core.pfl_measured import (CONTACT_AREA, CONTACT_AREA_RANGE,
                                             measured_assessment)
@@ -449,8 +450,7 @@ def parse_report(status: Any) -> Dict[str, Any]:
     """
     level = status.level
     out: Dict[str, Any] = {'name': status.name,
-                           'level': int(level[0] if isinstance(level, (bytes, list))
-                                        else level),
+                           'level': int(Level.of(level)),
                            'message': status.message}
     for kv in status.values:
         text = kv.value

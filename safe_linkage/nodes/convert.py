@@ -25,6 +25,7 @@ from safe_linkage import names
 from safe_linkage.core.context import joint_values, speed_values, state_values
 from safe_linkage.core.errors import BagError
 from safe_linkage.core.events import ACCEL_FIELDS, FORCE_FIELDS
+from safe_linkage.core.levels import Level
 from sensor_msgs.msg import Imu, JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -161,9 +162,8 @@ def key_values(values: dict) -> list:
 
 def status(name: str, level: int, message: str, values: dict,
            hardware_id: str = 'safe_linkage') -> DiagnosticStatus:
-    """Return a DiagnosticStatus (``level`` one of DiagnosticStatus.OK, WARN, ERROR)."""
-    level = level if isinstance(level, bytes) else bytes([level])
-    return DiagnosticStatus(level=level, name=name, message=message,
+    """Return a DiagnosticStatus (``level``: a :class:`~safe_linkage.core.levels.Level`)."""
+    return DiagnosticStatus(level=Level.of(level).wire(), name=name, message=message,
                             hardware_id=hardware_id, values=key_values(values))
 
 

@@ -49,7 +49,7 @@ import sys
 import time
 from typing import Deque, List, Optional, Tuple
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
@@ -61,6 +61,7 @@ from safe_linkage import names
 from safe_linkage.core.context import ImpactContext
 from safe_linkage.core.errors import check_range, ParameterError
 from safe_linkage.core.events import DetectorSettings, EventDetector, ImpactEvent
+from safe_linkage.core.levels import ERROR, Level, OK, WARN
 from safe_linkage.core.pfl import BodyRegion
 from safe_linkage.core.pfl_measured import (CONTACT_AREA, CONTACT_AREA_RANGE,
                                             measured_assessment, measured_region, MeasuredPfl,
@@ -74,8 +75,6 @@ from sensor_msgs.msg import JointState
 
 __all__ = ['ImpactLimits', 'ImpactMonitor', 'main', 'event_level', 'event_values']
 
-_LEVELS = {DiagnosticStatus.OK: 'OK', DiagnosticStatus.WARN: 'WARN',
-           DiagnosticStatus.ERROR: 'ERROR'}
 _UNITS = {'mps2': 1.0, 'g': GRAVITY}
 _DIAGNOSTICS_PERIOD = 1.0  # s of wall time between /diagnostics statuses at a steady level
 _CHECK_PERIOD = 0.1  # s of wall time between checks of the streams
@@ -128,14 +127,14 @@ def event_level(event: ImpactEvent, limits: ImpactLimits,
     region's limits (``pfl``), is at least WARN.
     """
     if not event.measured:
-        return DiagnosticStatus.ERROR
+        return ERROR
     if event.hic36 > limits.hic36_error or event.peak_force_n > limits.peak_force_error:
-        return DiagnosticStatus.ERROR
+        return ERROR
     if (event.hic36 > limits.hic36_warn or event.peak_force_n > limits.peak_force_warn
             or event.problems or event.truncated
             or (pfl is not None and pfl.assessment.within_limits is False)):
-        return DiagnosticStatus.WARN
-    return DiagnosticStatus.OK
+        return WARN
+    return OK
 
 
 def event_values(event: ImpactEvent, context: dict) -> dict:
@@ -476,7 +475,7 @@ class ImpactMonitor(Node):
 
     def _publish_status(self, force: bool = False) -> None:
         problems = self.stream_problems()
-        level = DiagnosticStatus.WARN if problems else DiagnosticStatus.OK
+        level = WARN if problems else OK
         now = time.monotonic()
         if not force and level == self._level and now - self._published_at < \
                 _DIAGNOSTICS_PERIOD:
@@ -506,7 +505,7 @@ class ImpactMonitor(Node):
         msg.header.stamp = self.get_clock().now().to_msg()
         streams = convert.status('impact_monitor: streams', level,
                                  '; '.join(problems) or 'both streams arriving', values)
-        impact_level, line, judged = self._last_impact or (DiagnosticStatus.OK,
+        impact_level, line, judged = self._last_impact or (OK,
                                                            'no impact yet', {})
         impact = convert.status('impact_monitor: last impact', impact_level, line, judged)
         msg.status = [streams, impact]
@@ -595,7 +594,7 @@ class ImpactMonitor(Node):
                 f'{event.hic15:.2f}, peak force {event.peak_force_n:.1f} N, peak accel '
                 f'{event.peak_accel_mps2:.1f} m/s², at {context["impact_speed_mps"]:.3f} '
                 f'm/s, {lock}, threshold {context["threshold_nm"]:.3g} N·m, '
-                f'{_pfl_text(pfl)}: {_LEVELS[level]}'
+                f'{_pfl_text(pfl)}: {Level.of(level).name}'
                 + (' (truncated)' if event.truncated else '')
                 + (f' [{"; ".join(event.problems)}]' if event.problems else ''))
         msg = DiagnosticArray()
@@ -603,9 +602,9 @@ class ImpactMonitor(Node):
         msg.status = [convert.status(f'impact_monitor: impact {event.index}', level, line,
                                      values)]
         self.pub_report.publish(msg)
-        self.recent_reports.append({'level': _LEVELS[level], 'line': line,
+        self.recent_reports.append({'level': Level.of(level).name, 'line': line,
                                     'values': values})
-        if level == DiagnosticStatus.OK:
+        if level == OK:
             self.get_logger().info(line)
         else:
             self.get_logger().warning(line)

@@ -56,9 +56,9 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from safe_linkage import names
 from safe_linkage.core.errors import SafeLinkageError
+from safe_linkage.core.levels import ERROR, Level, WARN
 from safe_linkage.core.pfl_measured import measured_region
 from safe_linkage.core.preload.controller import Controller, ControlStep
-from safe_linkage.core.preload.findings import ERROR, LEVEL_NAMES, WARN
 from safe_linkage.core.preload.prediction import ImpactTable, prediction_tables
 from safe_linkage.core.preload.settings import ControllerSettings, MODES
 from safe_linkage.core.preload.watch import JointSample
@@ -423,7 +423,7 @@ class PreloadController(Node):
                   'payload_estimate_settled': bool(est.settled),
                   'motor_position_m': _number(ctl.motor_position_m),
                   'setpoint_m': _number(self.setpoint),
-                  'ready': LEVEL_NAMES[ready.level] if ready else 'unknown',
+                  'ready': Level.of(ready.level).name if ready else 'unknown',
                   'control_lag_s': float(self._lag),
                   'input_age_s': float(age),
                   'plan_points': len(ctl.plan_points)}

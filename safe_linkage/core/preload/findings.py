@@ -22,13 +22,9 @@ names every one above OK, the worst first (:func:`summarize`).
 
 from typing import NamedTuple, Sequence, Tuple
 
-__all__ = ['OK', 'WARN', 'ERROR', 'LEVEL_NAMES', 'Finding', 'summarize']
+from safe_linkage.core.levels import ERROR, OK, WARN
 
-OK, WARN, ERROR = 0, 1, 2
-"""Levels of a check, as ``diagnostic_msgs/DiagnosticStatus`` numbers them."""
-
-LEVEL_NAMES = {OK: 'OK', WARN: 'WARN', ERROR: 'ERROR'}
-"""The name of each level, as ``/diagnostics`` tools show it."""
+__all__ = ['OK', 'WARN', 'ERROR', 'Finding', 'summarize']
 
 
 class Finding(NamedTuple):
