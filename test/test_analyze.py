@@ -286,12 +286,12 @@ def test_the_analysis_equals_the_monitor_fed_the_same_messages(sim_bags, name):
     for impact in analysis.impacts:
         report = impact.monitor
         assert report is not None
-        assert report['event'] == impact.index
+        assert report['index'] == impact.index
         for key, mine in (('hic36', impact.hic36), ('hic15', impact.hic15),
                           ('peak_force_n', impact.peak_force_n),
                           ('peak_accel_mps2', impact.peak_accel_mps2),
                           ('duration_s', impact.duration_s),
-                          ('hic36_t1', impact.hic36_t1_s), ('hic36_t2', impact.hic36_t2_s),
+                          ('hic36_t1_s', impact.hic36_t1_s), ('hic36_t2_s', impact.hic36_t2_s),
                           ('impact_speed_mps', impact.impact_speed_mps),
                           ('preload_m', impact.preload_m)):
             assert mine == pytest.approx(report[key], rel=SHARED_CODE, abs=0.0), key

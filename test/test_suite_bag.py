@@ -34,6 +34,7 @@ from rosbags.typesys import get_typestore, Stores
 from safe_linkage.bag.analyze import analyze_bag
 from safe_linkage.core.impact import simulate
 from safe_linkage.core.motion import MotionSettings
+from safe_linkage.core.report import IMPACT_KEYS
 from safe_linkage.core.scenario import load_scenario
 from support.newton import distal_loads
 from support.tolerances import LIVE_GRID, SHARED_CODE
@@ -103,13 +104,16 @@ def test_bag_analysis_equals_the_monitor_and_the_core(suite_bag):
     assert len(recorded) == len(report['impacts']) == len(impacts)
     base = load_scenario('reference_arm')
     for n, (impact, live, printed) in enumerate(zip(impacts, recorded, report['impacts']), 1):
+        # One report: every figure of it under the same key live, in the report file and
+        # offline.
+        assert set(IMPACT_KEYS) <= set(live) & set(printed) & set(impact.to_dict()), n
         # The monitor took every sample the recorder did (it says how many it took in the
         # event, and what it missed), so their figures are the same numbers.
         assert float(live['force_missing']) == float(live['accel_missing']) == 0.0, live
         for key, ours in (('hic36', impact.hic36), ('peak_force_n', impact.peak_force_n),
                           ('peak_accel_mps2', impact.peak_accel_mps2),
-                          ('hic15', impact.hic15), ('hic36_t1', impact.hic36_t1_s),
-                          ('hic36_t2', impact.hic36_t2_s), ('duration_s', impact.duration_s),
+                          ('hic15', impact.hic15), ('hic36_t1_s', impact.hic36_t1_s),
+                          ('hic36_t2_s', impact.hic36_t2_s), ('duration_s', impact.duration_s),
                           ('impact_speed_mps', impact.impact_speed_mps),
                           ('preload_m', impact.preload_m)):
             assert ours == pytest.approx(float(live[key]), rel=SHARED_CODE), (n, key)

@@ -63,6 +63,7 @@ from safe_linkage.core.levels import Level
 from safe_linkage.core.pfl import BodyRegion, PflAssessment, region_for
 from safe_linkage.core.pfl_measured import (CONTACT_AREA, CONTACT_AREA_RANGE,
                                             measured_assessment)
+from safe_linkage.core.report import parse_key_values
 from safe_linkage.core.scenario import GRAVITY
 from safe_linkage.names import (CLOCK, CONTACT_WRENCH, HEAD_ACCEL, IMPACT_REPORT, JOINT_STATES,
                                 LINKAGE_JOINT, LINKAGE_STATE, MOTOR_JOINT, MOTOR_STATE,
@@ -444,23 +445,15 @@ def parse_report(status: Any) -> Dict[str, Any]:
     Returns
     -------
     dict
-        ``name``, ``level`` and ``message``, then each key with its value: ``true`` and
-        ``false`` as bool, numbers as float (``inf`` and ``nan`` too), else the text.
+        ``name``, ``level`` and ``message``, then each key with its value
+        (:func:`safe_linkage.core.report.parse_key_values`: ``true`` and ``false`` as bool,
+        numbers as float, ``inf`` and ``nan`` too, else the text; a report recorded with the
+        former keys under the new ones).
 
     """
-    level = status.level
-    out: Dict[str, Any] = {'name': status.name,
-                           'level': int(Level.of(level)),
+    out: Dict[str, Any] = {'name': status.name, 'level': int(Level.of(status.level)),
                            'message': status.message}
-    for kv in status.values:
-        text = kv.value
-        if text in ('true', 'false'):
-            out[kv.key] = text == 'true'
-            continue
-        try:
-            out[kv.key] = float(text)
-        except ValueError:
-            out[kv.key] = text
+    out.update(parse_key_values((kv.key, kv.value) for kv in status.values))
     return out
 
 

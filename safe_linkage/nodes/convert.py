@@ -26,6 +26,7 @@ from safe_linkage.core.context import joint_values, speed_values, state_values
 from safe_linkage.core.errors import BagError
 from safe_linkage.core.events import ACCEL_FIELDS, FORCE_FIELDS
 from safe_linkage.core.levels import Level
+from safe_linkage.core.report import to_text
 from sensor_msgs.msg import Imu, JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -146,18 +147,7 @@ def plan_points(msg: JointTrajectory) -> list:
 
 def key_values(values: dict) -> list:
     """Return ``[KeyValue]`` from a mapping; floats with full precision, None empty."""
-    out = []
-    for key, value in values.items():
-        if value is None:
-            text = ''
-        elif isinstance(value, bool):
-            text = 'true' if value else 'false'
-        elif isinstance(value, float):
-            text = repr(value)
-        else:
-            text = str(value)
-        out.append(KeyValue(key=str(key), value=text))
-    return out
+    return [KeyValue(key=str(key), value=to_text(value)) for key, value in values.items()]
 
 
 def status(name: str, level: int, message: str, values: dict,

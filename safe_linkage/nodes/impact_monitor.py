@@ -140,10 +140,10 @@ def event_level(event: ImpactEvent, limits: ImpactLimits,
 def event_values(event: ImpactEvent, context: dict) -> dict:
     """Return the report's key-value figures of one event and its context at impact."""
     values = {
-        'event': event.index,
+        'index': event.index,
         'start_s': event.start_s,
-        'hic36': event.hic36, 'hic36_t1': event.hic36_t1_s, 'hic36_t2': event.hic36_t2_s,
-        'hic15': event.hic15, 'hic15_t1': event.hic15_t1_s, 'hic15_t2': event.hic15_t2_s,
+        'hic36': event.hic36, 'hic36_t1_s': event.hic36_t1_s, 'hic36_t2_s': event.hic36_t2_s,
+        'hic15': event.hic15, 'hic15_t1_s': event.hic15_t1_s, 'hic15_t2_s': event.hic15_t2_s,
         'peak_force_n': event.peak_force_n, 'peak_accel_mps2': event.peak_accel_mps2,
         'duration_s': event.duration_s, 'contacts': event.contacts,
         'truncated': event.truncated, 'measured': event.measured,
