@@ -33,8 +33,8 @@ What the package holds:
 - ``nodes``: the ROS 2 nodes (rclpy glue over the core) and ``bringup``.
 - ``cli``: the ``safe-linkage`` command line (``__main__``: ``python -m safe_linkage``).
 - ``names``: topic, service, node, joint and frame names; ``frames``: the frames and the
-  transforms from the core's plane; ``robot_model``: the URDF; ``cdr``: the simulator's
-  messages as CDR bytes; ``foxglove_layout``: the shipped Foxglove layout.
+  transforms from the core's plane; ``robot_model``: the URDF; ``foxglove_layout``: the
+  shipped Foxglove layout.
 
 Everything outside ``safe_linkage.nodes`` is ROS-free.
 """

@@ -59,9 +59,9 @@ try:
     from rclpy.serialization import serialize_message
     from rosgraph_msgs.msg import Clock
     from rclpy.serialization import deserialize_message
-    from safe_linkage import cdr
+    from safe_linkage.nodes import cdr
     from safe_linkage.nodes import convert
-    from safe_linkage.nodes.arm_sim import LINKAGE_STATE_KEYS, LINKAGE_STATE_STATUS
+    from safe_linkage.nodes.block_cdr import LINKAGE_STATE_KEYS, LINKAGE_STATE_STATUS
     from safe_linkage.nodes.impact_monitor import ImpactMonitor
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Bool, Float64

@@ -20,7 +20,7 @@ from hypothesis.extra import numpy as hnp
 import numpy as np
 import pytest
 from rosbags.typesys import get_typestore, Stores
-from safe_linkage import cdr
+from safe_linkage.nodes import cdr
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
 finite = st.floats(allow_nan=False, allow_infinity=False, width=64)

@@ -39,6 +39,8 @@ Modules:
 - ``events``: contact phases, and the event detector the monitor and the bag analysis share.
 - ``live``: the impact model stepped on with a motion cycle and run-time inputs (arm_sim).
 - ``motion``: the base joint's motion cycle.
+- ``hold``: when the simulated arm is held at rest (the interlock and the watchdog), as a
+  frozen decision.
 - ``preload``: the loads on the linkage, the threshold that holds them and the preload.
 - ``export``: the one way a figure is written to JSON or CSV.
 

@@ -28,7 +28,7 @@ Samples come out on uniform time grids from the integrator's interpolant: a fine
 one (``coarse_rate``) always.
 """
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, fields, replace
 import math
 from typing import List, Optional
 
@@ -80,16 +80,25 @@ class SamplingSettings:
 
     """
 
-    fine_rate: float = 20000.0
-    coarse_rate: float = 500.0
-    contact_margin: float = 0.01
+    fine_rate: float = field(default=20000.0, metadata={
+        'unit': 'Hz', 'range': (10000.0, 1e6, False, False),
+        'doc': 'sample rate in and near contact'})
+    coarse_rate: float = field(default=500.0, metadata={
+        'unit': 'Hz', 'range': (1.0, 20000.0, False, False),
+        'doc': 'sample rate away from contact'})
+    contact_margin: float = field(default=0.01, metadata={
+        'unit': 'm', 'range': (0.0, 1.0, False, False),
+        'doc': 'gap below which the fine sample rate applies'})
     contact_max_step: float = 2e-4
     free_max_step: float = 1e-3
 
     def __post_init__(self) -> None:
-        check_range('fine_rate', 'Hz', self.fine_rate, 10000.0, 1e6)
-        check_range('coarse_rate', 'Hz', self.coarse_rate, 1.0, self.fine_rate)
-        check_range('contact_margin', 'm', self.contact_margin, 0.0, 1.0)
+        ranges = {f.name: f.metadata['range'][:2] for f in fields(self) if f.metadata}
+        check_range('fine_rate', 'Hz', self.fine_rate, *ranges['fine_rate'])
+        # At most the fine rate: the coarse grid is every n-th sample of the fine one.
+        check_range('coarse_rate', 'Hz', self.coarse_rate, ranges['coarse_rate'][0],
+                    self.fine_rate)
+        check_range('contact_margin', 'm', self.contact_margin, *ranges['contact_margin'])
         check_range('contact_max_step', 's', self.contact_max_step, 1e-6, 1e-2)
         check_range('free_max_step', 's', self.free_max_step, self.contact_max_step, 1e-2)
         ratio = self.fine_rate / self.coarse_rate

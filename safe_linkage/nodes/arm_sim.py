@@ -34,7 +34,7 @@ import time
 from typing import List, Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import AccelStamped, Point, TwistStamped, WrenchStamped
+from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock as WallClock, ClockType
@@ -43,26 +43,26 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_check_compatible, QoSCompatibility
 from rosgraph_msgs.msg import Clock
-from safe_linkage import cdr, frames, names
-from safe_linkage.core.dynamics import ArmDynamics
+from safe_linkage import names
 from safe_linkage.core.errors import ParameterError, SafeLinkageError
-from safe_linkage.core.linkage import preload_force
+from safe_linkage.core.hold import HoldDecision, HoldPolicy, HoldSettings, Readiness, RUNNING
 from safe_linkage.core.live import LiveSimulator, SAMPLE_FIELDS, SampleBlock, SamplingSettings
 from safe_linkage.core.motion import MotionSettings
 from safe_linkage.nodes import convert, topics
-from safe_linkage.nodes.params import (declare_float, declare_scenario, describe,
-                                       scenario_overrides, values_of)
+from safe_linkage.nodes.block_cdr import BlockEncoder, COARSE, FINE
+from safe_linkage.nodes.markers import arm_markers
+from safe_linkage.nodes.params import (declare_float, declare_scenario, declare_setting,
+                                       describe, scenario_overrides, values_of)
 from safe_linkage.nodes.robot_state import RobotStatePublisher
 from safe_linkage.nodes.runner import events_executor, run_node, shutting_down_ok
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Bool, ColorRGBA, Float64
+from std_msgs.msg import Bool, Float64
 from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory
-from visualization_msgs.msg import Marker, MarkerArray
+from visualization_msgs.msg import MarkerArray
 
-__all__ = ['ArmSim', 'LINKAGE_STATE_KEYS', 'LINKAGE_STATE_STATUS', 'main']
+__all__ = ['ArmSim', 'main']
 
-FRAME = frames.WORLD
 MOTION_KEYS = ('rest_time', 'accel_time', 'cruise_time', 'release_time', 'stop_time',
                'return_time')
 _MOTION_DOC = {
@@ -73,15 +73,9 @@ _MOTION_DOC = {
     'stop_time': 'shortest time to bring the arm to rest after the release',
     'return_time': 'shortest time to return to the start pose',
 }
-_OK, _WARN, _ERROR = 0, 1, 2   # diagnostic levels, as numbers
-LINKAGE_STATE_STATUS = 'arm_sim: linkage state'
-"""The one status of each ``linkage/state`` message."""
-LINKAGE_STATE_KEYS = ('threshold_nm', 'payload_kg', 'locked')
-"""Its keys: the threshold [N·m] (``inf`` when locked), the payload [kg], the lock."""
 _TICK = 0.01          # wall-clock period of the simulation loop [s]
 _MAX_CHUNK = 0.02     # most simulated time per tick [s], so the executor stays responsive
 _MAX_LAG = 2.0        # behind the wall clock by more than this, real time starts over [s]
-_WAIT_WARN = 5.0      # waiting this long for start_after_subscribers is WARN [s, wall clock]
 
 
 class ArmSim(Node):
@@ -89,6 +83,46 @@ class ArmSim(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__(names.ARM_SIM, **kwargs)
+        sampling = self._declare_parameters()
+        self._awaited = [n.strip() for n in
+                         self.get_parameter('start_after_subscribers').value.split(',')
+                         if n.strip()]
+        self._wait_began = time.monotonic()
+        self._wait_warned = False
+        self.sim = LiveSimulator(self.scenario, self._motion(), sampling,
+                                 auto_cycle=self.get_parameter('auto_cycle').value)
+        self.sim.set_target(self.get_parameter('preload').value)
+        self._sequence = self._parse_sequence(self.get_parameter('cycle_sequence').value)
+        self._encoder = BlockEncoder(self.scenario)
+        self.hold = HoldPolicy(self._hold_settings())
+        self._create_interfaces()
+        self._steady = WallClock(clock_type=ClockType.STEADY_TIME)
+        self._guard = RUNNING
+        self._guard_sent = None
+        self._lock_deferred = False
+        self.robot_state = RobotStatePublisher(self)
+        self.add_on_set_parameters_callback(self._validate)
+        self.add_post_set_parameters_callback(self._apply)
+        self._apply_sequence()
+
+        self._plan_version = -1
+        self._cycle = self.sim.cycle
+        self._next_marker = 0.0
+        self._wall0 = time.monotonic()
+        self._sim0 = self.sim.t
+        self.setpoints_refused = 0
+        self.published = 0
+        self._flushed = False
+        self._publish_state()
+        self._publish_plan()
+        self.robot_state.publish_model(self.sim.t)
+        self.timer = self.create_timer(_TICK if self.rtf > 0 else 0.001, self._tick,
+                                       clock=self._steady)
+        self.guard_timer = self.create_timer(1.0, self._guard_tick, clock=self._steady)
+        self._log_start()
+
+    def _declare_parameters(self) -> SamplingSettings:
+        """Declare every parameter (the scenario's too); return the sampling settings."""
         self.scenario = declare_scenario(self)
         link = self.scenario.linkage
         declare_float(self, 'preload', float(link.preload),
@@ -106,28 +140,25 @@ class ArmSim(Node):
                           low, high)
         self.declare_parameter('auto_cycle', True, describe(
             'repeat the motion cycle; false waits at rest for ~/start_impact', kind=bool))
-        self.declare_parameter('interlock', True, describe(
-            'while a preload controller is on the graph, wait at rest before each approach '
-            'until preload_controller/ready says the preload is in place; false for '
-            'experiments', kind=bool))
-        declare_float(self, 'setpoint_timeout', 1.0,
-                      'after setpoints have come, none for this long (wall clock) holds the '
-                      'arm at rest at the end of the cycle and reports ERROR', 's', 0.05,
-                      60.0)
+        declare_setting(self, 'interlock', HoldSettings, 'interlock',
+                        'while a preload controller is on the graph, wait at rest before each '
+                        'approach until preload_controller/ready says the preload is in '
+                        'place; false for experiments')
+        declare_setting(self, 'setpoint_timeout', HoldSettings, 'setpoint_timeout')
         self.declare_parameter('cycle_sequence', '', describe(
             'linkage state for successive cycles, e.g. "locked,free" (then kept); empty leaves '
             'it to linkage.locked and linkage/lock', kind=str,
             constraints="comma-separated 'locked' or 'free'"))
-        fine = declare_float(self, 'contact_rate', 20000.0,
-                             'sample rate of head/accel and contact/wrench in and near '
-                             'contact (the other measurement topics keep sample_rate)', 'Hz',
-                             10000.0, 1e6, read_only=True,
-                             constraints='a multiple of sample_rate')
-        coarse = declare_float(self, 'sample_rate', 500.0, 'sample rate away from contact',
-                               'Hz', 1.0, 20000.0, read_only=True)
-        margin = declare_float(self, 'contact_margin', 0.01,
-                               'gap below which the fine sample rate applies', 'm', 0.0, 1.0,
-                               read_only=True)
+        sampling = SamplingSettings(
+            fine_rate=declare_setting(
+                self, 'contact_rate', SamplingSettings, 'fine_rate',
+                'sample rate of head/accel and contact/wrench in and near contact (the other '
+                'measurement topics keep sample_rate)', read_only=True,
+                constraints='a multiple of sample_rate'),
+            coarse_rate=declare_setting(self, 'sample_rate', SamplingSettings, 'coarse_rate',
+                                        read_only=True),
+            contact_margin=declare_setting(self, 'contact_margin', SamplingSettings,
+                                           'contact_margin', read_only=True))
         self.marker_rate = declare_float(self, 'marker_rate', 30.0,
                                          'visualization_markers rate in simulated time', 'Hz',
                                          1.0, 1000.0, read_only=True)
@@ -137,19 +168,10 @@ class ArmSim(Node):
             "subscription of this node's topics seen has matched, so they miss no sample; "
             'a wait longer than 5 s is WARN on /diagnostics, naming whom it waits for; empty '
             'starts at once', kind=str, read_only=True))
-        self._awaited = [n.strip() for n in
-                         self.get_parameter('start_after_subscribers').value.split(',')
-                         if n.strip()]
-        self._wait_began = time.monotonic()
-        self._wait_warned = False
-        self.sim = LiveSimulator(self.scenario, self._motion(),
-                                 SamplingSettings(fine_rate=fine, coarse_rate=coarse,
-                                                  contact_margin=margin),
-                                 auto_cycle=self.get_parameter('auto_cycle').value)
-        self.sim.set_target(self.get_parameter('preload').value)
-        self._sequence = self._parse_sequence(self.get_parameter('cycle_sequence').value)
-        self._dyn = ArmDynamics(self.scenario)
+        return sampling
 
+    def _create_interfaces(self) -> None:
+        """Create the publishers, subscriptions and services."""
         # Messages published per topic (absolute names): what a subscriber should have.
         self.counts = collections.Counter()
         self.pub_clock = self.create_publisher(Clock, topics.CLOCK, topics.CLOCK_QOS)
@@ -182,38 +204,8 @@ class ArmSim(Node):
                                               topics.COMMAND_QOS)
         self.create_subscription(DiagnosticStatus, topics.CONTROLLER_READY, self._on_ready,
                                  topics.STATE_QOS)
-        self._steady = WallClock(clock_type=ClockType.STEADY_TIME)
-        self._setpoint_wall = None
-        self._ready = None            # (level, message, plan stamp [s])
-        self._plan_stamp = math.nan
-        self._guard = (_OK, 'running', False)
-        self._guard_sent = None
-        self._lock_deferred = False
-        self.robot_state = RobotStatePublisher(self)
-        self.add_on_set_parameters_callback(self._validate)
-        self.add_post_set_parameters_callback(self._apply)
-        self._apply_sequence()
 
-        self._cdr = {'accel': cdr.StampedDoubles(frames.HEAD),
-                     'wrench': cdr.StampedDoubles(frames.TIP),
-                     'twist': cdr.StampedDoubles(FRAME),
-                     'joints': cdr.JointStates(convert.JOINT_NAMES),
-                     'motor': cdr.JointStates(convert.MOTOR_JOINT,
-                                              fields=('position', 'effort'))}
-        self._plan_version = -1
-        self._cycle = self.sim.cycle
-        self._next_marker = 0.0
-        self._wall0 = time.monotonic()
-        self._sim0 = self.sim.t
-        self.setpoints_refused = 0
-        self.published = 0
-        self._flushed = False
-        self._publish_state()
-        self._publish_plan()
-        self.robot_state.publish_model(self.sim.t)
-        self.timer = self.create_timer(_TICK if self.rtf > 0 else 0.001, self._tick,
-                                       clock=self._steady)
-        self.guard_timer = self.create_timer(1.0, self._guard_tick, clock=self._steady)
+    def _log_start(self) -> None:
         segments = self.sim.plan.segments
         when = (f'first contact at t = {segments[2].t1:.2f} s (sim time)' if len(segments) > 2
                 else 'waiting at rest for ~/start_impact')
@@ -263,6 +255,7 @@ class ArmSim(Node):
             self._motion(changes).start_angle(scenario.arm.l1 + scenario.arm.l2)
             if 'cycle_sequence' in changes:
                 self._parse_sequence(changes['cycle_sequence'])
+            self._hold_settings(changes)
             if changes.get('linkage.locked') is True and not self.sim.locked \
                     and not self.sim.closed:
                 raise SafeLinkageError(
@@ -282,7 +275,7 @@ class ArmSim(Node):
                 self.sim.set_locked(overrides['linkage.locked'])
             if not locked_only:
                 self.sim.set_scenario(self.scenario)
-                self._dyn = ArmDynamics(self.scenario)
+            self._encoder.set_scenario(self.scenario)
             self._publish_state()
         if 'preload' in changes:
             self.sim.set_target(changes['preload'])
@@ -301,11 +294,18 @@ class ArmSim(Node):
             self.sim.auto_cycle = changes['auto_cycle']
         if 'cycle_sequence' in changes:
             self._sequence = self._parse_sequence(changes['cycle_sequence'])
+        if 'interlock' in changes or 'setpoint_timeout' in changes:
+            self.hold.settings = self._hold_settings()
+
+    def _hold_settings(self, changes: dict = None) -> HoldSettings:
+        values = {k: self.get_parameter(k).value for k in ('interlock', 'setpoint_timeout')}
+        values.update({k: v for k, v in (changes or {}).items() if k in values})
+        return HoldSettings(**values)
 
     # -- inputs -----------------------------------------------------------------------
 
     def _on_setpoint(self, msg: Float64) -> None:
-        self._setpoint_wall = time.monotonic()
+        self.hold.on_setpoint(time.monotonic())
         try:
             self.sim.set_target(msg.data)
         except SafeLinkageError as exc:
@@ -317,7 +317,7 @@ class ArmSim(Node):
                          response: Trigger.Response) -> Trigger.Response:
         # The cycle begins with its rest, so the preload controller, which reads the plan,
         # has rest_time to set the preload before the approach loads the linkage.
-        refusal = self._refusal()
+        refusal = self.hold.refusal(self._controller_present())
         if refusal:
             response.success = False
             response.message = refusal
@@ -328,7 +328,7 @@ class ArmSim(Node):
                             f'{self.sim.plan.segments[2].t1:.3f} s' if response.success
                             else f'a cycle is under way (phase {self.sim.phase}); set '
                                  'auto_cycle false to trigger each impact')
-        wait = self._hold_reason()
+        wait = self.hold.hold_reason(time.monotonic(), self._controller_present())
         if wait:
             response.message += f'; {wait}'
         return response
@@ -375,70 +375,28 @@ class ArmSim(Node):
         for kv in msg.values:
             if kv.key == 'plan_stamp':
                 stamp = float(kv.value)
-        self._ready = (msg.level[0] if isinstance(msg.level, bytes) else int(msg.level),
-                       msg.message, stamp)
+        self.hold.on_readiness(Readiness(
+            msg.level[0] if isinstance(msg.level, bytes) else int(msg.level), msg.message, stamp))
 
     def _controller_present(self) -> bool:
         return self.count_publishers(topics.CONTROLLER_READY) > 0
 
-    def _watchdog(self) -> str:
-        """Return why the watchdog holds the arm (setpoints stopped), or ''."""
-        if self._setpoint_wall is None:
-            return ''
-        age = time.monotonic() - self._setpoint_wall
-        timeout = self.get_parameter('setpoint_timeout').value
-        if age <= timeout:
-            return ''
-        return (f'no tensor_motor/setpoint for {age:.2f} s (setpoint_timeout {timeout:g} s): '
-                'the arm is held at rest at the end of the cycle')
-
-    def _interlock(self) -> str:
-        """Return why the interlock holds the approach (preload not ready), or ''."""
-        if not self.get_parameter('interlock').value or not self._controller_present():
-            return ''
-        if self._ready is None:
-            return 'waiting for preload_controller/ready'
-        level, message, stamp = self._ready
-        if abs(stamp - self._plan_stamp) > 1e-9:
-            return ('waiting for preload_controller/ready on the present plan' + (
-                f' (on the last: {message})' if level != _OK else ''))
-        if level != _OK:
-            return f'preload_controller: {message}'
-        return ''
-
-    def _hold_reason(self) -> str:
-        return self._watchdog() or self._interlock()
-
-    def _refusal(self) -> str:
-        """Return why ~/start_impact is refused (the controller refused the motion), or ''."""
-        if not self.get_parameter('interlock').value or not self._controller_present():
-            return ''
-        if self._ready is not None and self._ready[0] == _ERROR:
-            return f'refused: preload_controller: {self._ready[1]}'
-        return ''
-
     def _guard_step(self) -> None:
         """Before each simulation step: hold at rest or not, and report the change."""
-        dog = self._watchdog()
-        lock = self._interlock()
-        self.sim.hold_at_rest = bool(dog or lock)
-        if dog:
-            guard = (_ERROR, dog, True)
-        elif lock and self.sim.phase == 'rest':
-            level = _ERROR if self._ready and \
-                self._ready[0] == _ERROR else _WARN
-            guard = (level, f'holding at rest before the approach: {lock}', True)
-        else:
-            guard = (_OK, 'running', False)
-        if self._lock_deferred:
-            if self.sim.locked:
-                self._lock_deferred = False
-                self.set_parameters([Parameter('linkage.locked', value=True)])
-                self.get_logger().info('deferred lock applied: the linkage has closed')
-            elif guard[0] == _OK:
-                guard = (_OK, 'lock deferred until the linkage closes', False)
-        self._guard = guard
-        if guard[0] != self._guard_sent:
+        decision = self.hold.decide(time.monotonic(), self._controller_present(),
+                                    self.sim.phase == 'rest', self._lock_deferred,
+                                    self.sim.locked)
+        self.sim.hold_at_rest = decision.hold_at_rest
+        if decision.apply_lock:
+            self._lock_deferred = False
+            self.set_parameters([Parameter('linkage.locked', value=True)])
+            self.get_logger().info('deferred lock applied: the linkage has closed')
+        self._report(decision)
+
+    def _report(self, decision: HoldDecision) -> None:
+        """Keep the decision; publish it at once on a change of level (else once a second)."""
+        self._guard = decision
+        if decision.level != self._guard_sent:
             self._publish_guard()
 
     def _guard_tick(self) -> None:
@@ -446,22 +404,18 @@ class ArmSim(Node):
             self._publish_guard()
 
     def _publish_guard(self) -> None:
-        level, message, held = self._guard
-        self._guard_sent = level
-        age = math.nan if self._setpoint_wall is None else time.monotonic() - self._setpoint_wall
-        values = {'phase': self.sim.phase, 'holding_at_rest': held,
-                  'interlock': bool(self.get_parameter('interlock').value),
-                  'controller_on_graph': self._controller_present(),
-                  'ready': 'unknown' if self._ready is None else
-                  {0: 'OK', 1: 'WARN', 2: 'ERROR'}.get(self._ready[0], 'unknown'),
-                  'setpoint_age_s': float(age), 'holds': self.sim.holds,
+        decision = self._guard
+        self._guard_sent = decision.level
+        values = {'phase': self.sim.phase, 'holding_at_rest': decision.holding,
+                  **self.hold.values(time.monotonic(), self._controller_present()),
+                  'holds': self.sim.holds,
                   'motor_position_m': float(self.sim.preload),
                   'motor_target_m': float(self.sim.target),
                   'locked': bool(self.sim.locked), 'lock_deferred': self._lock_deferred,
                   'waiting_for_subscribers': ', '.join(self._awaited)}
         msg = DiagnosticArray()
         msg.header.stamp = convert.stamp(self.sim.t)
-        msg.status = [convert.status(names.ARM_SIM, level, message, values)]
+        msg.status = [convert.status(names.ARM_SIM, decision.level, decision.message, values)]
         self._send(self.pub_diag, msg)
 
     def _apply_sequence(self) -> None:
@@ -534,19 +488,14 @@ class ArmSim(Node):
                                    f'{self.sim.t:.3f} s')
             self._awaited = []
             self._wall0, self._sim0 = time.monotonic(), self.sim.t
-            self._guard = (_OK, 'running', False)
+            self._guard = RUNNING
             self._publish_guard()
             return True
-        if waited > _WAIT_WARN:
-            guard = (_WARN, f'not started after {waited:.0f} s: {reason}', True)
-            if not self._wait_warned:
-                self._wait_warned = True
-                self.get_logger().warn(guard[1])
-        else:
-            guard = (_OK, f'starting: {reason}', True)
-        self._guard = guard
-        if guard[0] != self._guard_sent:
-            self._publish_guard()   # at once on a change of level; else once a second
+        decision = HoldPolicy.waiting(reason, waited)
+        if decision.level != RUNNING.level and not self._wait_warned:
+            self._wait_warned = True
+            self.get_logger().warn(decision.message)
+        self._report(decision)
         return False
 
     def _advance(self) -> None:
@@ -577,7 +526,7 @@ class ArmSim(Node):
         """
         Publish a block of samples, each sample's messages in one order.
 
-        The messages are encoded for the whole block at once (:mod:`safe_linkage.cdr`) and
+        The messages are encoded for the whole block at once (:mod:`.block_cdr`) and
         published as bytes: rclpy's own conversion of a Python message costs several times
         more than the publishing itself, and in contact there are 20,000 samples a second.
         """
@@ -585,16 +534,13 @@ class ArmSim(Node):
         if not n:
             return
         self.published += n
-        encoded = self._encode(block)
+        rows = self._encoder.encode(block)
         coarse = block.coarse.tolist()
-        rows = {name: rows if isinstance(rows, list) else [row.tobytes() for row in rows]
-                for name, rows in encoded.items()}
         pubs = self._pubs
-        fine_pubs = tuple((pubs[k][0], rows[k], pubs[k][1]) for k in ('accel', 'wrench'))
+        fine_pubs = tuple((pubs[k][0], rows[k], pubs[k][1]) for k in FINE)
         # The stamped context (linkage_state, tensor_motor/joint_states, tip/twist) of a
         # sample goes out with its other coarse topics: a monitor reads it by stamp.
-        coarse_pubs = tuple((pubs[k][0], rows[k], pubs[k][1]) for k in (
-            'joints', 'threshold', 'motor', 'motor_state', 'twist', 'linkage_state'))
+        coarse_pubs = tuple((pubs[k][0], rows[k], pubs[k][1]) for k in COARSE)
         times = block.t.tolist()
         counts = self.counts
         k = 0
@@ -648,51 +594,6 @@ class ArmSim(Node):
             self.flush()
         super().destroy_node()
 
-    def _encode(self, block: SampleBlock) -> dict:
-        """Return the block's messages as CDR rows, per topic (coarse ones for coarse samples)."""
-        col = block.column
-        t = block.t
-        zeros = np.zeros(len(t))
-        accel = np.column_stack((zeros, col('head_accel'), zeros, zeros, zeros, zeros))
-        # The contact force acts along the head axis (the core's y); in the tip frame's axes.
-        fx, fy, fz = frames.tip_in_tip_frame(col('theta'), col('beta'),
-                                             (zeros, col('contact_force')))
-        wrench = np.column_stack((fx, fy, fz, zeros, zeros, zeros))
-        c = block.coarse
-        joints = [np.column_stack([col(name)[c] for name in names]) for names in (
-            ('theta', 'beta', 'x_h'), ('theta_dot', 'beta_dot', 'x_h_dot'),
-            ('base_torque', 'linkage_torque', 'neck_force'))]
-        tc = t[c]
-        threshold = col('threshold')[c]
-        preload = col('preload')[c]
-        state = [col(name)[c] for name in ('theta', 'beta', 'x_h', 'theta_dot', 'beta_dot',
-                                           'x_h_dot')]
-        vx, vy, vz = frames.to_world(self.scenario.arm.plane, self._dyn.tip_velocity(state))
-        zc = np.zeros(len(tc))
-        spring = self.scenario.linkage.spring_stiffness
-        return {
-            'accel': self._cdr['accel'].encode(t, accel),
-            'wrench': self._cdr['wrench'].encode(t, wrench),
-            'joints': self._cdr['joints'].encode(tc, *joints),
-            'threshold': cdr.float64(np.where(np.isfinite(threshold), threshold, np.inf)),
-            'motor': cdr.float64(preload),
-            'motor_state': self._cdr['motor'].encode(
-                tc, position=preload[:, None], effort=preload_force(spring, preload[:, None])),
-            'twist': self._cdr['twist'].encode(
-                tc, np.column_stack((vx, vy, vz + zc, zc, zc, zc))),
-            'linkage_state': self._linkage_state(tc, threshold),
-        }
-
-    def _linkage_state(self, t: np.ndarray, threshold: np.ndarray) -> list:
-        """Return ``linkage/state`` of the coarse samples: threshold, payload, lock as text."""
-        # The dynamics give an infinite threshold exactly when the linkage is locked (its
-        # bolts hold whatever the torque): the lock of each sample, from the sample itself.
-        payload = repr(float(self.scenario.arm.payload))
-        values = [(repr(x) if math.isfinite(x) else 'inf', payload,
-                   'false' if math.isfinite(x) else 'true') for x in threshold.tolist()]
-        return cdr.diagnostic_arrays(t, _OK, LINKAGE_STATE_STATUS, 'linkage',
-                                     LINKAGE_STATE_KEYS, values)
-
     def _send(self, pub, msg) -> None:
         """Publish one message and count it (the measurement blocks count their own)."""
         pub.publish(msg)
@@ -704,7 +605,7 @@ class ArmSim(Node):
 
     def _publish_plan(self) -> None:
         self._plan_version = self.sim.plan_version
-        self._plan_stamp = convert.seconds(convert.stamp(self.sim.t))
+        self.hold.on_plan(convert.seconds(convert.stamp(self.sim.t)))
         plan = self.sim.plan
         end = min(plan.end, self.sim.t + 60.0)
         points = plan.points(self.sim.t, end, 0.01)
@@ -718,47 +619,9 @@ class ArmSim(Node):
         self._publish_state()
 
     def _markers(self, block: SampleBlock, i: int) -> MarkerArray:
-        arm = self.scenario.arm
-        t = float(block.t[i])
         theta, beta, x_h, force = (float(block.column(name)[i]) for name in (
             'theta', 'beta', 'x_h', 'contact_force'))
-
-        def point(x: float, y: float) -> Point:
-            # The core's plane in world axes (REP 103, z up).
-            wx, wy, wz = frames.to_world(arm.plane, (x, y))
-            return Point(x=wx, y=wy, z=wz)
-
-        joint_xy = (arm.l1 * math.cos(theta), arm.l1 * math.sin(theta))
-        tip_xy = (joint_xy[0] + arm.l2 * math.cos(theta + beta),
-                  joint_xy[1] + arm.l2 * math.sin(theta + beta))
-        joint, tip = point(*joint_xy), point(*tip_xy)
-        stamp = convert.stamp(t)
-        opened = abs(beta) > 1e-3
-
-        def marker(mid: int, kind: int, scale: float, rgb: tuple) -> Marker:
-            m = Marker()
-            m.header.stamp = stamp
-            m.header.frame_id = FRAME
-            m.ns = 'safe_linkage'
-            m.id = mid
-            m.type = kind
-            m.action = Marker.ADD
-            m.pose.orientation.w = 1.0
-            m.scale.x = m.scale.y = m.scale.z = scale
-            m.color = ColorRGBA(r=rgb[0], g=rgb[1], b=rgb[2], a=1.0)
-            return m
-
-        links = marker(0, Marker.LINE_LIST, 0.03, (0.6, 0.6, 0.7))
-        links.points = [Point(), joint, joint, tip]
-        hinge = marker(1, Marker.SPHERE, 0.05, (1.0, 0.3, 0.1) if opened else (0.2, 0.8, 0.2))
-        hinge.pose.position = joint
-        head = marker(2, Marker.SPHERE, 0.16, (0.95, 0.8, 0.6))
-        head.pose.position = point(arm.l1 + arm.l2, x_h + frames.HEAD_RADIUS)
-        arrow = marker(3, Marker.ARROW, 0.01, (0.9, 0.1, 0.1))
-        arrow.scale.y = arrow.scale.z = 0.02
-        length = 1e-4 * force
-        arrow.points = [tip, point(tip_xy[0], tip_xy[1] + length)]
-        return MarkerArray(markers=[links, hinge, head, arrow])
+        return arm_markers(self.scenario.arm, float(block.t[i]), theta, beta, x_h, force)
 
 
 def main(args=None) -> None:

@@ -34,8 +34,8 @@ from rclpy.parameter import Parameter
 from safe_linkage.core.errors import ParameterError
 from safe_linkage.core.scenario import load_scenario, Scenario, SECTIONS
 
-__all__ = ['describe', 'declare', 'declare_float', 'declare_scenario', 'scenario_overrides',
-           'scenario_keys', 'start_up_override', 'values_of']
+__all__ = ['describe', 'declare', 'declare_float', 'declare_scenario', 'declare_setting',
+           'scenario_overrides', 'scenario_keys', 'start_up_override', 'values_of']
 
 _TYPES = {float: ParameterType.PARAMETER_DOUBLE, bool: ParameterType.PARAMETER_BOOL,
           str: ParameterType.PARAMETER_STRING, int: ParameterType.PARAMETER_INTEGER}
@@ -135,22 +135,65 @@ def scenario_keys() -> Dict[str, Any]:
     return out
 
 
-def _field_descriptor(key: str, f: Any, value: Any) -> ParameterDescriptor:
+def _field_descriptor(key: str, f: Any, value: Any, description: str = '',
+                      read_only: bool = False, constraints: str = '') -> ParameterDescriptor:
     meta = f.metadata
     unit = meta.get('unit', '')
-    doc = meta.get('doc', key)
+    doc = description or meta.get('doc', key)
     if isinstance(value, bool):
-        return describe(doc, kind=bool)
+        return describe(doc, read_only=read_only, kind=bool, constraints=constraints)
     if isinstance(value, str):
         choices = ' or '.join(repr(c) for c in meta.get('choices', ()))
-        return describe(doc, kind=str, constraints=f'one of {choices}' if choices else '')
+        return describe(doc, read_only=read_only, kind=str,
+                        constraints=f'one of {choices}' if choices else constraints)
     low, high, low_open, high_open = meta.get('range', (-math.inf, math.inf, False, False))
     notes = []
     if low_open:
         notes.append(f'greater than {low:g}')
     if high_open:
         notes.append(f'less than {high:g}')
-    return describe(doc, unit, low, high, kind=float, constraints=', '.join(notes))
+    if constraints:
+        notes.append(constraints)
+    return describe(doc, unit, low, high, read_only, float, ', '.join(notes))
+
+
+def declare_setting(node: Node, name: str, settings: type, field_name: str,
+                    description: str = '', read_only: bool = False,
+                    constraints: str = '') -> Any:
+    """
+    Declare a parameter from a field of a settings dataclass; return its value.
+
+    The default, the unit and the range are the field's own (its ``metadata``: ``unit``,
+    ``range``, ``doc``), so they are written once, in the dataclass.
+
+    Parameters
+    ----------
+    node
+        The node to declare on.
+    name
+        The parameter's name.
+    settings
+        The settings dataclass.
+    field_name
+        The field of ``settings`` the parameter sets.
+    description
+        The description, where the node says more than the field's ``doc``.
+    read_only
+        Whether it can only be set at start-up.
+    constraints
+        Extra constraints in words.
+
+    Returns
+    -------
+    Any
+        The parameter's value.
+
+    """
+    f = {f.name: f for f in dataclasses.fields(settings)}[field_name]
+    default = float(f.default) if type(f.default) is int else f.default
+    return declare(node, name, default,
+                   _field_descriptor(name, f, default, description, read_only, constraints),
+                   f.metadata.get('unit', ''))
 
 
 def declare_scenario(node: Node, skip: Iterable[str] = ()) -> Scenario:

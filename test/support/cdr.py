@@ -16,7 +16,7 @@
 Messages and their CDR bytes without ROS: the ``rosbags`` Jazzy type store.
 
 Bag tests write real CDR, as a recorder stores it, made by an encoder independent of both
-rclpy and the package's own (``safe_linkage/cdr.py``, which ``test_cdr.py`` checks against
+rclpy and the package's own (``safe_linkage/nodes/cdr.py``, which ``test_cdr.py`` checks against
 this one). :func:`message` builds a message with every field zero or empty except those
 given, as a ROS message class does.
 """
