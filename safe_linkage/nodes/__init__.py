@@ -29,7 +29,8 @@ Their parts: ``topics`` (the QoS of every topic, with the names of
 :mod:`safe_linkage.names`), ``convert`` (messages from and to core types), ``params``
 (parameter descriptors and the scenario as parameters), ``runner`` (the ``main()``
 pattern), ``signals`` (how Ctrl-C ends a node), ``robot_state`` (the robot model and its
-frames for viewers), ``markers`` (the arm as RViz markers), ``cdr`` (fixed-layout messages
+frames for viewers), ``matching`` (the readers of a publisher: subscribed, matched,
+acknowledged), ``markers`` (the arm as RViz markers), ``cdr`` (fixed-layout messages
 as CDR bytes, a block at a time) and ``block_cdr`` (the simulator's sample blocks as the
 rows of its topics).
 """

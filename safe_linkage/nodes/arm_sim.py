@@ -38,17 +38,15 @@ from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock as WallClock, ClockType
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import qos_check_compatible, QoSCompatibility
 from rosgraph_msgs.msg import Clock
 from safe_linkage import names
 from safe_linkage.core.errors import ParameterError, SafeLinkageError
 from safe_linkage.core.hold import HoldDecision, HoldPolicy, HoldSettings, Readiness, RUNNING
 from safe_linkage.core.live import LiveSimulator, SAMPLE_FIELDS, SampleBlock, SamplingSettings
 from safe_linkage.core.motion import MotionSettings
-from safe_linkage.nodes import convert, topics
+from safe_linkage.nodes import convert, matching, topics
 from safe_linkage.nodes.block_cdr import BlockEncoder, COARSE, FINE
 from safe_linkage.nodes.markers import arm_markers
 from safe_linkage.nodes.params import (declare_float, declare_scenario, declare_setting,
@@ -451,33 +449,11 @@ class ArmSim(Node):
         Returns
         -------
         str
-            Which nodes have not subscribed to which topics; else which topics have a
-            subscription seen in the graph but not yet matched to this node's publisher
-            (discovery is asymmetric: its first samples would be lost); else ''.
+            As :func:`.matching.waiting_for`.
 
         """
-        topics = topics or (self.pub_accel.topic_name, self.pub_wrench.topic_name)
-        absent = {}
-        for topic in topics:
-            present = {i.node_name for i in self.get_subscriptions_info_by_topic(topic)}
-            for node in nodes:
-                if node not in present:
-                    absent.setdefault(node, []).append(topic)
-        if absent:
-            return 'waiting for ' + '; '.join(
-                f'{node} to subscribe to {", ".join(t)}' for node, t in absent.items())
-        unmatched = [pub.topic_name for pub in self.publishers
-                     if pub.topic_name != names.ROSOUT and not self._matched(pub)]
-        if unmatched:
-            return f'waiting for the subscriptions of {", ".join(unmatched)} to match'
-        return ''
-
-    def _matched(self, pub) -> bool:
-        """Return whether every subscription of ``pub``'s topic that can match it has."""
-        can = [info for info in self.get_subscriptions_info_by_topic(pub.topic_name)
-               if qos_check_compatible(pub.qos_profile, info.qos_profile)[0]
-               != QoSCompatibility.ERROR]
-        return pub.get_subscription_count() >= len(can)
+        return matching.waiting_for(self, nodes, topics or (
+            self.pub_accel.topic_name, self.pub_wrench.topic_name))
 
     def _subscribed(self) -> bool:
         """Return whether the awaited nodes are there; else say whom it waits for."""
@@ -567,19 +543,7 @@ class ArmSim(Node):
         ``before_destroy``; bringup keeps its context up too): once rclpy is shut down the
         wait cannot be made.
         """
-        deadline = time.monotonic() + 10.0
-        # This node's own topics, the measurement streams first; not the topics every node
-        # publishes on (/diagnostics, /parameter_events, /rosout), whose readers may be slow
-        # to acknowledge and would use up the time.
-        shared = (names.DIAGNOSTICS, names.PARAMETER_EVENTS, names.ROSOUT)
-        first = [pub for pub, _ in self._pubs.values()]
-        for pub in first + [p for p in self.publishers if p not in first]:
-            if pub.topic_name in shared:
-                continue
-            try:
-                pub.wait_for_all_acked(Duration(seconds=max(deadline - time.monotonic(), 0.0)))
-            except RuntimeError:  # the middleware is gone already (rclpy's RCLError is one)
-                break
+        matching.wait_acked(self, [pub for pub, _ in self._pubs.values()], 10.0)
         self._flushed = True
 
     def destroy_node(self) -> None:
