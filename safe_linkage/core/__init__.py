@@ -31,7 +31,8 @@ Modules:
 - ``impact``: ``simulate`` and ``simulate_batch``, the time series and the summary.
 - ``injury``: HIC (any window, t1/t2), the SAE J211 CFC filter, and ``ImpactFigures``,
   the one record of an impact's figures.
-- ``pfl``: ISO/TS 15066 power and force limiting: the body-region limits (loaded from
+- ``pfl``: ISO/TS 15066 power and force limiting (a package: ``limits``, ``assessment``,
+  ``energy``): the body-region limits (loaded from
   ``config/iso_ts_15066.yaml``), an impact's verdict, the Annex A.3 energy model.
 - ``risk``: injury risk curves (the Prasad–Mertz AIS≥3 risk from HIC36).
 - ``sensor``: an accelerometer's band and range applied to a simulated acceleration, and the
