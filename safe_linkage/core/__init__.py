@@ -24,6 +24,8 @@ Modules:
   series with the skull spring.
 - ``dynamics``: the 3-DOF equations of motion, on floats or on arrays (``elementwise``).
 - ``integrate``: the adaptive Dormand-Prince integrator, whole runs and step by step.
+- ``dopri``: the Dormand-Prince 5(4) step itself (tableau, trial step, interpolant), written
+  once for the interpreted path, the compiled kernel and the lockstep batch.
 - ``kernel``: the choice between the compiled kernel and the interpreted path (``kernel=``
   of ``simulate``, ``simulate_batch``, sweeps and the live simulator), and the kernel's front.
 - ``compiled``: those same equations, integrator step and HIC compiled with numba (imported

@@ -20,7 +20,7 @@ the compiled kernel is wanted, and falls back to the interpreted path when it fa
 
 Nothing here states physics or numerics: :func:`~safe_linkage.core.dynamics.equations`,
 the linkage's torque law, the contact table's evaluation, the base drive and the
-integrator's step (:func:`~safe_linkage.core.integrate.step_function`) are compiled as they
+integrator's step (:func:`~safe_linkage.core.dopri.step_function`) are compiled as they
 are, with :data:`~safe_linkage.core.elementwise.SCALAR_OPS` itself as their elementary
 operations (numba learns its type here: each method compiles to the float function it
 stands for). HIC (:func:`~safe_linkage.core.injury.hic`) compiles as it stands too, with
@@ -58,7 +58,7 @@ from numba.extending import register_model, typeof_impl
 from numba.np.unsafe.ndarray import to_fixed_tuple
 import numpy as np
 
-from safe_linkage.core import contact, dynamics, injury, integrate, linkage, motion
+from safe_linkage.core import contact, dopri, dynamics, injury, linkage, motion
 from safe_linkage.core.elementwise import SCALAR_OPS
 from safe_linkage.core.integrate import IMPACT_BUDGET, IMPACT_OK, IMPACT_UNDERFLOW
 
@@ -73,8 +73,8 @@ ROW_WIDTH = STATE_SIZE + STATE_SIZE + len(dynamics.EXTRA_NAMES)
 PLAN_SIZE = 9
 """Length of a drive plan ``(t0, c0, ..., c5, kp, kd)``."""
 
-_MODEL_MODULES = ('elementwise', 'linkage', 'contact', 'motion', 'dynamics', 'integrate',
-                  'compiled')
+_MODEL_MODULES = ('elementwise', 'linkage', 'contact', 'motion', 'dynamics', 'dopri',
+                  'integrate', 'compiled')
 _HIC_MODULES = ('injury', 'compiled')
 
 
@@ -190,7 +190,7 @@ def _cached(key: str):
 for _function in (contact.bisect_right_of, contact.table_force, linkage.restoring_torque,
                   linkage.effective_preload_force, linkage.axial_separating_force,
                   motion.quintic_state, motion.tracking_acceleration, dynamics.equations,
-                  integrate._grow, integrate._shrink, injury._hic, injury._full_windows,
+                  dopri.grow_ratio, dopri.shrink_ratio, injury._hic, injury._full_windows,
                   injury._one_end_stationary, injury._both_ends_stationary, injury._better,
                   injury._value, injury._on_segment, injury._cum_on, injury._level_pairs,
                   injury._expand, injury._interior_roots, injury._quadratic_roots):
@@ -319,13 +319,13 @@ def _driven(data, t, y):
 
 
 def _stepper(f):
-    return _jit(integrate.step_function(_jit(integrate.attempt_function(STATE_SIZE, f)),
-                                        STATE_SIZE, SCALAR_OPS))
+    return _jit(dopri.step_function(_jit(dopri.attempt_function(STATE_SIZE, f)),
+                                    STATE_SIZE, SCALAR_OPS))
 
 
 _STEP_FREE = _stepper(_free)
 _STEP_DRIVEN = _stepper(_driven)
-_HERMITE = _jit(integrate.hermite_function(STATE_SIZE))
+_HERMITE = _jit(dopri.hermite_function(STATE_SIZE))
 
 
 @_jit
@@ -359,7 +359,7 @@ def rhs(params, knots, coeffs, plan, t, y):
 
 @_cached(SOURCE_KEYS[0])
 def step(params, knots, coeffs, plan, t, y, k1, h, t_limit, max_step, rtol, atol):
-    """Take one step of :func:`~safe_linkage.core.integrate.step_function` from ``t``."""
+    """Take one step of :func:`~safe_linkage.core.dopri.step_function` from ``t``."""
     p = _constants(params)
     if plan.shape[0]:
         data = (p, (knots, coeffs), to_fixed_tuple(plan, PLAN_SIZE))
@@ -394,7 +394,7 @@ def impact(params, knots, coeffs, y0, t_end, rtol, atol, max_step, first_step,
         ok, t_new, y_new, k_new, h, attempts = _STEP_FREE(data, t, y, k1, h, t_end, limit,
                                                           rtol, atol)
         evaluations += 6 * attempts
-        if ok != integrate.STEP_OK:
+        if ok != dopri.STEP_OK:
             rejected += attempts
             status = IMPACT_UNDERFLOW
             break

@@ -148,7 +148,7 @@ class CompiledRhs:
                          tuple(y))
 
     def step(self, t, y, k1, h, t_limit, max_step, rtol, atol):
-        """Take one step: :func:`~safe_linkage.core.integrate.step_function`'s, compiled."""
+        """Take one step: :func:`~safe_linkage.core.dopri.step_function`'s, compiled."""
         return self._step(self._params, self._knots, self._coeffs, self._plan, t, y, k1, h,
                           float(t_limit), float(max_step), rtol, atol)
 
