@@ -95,7 +95,7 @@ BREAKS = (
           ('test/test_contact.py',)),
     Break('event force threshold', 'a contact starts above force_off (2 N), not force_on '
           '(5 N)',
-          'safe_linkage/core/events.py',
+          'safe_linkage/core/events/detector.py',
           'elif force > s.on_threshold:',
           'elif force > s.off_threshold:',
           ('test/test_events.py',)),

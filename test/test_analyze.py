@@ -275,7 +275,7 @@ def test_a_bag_of_the_live_simulator_agrees_with_the_offline_core(sim_bags, name
     assert first.start_s <= first.hic36_t1_s < first.hic36_t2_s <= first.end_s
 
 
-# The analysis and the monitor share core/events.py and core/injury.py and see the same
+# The analysis and the monitor share core/events/ and core/injury.py and see the same
 # samples (the bag holds the bytes the monitor was fed): SHARED_CODE.
 
 

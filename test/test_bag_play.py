@@ -394,7 +394,7 @@ def test_a_suite_bag_played_into_a_fresh_monitor_reports_what_analyze_finds(
         # The monitor took every sample of the impact (else it says what it missed)...
         assert (report['force_missing'], report['accel_missing'], report['problems']) == (
             '0', '0', ''), f'impact {n}: {report}'
-        # ... so the same samples went through the same detector and HIC (core/events.py,
+        # ... so the same samples went through the same detector and HIC (core/events/,
         # core/injury.py) as analyze's: equal to round-off (the report carries every digit).
         assert hic_live == pytest.approx(hic, rel=SHARED_CODE), f'impact {n}: HIC36'
         assert force_live == pytest.approx(force, rel=SHARED_CODE), f'impact {n}: peak force'

@@ -17,7 +17,7 @@ A bag recorded from the real running node suite, analysed offline.
 
 ``safe-linkage run --bag`` runs arm_sim, preload_controller, impact_monitor and the recorder
 (a real rclpy graph, in one process); its bag is then analysed without ROS. The analysis
-and the monitor run the same event detection and HIC (core/events.py, core/injury.py) on
+and the monitor run the same event detection and HIC (core/events/, core/injury.py) on
 the same samples, so they must agree to round-off. Against the offline core
 (``simulate()``) the reference is rebuilt from the scenario and the controller's rule, not
 read back from the bag: the locked impact is the scenario's own; the free one at the

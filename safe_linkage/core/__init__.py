@@ -30,7 +30,8 @@ Modules:
   of ``simulate``, ``simulate_batch``, sweeps and the live simulator), and the kernel's front.
 - ``compiled``: those same equations, integrator step and HIC compiled with numba (imported
   only when the kernel is wanted).
-- ``impact``: ``simulate`` and ``simulate_batch``, the time series and the summary.
+- ``impact``: ``simulate`` and ``simulate_batch`` (``runs``), the time series and the summary
+  (``records``).
 - ``injury``: HIC (any window, t1/t2), the SAE J211 CFC filter, and ``ImpactFigures``,
   the one record of an impact's figures.
 - ``pfl``: ISO/TS 15066 power and force limiting (a package: ``limits``, ``assessment``,
@@ -39,7 +40,8 @@ Modules:
 - ``risk``: injury risk curves (the Prasad–Mertz AIS≥3 risk from HIC36).
 - ``sensor``: an accelerometer's band and range applied to a simulated acceleration, and the
   first peak of a record.
-- ``events``: contact phases, and the event detector the monitor and the bag analysis share.
+- ``events``: contact phases (``phases``), and the event detector the monitor and the bag
+  analysis share (``detector``, its settings and records in ``records``).
 - ``live``: the impact model stepped on with a motion cycle and run-time inputs (arm_sim).
 - ``motion``: the base joint's motion cycle.
 - ``hold``: when the simulated arm is held at rest (the interlock and the watchdog), as a

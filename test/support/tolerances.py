@@ -25,6 +25,6 @@ __all__ = ['LIVE_GRID', 'SHARED_CODE']
 LIVE_GRID = 1e-3
 
 #: Two paths that share code on the same samples (the monitor and ``analyze``: both run
-#: core/events.py and core/injury.py; reports and JSON carry every digit, repr): equal to
+#: core/events/ and core/injury.py; reports and JSON carry every digit, repr): equal to
 #: round-off, a few ulp (a magnitude summed in another order is 1 ulp apart).
 SHARED_CODE = 1e-12
