@@ -20,8 +20,8 @@ import pytest
 from safe_linkage import load_scenario, simulate
 from safe_linkage.core.errors import ParameterError
 from safe_linkage.studies import testbed as tb
-from safe_linkage.studies.paper_studies import (FULL, pendulum_impact_speed, QUICK,
-                                                SwingLosses)
+from safe_linkage.studies.paper_studies import FULL, QUICK
+from safe_linkage.studies.pendulum import pendulum_impact_speed, SwingLosses
 from scipy.integrate import solve_ivp
 
 G = 9.80665

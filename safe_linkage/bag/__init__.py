@@ -22,6 +22,7 @@ Modules:
 - ``reader``: :func:`open_bag` / :class:`BagReader`, topics, counts, QoS, messages and
   their decoding, also from a bag a crash left.
 - ``reindex``: :func:`reindex`, finalise such a bag.
+- ``scan``: MCAP files walked record by record, and what a scan of each finds.
 - ``info``: :func:`format_info`, the ``ros2 bag info`` text.
 - ``metadata``: the ``metadata.yaml`` dataclasses.
 - ``typedefs``: message definitions and type hashes of installed interfaces.

@@ -22,7 +22,8 @@ Modules:
 - ``paper_studies``: the paper's studies as cases of the model; ``paper_figures`` draws
   them; ``paper_report`` runs them all into a Markdown report.
 - ``testbed``: the pendulum testbed against the prototype's measured impacts, each
-  candidate cause of a difference as a named variant of the testbed.
+  candidate cause of a difference as a named variant of the testbed; ``pendulum``: its
+  swing (the impact speed from the release, the linkage's load on the way).
 - ``sweep``: a grid over any scenario fields into a resumable CSV, local or on Dask.
 - ``safe_speed``: the highest impact speed within an injury limit.
 - ``min_preload``: the lowest preload that holds a payload through a motion cycle.

@@ -40,9 +40,9 @@ from safe_linkage.core.linkage import preload_force, threshold_torque
 from safe_linkage.core.scenario import GRAVITY, Scenario
 from safe_linkage.core.sensor import Accelerometer, first_distinct_peak, ICP_356A15, pulses
 from safe_linkage.studies.paper_studies import (_case, _columns, _lock_keys, _rows, Case,
-                                                FULL, Grid, pendulum_impact_speed, Plan,
-                                                StudyData, swing_linkage_load_ratio,
-                                                SwingLosses)
+                                                FULL, Grid, Plan, StudyData)
+from safe_linkage.studies.pendulum import (pendulum_impact_speed, swing_linkage_load_ratio,
+                                           SwingLosses)
 
 __all__ = ['MEASURED_FOAM_REDUCTION', 'MEASURED_SPEED', 'MEASURED_THRESHOLD_7MM', 'AIM',
            'LINDLEY', 'RUBBER_MODEL', 'SOLID_FACE', 'BALL_BEARING_LOSSES', 'Variant',
