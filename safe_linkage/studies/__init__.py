@@ -20,7 +20,8 @@ Modules:
 - ``reproduce``: the reference table (the reference arm locked and free, beside the
   published figures).
 - ``paper_studies``: the paper's studies as cases of the model; ``paper_figures`` draws
-  them; ``paper_report`` runs them all into a Markdown report.
+  them; ``paper_report`` runs them all into a Markdown report, whose section texts are
+  ``report_sections`` and ``report_testbed``.
 - ``testbed``: the pendulum testbed against the prototype's measured impacts, each
   candidate cause of a difference as a named variant of the testbed; ``pendulum``: its
   swing (the impact speed from the release, the linkage's load on the way).
