@@ -21,8 +21,10 @@ nodes (:mod:`safe_linkage.nodes.topics` adds the QoS profiles).
 Topic and service names are relative, so a namespace (``--ros-args -r __ns:=/cell1``) or a
 remapping moves them; ``~/`` names are private to their node, and :func:`private` spells
 them out as another node sees them. Frame names follow REP 105 (see
-:mod:`safe_linkage.frames` for the transforms between them).
+:mod:`safe_linkage.description.frames` for the transforms between them).
 """
+
+from safe_linkage.core.errors import ParameterError
 
 __all__ = [
     # nodes
@@ -76,7 +78,8 @@ def private(node: str, name: str) -> str:
 
     """
     if not name.startswith('~/'):
-        raise ValueError(f'{name!r} is not a private name (~/...)')
+        raise ParameterError('name', '', name, "a name that starts with '~/'",
+                             'not a private name')
     return f'{node}/{name[2:]}'
 
 

@@ -20,7 +20,7 @@ here from the URDF spec (origin ``xyz``/``rpy`` = ``Rz(yaw) Ry(pitch) Rx(roll)``
 joint's motion about or along its axis), written in this file. The expected positions are
 the core's plane coordinates put into REP 103 world axes by the rule written in the test
 (vertical plane: gravity, core +x, is world -z; the head axis, core +y, is world +x, the
-direction of impact; horizontal plane: the same axes, z up), not by ``frames.py``.
+direction of impact; horizontal plane: the same axes, z up), not by ``description/frames.py``.
 Tolerance 1e-12 m: a handful of floating-point products of metre-sized numbers.
 """
 
@@ -29,10 +29,11 @@ import subprocess
 
 import numpy as np
 import pytest
-from safe_linkage import frames
+from safe_linkage import names
 from safe_linkage.core.dynamics import ArmDynamics
 from safe_linkage.core.scenario import load_scenario
-from safe_linkage.robot_model import urdf_text
+from safe_linkage.description import frames
+from safe_linkage.description.robot_model import urdf_text
 from support import BIN
 from urdf_parser_py.urdf import URDF
 
@@ -92,7 +93,7 @@ def tf_poses(scenario, theta, beta, x_h):
     """Compose frames.static_transforms and moving_transforms from world."""
     edges = {t.child: t for t in frames.static_transforms(scenario)
              + frames.moving_transforms(scenario, theta, beta, x_h)}
-    poses = {frames.WORLD: np.eye(4)}
+    poses = {names.WORLD: np.eye(4)}
     while len(poses) < len(edges) + 1:
         for child, t in edges.items():
             if child not in poses and t.parent in poses:
@@ -112,11 +113,11 @@ POSES = [(0.0, 0.0, 0.0), (0.3, -0.2, 0.004), (-1.1, 0.9, -0.02), (2.5, 1.4, 0.3
 def test_urdf_parses_with_the_joints_of_joint_states(name, overrides):
     scenario = load_scenario(name, overrides)
     robot = URDF.from_xml_string(urdf_text(scenario))
-    assert robot.get_root() == frames.WORLD
+    assert robot.get_root() == names.WORLD
     moving = [j.name for j in robot.joints if j.type != 'fixed']
     # joint_states' names, in its order (README: base_joint θ, linkage_joint β, head_joint x_h).
     assert moving == ['base_joint', 'linkage_joint', 'head_joint']
-    assert {link.name for link in robot.links} == set(frames.FRAMES)
+    assert {link.name for link in robot.links} == set(names.FRAMES)
     arm = scenario.arm
     total = sum(link.inertial.mass for link in robot.links if link.inertial is not None)
     assert total == pytest.approx(arm.m1 + arm.m2 + arm.proximal_mass + arm.payload
@@ -137,12 +138,12 @@ def test_forward_kinematics_equals_the_core_tip(name, overrides, theta, beta, x_
     poses = urdf_poses(robot, {'base_joint': theta, 'linkage_joint': beta, 'head_joint': x_h})
     plane, arm = scenario.arm.plane, scenario.arm
     tip = world_of(plane, *ArmDynamics(scenario).tip_position(theta, beta))
-    assert np.abs(poses[frames.TIP][:3, 3] - tip).max() < TOL
+    assert np.abs(poses[names.TIP][:3, 3] - tip).max() < TOL
     head = world_of(plane, arm.l1 + arm.l2, x_h)
-    assert np.abs(poses[frames.HEAD][:3, 3] - head).max() < TOL
+    assert np.abs(poses[names.HEAD][:3, 3] - head).max() < TOL
     # The published transforms are the URDF's, frame by frame.
     tf = tf_poses(scenario, theta, beta, x_h)
-    for frame in frames.FRAMES:
+    for frame in names.FRAMES:
         assert np.abs(tf[frame] - poses[frame]).max() < TOL, frame
 
 
@@ -154,16 +155,16 @@ def test_gravity_is_minus_z_in_world_for_the_vertical_plane():
     robot = URDF.from_xml_string(urdf_text(scenario))
     poses = urdf_poses(robot, {'base_joint': 0.0, 'linkage_joint': 0.0, 'head_joint': 0.0})
     length = scenario.arm.l1 + scenario.arm.l2
-    assert np.abs(poses[frames.TIP][:3, 3] - (0.0, 0.0, -length)).max() < TOL
+    assert np.abs(poses[names.TIP][:3, 3] - (0.0, 0.0, -length)).max() < TOL
     # A positive base rotation swings the tip forward (+x) and up (+z): the pendulum.
     swung = urdf_poses(robot, {'base_joint': 0.1, 'linkage_joint': 0.0, 'head_joint': 0.0})
-    x, y, z = swung[frames.TIP][:3, 3]
+    x, y, z = swung[names.TIP][:3, 3]
     assert x == pytest.approx(length * math.sin(0.1), abs=TOL) and abs(y) < TOL
     assert z == pytest.approx(-length * math.cos(0.1), abs=TOL)
     # Horizontal: z up is the joint axis, no gravity in the model.
     flat = urdf_poses(URDF.from_xml_string(urdf_text(load_scenario('reference_arm'))),
                       {'base_joint': 0.0, 'linkage_joint': 0.0, 'head_joint': 0.0})
-    assert abs(flat[frames.TIP][2, 3]) < TOL
+    assert abs(flat[names.TIP][2, 3]) < TOL
 
 
 @pytest.mark.parametrize('theta, beta', [(0.0, 0.0), (0.2, 0.5), (-0.4, 1.2)])
@@ -173,10 +174,10 @@ def test_contact_force_in_the_tip_frame_is_along_the_head_axis(theta, beta):
     scenario = load_scenario('testbed')
     force = 123.0
     local = np.array(frames.tip_in_tip_frame(theta, beta, (0.0, force)))
-    pose = tf_poses(scenario, theta, beta, 0.0)[frames.TIP]
+    pose = tf_poses(scenario, theta, beta, 0.0)[names.TIP]
     world = pose[:3, :3] @ local
     assert np.abs(world - (force, 0.0, 0.0)).max() < 1e-9  # 123 N times 1e-12 round-off
-    head_axes = tf_poses(scenario, theta, beta, 0.0)[frames.HEAD][:3, :3]
+    head_axes = tf_poses(scenario, theta, beta, 0.0)[names.HEAD][:3, :3]
     assert np.abs(head_axes @ (0.0, 1.0, 0.0) - (1.0, 0.0, 0.0)).max() < TOL
 
 
@@ -187,7 +188,7 @@ def test_urdf_command_writes_the_model(tmp_path):
                           capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr
     robot = URDF.from_xml_string(out.read_text())
-    tip = next(link for link in robot.links if link.name == frames.TIP)
+    tip = next(link for link in robot.links if link.name == names.TIP)
     assert tip.inertial.mass == 0.5
     printed = subprocess.run([str(BIN / 'safe-linkage'), 'urdf', '--scenario', 'testbed',
                               '--set', 'arm.payload=0.5'],

@@ -27,10 +27,11 @@ from typing import Dict, List, Tuple
 
 import numpy as np
 
-from safe_linkage import frames, names
+from safe_linkage import names
 from safe_linkage.bag.reader import open_bag
 from safe_linkage.core.errors import BagError, DataError
-from safe_linkage.robot_model import link_poses
+from safe_linkage.description import frames
+from safe_linkage.description.robot_model import link_poses
 
 __all__ = ['render_view', 'FORCE_ON']
 
@@ -110,16 +111,16 @@ def render_view(bag: os.PathLike, out: os.PathLike, impact: int = 1) -> Dict[str
     grid = fig.add_gridspec(3, 2, width_ratios=(1, 1.35))
     ax_arm = fig.add_subplot(grid[:, 0])
     poses0 = link_poses(urdf, joints[0])
-    axis = poses0[frames.PROXIMAL][:3, 2]
+    axis = poses0[names.PROXIMAL][:3, 2]
     vertical = abs(axis[2]) < 0.5  # joint axis horizontal: the arm swings in x-z
     h = 2 if vertical else 1
 
     def draw(q: Dict[str, float], style: str, label: str) -> None:
         p = link_poses(urdf, q)
-        pts = np.array([p[f][:3, 3] for f in (frames.BASE, frames.DISTAL, frames.TIP)])
+        pts = np.array([p[f][:3, 3] for f in (names.BASE, names.DISTAL, names.TIP)])
         ax_arm.plot(pts[:, 0], pts[:, h], style, lw=3, label=label)
         ax_arm.plot(pts[1, 0], pts[1, h], 'o', color='tab:orange', ms=6)
-        centre = p[frames.HEAD][:3, 3] + frames.HEAD_RADIUS * p[frames.HEAD][:3, 1]
+        centre = p[names.HEAD][:3, 3] + frames.HEAD_RADIUS * p[names.HEAD][:3, 1]
         ax_arm.add_patch(plt.Circle((centre[0], centre[h]), frames.HEAD_RADIUS,
                                     fill=False, ls=style[1:] or '-', color='peru'))
 

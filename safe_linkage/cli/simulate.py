@@ -117,7 +117,7 @@ def _fields(args: argparse.Namespace) -> int:
 
 
 def _urdf(args: argparse.Namespace) -> int:
-    from safe_linkage.robot_model import urdf_text
+    from safe_linkage.description.robot_model import urdf_text
 
     overrides = dict(parse_assignment(text) for text in args.set)
     if args.payload is not None:

@@ -26,12 +26,13 @@ import math
 from typing import Dict
 
 import numpy as np
-from safe_linkage import frames, names
+from safe_linkage import names
 from safe_linkage.core.dynamics import ArmDynamics
 from safe_linkage.core.hold import OK
 from safe_linkage.core.linkage import preload_force
 from safe_linkage.core.live import SampleBlock
 from safe_linkage.core.scenario import Scenario
+from safe_linkage.description import frames
 from safe_linkage.nodes import cdr
 
 __all__ = ['BlockEncoder', 'LINKAGE_STATE_KEYS', 'LINKAGE_STATE_STATUS', 'FINE', 'COARSE']
@@ -62,9 +63,9 @@ class BlockEncoder:
     """
 
     def __init__(self, scenario: Scenario) -> None:
-        self._layouts = {'accel': cdr.StampedDoubles(frames.HEAD),
-                         'wrench': cdr.StampedDoubles(frames.TIP),
-                         'twist': cdr.StampedDoubles(frames.WORLD),
+        self._layouts = {'accel': cdr.StampedDoubles(names.HEAD),
+                         'wrench': cdr.StampedDoubles(names.TIP),
+                         'twist': cdr.StampedDoubles(names.WORLD),
                          'joints': cdr.JointStates(list(names.JOINT_NAMES)),
                          'motor': cdr.JointStates([names.MOTOR_JOINT],
                                                   fields=('position', 'effort'))}

@@ -32,6 +32,8 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from safe_linkage.core.errors import ParameterError
+
 __all__ = ['stamps', 'StampedDoubles', 'JointStates', 'float64', 'diagnostic_arrays']
 
 _ENCAPSULATION = b'\x00\x01\x00\x00'   # CDR_LE, options 0
@@ -194,7 +196,9 @@ class JointStates:
                  fields: Sequence[str] = _FIELDS) -> None:
         unknown = set(fields) - set(self._FIELDS)
         if unknown:
-            raise ValueError(f'JointState has no field {sorted(unknown)[0]!r}')
+            raise ParameterError('JointState field', '', sorted(unknown)[0],
+                                 f'one of {", ".join(self._FIELDS)}',
+                                 'JointState has no such field')
         layout = _Layout()
         self._stamp = layout.header(frame_id)
         layout.strings(list(names))
@@ -231,8 +235,10 @@ class JointStates:
         for name in self._fields:
             values = given[name]
             if values is None or np.shape(values) != (len(t), self.joints):
-                raise ValueError(f'JointState {name}: want an array of shape '
-                                 f'({len(t)}, {self.joints}), got {np.shape(values)}')
+                raise ParameterError(f'JointState {name}', '',
+                                     None if values is None else np.shape(values),
+                                     f'an array of shape ({len(t)}, {self.joints})',
+                                     'one row a sample, one column a joint')
             _put_doubles(out, self._at[name], values)
         return out
 

@@ -28,16 +28,10 @@ from safe_linkage.core.events import ACCEL_FIELDS, FORCE_FIELDS
 from sensor_msgs.msg import Imu, JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-__all__ = ['JOINT_NAMES', 'MOTOR_JOINT', 'ACCEL_MESSAGES', 'FORCE_MESSAGES', 'vector',
+__all__ = ['ACCEL_MESSAGES', 'FORCE_MESSAGES', 'vector',
            'stamp', 'seconds', 'joint_state', 'wrench', 'accel', 'twist', 'plan_message',
            'plan_points', 'key_values', 'status', 'message_class', 'twist_context',
            'motor_context', 'linkage_state_context']
-
-JOINT_NAMES = list(names.JOINT_NAMES)
-"""Joint names of ``joint_states``: theta [rad], beta [rad], x_h [m]."""
-
-MOTOR_JOINT = [names.MOTOR_JOINT]
-"""Joint name of ``tensor_motor/joint_states``: the spring's compression x_so [m]."""
 
 ACCEL_MESSAGES = {
     'AccelStamped': (AccelStamped, ACCEL_FIELDS['geometry_msgs/msg/AccelStamped']),
@@ -79,7 +73,7 @@ def joint_state(msg: JointState, t: float, position: Sequence[float],
                 velocity: Sequence[float], effort: Sequence[float]) -> JointState:
     """Fill a JointState (reused between calls) with the three joints."""
     msg.header.stamp = stamp(t)
-    msg.name = JOINT_NAMES
+    msg.name = list(names.JOINT_NAMES)
     msg.position = [float(v) for v in position]
     msg.velocity = [float(v) for v in velocity]
     msg.effort = [float(v) for v in effort]

@@ -25,8 +25,9 @@ import math
 from typing import Tuple
 
 from geometry_msgs.msg import Point
-from safe_linkage import frames
+from safe_linkage import names
 from safe_linkage.core.scenario import Arm
+from safe_linkage.description import frames
 from safe_linkage.nodes import convert
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
@@ -90,7 +91,7 @@ def arm_markers(arm: Arm, t: float, theta: float, beta: float, x_h: float,
 def _marker(stamp, mid: int, kind: int, scale: float, rgb: Tuple[float, float, float]) -> Marker:
     m = Marker()
     m.header.stamp = stamp
-    m.header.frame_id = frames.WORLD
+    m.header.frame_id = names.WORLD
     m.ns = NAMESPACE
     m.id = mid
     m.type = kind

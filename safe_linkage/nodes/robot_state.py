@@ -29,11 +29,11 @@ from typing import Iterable, List
 
 from geometry_msgs.msg import TransformStamped
 from rclpy.node import Node
-from safe_linkage import frames
 from safe_linkage.core.live import SAMPLE_FIELDS, SampleBlock
+from safe_linkage.description import frames
+from safe_linkage.description.robot_model import urdf_text
 from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.params import declare_float
-from safe_linkage.robot_model import urdf_text
 from std_msgs.msg import String
 
 try:

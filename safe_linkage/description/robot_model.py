@@ -23,7 +23,8 @@ dummy's mass as a point mass, as in the model). Joints: ``base_joint`` (continuo
 ``linkage_joint`` (revolute between the links, β, limited by the mechanism's rotation limit
 past the structural angle), ``head_joint`` (prismatic along the head axis, ``x_h``, on the
 neck spring), and fixed joints. Joint names are those of ``joint_states``; frame names and
-the REP 103 turn of the arm's plane into ``world`` come from :mod:`safe_linkage.frames`.
+the REP 103 turn of the arm's plane into ``world`` come from :mod:`safe_linkage.names`
+and :mod:`safe_linkage.description.frames`.
 """
 
 import math
@@ -32,12 +33,13 @@ from xml.etree import ElementTree as ET
 
 import numpy as np
 
-from safe_linkage import frames
+from safe_linkage import names
 from safe_linkage.core.preload import threshold_for_preload
 from safe_linkage.core.scenario import Scenario
+from safe_linkage.description import frames
 from safe_linkage.names import JOINT_NAMES
 
-__all__ = ['JOINT_NAMES', 'LINK_RADIUS', 'HEAD_TRAVEL', 'urdf_text', 'write_urdf',
+__all__ = ['LINK_RADIUS', 'HEAD_TRAVEL', 'urdf_text', 'write_urdf',
            'link_poses']
 
 LINK_RADIUS = 0.02
@@ -125,15 +127,15 @@ def urdf_text(scenario: Scenario) -> str:
         material = ET.SubElement(robot, 'material', name=name)
         ET.SubElement(material, 'color', rgba=_fmt(rgba))
 
-    ET.SubElement(robot, 'link', name=frames.WORLD)
-    base = ET.SubElement(robot, 'link', name=frames.BASE)
+    ET.SubElement(robot, 'link', name=names.WORLD)
+    base = ET.SubElement(robot, 'link', name=names.BASE)
     _visual(base, 'sphere', 'base', radius=repr(2.0 * LINK_RADIUS))
-    proximal = ET.SubElement(robot, 'link', name=frames.PROXIMAL)
+    proximal = ET.SubElement(robot, 'link', name=names.PROXIMAL)
     _rod(proximal, arm.l1, arm.m1, arm.proximal_mass, arm.proximal_mass_position)
-    distal = ET.SubElement(robot, 'link', name=frames.DISTAL)
+    distal = ET.SubElement(robot, 'link', name=names.DISTAL)
     _rod(distal, arm.l2, arm.m2)
     _visual(distal, 'sphere', 'cover', radius=repr(1.5 * LINK_RADIUS))  # the linkage
-    tip = ET.SubElement(robot, 'link', name=frames.TIP)
+    tip = ET.SubElement(robot, 'link', name=names.TIP)
     if arm.payload > 0.0:
         _inertial(tip, arm.payload, 0.0, 0.0)
     if cover.thickness > 0.0:
@@ -141,28 +143,28 @@ def urdf_text(scenario: Scenario) -> str:
         side = math.sqrt(cover.area)
         _visual(tip, 'box', 'cover', (0.0, -cover.thickness / 2.0, 0.0),
                 size=_fmt((side, cover.thickness, side)))
-    ET.SubElement(robot, 'link', name=frames.HEAD_MOUNT)
-    head_link = ET.SubElement(robot, 'link', name=frames.HEAD)
+    ET.SubElement(robot, 'link', name=names.HEAD_MOUNT)
+    head_link = ET.SubElement(robot, 'link', name=names.HEAD)
     _inertial(head_link, head.mass, 0.0, 0.0)
     _visual(head_link, 'sphere', 'head', (0.0, frames.HEAD_RADIUS, 0.0),
             radius=repr(frames.HEAD_RADIUS))
 
     axes = frames.matrix_rpy(frames.plane_rotation(arm.plane))
-    _joint(robot, 'world_joint', 'fixed', frames.WORLD, frames.BASE)
-    _joint(robot, JOINT_NAMES[0], 'continuous', frames.BASE, frames.PROXIMAL, rpy=axes,
+    _joint(robot, 'world_joint', 'fixed', names.WORLD, names.BASE)
+    _joint(robot, JOINT_NAMES[0], 'continuous', names.BASE, names.PROXIMAL, rpy=axes,
            axis=(0.0, 0.0, 1.0))
     # The linkage opens either way; past the structural angle the mechanism stops it at
     # max_rotation (the spring may go solid earlier: that stop is in the physics); the
     # structural angle at the largest preload, so the limit holds for any preload.
     beta0 = threshold_for_preload(link, link.max_preload) / link.structural_stiffness
     limit = repr(float(link.max_rotation + beta0))
-    _joint(robot, JOINT_NAMES[1], 'revolute', frames.PROXIMAL, frames.DISTAL,
+    _joint(robot, JOINT_NAMES[1], 'revolute', names.PROXIMAL, names.DISTAL,
            xyz=(arm.l1, 0.0, 0.0), axis=(0.0, 0.0, 1.0),
            limit={'lower': '-' + limit, 'upper': limit, 'effort': '0.0', 'velocity': '0.0'})
-    _joint(robot, 'tip_joint', 'fixed', frames.DISTAL, frames.TIP, xyz=(arm.l2, 0.0, 0.0))
-    _joint(robot, 'head_mount_joint', 'fixed', frames.BASE, frames.HEAD_MOUNT,
+    _joint(robot, 'tip_joint', 'fixed', names.DISTAL, names.TIP, xyz=(arm.l2, 0.0, 0.0))
+    _joint(robot, 'head_mount_joint', 'fixed', names.BASE, names.HEAD_MOUNT,
            xyz=frames.to_world(arm.plane, (arm.l1 + arm.l2, 0.0)), rpy=axes)
-    head_joint = _joint(robot, JOINT_NAMES[2], 'prismatic', frames.HEAD_MOUNT, frames.HEAD,
+    head_joint = _joint(robot, JOINT_NAMES[2], 'prismatic', names.HEAD_MOUNT, names.HEAD,
                         axis=(0.0, 1.0, 0.0),
                         limit={'lower': repr(-HEAD_TRAVEL), 'upper': repr(HEAD_TRAVEL),
                                'effort': '0.0', 'velocity': '0.0'})

@@ -27,18 +27,17 @@ joint axes), so joint angles are the core's ``theta`` and ``beta`` unchanged.
   direction of impact) -> world +x, core z -> world -y;
 - horizontal plane: no gravity; core x, y, z are world x, y, z (z up, the joint axes).
 
-The frame names live in :mod:`safe_linkage.names` (imported here). Nothing here imports
-ROS.
+The frame names live in :mod:`safe_linkage.names`. Nothing here imports ROS.
 """
 
 import math
 from typing import Dict, List, NamedTuple, Sequence, Tuple
 
+from safe_linkage.core.errors import ScenarioError
 from safe_linkage.core.scenario import Scenario
-from safe_linkage.names import BASE, DISTAL, FRAMES, HEAD, HEAD_MOUNT, PROXIMAL, TIP, WORLD
+from safe_linkage.names import BASE, DISTAL, HEAD, HEAD_MOUNT, PROXIMAL, TIP, WORLD
 
-__all__ = ['WORLD', 'BASE', 'PROXIMAL', 'DISTAL', 'TIP', 'HEAD_MOUNT', 'HEAD', 'FRAMES',
-           'HEAD_RADIUS', 'Transform', 'plane_rotation', 'to_world', 'matrix_rpy',
+__all__ = ['HEAD_RADIUS', 'Transform', 'plane_rotation', 'to_world', 'matrix_rpy',
            'matrix_quaternion', 'z_quaternion', 'static_transforms', 'moving_transforms',
            'tip_in_tip_frame', 'parents']
 
@@ -77,8 +76,8 @@ def plane_rotation(plane: str) -> Matrix:
         return ((0.0, 1.0, 0.0), (0.0, 0.0, -1.0), (-1.0, 0.0, 0.0))
     if plane == 'horizontal':
         return ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
-    raise ValueError(f"arm.plane = {plane!r} is invalid; valid values: 'horizontal', "
-                     "'vertical'")
+    raise ScenarioError(f"arm.plane = {plane!r} is invalid; valid values: 'horizontal', "
+                        "'vertical'")
 
 
 def to_world(plane: str, vector: Sequence) -> Tuple:
