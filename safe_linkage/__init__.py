@@ -33,8 +33,7 @@ What the package holds:
 - ``nodes``: the ROS 2 nodes (rclpy glue over the core) and ``bringup``.
 - ``cli``: the ``safe-linkage`` command line (``__main__``: ``python -m safe_linkage``).
 - ``names``: topic, service, node, joint and frame names; ``description``: the frames and
-  the transforms from the core's plane (``frames``), the URDF (``robot_model``);
-  ``foxglove_layout``: the shipped Foxglove layout.
+  the transforms from the core's plane (``frames``), the URDF (``robot_model``).
 
 Everything outside ``safe_linkage.nodes`` is ROS-free.
 """

@@ -25,6 +25,7 @@ physics: at rest the published base torque holds the weight of the URDF's masses
 by the URDF's kinematics, under g = (0, 0, -9.80665) m/s² in world.
 """
 
+import importlib.util
 import json
 from pathlib import Path
 import subprocess
@@ -239,12 +240,16 @@ def test_gravity_is_minus_z_in_world(bag):
 
 
 def test_foxglove_layout_topics_and_fields_are_in_the_bag(bag):
-    from safe_linkage.foxglove_layout import layout_json
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location('foxglove_layout',
+                                                  root / 'scripts' / 'foxglove_layout.py')
+    generator = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(generator)
+    layout_json = generator.layout_json
 
-    shipped = (Path(__file__).resolve().parents[1] / 'config' / 'foxglove_layout.json')
+    shipped = root / 'config' / 'foxglove_layout.json'
     assert shipped.read_text(encoding='utf-8') == layout_json(), \
-        'config/foxglove_layout.json is stale: python -m safe_linkage.foxglove_layout ' \
-        'config/foxglove_layout.json'
+        'config/foxglove_layout.json is stale: ./scripts/foxglove-layout'
     refs = []
 
     def walk(node):

@@ -19,8 +19,9 @@ A 3D panel with the robot model from ``/robot_description`` moved by ``/joint_st
 (so it works from any bag of the suite, with or without ``/tf``) and the markers; plots of
 the contact force (its two components in the tip frame), the head acceleration (along the
 head axis), the linkage threshold beside the controller's required threshold; the impact
-reports as a table; the diagnostics. Regenerate the file with
-``python -m safe_linkage.foxglove_layout config/foxglove_layout.json``.
+reports as a table; the diagnostics. Regenerate the file with ``./scripts/foxglove-layout``
+(``python scripts/foxglove_layout.py [FILE]`` writes FILE, or prints the layout). It lives
+beside the scripts, not in the package: nothing installed uses it.
 """
 
 import json
