@@ -25,6 +25,7 @@ Modules:
 - ``scan``: MCAP files walked record by record, and what a scan of each finds.
 - ``info``: :func:`format_info`, the ``ros2 bag info`` text.
 - ``metadata``: the ``metadata.yaml`` dataclasses.
+- ``errors``: :class:`BagError`, a bag that cannot be written or read.
 - ``typedefs``: message definitions and type hashes of installed interfaces.
 - ``play``: the schedule of a bag played back (``nodes/bag_player`` publishes it).
 - ``analyze``: the impacts of a bag with the monitor's detector, and their context;
@@ -34,6 +35,7 @@ Modules:
 Nothing here imports rclpy.
 """
 
+from safe_linkage.bag.errors import BagError
 from safe_linkage.bag.info import format_info
 from safe_linkage.bag.metadata import (
     BagMetadata,
@@ -48,7 +50,6 @@ from safe_linkage.bag.reader import BagMessage, BagReader, open_bag
 from safe_linkage.bag.reindex import reindex, ReindexResult
 from safe_linkage.bag.typedefs import message_definition, MessageDefinition, type_description_hash
 from safe_linkage.bag.writer import BagWriter
-from safe_linkage.core.errors import BagError
 
 __all__ = [
     'BagError',

@@ -47,10 +47,11 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from safe_linkage.bag.errors import BagError
 from safe_linkage.bag.reader import BagReader, open_bag
 from safe_linkage.core.context import (ImpactContext, joint_values, speed_values,
                                        state_values)
-from safe_linkage.core.errors import BagError, check_range, DataError, ParameterError
+from safe_linkage.core.errors import check_range, DataError, ParameterError
 from safe_linkage.core.events import (ACCEL_FIELDS, detect_events, DetectorSettings,
                                       FORCE_FIELDS, ImpactEvent)
 from safe_linkage.core.export import export_value

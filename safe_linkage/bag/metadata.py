@@ -27,7 +27,7 @@ import os
 from pathlib import Path
 from typing import Any, Dict, Mapping, Optional, Sequence, Tuple
 
-from safe_linkage.core.errors import BagError
+from safe_linkage.bag.errors import BagError
 import yaml
 
 __all__ = [

@@ -31,9 +31,10 @@ from dataclasses import dataclass, replace
 import os
 from typing import Iterator, List, NamedTuple, Optional, Sequence, Tuple
 
+from safe_linkage.bag.errors import BagError
 from safe_linkage.bag.metadata import QosProfile
 from safe_linkage.bag.reader import BagReader, open_bag
-from safe_linkage.core.errors import BagError, check_range
+from safe_linkage.core.errors import check_range
 from safe_linkage.names import CLOCK
 
 __all__ = ['CLOCK_TOPIC', 'DEFAULT_DEPTH', 'MAX_DEPTH', 'PlayEvent', 'PlaySettings', 'PlayTopic',

@@ -37,11 +37,11 @@ from typing import (Any, Callable, Dict, Iterable, Iterator, List, NamedTuple, O
 from mcap.exceptions import McapError
 from mcap.records import Message, Schema
 from mcap_ros2.decoder import DecoderFactory
+from safe_linkage.bag.errors import BagError
 from safe_linkage.bag.metadata import (BagMetadata, METADATA_FILENAME, read_metadata,
                                        TopicInformation)
 from safe_linkage.bag.scan import (FileScan, metadata_disagreement, metadata_from_scans,
                                    scan_mcap, walk_mcap)
-from safe_linkage.core.errors import BagError
 
 __all__ = ['BagMessage', 'BagReader', 'open_bag']
 

@@ -29,10 +29,10 @@ from typing import Dict, List, Optional, Tuple
 
 from mcap.records import Attachment, Channel, Header, Message, Metadata, Schema
 from mcap.writer import CompressionType, Writer
+from safe_linkage.bag.errors import BagError
 from safe_linkage.bag.metadata import (BagMetadata, METADATA_FILENAME, read_metadata,
                                        write_metadata)
 from safe_linkage.bag.scan import FileScan, metadata_from_scans, scan_mcap, walk_mcap
-from safe_linkage.core.errors import BagError
 import yaml
 
 __all__ = ['ReindexResult', 'reindex']

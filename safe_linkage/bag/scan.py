@@ -37,6 +37,7 @@ from mcap.records import (Attachment, AttachmentIndex, Channel, Chunk, ChunkInde
                           Footer, Header, McapRecord, Message, MessageIndex, Metadata,
                           MetadataIndex, Schema, Statistics, SummaryOffset)
 from mcap.stream_reader import breakup_chunk
+from safe_linkage.bag.errors import BagError
 from safe_linkage.bag.metadata import (
     BagMetadata,
     FileInformation,
@@ -44,7 +45,6 @@ from safe_linkage.bag.metadata import (
     TopicInformation,
     TopicMetadata,
 )
-from safe_linkage.core.errors import BagError
 import yaml
 
 __all__ = ['FileScan', 'MAGIC', 'metadata_disagreement', 'metadata_from_scans', 'scan_mcap',

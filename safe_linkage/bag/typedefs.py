@@ -29,7 +29,7 @@ import re
 import sys
 from typing import List, Optional, Sequence, Set, Tuple
 
-from safe_linkage.core.errors import BagError
+from safe_linkage.bag.errors import BagError
 
 __all__ = [
     'DEFINITION_SEPARATOR',

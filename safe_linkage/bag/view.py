@@ -28,8 +28,9 @@ from typing import Dict, List, Tuple
 import numpy as np
 
 from safe_linkage import names
+from safe_linkage.bag.errors import BagError
 from safe_linkage.bag.reader import open_bag
-from safe_linkage.core.errors import BagError, DataError
+from safe_linkage.core.errors import DataError
 from safe_linkage.description import frames
 from safe_linkage.description.robot_model import link_poses
 

@@ -36,6 +36,7 @@ from typing import Callable, Dict, Mapping, Optional, Sequence
 
 from mcap import __version__ as _mcap_version
 from mcap.writer import CompressionType, Writer
+from safe_linkage.bag.errors import BagError
 from safe_linkage.bag.metadata import (
     BagMetadata,
     FileInformation,
@@ -47,7 +48,7 @@ from safe_linkage.bag.metadata import (
     write_metadata,
 )
 from safe_linkage.bag.typedefs import message_definition, MessageDefinition
-from safe_linkage.core.errors import BagError, check_range
+from safe_linkage.core.errors import check_range
 import yaml
 
 __all__ = ['BagWriter', 'LIBRARY', 'ros_distro']

@@ -23,7 +23,6 @@ __all__ = [
     'ScenarioError',
     'LimitsError',
     'DataError',
-    'BagError',
     'SolverError',
     'check_range',
 ]
@@ -77,10 +76,6 @@ class LimitsError(SafeLinkageError, ValueError):
 
 class DataError(SafeLinkageError, ValueError):
     """Input data (a CSV recording, a time series) that is malformed."""
-
-
-class BagError(DataError):
-    """A rosbag2 bag that cannot be written or read: the message names the path and the fault."""
 
 
 class SolverError(SafeLinkageError, FloatingPointError):

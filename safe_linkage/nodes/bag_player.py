@@ -41,10 +41,11 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSPro
                        ReliabilityPolicy)
 from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
+from safe_linkage.bag.errors import BagError
 from safe_linkage.bag.metadata import QosProfile
 from safe_linkage.bag.play import (format_progress, load_playback, Playback, PlaySettings,
                                    schedule)
-from safe_linkage.core.errors import BagError, SafeLinkageError
+from safe_linkage.core.errors import SafeLinkageError
 from safe_linkage.names import BAG_PLAYER
 from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.runner import run_node, shutting_down_ok

@@ -53,9 +53,10 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, qos_check_compatible, QoSCompatibility,
                        QoSProfile, ReliabilityPolicy)
+from safe_linkage.bag.errors import BagError
 from safe_linkage.bag.metadata import QosProfile
 from safe_linkage.bag.writer import BagWriter
-from safe_linkage.core.errors import BagError, ParameterError
+from safe_linkage.core.errors import ParameterError
 from safe_linkage.names import BAG_RECORDER, CONTACT_WRENCH, HEAD_ACCEL, RECORDED_TOPICS
 from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.graph_events import GraphEvents
