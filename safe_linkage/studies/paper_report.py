@@ -167,6 +167,32 @@ def write_paper_report(folder: str, grid: Grid = FULL, workers: Optional[int] = 
     hist = results['time_histories']
     sections += history_sections(hist, folder)
     data += [hist, hist.facts['table']]
+    _add_cover_and_payload_sections(results, ref, grid, folder, sections, data)
+    sections.append(threshold_section(results['threshold_stiffness'], folder))
+    sections.append(testbed_section(results['testbed_records'], results['testbed_options'],
+                                    hist, ref, folder))
+    data += [results['threshold_stiffness'], results['testbed_records'],
+             results['testbed_options']]
+    permissible = permissible_speed_rows(ref, grid, workers)
+    cases += permissible.facts['simulations']
+    sections.append(permissible_section(permissible, folder))
+    data.append(permissible)
+    tables = []
+    for d in data:
+        path = os.path.join(folder, f'{d.key}.csv')
+        write_csv(path, d.columns, d.rows)
+        tables.append(path)
+    elapsed = time.perf_counter() - start
+    report = os.path.join(folder, 'report.md')
+    _write_markdown(report, sections, ref, rig, grid, cases, elapsed, workers)
+    figures = tuple(os.path.join(folder, f) for s in sections for f in s.figures)
+    return PaperReport(folder, report, figures, tuple(tables), cases,
+                       time.perf_counter() - start)
+
+
+def _add_cover_and_payload_sections(results: Dict[str, StudyData], ref, grid: Grid,
+                                    folder: str, sections: list, data: list) -> None:
+    """Append the cover and payload studies' sections and data, in the report's order."""
     fixed_ref = 'reference arm, 2 m/s'
     covers = [('cover_preload', 'preloads', f'{fixed_ref}, 6 kg arm, L1 = L2'),
               ('cover_position', 'linkage positions L1/L',
@@ -191,26 +217,6 @@ def write_paper_report(folder: str, grid: Grid = FULL, workers: Optional[int] = 
     for key, title, fixed, logy in payloads:
         sections.append(payload_section(results[key], folder, title, fixed, logy))
         data.append(results[key])
-    sections.append(threshold_section(results['threshold_stiffness'], folder))
-    sections.append(testbed_section(results['testbed_records'], results['testbed_options'],
-                                    hist, ref, folder))
-    data += [results['threshold_stiffness'], results['testbed_records'],
-             results['testbed_options']]
-    permissible = permissible_speed_rows(ref, grid, workers)
-    cases += permissible.facts['simulations']
-    sections.append(permissible_section(permissible, folder))
-    data.append(permissible)
-    tables = []
-    for d in data:
-        path = os.path.join(folder, f'{d.key}.csv')
-        write_csv(path, d.columns, d.rows)
-        tables.append(path)
-    elapsed = time.perf_counter() - start
-    report = os.path.join(folder, 'report.md')
-    _write_markdown(report, sections, ref, rig, grid, cases, elapsed, workers)
-    figures = tuple(os.path.join(folder, f) for s in sections for f in s.figures)
-    return PaperReport(folder, report, figures, tuple(tables), cases,
-                       time.perf_counter() - start)
 
 
 def _write_markdown(path, sections, ref, rig, grid, cases, elapsed, workers) -> None:

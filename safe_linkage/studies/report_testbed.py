@@ -420,18 +420,8 @@ def _testbed_verdict(summary) -> str:
     return 'In the combined model: ' + '; '.join(parts) + '.'
 
 
-def testbed_section(records: StudyData, options: StudyData, hist: StudyData, ref,
-                    folder: str) -> Section:
-    rows = records.rows + options.rows
-    summary = tb.summarise(rows)
-    chosen = [v for v in tb.VARIANTS if v.key in summary and v.key != 'bare']
-    analyses = {v.key for v in tb.VARIANTS if v.effect == 'sensor'}
-    combined = next(v for v in tb.VARIANTS if v.key == 'combined')
-    masses = sorted({r['m_p [kg]'] for r in rows})
-    model_rows = [r for r in rows if r['variant'] == 'model']
-    preloads = sorted({1e3 * r['linkage.preload [m]'] for r in model_rows
-                       if not r['linkage.locked [-]']})
-    preload_txt = f'x_so = {value_span(preloads, "g")} mm'
+def _testbed_figures(records: StudyData, rows, summary, chosen, masses, folder: str) -> None:
+    """Draw the testbed's four figures into ``folder``."""
     covers = ['polyurethane 12 mm', 'rubber 2 mm']
     named = [dict(r, series=('polyurethane 12 mm' if r['cover'] == 'foam' else 'rubber 2 mm')
                   + f', m_p = {r["m_p [kg]"]:g} kg',
@@ -450,6 +440,21 @@ def testbed_section(records: StudyData, options: StudyData, hist: StudyData, ref
     mid = masses[len(masses) // 2]
     figs.testbed_histories_figure(os.path.join(folder, 'testbed_histories.png'),
                                   records.facts['histories'], mid)
+
+
+def testbed_section(records: StudyData, options: StudyData, hist: StudyData, ref,
+                    folder: str) -> Section:
+    rows = records.rows + options.rows
+    summary = tb.summarise(rows)
+    chosen = [v for v in tb.VARIANTS if v.key in summary and v.key != 'bare']
+    analyses = {v.key for v in tb.VARIANTS if v.effect == 'sensor'}
+    combined = next(v for v in tb.VARIANTS if v.key == 'combined')
+    masses = sorted({r['m_p [kg]'] for r in rows})
+    model_rows = [r for r in rows if r['variant'] == 'model']
+    preloads = sorted({1e3 * r['linkage.preload [m]'] for r in model_rows
+                       if not r['linkage.locked [-]']})
+    preload_txt = f'x_so = {value_span(preloads, "g")} mm'
+    _testbed_figures(records, rows, summary, chosen, masses, folder)
     before, after = summary['model'], summary['combined']
     threshold = [r['threshold_at_impact [N*m]'] for r in model_rows
                  if r['cover'] == 'foam' and r['linkage.preload [m]'] == 0.007]
