@@ -24,8 +24,6 @@ them out as another node sees them. Frame names follow REP 105 (see
 :mod:`safe_linkage.description.frames` for the transforms between them).
 """
 
-from safe_linkage.core.errors import ParameterError
-
 __all__ = [
     # nodes
     'ARM_SIM', 'PRELOAD_CONTROLLER', 'IMPACT_MONITOR', 'BAG_RECORDER', 'BAG_PLAYER',
@@ -78,6 +76,8 @@ def private(node: str, name: str) -> str:
 
     """
     if not name.startswith('~/'):
+        # Imported here: the names import nothing else (numpy and the core stay unloaded).
+        from safe_linkage.core.errors import ParameterError
         raise ParameterError('name', '', name, "a name that starts with '~/'",
                              'not a private name')
     return f'{node}/{name[2:]}'
