@@ -62,13 +62,13 @@ class Break:
 BREAKS = (
     Break('controller margin', 'the rule ignores its margin (threshold = load, not '
           'margin x load)',
-          'safe_linkage/core/preload.py',
+          'safe_linkage/core/preload/rule.py',
           'return max(self.margin * abs(load_nm), self.min_threshold)',
           'return max(abs(load_nm), self.min_threshold)',
           ('test/test_preload.py',)),
     Break('preload conversion', 'threshold to x_so adds the axial pull with the wrong sign '
           '(equations (1)-(2) with F_si - F_c)',
-          'safe_linkage/core/preload.py',
+          'safe_linkage/core/linkage.py',
           'return max(threshold_nm / linkage.radius + axial_n, 0.0) / linkage.spring_stiffness',
           'return max(threshold_nm / linkage.radius - axial_n, 0.0) / linkage.spring_stiffness',
           ('test/test_preload.py',)),
@@ -125,11 +125,11 @@ BREAKS = (
           'self._report(self.detector.add_force(t, math.sqrt(',
           'self._report(self.detector.add_force(t, 1.005 * math.sqrt(',
           ('test/test_analyze.py', '-k', 'monitor or compare')),
-    Break('controller floor', "the controller node's min_threshold defaults to 0.6 N·m, "
+    Break('controller floor', "the controller's min_threshold defaults to 0.6 N·m, "
           'not the documented 0.5 N·m',
-          'safe_linkage/nodes/preload_controller.py',
-          "_declare(self, 'min_threshold', 0.5,",
-          "_declare(self, 'min_threshold', 0.6,",
+          'safe_linkage/core/preload/rule.py',
+          'min_threshold: float = 0.5',
+          'min_threshold: float = 0.6',
           ('test/test_suite_bag.py',)),
 )
 

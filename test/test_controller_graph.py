@@ -38,8 +38,8 @@ from std_msgs.msg import Bool, Float64
 from std_srvs.srv import SetBool, Trigger
 from support import NodeProcess
 from support.graph import RESEND
+from support.newton import distal_loads
 from support.tolerances import LIVE_GRID
-from test_preload import distal_loads
 from trajectory_msgs.msg import JointTrajectory
 
 pytestmark = [pytest.mark.slow, pytest.mark.e2e]
@@ -101,7 +101,7 @@ def status_of(msg, name):
     return None
 
 
-#: How the controller's ERROR findings begin (core/preload.py); every other finding it lists
+#: How the controller's ERROR findings begin (core/preload/); every other finding it lists
 #: is a WARN. Its status lists every finding above OK, the worst first, joined by '; '.
 ERROR_FINDINGS = ('linkage open out of contact', 'refused:', 'the motion is under way but',
                   'the loads need x_so')

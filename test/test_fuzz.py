@@ -23,7 +23,6 @@ subprocess timeout below only turns a hang into a failure, and is set generously
 """
 
 import dataclasses
-import json
 import math
 import subprocess
 
@@ -31,16 +30,15 @@ from hypothesis import given, HealthCheck, settings, strategies as st
 import pytest
 from safe_linkage.cli import main
 from safe_linkage.core.scenario import Arm, Cover, Head, Impact, Linkage, Motor
-from support import BIN
+from support import SAFE_LINKAGE, strict_json
 
-EXE = str(BIN / 'safe-linkage')
 TIMEOUT_S = 300  # a hang detector, not a timing test: a run needs a few seconds at most
 SECTIONS = (Arm, Head, Cover, Linkage, Motor, Impact)
 
 
 def cli_keys():
     """Every key `safe-linkage fields` lists."""
-    done = subprocess.run([EXE, 'fields'], capture_output=True, text=True, timeout=60)
+    done = subprocess.run([SAFE_LINKAGE, 'fields'], capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr
     keys = []
     for line in done.stdout.splitlines():
@@ -116,7 +114,7 @@ def check_outcome(done, args):
         lines = done.stderr.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith('error: '), (args, done.stderr)
     else:
-        out = json.loads(done.stdout)
+        out = strict_json(done.stdout)
         for key in ('peak_force_n', 'peak_accel_mps2', 'hic36', 'hic15',
                     'max_linkage_angle_rad', 'max_spring_compression_m'):
             assert math.isfinite(out[key]) and out[key] >= 0.0, (args, key, out[key])
@@ -128,7 +126,7 @@ def check_outcome(done, args):
        st.sampled_from([None, '0.004', '0.03']))
 def test_any_values_through_the_real_cli_exit_0_or_2_without_a_traceback(
         scenario, sets, duration):
-    args = [EXE, 'simulate', '--scenario', scenario, '--json']
+    args = [SAFE_LINKAGE, 'simulate', '--scenario', scenario, '--json']
     if duration is not None:
         args += ['--duration', duration]
     for text in sets:

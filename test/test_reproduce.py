@@ -25,18 +25,16 @@ checked to do the same with a deprecation line on standard error.
 """
 
 import csv
-import json
 import math
 import os
 from pathlib import Path
 import re
 import subprocess
-import sys
 
 import pytest
 from safe_linkage import load_scenario, simulate
+from support import SAFE_LINKAGE, safe_linkage as run, strict_json
 
-EXE = str(Path(sys.executable).parent / 'safe-linkage')
 FULL = os.environ.get('SAFE_LINKAGE_FULL_REPRODUCE') == '1'
 PNG_SIGNATURE = b'\x89PNG\r\n\x1a\n'
 # Batch and single runs share the method, tolerances and contact sampling; they differ by
@@ -48,17 +46,13 @@ DEPRECATED = ('safe-linkage: "reproduce" is deprecated and goes in the next rele
               '"reference-table" or "paper-studies OUTDIR"')
 
 
-def run(*args, timeout=300):
-    return subprocess.run([EXE, *args], capture_output=True, text=True, timeout=timeout)
-
-
 @pytest.fixture(scope='module')
 def report(tmp_path_factory):
     folder = tmp_path_factory.mktemp('paper') / 'out'
     done = run('paper-studies', str(folder), '--json', *(() if FULL else ('--quick',)))
     assert done.returncode == 0, done.stderr
     assert done.stderr == ''
-    return folder, json.loads(done.stdout)
+    return folder, strict_json(done.stdout)
 
 
 def read_csv(path):
@@ -329,7 +323,7 @@ def test_the_former_spelling_writes_the_same_report(report, tmp_path):
     done = run('reproduce', str(old), '--json', *(() if FULL else ('--quick',)))
     assert done.returncode == 0, done.stderr
     assert done.stderr == DEPRECATED + '\n'
-    mine = json.loads(done.stdout)
+    mine = strict_json(done.stdout)
     assert sorted(mine) == sorted(written)
     assert mine['cases'] == written['cases']
     for key in ('figures', 'tables'):
@@ -409,7 +403,7 @@ def test_bad_outdir_is_one_error_line_and_exit_2(tmp_path, case, command):
 ])
 def test_each_new_command_refuses_the_other_modes_options(tmp_path, args, message):
     # Where `reproduce` had to refuse a mix of its two modes, each command has only its own.
-    done = subprocess.run([EXE, *args], capture_output=True, text=True, timeout=60,
+    done = subprocess.run([SAFE_LINKAGE, *args], capture_output=True, text=True, timeout=60,
                           cwd=tmp_path)
     assert done.returncode == 2 and 'Traceback' not in done.stderr and done.stdout == ''
     assert message in done.stderr.splitlines()[-1]

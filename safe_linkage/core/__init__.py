@@ -19,7 +19,8 @@ Modules:
 
 - ``errors``: the exception hierarchy (quantity, unit, value, valid range).
 - ``scenario``: frozen, validated parameter sets, loaded from YAML with overrides.
-- ``linkage``: equations (1)-(6), the torque law with its stop, the tensor motor.
+- ``linkage``: equations (1)-(6), the torque law with its stop, the tensor motor, the loads
+  a closed linkage carries for a base motion.
 - ``contact``: the cover (Avalle foam, or an elastomer layer confined by its bonded faces) in
   series with the skull spring.
 - ``dynamics``: the 3-DOF equations of motion, on floats or on arrays (``elementwise``).
@@ -46,7 +47,8 @@ Modules:
 - ``motion``: the base joint's motion cycle.
 - ``hold``: when the simulated arm is held at rest (the interlock and the watchdog), as a
   frozen decision.
-- ``preload``: the loads on the linkage, the threshold that holds them and the preload.
+- ``preload``: the preload controller's rule, schedule, payload estimate, watch, control step
+  and impact prediction, a module each (the loads they plan for are ``linkage``'s).
 - ``export``: the one way a figure is written to JSON or CSV.
 
 Nothing here imports rclpy.

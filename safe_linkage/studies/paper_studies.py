@@ -26,9 +26,8 @@ import math
 from typing import Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 from safe_linkage.core.impact import ImpactResult
-from safe_linkage.core.linkage import (LinkageLaw, post_threshold_stiffness, preload_force,
-                                       threshold_torque)
-from safe_linkage.core.preload import preload_for_threshold
+from safe_linkage.core.linkage import (LinkageLaw, post_threshold_stiffness,
+                                       preload_for_threshold, preload_force, threshold_torque)
 from safe_linkage.core.scenario import field_catalogue, Scenario
 
 __all__ = [

@@ -17,6 +17,9 @@ The tests' own support code: helpers the test modules import, never collected as
 
 - :mod:`support.paths`: ``BIN`` (the console scripts of the Python running the tests),
   ``ROOT`` (the source tree) and ``PACKAGE``.
+- :mod:`support.cli`: ``SAFE_LINKAGE`` (the package's command), :func:`safe_linkage`,
+  which runs it as a real process, and :func:`strict_json`, the strict parser every test
+  reads the package's JSON with.
 - :mod:`support.process`: the one wrapper of a started process, :class:`Process` (output
   to files, ended by signal, bounded in time), and :class:`NodeProcess`, a node's console
   script as ``ros2 run`` starts it.
@@ -30,16 +33,21 @@ The tests' own support code: helpers the test modules import, never collected as
   store, so bag tests need no ROS.
 - :mod:`support.monitor_feeder`: a sensor feeder process for the monitor tests and the
   samples it publishes (run as ``python monitor_feeder.py PLAN.json``).
+- :mod:`support.newton`: the tests' own Newton's law for the loads on a closed linkage, and
+  an approach plan.
 - :mod:`support.tolerances`: the tolerances several modules share, each with what it
   stands for.
 - :mod:`support.skips`: the pytest plugin behind ``SAFE_LINKAGE_EXPECTED_SKIPS`` (loaded by
   ``conftest.py``).
 
 The ``graph`` and ``procs`` fixtures that use them are in ``test/conftest.py``. Importing
-this package imports only :mod:`support.paths` and :mod:`support.process` (no ROS).
+this package imports only :mod:`support.paths`, :mod:`support.cli` and
+:mod:`support.process` (no ROS).
 """
 
+from .cli import SAFE_LINKAGE, safe_linkage, strict_json
 from .paths import BIN, PACKAGE, ROOT
 from .process import NodeProcess, Process, TIMEOUT
 
-__all__ = ['BIN', 'NodeProcess', 'PACKAGE', 'Process', 'ROOT', 'TIMEOUT']
+__all__ = ['BIN', 'NodeProcess', 'PACKAGE', 'Process', 'ROOT', 'SAFE_LINKAGE', 'TIMEOUT',
+           'safe_linkage', 'strict_json']
