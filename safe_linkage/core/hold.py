@@ -27,7 +27,8 @@ When the simulated arm is held at rest: the interlock and the watchdog, as one p
 :class:`HoldPolicy` holds what it has been told (the last setpoint's time, the last
 readiness, the present plan's stamp) and returns a frozen :class:`HoldDecision` for each
 step; it reads no clock of its own (every time is an argument) and imports no ROS, so each
-rule is tested alone. The levels are those of ``diagnostic_msgs/DiagnosticStatus``.
+rule is tested alone. The levels are those of ``diagnostic_msgs/DiagnosticStatus``, as
+:mod:`safe_linkage.core.preload.findings` defines them.
 """
 
 from dataclasses import dataclass, field, fields
@@ -35,14 +36,9 @@ import math
 from typing import Dict, Optional
 
 from safe_linkage.core.errors import check_range
+from safe_linkage.core.preload.findings import ERROR, LEVEL_NAMES, OK, WARN
 
-__all__ = ['OK', 'WARN', 'ERROR', 'WAIT_WARN', 'HoldSettings', 'Readiness', 'HoldDecision',
-           'RUNNING', 'HoldPolicy']
-
-OK, WARN, ERROR = 0, 1, 2
-"""The diagnostic levels of a decision (``diagnostic_msgs/DiagnosticStatus``)."""
-
-_LEVEL_NAMES = {OK: 'OK', WARN: 'WARN', ERROR: 'ERROR'}
+__all__ = ['WAIT_WARN', 'HoldSettings', 'Readiness', 'HoldDecision', 'RUNNING', 'HoldPolicy']
 
 WAIT_WARN = 5.0
 """Waiting this long for the awaited subscribers before the start is WARN [s, wall clock]."""
@@ -273,5 +269,5 @@ class HoldPolicy:
         return {'interlock': self.settings.interlock,
                 'controller_on_graph': controller_present,
                 'ready': 'unknown' if ready is None else
-                _LEVEL_NAMES.get(ready.level, 'unknown'),
+                LEVEL_NAMES.get(ready.level, 'unknown'),
                 'setpoint_age_s': float(self.setpoint_age(now))}
