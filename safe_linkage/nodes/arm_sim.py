@@ -24,10 +24,8 @@ launch) does not make it wait for the ``/clock`` only it publishes. Run:
 With a preload controller on the graph it waits at rest before each approach until the
 controller says the preload is in place (``preload_controller/ready``, the interlock), and
 holds the arm at rest at the end of the cycle when the controller's setpoints stop (the
-watchdog). ``linkage/lock`` on an open linkage is deferred until it has closed. The
-node is the glue: the interlock and watchdog are :class:`~safe_linkage.core.hold.HoldPolicy`,
-the samples' bytes :mod:`.block_cdr`, the markers :mod:`.markers`, the wait for its readers
-:mod:`.matching`.
+watchdog). ``linkage/lock`` on an open linkage is deferred until it has closed. Its parts:
+:mod:`~safe_linkage.core.hold`, :mod:`.block_cdr`, :mod:`.markers`, :mod:`.matching`.
 """
 
 import collections
