@@ -21,7 +21,7 @@ nodes (:mod:`safe_linkage.nodes.topics` adds the QoS profiles).
 Topic and service names are relative, so a namespace (``--ros-args -r __ns:=/cell1``) or a
 remapping moves them; ``~/`` names are private to their node, and :func:`private` spells
 them out as another node sees them. Frame names follow REP 105 (see
-:mod:`safe_linkage.frames` for the transforms between them).
+:mod:`safe_linkage.description.frames` for the transforms between them).
 """
 
 __all__ = [
@@ -77,7 +77,10 @@ def private(node: str, name: str) -> str:
 
     """
     if not name.startswith('~/'):
-        raise ValueError(f'{name!r} is not a private name (~/...)')
+        # Imported here: the names import nothing else (numpy and the core stay unloaded).
+        from safe_linkage.core.errors import ParameterError
+        raise ParameterError('name', '', name, "a name that starts with '~/'",
+                             'not a private name')
     return f'{node}/{name[2:]}'
 
 

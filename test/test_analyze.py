@@ -58,9 +58,9 @@ try:
     from rclpy.serialization import serialize_message
     from rosgraph_msgs.msg import Clock
     from rclpy.serialization import deserialize_message
-    from safe_linkage import cdr
+    from safe_linkage.nodes import cdr
     from safe_linkage.nodes import convert
-    from safe_linkage.nodes.arm_sim import LINKAGE_STATE_KEYS, LINKAGE_STATE_STATUS
+    from safe_linkage.nodes.block_cdr import LINKAGE_STATE_KEYS, LINKAGE_STATE_STATUS
     from safe_linkage.nodes.impact_monitor import ImpactMonitor
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Bool, Float64
@@ -273,7 +273,7 @@ def test_a_bag_of_the_live_simulator_agrees_with_the_offline_core(sim_bags, name
     assert first.start_s <= first.hic36_t1_s < first.hic36_t2_s <= first.end_s
 
 
-# The analysis and the monitor share core/events.py and core/injury.py and see the same
+# The analysis and the monitor share core/events/ and core/injury.py and see the same
 # samples (the bag holds the bytes the monitor was fed): SHARED_CODE.
 
 

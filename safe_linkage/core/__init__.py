@@ -25,23 +25,30 @@ Modules:
   series with the skull spring.
 - ``dynamics``: the 3-DOF equations of motion, on floats or on arrays (``elementwise``).
 - ``integrate``: the adaptive Dormand-Prince integrator, whole runs and step by step.
+- ``dopri``: the Dormand-Prince 5(4) step itself (tableau, trial step, interpolant), written
+  once for the interpreted path, the compiled kernel and the lockstep batch.
 - ``kernel``: the choice between the compiled kernel and the interpreted path (``kernel=``
   of ``simulate``, ``simulate_batch``, sweeps and the live simulator), and the kernel's front.
 - ``compiled``: those same equations, integrator step and HIC compiled with numba (imported
   only when the kernel is wanted).
-- ``impact``: ``simulate`` and ``simulate_batch``, the time series and the summary.
+- ``impact``: ``simulate`` and ``simulate_batch`` (``runs``), the time series and the summary
+  (``records``).
 - ``injury``: HIC (any window, t1/t2), the SAE J211 CFC filter, and ``ImpactFigures``,
   the one record of an impact's figures.
-- ``pfl``: ISO/TS 15066 power and force limiting: the body-region limits (loaded from
+- ``pfl``: ISO/TS 15066 power and force limiting (a package: ``limits``, ``assessment``,
+  ``energy``): the body-region limits (loaded from
   ``config/iso_ts_15066.yaml``), an impact's verdict, the Annex A.3 energy model.
 - ``pfl_measured``: the ISO/TS 15066 assessment and AIS risk of a measured impact, as the
   monitor and the bag analysis both report it (the pressure over a configured area).
 - ``risk``: injury risk curves (the Prasad–Mertz AIS≥3 risk from HIC36).
 - ``sensor``: an accelerometer's band and range applied to a simulated acceleration, and the
   first peak of a record.
-- ``events``: contact phases, and the event detector the monitor and the bag analysis share.
+- ``events``: contact phases (``phases``), and the event detector the monitor and the bag
+  analysis share (``detector``, its settings and records in ``records``).
 - ``live``: the impact model stepped on with a motion cycle and run-time inputs (arm_sim).
 - ``motion``: the base joint's motion cycle.
+- ``hold``: when the simulated arm is held at rest (the interlock and the watchdog), as a
+  frozen decision.
 - ``preload``: the preload controller's rule, schedule, payload estimate, watch, control step
   and impact prediction, a module each (the loads they plan for are ``linkage``'s).
 - ``export``: the one way a figure is written to JSON or CSV.
