@@ -16,8 +16,8 @@
 
 import pytest
 from safe_linkage import load_scenario
+from safe_linkage.core.levels import ERROR, OK, WARN
 from safe_linkage.core.preload.controller import Controller
-from safe_linkage.core.preload.findings import ERROR, OK, WARN
 from safe_linkage.core.preload.settings import ControllerSettings
 from safe_linkage.core.preload.watch import JointSample
 from support.newton import approach_points, distal_loads, G

@@ -19,7 +19,7 @@ import math
 import pytest
 from safe_linkage.core.errors import ParameterError
 from safe_linkage.core.hold import HoldPolicy, HoldSettings, Readiness, RUNNING, WAIT_WARN
-from safe_linkage.core.preload.findings import ERROR, OK, WARN
+from safe_linkage.core.levels import ERROR, OK, WARN
 
 PLAN = 12.5   # the present plan's stamp [s]
 

@@ -21,11 +21,12 @@ import numpy as np
 import pytest
 from safe_linkage import load_scenario, simulate
 from safe_linkage.core.errors import ParameterError, SafeLinkageError
+from safe_linkage.core.levels import ERROR, OK, WARN
 from safe_linkage.core.linkage import (closed_linkage_torque, linkage_load, LinkageLoad,
                                        preload_for_threshold, TensorMotor,
                                        threshold_for_preload)
 from safe_linkage.core.preload.controller import check_manual, control_step, ControlState
-from safe_linkage.core.preload.findings import ERROR, OK, summarize, WARN
+from safe_linkage.core.preload.findings import summarize
 from safe_linkage.core.preload.payload import fuse_payload, PayloadEstimator, plan_payload
 from safe_linkage.core.preload.prediction import impact_table, prediction_tables
 from safe_linkage.core.preload.rule import PreloadRule, required_preload

@@ -36,7 +36,7 @@ import math
 from typing import Dict, Optional
 
 from safe_linkage.core.errors import check_range
-from safe_linkage.core.preload.findings import ERROR, LEVEL_NAMES, OK, WARN
+from safe_linkage.core.levels import ERROR, Level, OK, WARN
 
 __all__ = ['WAIT_WARN', 'HoldSettings', 'Readiness', 'HoldDecision', 'RUNNING', 'HoldPolicy']
 
@@ -269,5 +269,5 @@ class HoldPolicy:
         return {'interlock': self.settings.interlock,
                 'controller_on_graph': controller_present,
                 'ready': 'unknown' if ready is None else
-                LEVEL_NAMES.get(ready.level, 'unknown'),
+                Level(ready.level).name if ready.level in set(Level) else 'unknown',
                 'setpoint_age_s': float(self.setpoint_age(now))}

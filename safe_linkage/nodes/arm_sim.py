@@ -45,6 +45,7 @@ from rosgraph_msgs.msg import Clock
 from safe_linkage import names
 from safe_linkage.core.errors import ParameterError, SafeLinkageError
 from safe_linkage.core.hold import HoldDecision, HoldPolicy, HoldSettings, Readiness, RUNNING
+from safe_linkage.core.levels import Level
 from safe_linkage.core.live import LiveSimulator, SAMPLE_FIELDS, SampleBlock, SamplingSettings
 from safe_linkage.core.motion import MotionSettings
 from safe_linkage.nodes import convert, matching, topics
@@ -375,7 +376,7 @@ class ArmSim(Node):
             if kv.key == 'plan_stamp':
                 stamp = float(kv.value)
         self.hold.on_readiness(Readiness(
-            msg.level[0] if isinstance(msg.level, bytes) else int(msg.level), msg.message, stamp))
+            int(Level.of(msg.level)), msg.message, stamp))
 
     def _controller_present(self) -> bool:
         return self.count_publishers(topics.CONTROLLER_READY) > 0

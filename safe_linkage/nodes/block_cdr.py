@@ -28,9 +28,9 @@ from typing import Dict
 import numpy as np
 from safe_linkage import names
 from safe_linkage.core.dynamics import ArmDynamics
+from safe_linkage.core.levels import OK
 from safe_linkage.core.linkage import preload_force
 from safe_linkage.core.live import SampleBlock
-from safe_linkage.core.preload.findings import OK
 from safe_linkage.core.scenario import Scenario
 from safe_linkage.description import frames
 from safe_linkage.nodes import cdr

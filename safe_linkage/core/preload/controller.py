@@ -31,9 +31,10 @@ import math
 from typing import Callable, List, Mapping, Optional, Sequence, Tuple
 
 from safe_linkage.core.dynamics import ArmDynamics
+from safe_linkage.core.levels import ERROR, OK, WARN
 from safe_linkage.core.linkage import (linkage_load, LinkageLoad, preload_for_threshold,
                                        TensorMotor, threshold_for_preload)
-from safe_linkage.core.preload.findings import ERROR, Finding, OK, summarize, WARN
+from safe_linkage.core.preload.findings import Finding, summarize
 from safe_linkage.core.preload.payload import (fuse_payload, PayloadEstimator, PayloadFusion,
                                                plan_payload)
 from safe_linkage.core.preload.rule import required_preload

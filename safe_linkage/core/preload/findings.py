@@ -22,9 +22,9 @@ names every one above OK, the worst first (:func:`summarize`).
 
 from typing import NamedTuple, Sequence, Tuple
 
-from safe_linkage.core.levels import ERROR, OK, WARN
+from safe_linkage.core.levels import OK
 
-__all__ = ['OK', 'WARN', 'ERROR', 'Finding', 'summarize']
+__all__ = ['Finding', 'summarize']
 
 
 class Finding(NamedTuple):

@@ -30,8 +30,8 @@ import numpy as np
 
 from safe_linkage.core.dynamics import ArmDynamics
 from safe_linkage.core.errors import check_range
+from safe_linkage.core.levels import OK, WARN
 from safe_linkage.core.linkage import closed_torque_from
-from safe_linkage.core.preload.findings import OK, WARN
 from safe_linkage.core.scenario import Scenario
 
 __all__ = ['PayloadEstimate', 'PayloadEstimator', 'PayloadFusion', 'fuse_payload',

@@ -30,8 +30,8 @@ import numpy as np
 
 from safe_linkage.core.dynamics import ArmDynamics
 from safe_linkage.core.errors import check_range
+from safe_linkage.core.levels import ERROR, OK, WARN
 from safe_linkage.core.linkage import linkage_load_from, TensorMotor
-from safe_linkage.core.preload.findings import ERROR, OK, WARN
 from safe_linkage.core.preload.rule import PreloadRule, required_preload
 from safe_linkage.core.scenario import Scenario
 

@@ -25,7 +25,8 @@ from dataclasses import dataclass
 import math
 from typing import NamedTuple, Optional
 
-from safe_linkage.core.preload.findings import ERROR, Finding, OK, WARN
+from safe_linkage.core.levels import ERROR, OK, WARN
+from safe_linkage.core.preload.findings import Finding
 from safe_linkage.core.preload.schedule import PreloadSchedule
 
 __all__ = ['JointSample', 'WatchLimits', 'Overload', 'HeldFinding', 'NO_OVERLOAD',
