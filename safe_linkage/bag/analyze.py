@@ -59,7 +59,7 @@ from safe_linkage.core.errors import check_range, DataError, ParameterError
 from safe_linkage.core.events import (ACCEL_FIELDS, detect_events, DetectorSettings,
                                       FORCE_FIELDS, ImpactEvent)
 from safe_linkage.core.export import export_value
-from safe_linkage.core.injury import cfc_filter, HasImpactFigures, ImpactFigures
+from safe_linkage.core.injury import ACCEL_UNITS, cfc_filter, HasImpactFigures, ImpactFigures
 from safe_linkage.core.levels import Level
 from safe_linkage.core.pfl import BodyRegion, PflAssessment, region_for
 from safe_linkage.core.pfl_measured import (CONTACT_AREA, CONTACT_AREA_RANGE,
@@ -86,7 +86,6 @@ PROGRESS_MIN_MESSAGES = 200_000
 _REPORT_TYPE = 'diagnostic_msgs/msg/DiagnosticArray'
 _CLOCK_TOPIC = CLOCK
 _CLOCK_TYPE = 'rosgraph_msgs/msg/Clock'
-_UNITS = {'mps2': 1.0, 'g': GRAVITY}
 _BETA_HORIZON = 0.5  # s after the last contact of an event within which max |beta| counts
 _CONTEXT_TOPICS = (TIP_TWIST, MOTOR_STATE, LINKAGE_STATE, JOINT_STATES)
 _CONTEXT_KEYS = {TIP_TWIST: ('impact_speed_mps',), MOTOR_STATE: ('preload_m',),
@@ -139,7 +138,7 @@ class AnalyzeSettings:
 
     def __post_init__(self) -> None:
         check_range('contact_area', 'm²', self.contact_area_m2, *CONTACT_AREA_RANGE)
-        if self.units not in _UNITS:
+        if self.units not in ACCEL_UNITS:
             raise ParameterError('units', '', self.units, "'mps2' or 'g'")
         if self.cfc is not None:
             check_range('cfc', 'Hz', self.cfc, 0.0, math.inf, low_open=True)
@@ -152,7 +151,7 @@ class AnalyzeSettings:
         """Return the acceleration on-threshold [m/s²]."""
         if self.accel_on is None:
             return 5.0 * GRAVITY
-        return self.accel_on * _UNITS[self.units]
+        return self.accel_on * ACCEL_UNITS[self.units]
 
 
 @dataclass(frozen=True)
@@ -527,7 +526,7 @@ def analyze_bag(path: os.PathLike, settings: AnalyzeSettings = AnalyzeSettings()
 
     # Acceleration [m/s²], three axes, at its stamps.
     accel_path = ACCEL_TYPES[accel_type]
-    scale = _UNITS[settings.units]
+    scale = ACCEL_UNITS[settings.units]
     at, av = _series(data[accel_topic], lambda m: _vector(m, accel_path))
     if not len(at):
         raise BagError(f'{reader.path}: no readable message on {accel_topic}')

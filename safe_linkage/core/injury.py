@@ -44,7 +44,10 @@ from safe_linkage.core.scenario import GRAVITY
 
 __all__ = ['HicResult', 'ImpactFigures', 'HasImpactFigures', 'FIGURE_NAMES', 'hic',
            'hic36_hic15', 'cfc_filter', 'resultant', 'with_zero_crossings', 'GRAVITY',
-           'MAX_ACCEL_G', 'MIN_SAMPLE_SPACING', 'MAX_ABS_TIME']
+           'MAX_ACCEL_G', 'MIN_SAMPLE_SPACING', 'MAX_ABS_TIME', 'ACCEL_UNITS']
+
+ACCEL_UNITS = {'mps2': 1.0, 'g': GRAVITY}
+"""The units an acceleration record may come in, and the size of each [m/s²]."""
 
 MAX_ACCEL_G = 1.0e6
 """Largest acceleration magnitude HIC accepts [g]; real head impacts stay below 1e4 g."""
@@ -233,7 +236,7 @@ def hic36_hic15(time: np.ndarray, accel: np.ndarray) -> Tuple[HicResult, HicResu
 def _magnitude_record(time: np.ndarray, accel: np.ndarray,
                       unit: str) -> Tuple[np.ndarray, np.ndarray]:
     """Check a record; return its times [s] and the magnitude [g] HIC integrates."""
-    if unit not in ('mps2', 'g'):
+    if unit not in ACCEL_UNITS:
         raise ParameterError('acceleration unit', '', unit, "'mps2' or 'g'")
     t, a = _check_series(time, accel)
     if unit == 'mps2':

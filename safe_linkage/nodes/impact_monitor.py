@@ -61,12 +61,12 @@ from safe_linkage import names
 from safe_linkage.core.context import ImpactContext
 from safe_linkage.core.errors import check_range, ParameterError
 from safe_linkage.core.events import DetectorSettings, EventDetector, ImpactEvent
+from safe_linkage.core.injury import ACCEL_UNITS
 from safe_linkage.core.levels import ERROR, Level, OK, WARN
 from safe_linkage.core.pfl import BodyRegion
 from safe_linkage.core.pfl_measured import (CONTACT_AREA, CONTACT_AREA_RANGE,
                                             measured_assessment, measured_region, MeasuredPfl,
                                             report_values)
-from safe_linkage.core.scenario import GRAVITY
 from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.params import (declare, declare_float, declare_pfl, describe,
                                        PFL_PARAMETERS, pfl_values, values_of)
@@ -75,7 +75,6 @@ from sensor_msgs.msg import JointState
 
 __all__ = ['ImpactLimits', 'ImpactMonitor', 'main', 'event_level', 'event_values']
 
-_UNITS = {'mps2': 1.0, 'g': GRAVITY}
 _DIAGNOSTICS_PERIOD = 1.0  # s of wall time between /diagnostics statuses at a steady level
 _CHECK_PERIOD = 0.1  # s of wall time between checks of the streams
 _RESTART_KEYS = ('force_on', 'force_off', 'merge_window', 'max_delay', 'min_accel_rate')
@@ -242,9 +241,9 @@ class ImpactMonitor(Node):
         self._force_kind = self._choice('force_type', 'WrenchStamped', convert.FORCE_MESSAGES,
                                         'message type of contact/wrench (its force '
                                         'magnitude is used)')
-        units = self._choice('units', 'mps2', _UNITS, 'unit of the head acceleration: mps2 '
+        units = self._choice('units', 'mps2', ACCEL_UNITS, 'unit of the head acceleration: mps2 '
                              '(m/s²) or g')
-        self._scale = _UNITS[units]
+        self._scale = ACCEL_UNITS[units]
         self.limits()   # consistent limits from the start, as at every change
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._apply)
