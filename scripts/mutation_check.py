@@ -79,8 +79,8 @@ BREAKS = (
           ('test/test_injury.py',)),
     Break('HIC36 window length', 'HIC36 of an impact is computed over 40 ms, not 36 ms',
           'safe_linkage/core/injury.py',
-          'h36 = hic(time, accel, 0.036)',
-          'h36 = hic(time, accel, 0.040)',
+          'h36 = _hic_result(t, magnitude, 0.036)',
+          'h36 = _hic_result(t, magnitude, 0.040)',
           ('test/test_events.py', 'test/test_impact.py')),
     Break('CFC filter order', 'the CFC filter is a 4-pole Butterworth, not 2-pole',
           'safe_linkage/core/injury.py',
@@ -122,8 +122,8 @@ BREAKS = (
     Break('monitor force scale', 'the monitor reads the contact force 0.5 % high (a '
           'calibration slip in one path only)',
           'safe_linkage/nodes/impact_monitor.py',
-          'self._report(self.detector.add_force(t, math.sqrt(',
-          'self._report(self.detector.add_force(t, 1.005 * math.sqrt(',
+          'self._hold(self.detector.add_force(t, math.sqrt(',
+          'self._hold(self.detector.add_force(t, 1.005 * math.sqrt(',
           ('test/test_analyze.py', '-k', 'monitor or compare')),
     Break('controller floor', "the controller's min_threshold defaults to 0.6 N·m, "
           'not the documented 0.5 N·m',
