@@ -130,7 +130,7 @@ def run_case(rtf, duration, out):
     rclpy.init(context=context)
     node = rclpy.create_node('bench_launch_clock', context=context)
     clock = []
-    node.create_subscription(Clock, topics.CLOCK, lambda msg: clock.append(
+    node.create_subscription(Clock, names.CLOCK, lambda msg: clock.append(
         (time.monotonic(), seconds(msg.clock))), topics.CLOCK_QOS)
     executor = EventsExecutor(context=context)
     executor.add_node(node)

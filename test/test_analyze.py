@@ -37,8 +37,10 @@ import sys
 
 import numpy as np
 import pytest
+from safe_linkage import names
+from safe_linkage.analysis.analyze import analyze_bag
+from safe_linkage.analysis.records import AnalyzeSettings
 from safe_linkage.bag import BagWriter
-from safe_linkage.bag.analyze import analyze_bag, AnalyzeSettings
 from safe_linkage.core.dynamics import ArmDynamics
 from safe_linkage.core.impact import simulate
 from safe_linkage.core.live import LiveSimulator, SAMPLE_FIELDS
@@ -164,7 +166,7 @@ def monitor_reports(messages):
         listener = rclpy.create_node('report_listener', context=context)
         heard = []
         from safe_linkage.nodes import topics
-        listener.create_subscription(DiagnosticArray, topics.IMPACT_REPORT, heard.append,
+        listener.create_subscription(DiagnosticArray, names.IMPACT_REPORT, heard.append,
                                      topics.REPORT_QOS)
         for _, _, topic, msg in messages:
             callback = MONITOR_INPUT.get(topic)

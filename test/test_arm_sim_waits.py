@@ -28,22 +28,23 @@ from support import NodeProcess
 rclpy = pytest.importorskip('rclpy')
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402, I100
 from rosgraph_msgs.msg import Clock  # noqa: E402
+from safe_linkage import names  # noqa: E402
+from safe_linkage.core.levels import Level, OK, WARN  # noqa: E402
 from safe_linkage.nodes import topics  # noqa: E402
 
 pytestmark = [pytest.mark.slow, pytest.mark.e2e]
-OK, WARN = 0, 1
 
 
 def level(status):
-    return status.level[0] if isinstance(status.level, bytes) else int(status.level)
+    return Level.of(status.level)
 
 
 def test_waiting_for_a_subscriber_that_does_not_come_is_warn_naming_it(graph, procs,
                                                                        tmp_path):
-    statuses = graph.collect(DiagnosticArray, topics.DIAGNOSTICS, topics.COMMAND_QOS,
+    statuses = graph.collect(DiagnosticArray, names.DIAGNOSTICS, topics.COMMAND_QOS,
                              lambda m: [(level(s), s.message) for s in m.status
                                         if s.name == 'arm_sim'])
-    clock = graph.collect(Clock, topics.CLOCK, topics.CLOCK_QOS)
+    clock = graph.collect(Clock, names.CLOCK, topics.CLOCK_QOS)
     procs.append(NodeProcess(tmp_path, 'arm_sim', 'start_after_subscribers:=bag_recorder'))
     seen = []
 

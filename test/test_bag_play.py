@@ -29,6 +29,7 @@ import signal
 import subprocess
 
 import pytest
+from safe_linkage import names
 from safe_linkage.bag import BagError, BagWriter, QosProfile
 from safe_linkage.bag.play import (DEFAULT_DEPTH, load_playback, MAX_DEPTH, playback_qos,
                                    PlaySettings, schedule)
@@ -346,13 +347,13 @@ def test_a_suite_bag_played_into_a_fresh_monitor_reports_what_analyze_finds(
         graph, suite_bag, tmp_path):
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy._rclpy_pybind11 import NodeNameNonExistentError
-    from safe_linkage.bag.analyze import analyze_bag
+    from safe_linkage.analysis.analyze import analyze_bag
     from safe_linkage.bag.reader import open_bag
     from safe_linkage.nodes import topics
 
     analysis = analyze_bag(suite_bag)
     assert len(analysis.impacts) >= 2, 'the suite bag should hold the locked and free impacts'
-    reports = graph.collect(DiagnosticArray, '/' + topics.IMPACT_REPORT, topics.REPORT_QOS,
+    reports = graph.collect(DiagnosticArray, '/' + names.IMPACT_REPORT, topics.REPORT_QOS,
                             _report_values)
     # A player that falls behind on a busy machine delivers one topic later than the
     # other: the monitor waits up to 2 s (stamp time) for the later stream, not 0.2 s; the

@@ -24,7 +24,7 @@ import sys
 import numpy as np
 import pytest
 from safe_linkage import load_scenario, simulate
-from safe_linkage.bag.analyze import AnalyzeSettings
+from safe_linkage.analysis.records import AnalyzeSettings
 from safe_linkage.core.errors import ParameterError, SafeLinkageError
 from safe_linkage.studies.safe_speed import safe_speed
 from support import SAFE_LINKAGE, safe_linkage as run, strict_json

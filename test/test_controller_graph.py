@@ -30,6 +30,7 @@ import signal
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 import pytest
+from safe_linkage import names
 from safe_linkage.core.impact import simulate
 from safe_linkage.core.scenario import load_scenario
 from safe_linkage.nodes import topics
@@ -124,12 +125,12 @@ class Listener:
 
     def __init__(self, graph):
         q = topics.MEASUREMENT_QOS
-        self.joints = graph.collect(JointState, topics.JOINT_STATES, q, lambda m: (
+        self.joints = graph.collect(JointState, names.JOINT_STATES, q, lambda m: (
             stamp_s(m.header), m.position[0], m.position[1], m.velocity[0], m.velocity[1],
             m.effort[1]))
-        self.contacts = graph.collect(WrenchStamped, topics.CONTACT_WRENCH, q, lambda m: (
+        self.contacts = graph.collect(WrenchStamped, names.CONTACT_WRENCH, q, lambda m: (
             stamp_s(m.header), m.wrench.force.y))
-        self.diagnostics = graph.collect(DiagnosticArray, topics.DIAGNOSTICS,
+        self.diagnostics = graph.collect(DiagnosticArray, names.DIAGNOSTICS,
                                          topics.COMMAND_QOS, lambda m: m)
         self.graph = graph
 
@@ -182,10 +183,10 @@ def test_heavy_payload_from_the_floor_waits_for_the_preload(tmp_path, graph, pro
     place, and the linkage stays closed up to the contact.
     """
     listen = Listener(graph)
-    ready = graph.collect(DiagnosticStatus, topics.CONTROLLER_READY, topics.STATE_QOS,
+    ready = graph.collect(DiagnosticStatus, names.CONTROLLER_READY, topics.STATE_QOS,
                           lambda m: (m.level[0], m.message,
                                      {kv.key: kv.value for kv in m.values}))
-    plans = graph.collect(JointTrajectory, topics.MOTION_PLAN, topics.STATE_QOS, plan_of)
+    plans = graph.collect(JointTrajectory, names.MOTION_PLAN, topics.STATE_QOS, plan_of)
     scenario = ['arm.payload:=4.0']
     start(procs, tmp_path, 'preload_controller', 'use_sim_time:=true', 'payload_mass:=4.0',
           *scenario)
@@ -194,7 +195,7 @@ def test_heavy_payload_from_the_floor_waits_for_the_preload(tmp_path, graph, pro
     # At rest the controller brings the preload down to the floor (0.5 N·m: 0.41 mm).
     floor = 0.5 / (0.028 * 44000.0)
     wait_ok(graph, listen, 'preload_controller')
-    motor = graph.collect(Float64, topics.MOTOR_POSITION, topics.MEASUREMENT_QOS,
+    motor = graph.collect(Float64, names.MOTOR_POSITION, topics.MEASUREMENT_QOS,
                           lambda m: m.data)
     assert graph.spin_until(lambda: motor and abs(motor[-1] - floor) < 1e-6), motor[-1:]
     answer = graph.call(Trigger, '/arm_sim/start_impact', Trigger.Request())
@@ -332,7 +333,7 @@ def test_wrong_payload_is_found_and_the_linkage_stays_closed(tmp_path, graph, pr
 def test_lock_during_an_impact_waits_until_the_linkage_has_closed(tmp_path, graph, procs):
     """linkage/lock while the impact has opened the linkage: deferred, no force above free."""
     listen = Listener(graph)
-    locked = graph.collect(Bool, topics.LINKAGE_LOCKED, topics.STATE_QOS, lambda m: m.data)
+    locked = graph.collect(Bool, names.LINKAGE_LOCKED, topics.STATE_QOS, lambda m: m.data)
     start(procs, tmp_path, 'arm_sim', 'auto_cycle:=false', 'linkage.locked:=false')
     assert graph.spin_until(lambda: listen.joints and locked)
     answer = graph.call(Trigger, '/arm_sim/start_impact', Trigger.Request())
@@ -428,9 +429,9 @@ def test_controller_killed_arm_holds_at_rest_then_recovers(tmp_path, graph, proc
 def test_every_node_runs_with_use_sim_time(tmp_path, graph, procs):
     """use_sim_time:=true on every node: the clock runs, the controller acts, an impact."""
     listen = Listener(graph)
-    reports = graph.collect(DiagnosticArray, topics.IMPACT_REPORT, topics.REPORT_QOS,
+    reports = graph.collect(DiagnosticArray, names.IMPACT_REPORT, topics.REPORT_QOS,
                             lambda m: m)
-    setpoints = graph.collect(Float64, topics.MOTOR_SETPOINT, topics.COMMAND_QOS,
+    setpoints = graph.collect(Float64, names.MOTOR_SETPOINT, topics.COMMAND_QOS,
                               lambda m: m.data)
     sim_time = 'use_sim_time:=true'
     start(procs, tmp_path, 'impact_monitor', sim_time)

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 from safe_linkage import names
-from safe_linkage.bag.analyze import ImpactAnalysis
+from safe_linkage.analysis.records import ImpactAnalysis
 from safe_linkage.core.export import export_value, json_text
 from safe_linkage.core.impact import simulate
 from safe_linkage.core.injury import ImpactFigures

@@ -283,7 +283,7 @@ def test_foxglove_layout_topics_and_fields_are_in_the_bag(bag):
 
 def test_view_renders_the_first_contact(bag, bag_path, tmp_path):
     import matplotlib.image
-    from safe_linkage.bag.view import render_view
+    from safe_linkage.analysis.view import render_view
     from safe_linkage.core.errors import DataError
 
     out = tmp_path / 'view.png'

@@ -36,7 +36,8 @@ from support import NodeProcess
 rclpy = pytest.importorskip('rclpy')
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402, I100
 from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped  # noqa: E402
-from safe_linkage.bag.analyze import parse_report  # noqa: E402
+from safe_linkage import names  # noqa: E402
+from safe_linkage.core.report import parse_status  # noqa: E402
 from safe_linkage.nodes import convert, topics  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
@@ -94,15 +95,15 @@ def run_monitor(graph, procs, tmp_path, context_until):
     procs.append(monitor)
     q = topics.MEASUREMENT_QOS
     node = graph.node
-    pubs = {'force': node.create_publisher(WrenchStamped, topics.CONTACT_WRENCH, q),
-            'accel': node.create_publisher(AccelStamped, topics.HEAD_ACCEL, q),
-            'twist': node.create_publisher(TwistStamped, topics.TIP_TWIST, q),
-            'motor': node.create_publisher(JointState, topics.MOTOR_STATE, q),
-            'state': node.create_publisher(DiagnosticArray, topics.LINKAGE_STATE, q)}
-    reports = graph.collect(DiagnosticArray, topics.IMPACT_REPORT, topics.REPORT_QOS,
-                            lambda m: [parse_report(s) for s in m.status])
+    pubs = {'force': node.create_publisher(WrenchStamped, names.CONTACT_WRENCH, q),
+            'accel': node.create_publisher(AccelStamped, names.HEAD_ACCEL, q),
+            'twist': node.create_publisher(TwistStamped, names.TIP_TWIST, q),
+            'motor': node.create_publisher(JointState, names.MOTOR_STATE, q),
+            'state': node.create_publisher(DiagnosticArray, names.LINKAGE_STATE, q)}
+    reports = graph.collect(DiagnosticArray, names.IMPACT_REPORT, topics.REPORT_QOS,
+                            lambda m: [parse_status(s) for s in m.status])
     assert graph.spin_until(lambda: all(p.get_subscription_count() > 0 for p in pubs.values())
-                            and graph.subscribed(topics.IMPACT_REPORT)), monitor.output()
+                            and graph.subscribed(names.IMPACT_REPORT)), monitor.output()
 
     def contact(k0, k1):
         for k in range(k0, k1):

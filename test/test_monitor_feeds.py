@@ -29,7 +29,10 @@ import sys
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import numpy as np
 import pytest
-from safe_linkage.bag.analyze import analyze_bag, AnalyzeSettings, parse_report
+from safe_linkage import names
+from safe_linkage.analysis.analyze import analyze_bag
+from safe_linkage.analysis.records import AnalyzeSettings
+from safe_linkage.core.report import parse_status
 from safe_linkage.nodes import topics
 from support import monitor_feeder, NodeProcess, Process
 
@@ -71,10 +74,10 @@ def feeder_process(tmp_path, plan, name='feeder'):
 
 def listen(graph):
     """Return the lists the reports and the monitor's /diagnostics statuses go to."""
-    reports = graph.collect(DiagnosticArray, topics.IMPACT_REPORT, topics.REPORT_QOS,
-                            lambda m: [parse_report(s) for s in m.status])
-    status = graph.collect(DiagnosticArray, topics.DIAGNOSTICS, topics.COMMAND_QOS,
-                           lambda m: {s.name: parse_report(s) for s in m.status
+    reports = graph.collect(DiagnosticArray, names.IMPACT_REPORT, topics.REPORT_QOS,
+                            lambda m: [parse_status(s) for s in m.status])
+    status = graph.collect(DiagnosticArray, names.DIAGNOSTICS, topics.COMMAND_QOS,
+                           lambda m: {s.name: parse_status(s) for s in m.status
                                       if s.name.startswith('impact_monitor')})
     return reports, status
 

@@ -28,6 +28,7 @@ import subprocess
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 import pytest
+from safe_linkage import names
 from safe_linkage.core.impact import simulate
 from safe_linkage.core.linkage import linkage_load
 from safe_linkage.core.motion import MotionSettings
@@ -83,7 +84,7 @@ def start(procs, tmp_path, executable, *params):
 
 def test_reference_arm_impact_monitored_equals_offline(tmp_path, graph, procs):
     """The locked reference arm at its impact speed: the monitor's figures = simulate()."""
-    reports = graph.collect(DiagnosticArray, topics.IMPACT_REPORT, topics.REPORT_QOS,
+    reports = graph.collect(DiagnosticArray, names.IMPACT_REPORT, topics.REPORT_QOS,
                             report_values)
     # The figures, not the latency, are compared: the monitor waits up to 2 s (stamp time)
     # for the later stream, not its default 0.2 s. On a busy machine a reliable stream can
@@ -145,13 +146,13 @@ def test_controller_holds_the_payload_and_the_linkage_opens_at_impact(tmp_path, 
     """
     margin = 1.2
     q = topics.MEASUREMENT_QOS
-    joints = graph.collect(JointState, topics.JOINT_STATES, q, lambda m: (
+    joints = graph.collect(JointState, names.JOINT_STATES, q, lambda m: (
         stamp_ns(m.header), m.position[1], m.effort[1], m.position[0], m.velocity[0]))
-    motor = graph.collect(JointState, topics.MOTOR_STATE, q, lambda m: (
+    motor = graph.collect(JointState, names.MOTOR_STATE, q, lambda m: (
         stamp_ns(m.header), m.position[0]))
-    forces = graph.collect(WrenchStamped, topics.CONTACT_WRENCH, q, lambda m: (
+    forces = graph.collect(WrenchStamped, names.CONTACT_WRENCH, q, lambda m: (
         stamp_ns(m.header), m.wrench.force.y))
-    reports = graph.collect(DiagnosticArray, topics.IMPACT_REPORT, topics.REPORT_QOS,
+    reports = graph.collect(DiagnosticArray, names.IMPACT_REPORT, topics.REPORT_QOS,
                             report_values)
     scenario = ['arm.payload:=1.0', 'arm.plane:=vertical']
     start(procs, tmp_path, 'impact_monitor', 'use_sim_time:=true')
@@ -166,7 +167,7 @@ def test_controller_holds_the_payload_and_the_linkage_opens_at_impact(tmp_path, 
     start(procs, tmp_path, 'arm_sim', 'linkage.locked:=false', 'auto_cycle:=false',
           'motion.rest_time:=1.0', 'real_time_factor:=0.5', *scenario)
     subscriptions = list(graph.node.subscriptions)
-    diagnostics = graph.collect(DiagnosticArray, topics.DIAGNOSTICS, topics.COMMAND_QOS,
+    diagnostics = graph.collect(DiagnosticArray, names.DIAGNOSTICS, topics.COMMAND_QOS,
                                 lambda m: m.status[0])
     assert graph.spin_until(lambda: all(sub.get_publisher_count() > 0
                                         for sub in subscriptions)
@@ -206,13 +207,13 @@ def test_controller_holds_the_payload_and_the_linkage_opens_at_impact(tmp_path, 
     # has its joint state (arm_sim stamps both from the same sample).
     window = [m for m in motor if matched <= m[0] <= end]
     gaps = grid_gaps([m[0] for m in window], 2_000_000)
-    assert not gaps, describe_gaps(topics.MOTOR_STATE, gaps)
-    for name, stream in ((topics.JOINT_STATES, joints), (topics.CONTACT_WRENCH, forces)):
+    assert not gaps, describe_gaps(names.MOTOR_STATE, gaps)
+    for name, stream in ((names.JOINT_STATES, joints), (names.CONTACT_WRENCH, forces)):
         gaps = stream_holes([x[0] for x in stream if window[0][0] <= x[0] <= end])
         assert not gaps, describe_gaps(name, gaps)
     paired = pair_by_stamp([j for j in joints if window[0][0] <= j[0] <= end
                             and j[0] % 2_000_000 == 0],
-                           window, (topics.JOINT_STATES, topics.MOTOR_STATE))
+                           window, (names.JOINT_STATES, names.MOTOR_STATE))
     # The threshold of each sample from the spring's compression x_so it reports, by
     # equations (1) and (2) with the axial pull on the distal side taken off the preload
     # (the model's centrifugal correction, and the weight along the distal link): the pull
@@ -304,10 +305,10 @@ def refused(graph, node, **values):
 
 def test_arm_sim_parameters_and_services(tmp_path, graph, procs):
     """Through the real parameter services and the node's services, arm_sim alone."""
-    motor = graph.collect(Float64, topics.MOTOR_POSITION, topics.MEASUREMENT_QOS,
+    motor = graph.collect(Float64, names.MOTOR_POSITION, topics.MEASUREMENT_QOS,
                           lambda m: m.data)
-    locked = graph.collect(Bool, topics.LINKAGE_LOCKED, topics.STATE_QOS, lambda m: m.data)
-    joints = graph.collect(JointState, topics.JOINT_STATES, topics.MEASUREMENT_QOS,
+    locked = graph.collect(Bool, names.LINKAGE_LOCKED, topics.STATE_QOS, lambda m: m.data)
+    joints = graph.collect(JointState, names.JOINT_STATES, topics.MEASUREMENT_QOS,
                            lambda m: (tuple(m.position), tuple(m.velocity)))
     start(procs, tmp_path, 'arm_sim', 'auto_cycle:=false')
     assert graph.spin_until(lambda: motor and locked and joints)
@@ -366,12 +367,12 @@ def test_controller_and_monitor_parameters(tmp_path, graph, procs):
     """Valid changes take effect, invalid ones are refused and change nothing."""
     required = graph.collect(Float64, 'preload_controller/required_threshold',
                              topics.COMMAND_QOS, lambda m: m.data)
-    threshold = graph.collect(Float64, topics.LINKAGE_THRESHOLD, topics.MEASUREMENT_QOS,
+    threshold = graph.collect(Float64, names.LINKAGE_THRESHOLD, topics.MEASUREMENT_QOS,
                               lambda m: m.data)
-    reports = graph.collect(DiagnosticArray, topics.IMPACT_REPORT, topics.REPORT_QOS,
+    reports = graph.collect(DiagnosticArray, names.IMPACT_REPORT, topics.REPORT_QOS,
                             report_values)
     # The stamped threshold (linkage/state), as the monitor reads an impact's context.
-    states = graph.collect(DiagnosticArray, topics.LINKAGE_STATE, topics.MEASUREMENT_QOS,
+    states = graph.collect(DiagnosticArray, names.LINKAGE_STATE, topics.MEASUREMENT_QOS,
                            lambda m: (m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec,
                                       report_values(m)['threshold_nm']))
     start(procs, tmp_path, 'impact_monitor', 'use_sim_time:=true')
@@ -449,9 +450,9 @@ def test_controller_and_monitor_parameters(tmp_path, graph, procs):
 
 def test_stale_joint_states_hold_the_setpoint_and_report_error(tmp_path, graph, procs):
     """The simulator frozen (SIGSTOP): ERROR and the held setpoint; it recovers by itself."""
-    setpoints = graph.collect(Float64, topics.MOTOR_SETPOINT, topics.COMMAND_QOS,
+    setpoints = graph.collect(Float64, names.MOTOR_SETPOINT, topics.COMMAND_QOS,
                               lambda m: m.data)
-    diagnostics = graph.collect(DiagnosticArray, topics.DIAGNOSTICS, topics.COMMAND_QOS,
+    diagnostics = graph.collect(DiagnosticArray, names.DIAGNOSTICS, topics.COMMAND_QOS,
                                 lambda m: m.status[0])
     start(procs, tmp_path, 'preload_controller', 'use_sim_time:=true', 'input_timeout:=0.3')
     sim = start(procs, tmp_path, 'arm_sim')
@@ -504,7 +505,7 @@ def test_bringup_stopped_during_a_contact_reports_the_impact_as_cut_short(tmp_pa
     monitor's ``force_on`` (5 N), and the stamps say how far in the contact that was.
     """
     force_on = 5.0   # N, the monitor's default
-    forces = graph.collect(WrenchStamped, topics.CONTACT_WRENCH, topics.MEASUREMENT_QOS,
+    forces = graph.collect(WrenchStamped, names.CONTACT_WRENCH, topics.MEASUREMENT_QOS,
                            lambda m: (stamp_ns(m.header), math.hypot(
                                m.wrench.force.x, m.wrench.force.y, m.wrench.force.z)))
     report = tmp_path / 'report.json'

@@ -28,9 +28,9 @@ Modules:
 - ``errors``: :class:`BagError`, a bag that cannot be written or read.
 - ``typedefs``: message definitions and type hashes of installed interfaces.
 - ``play``: the schedule of a bag played back (``nodes/bag_player`` publishes it).
-- ``analyze``: the impacts of a bag with the monitor's detector, and their context;
-  ``analysis_report`` (text and CSV), ``analysis_plots`` (plots).
-- ``view``: the robot model and one impact's plots from a bag, as a picture.
+
+rosbag2 I/O only: what is done with a bag's contents (its impacts, their figures, plots, the
+view) is :mod:`safe_linkage.analysis`.
 
 Nothing here imports rclpy.
 """

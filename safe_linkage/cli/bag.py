@@ -142,9 +142,10 @@ def _add_analyze(sub) -> None:
 
 
 def _analyze(args: argparse.Namespace) -> int:
-    from safe_linkage.bag.analysis_report import (format_analysis, format_comparison,
-                                                  write_csv)
-    from safe_linkage.bag.analyze import analyze_bag, AnalyzeSettings, compare
+    from safe_linkage.analysis.analyze import analyze_bag
+    from safe_linkage.analysis.compare import compare
+    from safe_linkage.analysis.outputs import format_analysis, format_comparison, write_csv
+    from safe_linkage.analysis.records import AnalyzeSettings
     from safe_linkage.core.events import DetectorSettings
 
     check_range('--impact', '', args.impact, 1, math.inf)
@@ -166,7 +167,7 @@ def _analyze(args: argparse.Namespace) -> int:
     if args.csv:
         write_csv(analyses, args.csv)
     if args.plot:
-        from safe_linkage.bag.analysis_plots import plot_analyses
+        from safe_linkage.analysis.plots import plot_analyses
         plot_analyses(analyses, args.plot)
     if args.json:
         payload = {'bags': [a.to_dict() for a in analyses],
@@ -193,7 +194,7 @@ def _add_view(sub) -> None:
 
 
 def _view(args: argparse.Namespace) -> int:
-    from safe_linkage.bag.view import render_view
+    from safe_linkage.analysis.view import render_view
 
     drawn = render_view(args.bag, args.out, args.impact)
     print(f'{args.out}: contact at t = {drawn["t_contact_s"]:.4f} s, peak force '

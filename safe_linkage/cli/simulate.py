@@ -81,7 +81,7 @@ def _simulate(args: argparse.Namespace) -> int:
     if args.csv:
         write_out(args.csv, result.series.to_csv)
     if args.plot:
-        from safe_linkage.bag.analysis_plots import plot_simulation
+        from safe_linkage.analysis.plots import plot_simulation
         write_out(args.plot, lambda path: plot_simulation(result, path))
     payload = dict(summary, scenario=scenario.name,
                    solver={'steps': result.stats.steps, 'rejected': result.stats.rejected,

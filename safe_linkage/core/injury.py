@@ -88,7 +88,7 @@ class ImpactFigures:
 
     A simulated impact (:class:`~safe_linkage.core.impact.ImpactSummary`), an event the
     monitor finds (:class:`~safe_linkage.core.events.ImpactEvent`) and an impact found in a
-    bag (:class:`~safe_linkage.bag.analyze.ImpactAnalysis`) each hold one, as ``figures``,
+    bag (:class:`~safe_linkage.analysis.analyze.ImpactAnalysis`) each hold one, as ``figures``,
     and show its fields as attributes of their own (:class:`HasImpactFigures`).
 
     Attributes

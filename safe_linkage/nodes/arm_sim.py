@@ -174,35 +174,35 @@ class ArmSim(Node):
         """Create the publishers, subscriptions and services."""
         # Messages published per topic (absolute names): what a subscriber should have.
         self.counts = collections.Counter()
-        self.pub_clock = self.create_publisher(Clock, topics.CLOCK, topics.CLOCK_QOS)
+        self.pub_clock = self.create_publisher(Clock, names.CLOCK, topics.CLOCK_QOS)
         q = topics.MEASUREMENT_QOS
-        self.pub_joints = self.create_publisher(JointState, topics.JOINT_STATES, q)
-        self.pub_wrench = self.create_publisher(WrenchStamped, topics.CONTACT_WRENCH, q)
-        self.pub_accel = self.create_publisher(AccelStamped, topics.HEAD_ACCEL, q)
-        self.pub_threshold = self.create_publisher(Float64, topics.LINKAGE_THRESHOLD, q)
-        self.pub_motor = self.create_publisher(Float64, topics.MOTOR_POSITION, q)
-        self.pub_motor_state = self.create_publisher(JointState, topics.MOTOR_STATE, q)
-        self.pub_twist = self.create_publisher(TwistStamped, topics.TIP_TWIST, q)
-        self.pub_linkage_state = self.create_publisher(DiagnosticArray, topics.LINKAGE_STATE, q)
+        self.pub_joints = self.create_publisher(JointState, names.JOINT_STATES, q)
+        self.pub_wrench = self.create_publisher(WrenchStamped, names.CONTACT_WRENCH, q)
+        self.pub_accel = self.create_publisher(AccelStamped, names.HEAD_ACCEL, q)
+        self.pub_threshold = self.create_publisher(Float64, names.LINKAGE_THRESHOLD, q)
+        self.pub_motor = self.create_publisher(Float64, names.MOTOR_POSITION, q)
+        self.pub_motor_state = self.create_publisher(JointState, names.MOTOR_STATE, q)
+        self.pub_twist = self.create_publisher(TwistStamped, names.TIP_TWIST, q)
+        self.pub_linkage_state = self.create_publisher(DiagnosticArray, names.LINKAGE_STATE, q)
         self._pubs = {key: (pub, pub.topic_name) for key, pub in (
             ('accel', self.pub_accel), ('wrench', self.pub_wrench), ('joints', self.pub_joints),
             ('threshold', self.pub_threshold), ('motor', self.pub_motor),
             ('motor_state', self.pub_motor_state), ('twist', self.pub_twist),
             ('linkage_state', self.pub_linkage_state))}
-        self.pub_payload = self.create_publisher(Float64, topics.ARM_PAYLOAD, topics.STATE_QOS)
-        self.pub_locked = self.create_publisher(Bool, topics.LINKAGE_LOCKED, topics.STATE_QOS)
-        self.pub_plan = self.create_publisher(JointTrajectory, topics.MOTION_PLAN,
+        self.pub_payload = self.create_publisher(Float64, names.ARM_PAYLOAD, topics.STATE_QOS)
+        self.pub_locked = self.create_publisher(Bool, names.LINKAGE_LOCKED, topics.STATE_QOS)
+        self.pub_plan = self.create_publisher(JointTrajectory, names.MOTION_PLAN,
                                               topics.STATE_QOS)
-        self.pub_markers = self.create_publisher(MarkerArray, topics.MARKERS,
+        self.pub_markers = self.create_publisher(MarkerArray, names.MARKERS,
                                                  topics.COMMAND_QOS)
-        self.create_subscription(Float64, topics.MOTOR_SETPOINT, self._on_setpoint,
+        self.create_subscription(Float64, names.MOTOR_SETPOINT, self._on_setpoint,
                                  topics.COMMAND_QOS)
-        self.create_service(Trigger, topics.START_IMPACT, self._on_start_impact)
-        self.create_service(Trigger, topics.RESET, self._on_reset)
-        self.create_service(SetBool, topics.LINKAGE_LOCK_SERVICE, self._on_lock)
-        self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
+        self.create_service(Trigger, names.START_IMPACT, self._on_start_impact)
+        self.create_service(Trigger, names.RESET, self._on_reset)
+        self.create_service(SetBool, names.LINKAGE_LOCK_SERVICE, self._on_lock)
+        self.pub_diag = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS,
                                               topics.COMMAND_QOS)
-        self.create_subscription(DiagnosticStatus, topics.CONTROLLER_READY, self._on_ready,
+        self.create_subscription(DiagnosticStatus, names.CONTROLLER_READY, self._on_ready,
                                  topics.STATE_QOS)
 
     def _log_start(self) -> None:
@@ -379,7 +379,7 @@ class ArmSim(Node):
             int(Level.of(msg.level)), msg.message, stamp))
 
     def _controller_present(self) -> bool:
-        return self.count_publishers(topics.CONTROLLER_READY) > 0
+        return self.count_publishers(names.CONTROLLER_READY) > 0
 
     def _guard_step(self) -> None:
         """Before each simulation step: hold at rest or not, and report the change."""

@@ -41,6 +41,7 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSPro
                        ReliabilityPolicy)
 from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
+from safe_linkage import names
 from safe_linkage.bag.errors import BagError
 from safe_linkage.bag.metadata import QosProfile
 from safe_linkage.bag.play import (format_progress, load_playback, Playback, PlaySettings,
@@ -169,7 +170,7 @@ class BagPlayer(Node):
         if not self.publishers_by_index:
             raise BagError(f'{playback.path}: no topic to play has an installed message '
                            f'type ({", ".join(skipped)})')
-        self.clock_publisher = (self.create_publisher(Clock, topics.CLOCK, topics.CLOCK_QOS)
+        self.clock_publisher = (self.create_publisher(Clock, names.CLOCK, topics.CLOCK_QOS)
                                 if playback.settings.clock_hz else None)
         self._thread = threading.Thread(target=self._run, name='bag-play', daemon=True)
         self._thread.start()

@@ -53,6 +53,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, qos_check_compatible, QoSCompatibility,
                        QoSProfile, ReliabilityPolicy)
+from safe_linkage import names
 from safe_linkage.bag.errors import BagError
 from safe_linkage.bag.metadata import QosProfile
 from safe_linkage.bag.writer import BagWriter
@@ -68,7 +69,7 @@ __all__ = ['BagRecorder', 'DEFAULT_TOPICS', 'RecorderConfig', 'SUITE_TOPICS', 'm
            'offered_profile', 'subscription_qos']
 
 #: The suite's topics, relative names (one list, in ``safe_linkage.names``).
-SUITE_TOPICS = topics.SUITE_TOPICS
+SUITE_TOPICS = names.SUITE_TOPICS
 DEFAULT_TOPICS = RECORDED_TOPICS
 #: Subscribed last at start (see the module's docstring).
 _LAST = (HEAD_ACCEL, CONTACT_WRENCH)

@@ -43,7 +43,7 @@ their quasi-static values.
 """
 
 from collections import deque
-from dataclasses import dataclass, replace
+from dataclasses import replace
 import math
 import sys
 import time
@@ -59,21 +59,22 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from safe_linkage import names
 from safe_linkage.core.context import ImpactContext
-from safe_linkage.core.errors import check_range, ParameterError
+from safe_linkage.core.errors import ParameterError
 from safe_linkage.core.events import DetectorSettings, EventDetector, ImpactEvent
 from safe_linkage.core.injury import ACCEL_UNITS
-from safe_linkage.core.levels import ERROR, Level, OK, WARN
+from safe_linkage.core.levels import Level, OK, WARN
 from safe_linkage.core.pfl import BodyRegion
 from safe_linkage.core.pfl_measured import (CONTACT_AREA, CONTACT_AREA_RANGE,
                                             measured_assessment, measured_region, MeasuredPfl,
                                             report_values)
+from safe_linkage.core.report import event_level, event_values, ImpactLimits
 from safe_linkage.nodes import convert, topics
 from safe_linkage.nodes.params import (declare, declare_float, declare_pfl, describe,
                                        PFL_PARAMETERS, pfl_values, values_of)
 from safe_linkage.nodes.runner import events_executor, run_node
 from sensor_msgs.msg import JointState
 
-__all__ = ['ImpactLimits', 'ImpactMonitor', 'main', 'event_level', 'event_values']
+__all__ = ['ImpactMonitor', 'main']
 
 _DIAGNOSTICS_PERIOD = 1.0  # s of wall time between /diagnostics statuses at a steady level
 _CHECK_PERIOD = 0.1  # s of wall time between checks of the streams
@@ -84,81 +85,6 @@ _CONTEXT_HORIZON = 30.0  # s of stamp time of context samples kept (an event las
 _DETECTOR_PARAMETERS = {'on_threshold': 'force_on', 'off_threshold': 'force_off',
                         'merge_window': 'merge_window', 'max_delay': 'max_delay',
                         'min_accel_rate': 'min_accel_rate', 'cfc': 'cfc'}
-
-
-@dataclass(frozen=True)
-class ImpactLimits:
-    """
-    The HIC36 and peak-force limits an impact's level is judged by, checked.
-
-    Parameters
-    ----------
-    hic36_warn, hic36_error
-        HIC36 above which an impact is WARN, ERROR; the first at most the second.
-    peak_force_warn, peak_force_error
-        Peak contact force above which an impact is WARN, ERROR [N]; the first at most the
-        second.
-
-    """
-
-    hic36_warn: float = 10.0
-    hic36_error: float = 100.0
-    peak_force_warn: float = 500.0
-    peak_force_error: float = 1000.0
-
-    def __post_init__(self) -> None:
-        """Refuse a WARN limit above its ERROR limit, naming both parameters."""
-        for kind, unit in (('hic36', ''), ('peak_force', 'N')):
-            warn, error = getattr(self, f'{kind}_warn'), getattr(self, f'{kind}_error')
-            check_range(f'{kind}_error', unit, error, 0.0)
-            if not 0.0 <= warn <= error:
-                raise ParameterError(f'{kind}_warn', unit, warn,
-                                     f'[0, {kind}_error = {error!r}]')
-
-
-def event_level(event: ImpactEvent, limits: ImpactLimits,
-                pfl: Optional[MeasuredPfl] = None) -> bytes:
-    """
-    Return OK, WARN or ERROR for an event against HIC36, peak-force and ISO/TS 15066 limits.
-
-    An impact whose HIC could not be measured is ERROR (its injury figure is unknown); one
-    with doubtful data (``event.problems``), or whose force or pressure exceeds the body
-    region's limits (``pfl``), is at least WARN.
-    """
-    if not event.measured:
-        return ERROR
-    if event.hic36 > limits.hic36_error or event.peak_force_n > limits.peak_force_error:
-        return ERROR
-    if (event.hic36 > limits.hic36_warn or event.peak_force_n > limits.peak_force_warn
-            or event.problems or event.truncated
-            or (pfl is not None and pfl.assessment.within_limits is False)):
-        return WARN
-    return OK
-
-
-def event_values(event: ImpactEvent, context: dict) -> dict:
-    """Return the report's key-value figures of one event and its context at impact."""
-    values = {
-        'index': event.index,
-        'start_s': event.start_s,
-        'hic36': event.hic36, 'hic36_t1_s': event.hic36_t1_s, 'hic36_t2_s': event.hic36_t2_s,
-        'hic15': event.hic15, 'hic15_t1_s': event.hic15_t1_s, 'hic15_t2_s': event.hic15_t2_s,
-        'peak_force_n': event.peak_force_n, 'peak_accel_mps2': event.peak_accel_mps2,
-        'duration_s': event.duration_s, 'contacts': event.contacts,
-        'truncated': event.truncated, 'measured': event.measured,
-        'hic36_gap_s': event.hic36_gap_s,
-    }
-    for name, q in (('force', event.force), ('accel', event.accel)):
-        if q is None:
-            continue
-        values.update({f'{name}_samples': q.samples, f'{name}_rate_hz': q.rate_hz,
-                       f'{name}_missing': q.missing, f'{name}_max_gap_s': q.max_gap_s,
-                       f'{name}_out_of_order_in_event': q.out_of_order,
-                       f'{name}_duplicated_in_event': q.duplicated,
-                       f'{name}_not_finite_in_event': q.not_finite})
-    values['problems'] = '; '.join(event.problems)
-    values.update(context)
-    return values
 
 
 class _StreamWatch:
@@ -256,17 +182,17 @@ class ImpactMonitor(Node):
         self._last_impact: Optional[Tuple[bytes, str, dict]] = None
         self._level: Optional[bytes] = None
         self._published_at = -math.inf
-        self.pub_report = self.create_publisher(DiagnosticArray, topics.IMPACT_REPORT,
+        self.pub_report = self.create_publisher(DiagnosticArray, names.IMPACT_REPORT,
                                                 topics.REPORT_QOS)
-        self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
+        self.pub_diag = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS,
                                               topics.COMMAND_QOS)
         q = topics.MEASUREMENT_QOS
         # The context streams first: a simulator that starts once this node takes the contact
         # streams (start_after_subscribers) finds these matched too.
         self._context_subs = [
-            self.create_subscription(TwistStamped, topics.TIP_TWIST, self._on_twist, q),
-            self.create_subscription(JointState, topics.MOTOR_STATE, self._on_motor_state, q),
-            self.create_subscription(DiagnosticArray, topics.LINKAGE_STATE,
+            self.create_subscription(TwistStamped, names.TIP_TWIST, self._on_twist, q),
+            self.create_subscription(JointState, names.MOTOR_STATE, self._on_motor_state, q),
+            self.create_subscription(DiagnosticArray, names.LINKAGE_STATE,
                                      self._on_linkage_state, q)]
         twist, motor, state = (sub.topic_name for sub in self._context_subs)
         self.impact_context = ImpactContext(
@@ -275,10 +201,10 @@ class ImpactMonitor(Node):
         accel_cls, self._accel_path = convert.ACCEL_MESSAGES[self._accel_kind]
         force_cls, self._force_path = convert.FORCE_MESSAGES[self._force_kind]
         accel_sub = self.create_subscription(
-            accel_cls, topics.HEAD_ACCEL, self._on_accel, q,
+            accel_cls, names.HEAD_ACCEL, self._on_accel, q,
             event_callbacks=SubscriptionEventCallbacks(message_lost=self._lost('accel')))
         force_sub = self.create_subscription(
-            force_cls, topics.CONTACT_WRENCH, self._on_wrench, q,
+            force_cls, names.CONTACT_WRENCH, self._on_wrench, q,
             event_callbacks=SubscriptionEventCallbacks(message_lost=self._lost('force')))
         self._watch = {'force': _StreamWatch(force_sub.topic_name, self._force_kind),
                        'accel': _StreamWatch(accel_sub.topic_name, self._accel_kind)}

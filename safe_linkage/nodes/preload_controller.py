@@ -158,31 +158,31 @@ class PreloadController(Node):
         self.diag_timer = self.create_timer(1.0, self._diag_tick, clock=steady)
 
     def _create_topics(self) -> None:
-        self.pub_setpoint = self.create_publisher(Float64, topics.MOTOR_SETPOINT,
+        self.pub_setpoint = self.create_publisher(Float64, names.MOTOR_SETPOINT,
                                                   topics.COMMAND_QOS)
-        self.pub_required = self.create_publisher(Float64, topics.REQUIRED_THRESHOLD,
+        self.pub_required = self.create_publisher(Float64, names.REQUIRED_THRESHOLD,
                                                   topics.COMMAND_QOS)
-        self.pub_hic = self.create_publisher(Float64, topics.PREDICTED_HIC36, topics.COMMAND_QOS)
-        self.pub_force = self.create_publisher(Float64, topics.PREDICTED_PEAK_FORCE,
+        self.pub_hic = self.create_publisher(Float64, names.PREDICTED_HIC36, topics.COMMAND_QOS)
+        self.pub_force = self.create_publisher(Float64, names.PREDICTED_PEAK_FORCE,
                                                topics.COMMAND_QOS)
-        self.pub_estimate = self.create_publisher(Float64, topics.ESTIMATED_PAYLOAD,
+        self.pub_estimate = self.create_publisher(Float64, names.ESTIMATED_PAYLOAD,
                                                   topics.STATE_QOS)
-        self.pub_permissible = self.create_publisher(Float64, topics.PERMISSIBLE_SPEED,
+        self.pub_permissible = self.create_publisher(Float64, names.PERMISSIBLE_SPEED,
                                                      topics.STATE_QOS)
         self.pub_permissible_energy = self.create_publisher(
-            Float64, topics.PERMISSIBLE_SPEED_ENERGY_MODEL, topics.STATE_QOS)
-        self.pub_ready = self.create_publisher(DiagnosticStatus, topics.CONTROLLER_READY,
+            Float64, names.PERMISSIBLE_SPEED_ENERGY_MODEL, topics.STATE_QOS)
+        self.pub_ready = self.create_publisher(DiagnosticStatus, names.CONTROLLER_READY,
                                                topics.STATE_QOS)
-        self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
+        self.pub_diag = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS,
                                               topics.COMMAND_QOS)
-        self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, _LATEST)
-        self.create_subscription(JointTrajectory, topics.MOTION_PLAN, self._on_plan,
+        self.create_subscription(JointState, names.JOINT_STATES, self._on_joints, _LATEST)
+        self.create_subscription(JointTrajectory, names.MOTION_PLAN, self._on_plan,
                                  topics.STATE_QOS)
-        self.create_subscription(Bool, topics.LINKAGE_LOCKED, self._on_locked, topics.STATE_QOS)
-        self.create_subscription(Float64, topics.MOTOR_POSITION, self._on_motor, _LATEST)
-        self.create_subscription(Float64, topics.LINKAGE_THRESHOLD, self._on_threshold,
+        self.create_subscription(Bool, names.LINKAGE_LOCKED, self._on_locked, topics.STATE_QOS)
+        self.create_subscription(Float64, names.MOTOR_POSITION, self._on_motor, _LATEST)
+        self.create_subscription(Float64, names.LINKAGE_THRESHOLD, self._on_threshold,
                                  _LATEST)
-        self.create_subscription(Float64, topics.ARM_PAYLOAD, self._on_payload,
+        self.create_subscription(Float64, names.ARM_PAYLOAD, self._on_payload,
                                  topics.STATE_QOS)
 
     # -- configuration ------------------------------------------------------------------

@@ -29,6 +29,7 @@ from typing import Iterable, List
 
 from geometry_msgs.msg import TransformStamped
 from rclpy.node import Node
+from safe_linkage import names
 from safe_linkage.core.live import SAMPLE_FIELDS, SampleBlock
 from safe_linkage.description import frames
 from safe_linkage.description.robot_model import urdf_text
@@ -82,12 +83,12 @@ class RobotStatePublisher:
         self.rate = declare_float(node, 'tf_rate', 200.0,
                                   '/tf rate in simulated time (sample times of joint_states)',
                                   'Hz', 1.0, 1000.0, read_only=True)
-        self.pub_description = node.create_publisher(String, topics.ROBOT_DESCRIPTION,
+        self.pub_description = node.create_publisher(String, names.ROBOT_DESCRIPTION,
                                                      topics.STATE_QOS)
         self.pub_tf = self.pub_static = None
         if TF_AVAILABLE:
-            self.pub_tf = node.create_publisher(TFMessage, topics.TF, topics.TF_QOS)
-            self.pub_static = node.create_publisher(TFMessage, topics.TF_STATIC,
+            self.pub_tf = node.create_publisher(TFMessage, names.TF, topics.TF_QOS)
+            self.pub_static = node.create_publisher(TFMessage, names.TF_STATIC,
                                                     topics.STATE_QOS)
         else:
             node.get_logger().warn(

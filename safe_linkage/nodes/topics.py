@@ -13,10 +13,10 @@
 # limitations under the License.
 
 """
-The QoS of every topic the suite publishes, and its topic and service names.
+The QoS of every topic the suite publishes: this module holds QoS profiles only.
 
-The names live in :mod:`safe_linkage.names` (no ROS there, so the bag tools share them) and
-are imported here so a node finds a topic's name and its QoS in one module. Every
+The topic and service names are :mod:`safe_linkage.names`'s (no ROS there, so the bag tools
+share them); :data:`OFFERED` pairs each of the suite's topics with its type and QoS. Every
 measurement topic is reliable and deep enough to hold a whole contact burst (the simulator
 publishes up to 20 kHz of samples in and near contact), so nothing is dropped; state that a
 late subscriber needs (the payload, the lock, the motion plan) is transient-local.
@@ -26,26 +26,16 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, qos_profile_parameter_ev
                        QoSProfile, ReliabilityPolicy)
 from safe_linkage.names import (ARM_PAYLOAD, CLOCK, CONTACT_WRENCH, CONTROLLER_READY, DIAGNOSTICS,
                                 ESTIMATED_PAYLOAD, HEAD_ACCEL, IMPACT_REPORT, JOINT_STATES,
-                                LINKAGE_LOCK_SERVICE, LINKAGE_LOCKED, LINKAGE_STATE,
-                                LINKAGE_THRESHOLD, MARKERS, MOTION_PLAN, MOTOR_POSITION,
-                                MOTOR_SETPOINT, MOTOR_STATE, PARAMETER_EVENTS, PERMISSIBLE_SPEED,
+                                LINKAGE_LOCKED, LINKAGE_STATE, LINKAGE_THRESHOLD, MARKERS,
+                                MOTION_PLAN, MOTOR_POSITION, MOTOR_SETPOINT, MOTOR_STATE,
+                                PARAMETER_EVENTS, PERMISSIBLE_SPEED,
                                 PERMISSIBLE_SPEED_ENERGY_MODEL, PREDICTED_HIC36,
                                 PREDICTED_PEAK_FORCE, PRELOAD_CONTROLLER, private,
-                                REQUIRED_THRESHOLD, RESET, ROBOT_DESCRIPTION, ROSOUT, START_IMPACT,
-                                SUITE_TOPICS, TF, TF_STATIC, TIP_TWIST)
+                                REQUIRED_THRESHOLD, ROBOT_DESCRIPTION, ROSOUT, TF, TF_STATIC,
+                                TIP_TWIST)
 
-__all__ = [
-    'CLOCK', 'JOINT_STATES', 'CONTACT_WRENCH', 'HEAD_ACCEL', 'LINKAGE_THRESHOLD',
-    'LINKAGE_LOCKED', 'LINKAGE_STATE', 'LINKAGE_LOCK_SERVICE', 'MOTOR_POSITION', 'MOTOR_STATE',
-    'MOTOR_SETPOINT',
-    'TIP_TWIST',
-    'ARM_PAYLOAD', 'MOTION_PLAN', 'MARKERS', 'IMPACT_REPORT', 'DIAGNOSTICS',
-    'TF', 'TF_STATIC', 'ROBOT_DESCRIPTION', 'TF_QOS', 'REQUIRED_THRESHOLD', 'PREDICTED_HIC36',
-    'PREDICTED_PEAK_FORCE', 'PERMISSIBLE_SPEED', 'PERMISSIBLE_SPEED_ENERGY_MODEL',
-    'START_IMPACT', 'RESET', 'ESTIMATED_PAYLOAD', 'CONTROLLER_READY',
-    'MEASUREMENT_QOS', 'STATE_QOS', 'COMMAND_QOS', 'REPORT_QOS', 'CLOCK_QOS', 'SUITE_TOPICS',
-    'ROSOUT_QOS', 'OFFERED',
-]
+__all__ = ['MEASUREMENT_QOS', 'STATE_QOS', 'COMMAND_QOS', 'REPORT_QOS', 'CLOCK_QOS',
+           'ROSOUT_QOS', 'TF_QOS', 'OFFERED']
 
 MEASUREMENT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
                              reliability=ReliabilityPolicy.RELIABLE,

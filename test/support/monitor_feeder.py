@@ -137,6 +137,7 @@ def main(argv=None):
     from rclpy.duration import Duration
     from rclpy.executors import ExternalShutdownException
     from rosgraph_msgs.msg import Clock
+    from safe_linkage import names
     from safe_linkage.nodes import convert, topics
 
     argv = sys.argv[1:] if argv is None else argv
@@ -149,10 +150,10 @@ def main(argv=None):
     rclpy.init()
     node = rclpy.create_node('monitor_feeder')
     try:
-        pub_f = node.create_publisher(force_cls, topics.CONTACT_WRENCH, topics.MEASUREMENT_QOS)
-        pub_a = (node.create_publisher(accel_cls, topics.HEAD_ACCEL, topics.MEASUREMENT_QOS)
+        pub_f = node.create_publisher(force_cls, names.CONTACT_WRENCH, topics.MEASUREMENT_QOS)
+        pub_a = (node.create_publisher(accel_cls, names.HEAD_ACCEL, topics.MEASUREMENT_QOS)
                  if any(run_settings(r)['accel'] for r in runs) else None)
-        pub_c = node.create_publisher(Clock, topics.CLOCK, topics.CLOCK_QOS)
+        pub_c = node.create_publisher(Clock, names.CLOCK, topics.CLOCK_QOS)
         deadline = time.monotonic() + 60.0
         while (pub_f.get_subscription_count() < 1
                or (pub_a is not None and pub_a.get_subscription_count() < 1)):

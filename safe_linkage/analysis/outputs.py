@@ -22,7 +22,8 @@ from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
 
-from safe_linkage.bag.analyze import BagAnalysis, Comparison, ImpactAnalysis
+from safe_linkage.analysis.compare import Comparison
+from safe_linkage.analysis.records import BagAnalysis, ImpactAnalysis
 from safe_linkage.core.errors import DataError
 from safe_linkage.core.export import export_value
 from safe_linkage.core.pfl import PFL_TABLE_FIELDS
@@ -126,7 +127,7 @@ def format_comparison(comparison: Comparison) -> str:
     Parameters
     ----------
     comparison
-        From :func:`~safe_linkage.bag.analyze.compare`.
+        From :func:`~safe_linkage.analysis.analyze.compare`.
 
     Returns
     -------

@@ -23,7 +23,8 @@ payload, lock, and the largest linkage rotation. The monitor's own ``impact/repo
 in the bag is kept beside each impact, and each impact is judged as the monitor judges it:
 the Prasad–Mertz ``ais3_risk`` from HIC36 and the ISO/TS 15066 assessment (``pfl``, for
 :attr:`AnalyzeSettings.region`, the pressure over :attr:`AnalyzeSettings.contact_area_m2`;
-:mod:`safe_linkage.core.pfl_measured`, the monitor's code). :func:`compare` puts several bags
+:mod:`safe_linkage.core.pfl_measured`, the monitor's code). The records it returns are
+:mod:`safe_linkage.analysis.records`'; :mod:`safe_linkage.analysis.compare` puts several bags
 side by side.
 
 Acceleration may come from any ``geometry_msgs/AccelStamped`` (``accel.linear``),
@@ -42,7 +43,7 @@ bag's log times follow: ``/clock`` when it was recorded, else the acceleration t
 stamps. Nothing here imports rclpy.
 """
 
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 import math
 import os
 from pathlib import Path
@@ -51,28 +52,24 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from safe_linkage.analysis.records import (AnalyzeSettings, BagAnalysis, ImpactAnalysis,
+                                           ImpactSeries)
 from safe_linkage.bag.errors import BagError
 from safe_linkage.bag.reader import BagReader, open_bag
 from safe_linkage.core.context import (ImpactContext, joint_values, speed_values,
                                        state_values)
-from safe_linkage.core.errors import check_range, DataError, ParameterError
+from safe_linkage.core.errors import DataError, ParameterError
 from safe_linkage.core.events import (ACCEL_FIELDS, detect_events, DetectorSettings,
                                       FORCE_FIELDS, ImpactEvent)
-from safe_linkage.core.export import export_value
-from safe_linkage.core.injury import ACCEL_UNITS, cfc_filter, HasImpactFigures, ImpactFigures
-from safe_linkage.core.levels import Level
-from safe_linkage.core.pfl import BodyRegion, PflAssessment, region_for
-from safe_linkage.core.pfl_measured import (CONTACT_AREA, CONTACT_AREA_RANGE,
-                                            measured_assessment)
-from safe_linkage.core.report import parse_key_values
-from safe_linkage.core.scenario import GRAVITY
+from safe_linkage.core.injury import ACCEL_UNITS, cfc_filter
+from safe_linkage.core.pfl import BodyRegion, region_for
+from safe_linkage.core.pfl_measured import measured_assessment
+from safe_linkage.core.report import parse_status
 from safe_linkage.names import (CLOCK, CONTACT_WRENCH, HEAD_ACCEL, IMPACT_REPORT, JOINT_STATES,
                                 LINKAGE_JOINT, LINKAGE_STATE, MOTOR_JOINT, MOTOR_STATE,
                                 TIP_TWIST)
 
-__all__ = ['ACCEL_TYPES', 'FORCE_TYPES', 'AnalyzeSettings', 'ImpactSeries', 'ImpactAnalysis',
-           'BagAnalysis', 'ComparisonRow', 'Comparison', 'analyze_bag',
-           'compare', 'parse_report', 'PROGRESS_MIN_MESSAGES']
+__all__ = ['ACCEL_TYPES', 'FORCE_TYPES', 'analyze_bag', 'PROGRESS_MIN_MESSAGES']
 
 ACCEL_TYPES = ACCEL_FIELDS
 """Acceleration message types and the path to their three-axis vector (as the monitor)."""
@@ -91,257 +88,6 @@ _CONTEXT_TOPICS = (TIP_TWIST, MOTOR_STATE, LINKAGE_STATE, JOINT_STATES)
 _CONTEXT_KEYS = {TIP_TWIST: ('impact_speed_mps',), MOTOR_STATE: ('preload_m',),
                  LINKAGE_STATE: ('threshold_nm', 'payload_kg', 'locked')}
 """The stamped streams of an impact's context and the keys each carries (as the monitor)."""
-
-
-@dataclass(frozen=True)
-class AnalyzeSettings:
-    """
-    What to read from a bag and how to find its impacts.
-
-    Parameters
-    ----------
-    accel_topic
-        Head-acceleration topic (default ``/head/accel``); a relative name gets a ``/``.
-    force_topic
-        Contact-force topic (default ``/contact/wrench`` when the bag has it); ``''``
-        finds the impacts from the acceleration even when a force topic is there.
-    units
-        Unit of the recorded acceleration: ``'mps2'`` [m/s²] or ``'g'``.
-    cfc
-        SAE J211 channel frequency class to filter the acceleration with first [Hz], or
-        None for no filter (the simulator's signals are exact); needs uniform sampling.
-    accel_on
-        Without a force topic: resultant acceleration above which an impact starts, in
-        ``units``; it ends below half of it. Default 5 g.
-    detector
-        Force thresholds [N], merge window and margin [s] of the event detector (the
-        monitor's defaults).
-    region
-        The body region of every impact's ISO/TS 15066 assessment
-        (:func:`~safe_linkage.core.pfl_measured.measured_region`); None: the shipped
-        file's default, the skull and forehead.
-    contact_area_m2
-        The contact area the assessment's pressure is over [m²] (a bag records no contact
-        area: the cover's, by default the reference arm's 4 cm², as the monitor's
-        ``pfl_contact_area``).
-
-    """
-
-    accel_topic: Optional[str] = None
-    force_topic: Optional[str] = None
-    units: str = 'mps2'
-    cfc: Optional[float] = None
-    accel_on: Optional[float] = None
-    detector: DetectorSettings = DetectorSettings()
-    region: Optional[BodyRegion] = None
-    contact_area_m2: float = CONTACT_AREA
-
-    def __post_init__(self) -> None:
-        check_range('contact_area', 'm²', self.contact_area_m2, *CONTACT_AREA_RANGE)
-        if self.units not in ACCEL_UNITS:
-            raise ParameterError('units', '', self.units, "'mps2' or 'g'")
-        if self.cfc is not None:
-            check_range('cfc', 'Hz', self.cfc, 0.0, math.inf, low_open=True)
-        if self.accel_on is not None:
-            check_range('accel_on', self.units, self.accel_on, 0.0, math.inf,
-                        low_open=True)
-
-    @property
-    def accel_on_mps2(self) -> float:
-        """Return the acceleration on-threshold [m/s²]."""
-        if self.accel_on is None:
-            return 5.0 * GRAVITY
-        return self.accel_on * ACCEL_UNITS[self.units]
-
-
-@dataclass(frozen=True)
-class ImpactSeries:
-    """
-    The samples of one impact (its margin included), for plots and CSV files.
-
-    Attributes
-    ----------
-    accel_t, accel_mps2
-        Sample times [s] and resultant head acceleration [m/s²] (after any CFC filter).
-    force_t, force_n
-        Sample times [s] and contact force magnitude [N]; empty without a force topic.
-
-    """
-
-    accel_t: np.ndarray
-    accel_mps2: np.ndarray
-    force_t: np.ndarray
-    force_n: np.ndarray
-
-
-@dataclass(frozen=True)
-class ImpactAnalysis(HasImpactFigures):
-    """
-    One impact found in a bag, with its context at impact.
-
-    Attributes
-    ----------
-    index
-        Running number in the bag, from 1.
-    start_s, end_s, duration_s
-        First and last sample above the on-threshold, and the time between [s].
-    figures
-        HIC36 and HIC15 with their windows [-, s, s], the largest contact force [N] (None
-        when impacts were found from the acceleration) and the largest resultant head
-        acceleration [m/s²]; each is an attribute of the impact too (``impact.hic36``).
-    peak_force_time_s
-        When the largest contact force occurred [s]; None when impacts were found from
-        the acceleration.
-    contacts
-        Contacts merged into the impact (rebounds within the merge window).
-    truncated
-        The recording ended during the impact.
-    impact_speed_mps
-        Tip speed at the start of the impact, from ``tip/twist`` [m/s], or None.
-    threshold_nm
-        Linkage breakaway threshold at impact [N·m] (inf when locked), from
-        ``linkage/state``, or None.
-    preload_m
-        Spring compression x_so at impact, from ``tensor_motor/joint_states`` [m], or None.
-    payload_kg
-        Payload at impact [kg], from ``linkage/state``, or None.
-    locked
-        Whether the linkage was locked at impact, from ``linkage/state``, or None when not
-        recorded. Each of these is held by stamp: the stream's last sample at or before the
-        impact's start (None without one).
-    max_linkage_angle_rad
-        Largest |beta| of ``linkage_joint`` from the start of the impact until the next
-        impact starts, at most 0.5 s after its last contact [rad], or None.
-    monitor
-        The live monitor's ``impact/report`` values for this impact, or None.
-    problems
-        What makes the figures doubtful (the detector's words, as the monitor reports
-        them): acceleration missing (HIC NaN), gaps, a low sample rate, bad samples.
-    ais3_risk
-        Prasad–Mertz ``p(AIS >= 3)`` from HIC36 [-] (NaN when HIC36 was not measured).
-    pfl
-        The impact against the body region's ISO/TS 15066 limits, as the monitor judges it
-        (``not assessed`` when impacts were found from the acceleration: no force).
-    series
-        The impact's samples.
-
-    """
-
-    index: int
-    start_s: float
-    end_s: float
-    duration_s: float
-    figures: ImpactFigures
-    peak_force_time_s: Optional[float]
-    contacts: int
-    truncated: bool
-    impact_speed_mps: Optional[float]
-    threshold_nm: Optional[float]
-    preload_m: Optional[float]
-    payload_kg: Optional[float]
-    locked: Optional[bool]
-    max_linkage_angle_rad: Optional[float]
-    monitor: Optional[Dict[str, Any]] = None
-    problems: Tuple[str, ...] = ()
-    ais3_risk: Optional[float] = None
-    pfl: Optional[PflAssessment] = None
-    series: Optional[ImpactSeries] = field(default=None, repr=False, compare=False)
-
-    @property
-    def peak_accel_g(self) -> float:
-        """Return the largest resultant head acceleration in units of g."""
-        return self.peak_accel_mps2 / GRAVITY
-
-    def to_dict(self) -> Dict[str, Any]:
-        """Return the figures as JSON-ready values (non-finite numbers become None)."""
-        out: Dict[str, Any] = {}
-        for name in _ANALYSIS_KEYS:
-            value = getattr(self, name)
-            out[name] = list(value) if name == 'problems' else export_value(value)
-        out['peak_accel_g'] = export_value(self.peak_accel_g)
-        out['ais3_risk'] = export_value(self.ais3_risk)
-        out['pfl'] = None if self.pfl is None else self.pfl.to_dict()
-        return out
-
-
-_ANALYSIS_KEYS = ('index', 'start_s', 'end_s', 'duration_s', 'hic36', 'hic36_t1_s',
-                  'hic36_t2_s', 'hic15', 'hic15_t1_s', 'hic15_t2_s', 'peak_force_n',
-                  'peak_force_time_s', 'peak_accel_mps2', 'contacts', 'truncated',
-                  'impact_speed_mps', 'threshold_nm', 'preload_m', 'payload_kg', 'locked',
-                  'max_linkage_angle_rad', 'monitor', 'problems')
-"""The keys of :meth:`ImpactAnalysis.to_dict` before ``peak_accel_g``, ``ais3_risk`` and
-``pfl`` (a dictionary of :data:`~safe_linkage.core.pfl.PFL_FIELDS`), in order."""
-
-
-@dataclass(frozen=True)
-class BagAnalysis:
-    """
-    The impacts of one bag and how they were found.
-
-    Attributes
-    ----------
-    path
-        The bag.
-    accel_topic, accel_type
-        Topic and type the acceleration came from.
-    force_topic
-        Topic the force came from, or None when impacts were found from the acceleration.
-    detection
-        ``'force'`` or ``'acceleration'``.
-    units
-        Unit the acceleration was recorded in (``'mps2'`` or ``'g'``).
-    cfc
-        The CFC class applied [Hz], or None.
-    time_base
-        The clock the bag's log times follow: ``'/clock'`` when it was recorded, else the
-        acceleration topic (its stamps); every figure is placed by its header stamp.
-    accel_samples, force_samples
-        Samples read.
-    impacts
-        The impacts in time order.
-    monitor_reports
-        Every ``impact/report`` status of the bag, parsed (see :func:`parse_report`).
-    warnings
-        What was unusual or skipped: a bag not finalised, bytes cut off, messages that did
-        not decode, missing context topics.
-
-    """
-
-    path: Path
-    accel_topic: str
-    accel_type: str
-    force_topic: Optional[str]
-    detection: str
-    units: str
-    cfc: Optional[float]
-    time_base: str
-    accel_samples: int
-    force_samples: int
-    impacts: Tuple[ImpactAnalysis, ...]
-    monitor_reports: Tuple[Dict[str, Any], ...]
-    warnings: Tuple[str, ...]
-
-    @property
-    def name(self) -> str:
-        """Return a short name: the bag folder's (or the file's stem)."""
-        return self.path.stem if self.path.is_file() else self.path.name
-
-    def to_dict(self) -> Dict[str, Any]:
-        """Return the analysis as JSON-ready values."""
-        return {
-            'path': str(self.path), 'name': self.name,
-            'accel_topic': self.accel_topic, 'accel_type': self.accel_type,
-            'force_topic': self.force_topic, 'detection': self.detection,
-            'units': self.units, 'cfc': self.cfc, 'time_base': self.time_base,
-            'accel_samples': self.accel_samples, 'force_samples': self.force_samples,
-            'impacts': [i.to_dict() for i in self.impacts],
-            'monitor_reports': [{k: export_value(v) for k, v in r.items()}
-                                for r in self.monitor_reports],
-            'warnings': list(self.warnings),
-        }
-
-
-# -- reading --------------------------------------------------------------------------
 
 
 def _absolute(name: str) -> str:
@@ -431,30 +177,6 @@ def _progress_bar(total: int, path: Path):
         return None
     return tqdm(total=total, desc=f'reading {path.name}', unit='msg', file=sys.stderr,
                 leave=False, mininterval=0.5)
-
-
-def parse_report(status: Any) -> Dict[str, Any]:
-    """
-    Return the key-values of one ``impact/report`` status as numbers and booleans.
-
-    Parameters
-    ----------
-    status
-        A decoded ``diagnostic_msgs/DiagnosticStatus``.
-
-    Returns
-    -------
-    dict
-        ``name``, ``level`` and ``message``, then each key with its value
-        (:func:`safe_linkage.core.report.parse_key_values`: ``true`` and ``false`` as bool,
-        numbers as float, ``inf`` and ``nan`` too, else the text; a report recorded with the
-        former keys under the new ones).
-
-    """
-    out: Dict[str, Any] = {'name': status.name, 'level': int(Level.of(status.level)),
-                           'message': status.message}
-    out.update(parse_key_values((kv.key, kv.value) for kv in status.values))
-    return out
 
 
 def _series(samples: List[Tuple[int, Any]], extract) -> Tuple[np.ndarray, np.ndarray]:
@@ -573,7 +295,7 @@ def analyze_bag(path: os.PathLike, settings: AnalyzeSettings = AnalyzeSettings()
     parsed = []
     for topic in reports:
         for _, msg in data[topic]:
-            parsed.extend(parse_report(s) for s in msg.status
+            parsed.extend(parse_status(s) for s in msg.status
                           if 'impact' in s.name and any(kv.key == 'hic36' for kv in s.values))
     impacts = []
     margin = settings.detector.margin
@@ -670,109 +392,3 @@ def _impact(event: ImpactEvent, detection: str,
 
 
 # -- comparison -----------------------------------------------------------------------
-
-COMPARED = (('hic36', 'HIC36', ''), ('hic15', 'HIC15', ''), ('peak_force_n', 'peak force', 'N'),
-            ('peak_accel_mps2', 'peak head acceleration', 'm/s²'),
-            ('max_linkage_angle_rad', 'max linkage rotation', 'rad'))
-
-
-@dataclass(frozen=True)
-class ComparisonRow:
-    """
-    One figure across bags.
-
-    Attributes
-    ----------
-    key, label, unit
-        Field of :class:`ImpactAnalysis`, its name and unit.
-    values
-        The figure in each bag (None where a bag lacks it).
-    reduction_pct
-        ``100 * (1 - value / first bag's value)`` for each bag [%]; None for the first bag
-        and where a value is missing or the first is zero.
-
-    """
-
-    key: str
-    label: str
-    unit: str
-    values: Tuple[Optional[float], ...]
-    reduction_pct: Tuple[Optional[float], ...]
-
-
-@dataclass(frozen=True)
-class Comparison:
-    """
-    The same impact of several bags side by side, against the first bag.
-
-    Attributes
-    ----------
-    names
-        Bag names, the baseline first.
-    impact
-        Which impact of each bag is compared (from 1).
-    rows
-        One row per compared figure.
-    context
-        ``locked``, ``preload_m``, ``threshold_nm`` and ``impact_speed_mps`` of each bag's
-        impact.
-
-    """
-
-    names: Tuple[str, ...]
-    impact: int
-    rows: Tuple[ComparisonRow, ...]
-    context: Dict[str, Tuple[Any, ...]]
-
-    def to_dict(self) -> Dict[str, Any]:
-        """Return the comparison as JSON-ready values."""
-        return {'names': list(self.names), 'impact': self.impact,
-                'rows': [{'key': r.key, 'label': r.label, 'unit': r.unit,
-                          'values': [export_value(v) for v in r.values],
-                          'reduction_pct': [export_value(v) for v in r.reduction_pct]}
-                         for r in self.rows],
-                'context': {k: [export_value(v) for v in vs] for k, vs in self.context.items()}}
-
-
-def compare(analyses: Sequence[BagAnalysis], impact: int = 1) -> Comparison:
-    """
-    Put the ``impact``-th impact of each bag side by side, with the reduction against the first.
-
-    Parameters
-    ----------
-    analyses
-        At least two analysed bags; the first is the baseline (e.g. the locked linkage).
-    impact
-        Which impact of each bag, from 1.
-
-    Returns
-    -------
-    Comparison
-        The figures and reductions.
-
-    Raises
-    ------
-    DataError
-        Fewer than two bags, or a bag with fewer impacts than ``impact``.
-
-    """
-    if len(analyses) < 2:
-        raise DataError('a comparison needs at least two bags')
-    chosen = []
-    for a in analyses:
-        if len(a.impacts) < impact:
-            raise DataError(f'{a.path}: the comparison needs impact {impact}, the bag has '
-                            f'{len(a.impacts)} impact(s)')
-        chosen.append(a.impacts[impact - 1])
-    rows = []
-    for key, label, unit in COMPARED:
-        values = tuple(getattr(i, key) for i in chosen)
-        base = values[0]
-        reductions: List[Optional[float]] = [None]
-        for v in values[1:]:
-            ok = base is not None and v is not None and base != 0.0
-            reductions.append(100.0 * (1.0 - v / base) if ok else None)
-        rows.append(ComparisonRow(key, label, unit, values, tuple(reductions)))
-    context = {k: tuple(getattr(i, k) for i in chosen)
-               for k in ('locked', 'preload_m', 'threshold_nm', 'impact_speed_mps')}
-    return Comparison(tuple(a.name for a in analyses), impact, tuple(rows), context)

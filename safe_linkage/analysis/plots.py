@@ -23,8 +23,8 @@ import os
 from pathlib import Path
 from typing import List, Sequence
 
-from safe_linkage.bag.analysis_report import ensure_folder, output_names
-from safe_linkage.bag.analyze import BagAnalysis, ImpactAnalysis
+from safe_linkage.analysis.outputs import ensure_folder, output_names
+from safe_linkage.analysis.records import BagAnalysis, ImpactAnalysis
 from safe_linkage.core.impact import ImpactResult
 
 __all__ = ['plot_analyses', 'plot_simulation']
