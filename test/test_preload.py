@@ -463,32 +463,32 @@ def test_control_step_auto_manual_overload_and_the_spring_limit():
     # Auto, at rest, no plan: the floor (0.5 N·m), and a WARN that only the present is covered.
     step = control_step(ControlState(ControllerSettings(), scenario, motor, agree),
                         JointSample(1.0, 0.0, 0.0))
-    assert step.setpoint == pytest.approx(0.5 / R_KS, rel=rel)
-    assert step.required_threshold == 0.5 and step.load_nm == 0.0
+    assert step.setpoint_m == pytest.approx(0.5 / R_KS, rel=rel)
+    assert step.required_threshold_nm == 0.5 and step.load_nm == 0.0
     assert step.level == WARN and step.message.startswith('no motion plan on motion/plan')
     assert step.readiness is None
     # A measured overload of 10 N·m raises it until its time is up.
     held = control_step(ControlState(ControllerSettings(), scenario, motor, agree,
                                      overload=Overload(10.0, 1.5)),
                         JointSample(1.0, 0.0, 0.0))
-    assert held.setpoint == pytest.approx(10.0 / R_KS, rel=rel)
-    assert held.required_threshold == 10.0
+    assert held.setpoint_m == pytest.approx(10.0 / R_KS, rel=rel)
+    assert held.required_threshold_nm == 10.0
     over = control_step(ControlState(ControllerSettings(), scenario, motor, agree,
                                      overload=Overload(10.0, 1.5)),
                         JointSample(2.0, 0.0, 0.0))
-    assert over.setpoint == pytest.approx(0.5 / R_KS, rel=rel)
+    assert over.setpoint_m == pytest.approx(0.5 / R_KS, rel=rel)
     # Beyond the spring: clipped to its 60 mm, and ERROR naming both.
     beyond = control_step(ControlState(ControllerSettings(), scenario, motor, agree,
                                        overload=Overload(100.0, 1.5)),
                           JointSample(1.0, 0.0, 0.0))
-    assert beyond.setpoint == 0.06 and beyond.level == ERROR
+    assert beyond.setpoint_m == 0.06 and beyond.level == ERROR
     assert f'x_so = {1e5 / R_KS:.2f} mm, beyond the usable 60.00 mm' in beyond.message
     # Manual threshold 5 N·m: held whatever the load; ready once the motor is there.
     manual = ControllerSettings(mode='manual', manual_threshold=5.0)
     there = control_step(ControlState(manual, scenario, motor, agree, motor_position_m=5.0 / R_KS),
                          JointSample(1.0, 0.0, 0.0))
-    assert there.setpoint == pytest.approx(5.0 / R_KS, rel=rel)
-    assert there.required_threshold == 5.0
+    assert there.setpoint_m == pytest.approx(5.0 / R_KS, rel=rel)
+    assert there.required_threshold_nm == 5.0
     assert (there.level, there.message) == (OK, 'manual') and there.readiness.ready
     # On its way from 1 mm: WARN, and the time it needs at the full speed 0.05 / (2 pi) m/s.
     away = control_step(ControlState(manual, scenario, motor, agree, motor_position_m=0.001),
@@ -500,7 +500,7 @@ def test_control_step_auto_manual_overload_and_the_spring_limit():
     told = control_step(ControlState(manual, scenario, motor, agree, overload=Overload(10.0, 1.5),
                                      check=HeldFinding(WARN, 'margin used up', 1.5), lag_s=0.4),
                         JointSample(1.0, 0.0, 0.0))
-    assert told.setpoint == pytest.approx(5.0 / R_KS, rel=rel) and told.level == WARN
+    assert told.setpoint_m == pytest.approx(5.0 / R_KS, rel=rel) and told.level == WARN
     assert 'margin used up' in told.message and 'control lags 0.400 s' in told.message
     # Its findings without the samples' one, for a later sample's finding to join.
     assert all('margin used up' not in m for _, m in told.findings)
@@ -524,7 +524,7 @@ def test_control_step_follows_the_schedule_and_refuses_what_the_spring_cannot_ho
     step = control_step(ControlState(settings, scenario, motor, agree, schedule=schedule,
                                      motor_position_m=9 * x / 8),
                         JointSample(1.8, 0.0, 0.0))
-    assert step.setpoint == pytest.approx(9 * x / 8, rel=1e-9) and step.readiness.ready
+    assert step.setpoint_m == pytest.approx(9 * x / 8, rel=1e-9) and step.readiness.ready
     assert (step.level, step.message) == (OK, 'following the loads')
     # A spring with 2 mm of usable travel cannot hold it: ERROR from the readiness.
     small = scenario.with_overrides({'linkage.max_preload': 0.002, 'linkage.preload': 0.0})

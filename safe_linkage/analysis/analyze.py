@@ -245,58 +245,77 @@ def analyze_bag(path: os.PathLike, settings: AnalyzeSettings = AnalyzeSettings()
     for topic in reports:
         wanted[topic] = _REPORT_TYPE
     data = _read(reader, wanted, progress, warnings)
-
-    # Acceleration [m/s²], three axes, at its stamps.
-    accel_path = ACCEL_TYPES[accel_type]
-    scale = ACCEL_UNITS[settings.units]
-    at, av = _series(data[accel_topic], lambda m: _vector(m, accel_path))
-    if not len(at):
-        raise BagError(f'{reader.path}: no readable message on {accel_topic}')
-    av = av.reshape(len(at), 3) * scale
-    at, av = _drop_repeats(at, av, accel_topic, reader.path.name, warnings)
-    if settings.cfc is not None:
-        if len(at) < 3:
-            raise BagError(f'{reader.path}: the CFC filter needs at least 3 samples '
-                           f'on {accel_topic}')
-        try:
-            av = cfc_filter(at, av, settings.cfc)
-        except (DataError, ParameterError) as exc:
-            raise DataError(f'{reader.path}: CFC {settings.cfc:g} on {accel_topic}: '
-                            f'{exc}') from None
-
+    at, av = _acceleration(reader, data[accel_topic], accel_topic, accel_type, settings,
+                           warnings)
     # Which clock the log times follow (reported; everything is placed by its stamp).
     clock = reader.topics.get(_CLOCK_TOPIC)
     time_base = _CLOCK_TOPIC if (topics.get(_CLOCK_TOPIC) == _CLOCK_TYPE and clock is not None
                                  and clock.message_count) else accel_topic
-
-    # Force [N] (magnitude) or detection from the acceleration.
     mag = np.sqrt(np.sum(av * av, axis=1))
-    if force_topic:
-        force_path = FORCE_TYPES[topics[force_topic]]
-        ft, fv = _series(data[force_topic], lambda m: _vector(m, force_path))
-        fv = np.sqrt(np.sum(fv.reshape(len(ft), 3) ** 2, axis=1))
-        ft, fv = _drop_repeats(ft, fv, force_topic, reader.path.name, warnings)
-        events = detect_events(ft, fv, at, av, settings.detector)
-        detection = 'force'
-    else:
-        on = settings.accel_on_mps2
-        det = DetectorSettings(on_threshold=on, off_threshold=0.5 * on,
-                               merge_window=settings.detector.merge_window,
-                               margin=settings.detector.margin)
-        ft, fv = np.zeros(0), np.zeros(0)
-        events = detect_events(at, mag, at, av, det)
-        detection = 'acceleration'
-
+    ft, fv, events, detection = _detect(reader, data, topics, force_topic, at, av, mag,
+                                        settings, warnings)
     ctx = _context_series(data, context)
     missing = [context[k] for k in _CONTEXT_TOPICS if not data.get(context[k])]
     if missing and detection == 'force':
         warnings.append(f'{reader.path.name}: no message on {", ".join(missing)}: the '
                         f'context figures from them are left empty')
-    parsed = []
-    for topic in reports:
-        for _, msg in data[topic]:
-            parsed.extend(parse_status(s) for s in msg.status
-                          if 'impact' in s.name and any(kv.key == 'hic36' for kv in s.values))
+    parsed = [parse_status(s) for topic in reports for _, msg in data[topic]
+              for s in msg.status
+              if 'impact' in s.name and any(kv.key == 'hic36' for kv in s.values)]
+    impacts = _impacts(events, detection, ctx, parsed, (at, mag, ft, fv), settings,
+                       keep_series)
+    return BagAnalysis(
+        path=reader.path, accel_topic=accel_topic, accel_type=accel_type,
+        force_topic=force_topic, detection=detection, units=settings.units, cfc=settings.cfc,
+        time_base=time_base, accel_samples=len(at), force_samples=len(ft),
+        impacts=tuple(impacts), monitor_reports=tuple(parsed), warnings=tuple(warnings))
+
+
+def _acceleration(reader: BagReader, samples: List[Tuple[int, Any]], topic: str,
+                  msg_type: str, settings: AnalyzeSettings,
+                  warnings: List[str]) -> Tuple[np.ndarray, np.ndarray]:
+    """Return the acceleration's stamps [s] and three axes [m/s²], repeats dropped, filtered."""
+    path = ACCEL_TYPES[msg_type]
+    at, av = _series(samples, lambda m: _vector(m, path))
+    if not len(at):
+        raise BagError(f'{reader.path}: no readable message on {topic}')
+    av = av.reshape(len(at), 3) * ACCEL_UNITS[settings.units]
+    at, av = _drop_repeats(at, av, topic, reader.path.name, warnings)
+    if settings.cfc is not None:
+        if len(at) < 3:
+            raise BagError(f'{reader.path}: the CFC filter needs at least 3 samples '
+                           f'on {topic}')
+        try:
+            av = cfc_filter(at, av, settings.cfc)
+        except (DataError, ParameterError) as exc:
+            raise DataError(f'{reader.path}: CFC {settings.cfc:g} on {topic}: '
+                            f'{exc}') from None
+    return at, av
+
+
+def _detect(reader: BagReader, data: Dict[str, List[Tuple[int, Any]]], topics: Dict[str, str],
+            force_topic: str, at: np.ndarray, av: np.ndarray, mag: np.ndarray,
+            settings: AnalyzeSettings, warnings: List[str]):
+    """Return the force's stamps and magnitude [N], the events, and what found them."""
+    if force_topic:
+        force_path = FORCE_TYPES[topics[force_topic]]
+        ft, fv = _series(data[force_topic], lambda m: _vector(m, force_path))
+        fv = np.sqrt(np.sum(fv.reshape(len(ft), 3) ** 2, axis=1))
+        ft, fv = _drop_repeats(ft, fv, force_topic, reader.path.name, warnings)
+        return ft, fv, detect_events(ft, fv, at, av, settings.detector), 'force'
+    # No force topic: detection from the acceleration itself.
+    on = settings.accel_on_mps2
+    det = DetectorSettings(on_threshold=on, off_threshold=0.5 * on,
+                           merge_window=settings.detector.merge_window,
+                           margin=settings.detector.margin)
+    return np.zeros(0), np.zeros(0), detect_events(at, mag, at, av, det), 'acceleration'
+
+
+def _impacts(events: Sequence[ImpactEvent], detection: str, ctx, parsed: List[Dict[str, Any]],
+             samples: Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+             settings: AnalyzeSettings, keep_series: bool) -> List[ImpactAnalysis]:
+    """Return each event as an impact: its figures, its context, the monitor's report."""
+    at, mag, ft, fv = samples
     impacts = []
     margin = settings.detector.margin
     region = settings.region if settings.region is not None else region_for()
@@ -311,11 +330,7 @@ def analyze_bag(path: os.PathLike, settings: AnalyzeSettings = AnalyzeSettings()
         impacts.append(_impact(event, detection, ctx, min(nxt, event.end_s + _BETA_HORIZON),
                                _match(event, parsed), series, region,
                                settings.contact_area_m2))
-    return BagAnalysis(
-        path=reader.path, accel_topic=accel_topic, accel_type=accel_type,
-        force_topic=force_topic, detection=detection, units=settings.units, cfc=settings.cfc,
-        time_base=time_base, accel_samples=len(at), force_samples=len(ft),
-        impacts=tuple(impacts), monitor_reports=tuple(parsed), warnings=tuple(warnings))
+    return impacts
 
 
 def _drop_repeats(t: np.ndarray, v: np.ndarray, topic: str, name: str,

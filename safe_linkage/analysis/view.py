@@ -82,10 +82,22 @@ def render_view(bag: os.PathLike, out: os.PathLike, impact: int = 1) -> Dict[str
     import matplotlib.pyplot as plt
 
     reader = open_bag(bag)
+    c = _contact(bag, reader, impact)
+    fig = plt.figure(figsize=(11, 5.2), dpi=90)
+    grid = fig.add_gridspec(3, 2, width_ratios=(1, 1.35))
+    _draw_arm(plt, fig.add_subplot(grid[:, 0]), c)
+    _draw_signals(fig, grid, reader, c, impact)
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+    return {'t_contact_s': float(c['t0']), 'peak_force_n': float(c['force'][c['peak']])}
+
+
+def _contact(bag: os.PathLike, reader, impact: int) -> Dict[str, object]:
+    """Return the bag's model, joints, force and acceleration, and the contact's indices."""
     descriptions = [m.data for _, m in reader.decoded(['/' + names.ROBOT_DESCRIPTION])]
     if not descriptions:
         raise BagError(f'{bag}: no /robot_description (record with safe-linkage run --bag)')
-    urdf = descriptions[-1]
     t_j, joints = _series(reader, '/' + names.JOINT_STATES,
                           lambda m: dict(zip(m.name, m.position)))
     t_f, force = _series(reader, '/' + names.CONTACT_WRENCH, lambda m: math.sqrt(
@@ -105,12 +117,16 @@ def render_view(bag: os.PathLike, out: os.PathLike, impact: int = 1) -> Dict[str
     i1 = i0 + int(np.argmax(force[i0:] < _FORCE_OFF)) if (force[i0:] < _FORCE_OFF).any() \
         else len(force) - 1
     t0, t_end = t_f[i0], t_f[i1]
-    peak = i0 + int(np.argmax(force[i0:i1 + 1]))
-    window = (t0 - 0.005, t_end + 0.01)
+    return {'urdf': descriptions[-1], 't_j': t_j, 'joints': joints, 't_f': t_f,
+            'force': force, 't_a': t_a, 'accel': accel, 't0': t0,
+            'peak': i0 + int(np.argmax(force[i0:i1 + 1])),
+            'window': (t0 - 0.005, t_end + 0.01)}
 
-    fig = plt.figure(figsize=(11, 5.2), dpi=90)
-    grid = fig.add_gridspec(3, 2, width_ratios=(1, 1.35))
-    ax_arm = fig.add_subplot(grid[:, 0])
+
+def _draw_arm(plt, ax_arm, c: Dict[str, object]) -> None:
+    """Draw the arm at the start, at first contact and at the peak force, with the head."""
+    urdf, t_j, joints, t_f = c['urdf'], c['t_j'], c['joints'], c['t_f']
+    t0, peak = c['t0'], c['peak']
     poses0 = link_poses(urdf, joints[0])
     axis = poses0[names.PROXIMAL][:3, 2]
     vertical = abs(axis[2]) < 0.5  # joint axis horizontal: the arm swings in x-z
@@ -143,16 +159,20 @@ def render_view(bag: os.PathLike, out: os.PathLike, impact: int = 1) -> Dict[str
     ax_arm.legend(loc='upper left', fontsize=8)
     ax_arm.grid(alpha=0.3)
 
+
+def _draw_signals(fig, grid, reader, c: Dict[str, object], impact: int) -> None:
+    """Plot the contact force, the head acceleration and the thresholds around the contact."""
+    t_f, force, t0, peak, window = c['t_f'], c['force'], c['t0'], c['peak'], c['window']
     sel = (t_f >= window[0]) & (t_f <= window[1])
     ax_f = fig.add_subplot(grid[0, 1])
     ax_f.plot(1e3 * (t_f[sel] - t0), force[sel], 'r')
     ax_f.set_ylabel('contact force [N]')
     ax_f.set_title(f'impact {impact}: peak {force[peak]:.1f} N at {1e3 * (t_f[peak] - t0):.1f}'
                    ' ms')
-    accel_t = np.array(t_a)
+    accel_t = np.array(c['t_a'])
     sel_a = (accel_t >= window[0]) & (accel_t <= window[1])
     ax_a = fig.add_subplot(grid[1, 1], sharex=ax_f)
-    ax_a.plot(1e3 * (accel_t[sel_a] - t0), np.array(accel)[sel_a], 'b')
+    ax_a.plot(1e3 * (accel_t[sel_a] - t0), np.array(c['accel'])[sel_a], 'b')
     ax_a.set_ylabel('head accel [m/s²]')
     ax_t = fig.add_subplot(grid[2, 1], sharex=ax_f)
     required = names.private(names.PRELOAD_CONTROLLER, names.REQUIRED_THRESHOLD)
@@ -169,7 +189,3 @@ def render_view(bag: os.PathLike, out: os.PathLike, impact: int = 1) -> Dict[str
     ax_t.set_xlim(1e3 * (window[0] - t0), 1e3 * (window[1] - t0))
     for ax in (ax_f, ax_a, ax_t):
         ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(out)
-    plt.close(fig)
-    return {'t_contact_s': float(t0), 'peak_force_n': float(force[peak])}

@@ -120,6 +120,39 @@ class ImpactMonitor(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__(names.IMPACT_MONITOR, **kwargs)
+        self._declare_parameters()
+        self.pfl_region = self._pfl_region()
+        self._accel_kind = self._choice('accel_type', 'AccelStamped', convert.ACCEL_MESSAGES,
+                                        'message type of head/accel')
+        self._force_kind = self._choice('force_type', 'WrenchStamped', convert.FORCE_MESSAGES,
+                                        'message type of contact/wrench (its force '
+                                        'magnitude is used)')
+        units = self._choice('units', 'mps2', ACCEL_UNITS, 'unit of the head acceleration: mps2 '
+                             '(m/s²) or g')
+        self._scale = ACCEL_UNITS[units]
+        self.limits()   # consistent limits from the start, as at every change
+        self.add_on_set_parameters_callback(self._validate)
+        self.add_post_set_parameters_callback(self._apply)
+        self.detector = EventDetector(self._settings())
+        self.events: Deque[ImpactEvent] = deque(maxlen=1000)
+        self.recent_reports: Deque[dict] = deque(maxlen=1000)
+        self.reports = 0
+        self._held: List[ImpactEvent] = []   # closed, waiting for their context
+        self._started = time.monotonic()
+        self._last_impact: Optional[Tuple[bytes, str, dict]] = None
+        self._level: Optional[bytes] = None
+        self._published_at = -math.inf
+        self.pub_report = self.create_publisher(DiagnosticArray, names.IMPACT_REPORT,
+                                                topics.REPORT_QOS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS,
+                                              topics.COMMAND_QOS)
+        self._subscribe()
+        # Wall-clock checks: a stalled stream must be seen even when /clock stalls too.
+        self.create_timer(_CHECK_PERIOD, self._check,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _declare_parameters(self) -> None:
+        """Declare the detector's, the limits' and the ISO/TS 15066 parameters."""
         declare_float(self, 'force_on', 5.0, 'contact force above which an impact starts', 'N',
                       0.0, 1e6, constraints='greater than 0 and than force_off')
         declare_float(self, 'force_off', 2.0, 'contact force below which a contact ends', 'N',
@@ -161,31 +194,9 @@ class ImpactMonitor(Node):
                       'contact area the peak force is spread over for the ISO/TS 15066 '
                       "pressure (a force sensor measures none: the cover's, cover.area)",
                       'm²', *CONTACT_AREA_RANGE)
-        self.pfl_region = self._pfl_region()
-        self._accel_kind = self._choice('accel_type', 'AccelStamped', convert.ACCEL_MESSAGES,
-                                        'message type of head/accel')
-        self._force_kind = self._choice('force_type', 'WrenchStamped', convert.FORCE_MESSAGES,
-                                        'message type of contact/wrench (its force '
-                                        'magnitude is used)')
-        units = self._choice('units', 'mps2', ACCEL_UNITS, 'unit of the head acceleration: mps2 '
-                             '(m/s²) or g')
-        self._scale = ACCEL_UNITS[units]
-        self.limits()   # consistent limits from the start, as at every change
-        self.add_on_set_parameters_callback(self._validate)
-        self.add_post_set_parameters_callback(self._apply)
-        self.detector = EventDetector(self._settings())
-        self.events: Deque[ImpactEvent] = deque(maxlen=1000)
-        self.recent_reports: Deque[dict] = deque(maxlen=1000)
-        self.reports = 0
-        self._held: List[ImpactEvent] = []   # closed, waiting for their context
-        self._started = time.monotonic()
-        self._last_impact: Optional[Tuple[bytes, str, dict]] = None
-        self._level: Optional[bytes] = None
-        self._published_at = -math.inf
-        self.pub_report = self.create_publisher(DiagnosticArray, names.IMPACT_REPORT,
-                                                topics.REPORT_QOS)
-        self.pub_diag = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS,
-                                              topics.COMMAND_QOS)
+
+    def _subscribe(self) -> None:
+        """Subscribe to the context streams, then to the contact streams."""
         q = topics.MEASUREMENT_QOS
         # The context streams first: a simulator that starts once this node takes the contact
         # streams (start_after_subscribers) finds these matched too.
@@ -208,9 +219,6 @@ class ImpactMonitor(Node):
             event_callbacks=SubscriptionEventCallbacks(message_lost=self._lost('force')))
         self._watch = {'force': _StreamWatch(force_sub.topic_name, self._force_kind),
                        'accel': _StreamWatch(accel_sub.topic_name, self._accel_kind)}
-        # Wall-clock checks: a stalled stream must be seen even when /clock stalls too.
-        self.create_timer(_CHECK_PERIOD, self._check,
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _lost(self, name: str):
         def on_lost(info) -> None:

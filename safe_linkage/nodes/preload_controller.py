@@ -190,7 +190,7 @@ class PreloadController(Node):
     @property
     def setpoint(self) -> Optional[float]:
         """Return the last control step's setpoint [m], None before the first."""
-        return self._step.setpoint if self._step is not None else None
+        return self._step.setpoint_m if self._step is not None else None
 
     def _settings(self, changes: dict = None) -> ControllerSettings:
         """Return the settings of the parameters, with ``changes`` in place of theirs."""
@@ -334,8 +334,8 @@ class PreloadController(Node):
         est = self.controller.estimate
         if math.isfinite(est.mass_kg):
             self.pub_estimate.publish(Float64(data=float(est.mass_kg)))
-        self.pub_setpoint.publish(Float64(data=float(step.setpoint)))
-        self.pub_required.publish(Float64(data=float(step.required_threshold)))
+        self.pub_setpoint.publish(Float64(data=float(step.setpoint_m)))
+        self.pub_required.publish(Float64(data=float(step.required_threshold_nm)))
         self._publish_prediction(joints)
         self._publish_permissible()
         self._publish_ready()
@@ -411,7 +411,7 @@ class PreloadController(Node):
         est, sources = ctl.estimate, ctl.fusion.sources
         ready = step.readiness if step is not None else None
         values = {'mode': self.settings.mode,
-                  'required_threshold_nm': _number(step and step.required_threshold),
+                  'required_threshold_nm': _number(step and step.required_threshold_nm),
                   'actual_threshold_nm': _number(ctl.threshold_nm),
                   'load_nm': _number(step and step.load_nm),
                   'margin': float(self.settings.margin),

@@ -56,9 +56,9 @@ class ControlStep:
 
     Attributes
     ----------
-    setpoint
+    setpoint_m
         The preload setpoint, within ``[0, linkage.max_preload]`` [m].
-    required_threshold
+    required_threshold_nm
         The threshold the step asks for [N·m].
     load_nm
         The torque the closed linkage carries now [N·m].
@@ -76,8 +76,8 @@ class ControlStep:
 
     """
 
-    setpoint: float
-    required_threshold: float
+    setpoint_m: float
+    required_threshold_nm: float
     load_nm: float
     readiness: Optional[Readiness]
     level: int
