@@ -152,25 +152,33 @@ class ImpactMonitor(Node):
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _declare_parameters(self) -> None:
-        """Declare the detector's, the limits' and the ISO/TS 15066 parameters."""
-        declare_float(self, 'force_on', 5.0, 'contact force above which an impact starts', 'N',
-                      0.0, 1e6, constraints='greater than 0 and than force_off')
-        declare_float(self, 'force_off', 2.0, 'contact force below which a contact ends', 'N',
-                      0.0, 1e6, constraints='at most force_on')
-        declare_float(self, 'merge_window', 0.036,
+        """
+        Declare the detector's, the limits' and the ISO/TS 15066 parameters.
+
+        Each default is the core's own, written once: ``DetectorSettings``' and
+        ``ImpactLimits``' fields.
+        """
+        det, lim = DetectorSettings(), ImpactLimits()
+        declare_float(self, 'force_on', det.on_threshold,
+                      'contact force above which an impact starts', 'N', 0.0, 1e6,
+                      constraints='greater than 0 and than force_off')
+        declare_float(self, 'force_off', det.off_threshold,
+                      'contact force below which a contact ends', 'N', 0.0, 1e6,
+                      constraints='at most force_on')
+        declare_float(self, 'merge_window', det.merge_window,
                       'a contact this soon after the last one belongs to the same impact', 's',
                       0.0, 10.0)
-        declare_float(self, 'hic36_warn', 10.0, 'HIC36 above which an impact is WARN', '', 0.0,
-                      1e6)
-        declare_float(self, 'hic36_error', 100.0, 'HIC36 above which an impact is ERROR', '',
-                      0.0, 1e6)
-        declare_float(self, 'peak_force_warn', 500.0,
+        declare_float(self, 'hic36_warn', lim.hic36_warn, 'HIC36 above which an impact is WARN',
+                      '', 0.0, 1e6)
+        declare_float(self, 'hic36_error', lim.hic36_error,
+                      'HIC36 above which an impact is ERROR', '', 0.0, 1e6)
+        declare_float(self, 'peak_force_warn', lim.peak_force_warn,
                       'peak contact force above which an impact is WARN (site-specific)', 'N',
                       0.0, 1e7)
-        declare_float(self, 'peak_force_error', 1000.0,
+        declare_float(self, 'peak_force_error', lim.peak_force_error,
                       'peak contact force above which an impact is ERROR (site-specific)', 'N',
                       0.0, 1e7)
-        declare_float(self, 'max_delay', 0.2,
+        declare_float(self, 'max_delay', det.max_delay,
                       'how far (in stamp time) one stream may lag the other and still be '
                       'paired; an impact waits this long for the later stream', 's', 0.0, 10.0)
         declare_float(self, 'stream_timeout', 0.5,
@@ -180,7 +188,7 @@ class ImpactMonitor(Node):
                       'wall-clock time without a message on either stream after which an open '
                       'impact is closed with what arrived', 's', 0.1, 600.0,
                       constraints='wall clock')
-        declare_float(self, 'min_accel_rate', 10000.0,
+        declare_float(self, 'min_accel_rate', det.min_accel_rate,
                       'head acceleration sample rate below which an impact is WARN (SAE J211: '
                       '10 kHz for CFC 1000)', 'Hz', 0.0, 1e7)
         declare_float(self, 'cfc', 0.0,
